@@ -1,0 +1,116 @@
+"""Build the project's FMI 2.0 co-simulation FMUs with pythonfmu.
+
+    python build_fmus.py                 # every FMU into build/fmus/
+    python build_fmus.py --out DIR       # somewhere else
+    python build_fmus.py --only plant_maccepa controller_maccepa
+
+Each FMU is staged in a temporary folder that holds
+
+* its script under a unique module name (``sftc_<fmu>.py``),
+* the shared core bundled as ``sftc_core_<fmu>`` and the pythonfmu plumbing as
+  ``sftc_fmu_<fmu>`` (pythonfmu puts every FMU's ``resources/`` on one
+  interpreter's ``sys.path``: unique names keep several of our FMUs, and
+  different versions of them, apart in one process),
+* ``fmu_config.json``, the build-time configuration (model name, actuator, fault channels).
+
+The script's ``import sftc_core`` / ``import sftc_fmu`` lines are rewritten to
+the bundled names; the packages use relative imports internally.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent
+DEFAULT_OUT = ROOT / "build" / "fmus"
+BUNDLED_PACKAGES = ("sftc_core", "sftc_fmu")
+
+
+class BuildError(Exception):
+    """An FMU could not be built; the message names the FMU and the reason."""
+
+
+def _rewrite_imports(source: str, suffix: str) -> str:
+    for package in BUNDLED_PACKAGES:
+        source = re.sub(rf"^(\s*)(from|import)\s+{package}\b", rf"\1\2 {package}_{suffix}", source, flags=re.M)
+    return source
+
+
+def _copy_package(name: str, dest: Path) -> None:
+    shutil.copytree(ROOT / name, dest, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+
+
+def build_one(spec, out_dir: Path) -> Path:
+    """Build the FMU described by ``spec`` (a :class:`sftc_core.blocks.registry.FmuSpec`) into ``out_dir``."""
+    from pythonfmu.builder import FmuBuilder
+
+    script = ROOT / spec.script
+    if not script.is_file():
+        raise BuildError(f"{spec.name}: FMU script {script} is missing")
+    suffix = spec.name
+    with tempfile.TemporaryDirectory(prefix=f"sftc_{spec.name}_") as tmp:
+        stage = Path(tmp)
+        module = stage / f"sftc_{spec.name}.py"
+        module.write_text(_rewrite_imports(script.read_text(encoding="utf-8"), suffix), encoding="utf-8")
+        project_files = []
+        for package in BUNDLED_PACKAGES:
+            target = stage / f"{package}_{suffix}"
+            _copy_package(package, target)
+            project_files.append(target)
+        config = dict(spec.config, model_name=spec.name)
+        config_file = stage / "fmu_config.json"
+        config_file.write_text(json.dumps(config, indent=2, sort_keys=True), encoding="utf-8")
+        project_files.append(config_file)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        try:
+            path = FmuBuilder.build_FMU(module, dest=out_dir, project_files=project_files)
+        except Exception as exc:  # pythonfmu reports plain exceptions; name the FMU
+            raise BuildError(f"{spec.name}: pythonfmu could not build {script}: {exc}") from exc
+        finally:
+            sys.modules.pop(module.stem, None)
+            if str(stage) in sys.path:
+                sys.path.remove(str(stage))
+    return Path(path)
+
+
+def build(out_dir: Path = DEFAULT_OUT, only=None, quiet: bool = False) -> list:
+    """Build every FMU (or those named in ``only``) into ``out_dir``; return the paths."""
+    sys.path.insert(0, str(ROOT))
+    from sftc_core.blocks.registry import fmu_specs
+
+    specs = fmu_specs()
+    names = [s.name for s in specs]
+    if only:
+        unknown = sorted(set(only) - set(names))
+        if unknown:
+            raise BuildError(f"unknown FMU(s) {', '.join(unknown)}; the project builds {', '.join(names)}")
+        specs = [s for s in specs if s.name in only]
+    paths = []
+    for spec in specs:
+        path = build_one(spec, Path(out_dir))
+        if not quiet:
+            print(f"built {path}")
+        paths.append(path)
+    return paths
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"output folder (default {DEFAULT_OUT.relative_to(ROOT)})")
+    parser.add_argument("--only", nargs="+", metavar="FMU", help="build only these FMUs")
+    args = parser.parse_args(argv)
+    try:
+        build(args.out, args.only)
+    except BuildError as exc:
+        print(f"build_fmus.py: error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

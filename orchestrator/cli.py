@@ -1,0 +1,166 @@
+"""Command line of the master: ``python -m orchestrator COMMAND`` (also installed as ``sftc``).
+
+Commands
+--------
+run SCENARIO --out DIR     co-simulate a scenario, write DIR/results.csv and DIR/summary.json
+plot DIR                   figures in the style of the paper from DIR/results.csv
+demo [--out DIR]           build the FMUs, run the default MACCEPA fault experiment (Fig. 5), plot it
+build [--out DIR]          build the FMUs (same as python build_fmus.py)
+stability SCENARIO         sampled-data eigenvalue check of the MACCEPA loop a scenario configures
+write-ssd                  regenerate systems/*.ssd from the built FMUs
+docs                       regenerate README's FMU port tables from the code
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from sftc_core.errors import SftcError
+
+ROOT = Path(__file__).resolve().parent.parent
+DEFAULT_SCENARIO = ROOT / "scenarios" / "maccepa_fig5.toml"
+
+
+def _run(args) -> int:
+    from .master import Master
+    from .scenario import load_scenario
+
+    scenario = load_scenario(args.scenario, args.set or (), args.stop_time, args.step, args.algorithm)
+    master = Master(scenario)
+    _warn_if_unstable(master)
+    print(f"running {scenario.path.name}: {scenario.stop_time - scenario.start_time:g} s at {scenario.step * 1e3:g} ms, "
+          f"{scenario.algorithm} ({' -> '.join(master.samplers + master.others) if scenario.algorithm == 'gauss-seidel' else 'all at once'})")
+    result = master.run(args.out, progress=not args.quiet)
+    s = result.summary
+    print(f"done: {s['time_reached'] - s['start_time']:g} s simulated in {s['wall_time']:.1f} s wall, "
+          f"real-time factor {s['real_time_factor']:.3f}; results in {result.results}")
+    if args.plot:
+        from .plotting import plot_run
+
+        print(f"figure: {plot_run(args.out)}")
+    return 0
+
+
+def _warn_if_unstable(master) -> None:
+    from .stability_check import check_scenario
+
+    report = check_scenario(master)
+    if report is not None and not report.stable:
+        print(f"warning: {report.summary_line()}", file=sys.stderr)
+
+
+def _plot(args) -> int:
+    from .plotting import plot_run
+
+    print(plot_run(args.dir, args.output))
+    return 0
+
+
+def _build(args) -> int:
+    import build_fmus
+
+    build_fmus.build(args.out)
+    return 0
+
+
+def _demo(args) -> int:
+    import build_fmus
+
+    build_fmus.build(build_fmus.DEFAULT_OUT)
+    ns = argparse.Namespace(scenario=DEFAULT_SCENARIO, out=args.out, set=None, stop_time=None, step=None,
+                            algorithm=None, quiet=False, plot=True)
+    return _run(ns)
+
+
+def _stability(args) -> int:
+    from .master import Master
+    from .scenario import load_scenario
+    from .stability_check import check_scenario
+
+    scenario = load_scenario(args.scenario, args.set or (), None, args.step, args.algorithm)
+    report = check_scenario(Master(scenario))
+    if report is None:
+        print(f"{scenario.path}: the stability check covers the MACCEPA controller only")
+        return 0
+    print(report.text())
+    return 0 if report.stable else 1
+
+
+def _write_ssd(args) -> int:
+    from .ssd_writer import write_ssd
+    from .systems import SYSTEMS
+
+    fmu_dir = Path(args.fmus)
+    for name, (components, connections) in SYSTEMS.items():
+        path = write_ssd(ROOT / "systems" / f"{name}.ssd", name,
+                         {c: fmu_dir / f"{m}.fmu" for c, m in components.items()}, connections)
+        print(f"wrote {path}")
+    return 0
+
+
+def _docs(args) -> int:
+    from .docs import update_readme
+
+    changed = update_readme(ROOT / "README.md")
+    print("README.md port tables " + ("updated" if changed else "already current"))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python -m orchestrator", description=__doc__.split("\n\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    def scenario_options(p, with_stop=True):
+        if with_stop:
+            p.add_argument("--stop-time", type=float, help="override the scenario's stop time [s]")
+        p.add_argument("--step", type=float, help="communication step [s] (default: the scenario's, 1 ms)")
+        p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), help="override the scenario's algorithm")
+        p.add_argument("--set", action="append", metavar="COMPONENT.PARAM=VALUE",
+                       help="override a parameter, e.g. --set controller.d_c=1.5 or --set 'scenario.P_initial=3.5 mm'")
+
+    p = sub.add_parser("run", help="co-simulate a scenario")
+    p.add_argument("scenario", type=Path)
+    p.add_argument("--out", type=Path, required=True, help="results folder")
+    scenario_options(p)
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--plot", action="store_true", help="also write DIR/figure.png")
+    p.set_defaults(func=_run)
+
+    p = sub.add_parser("plot", help="plot a run's results")
+    p.add_argument("dir", type=Path)
+    p.add_argument("--output", type=Path, help="figure file (default DIR/figure.png)")
+    p.set_defaults(func=_plot)
+
+    p = sub.add_parser("demo", help="build the FMUs, run the Fig. 5 fault experiment and plot it")
+    p.add_argument("--out", type=Path, default=Path("runs/maccepa_fig5"), help="results folder (default runs/maccepa_fig5)")
+    p.set_defaults(func=_demo)
+
+    p = sub.add_parser("build", help="build the FMUs")
+    p.add_argument("--out", type=Path, default=ROOT / "build" / "fmus")
+    p.set_defaults(func=_build)
+
+    p = sub.add_parser("stability", help="sampled-data stability check of a MACCEPA scenario")
+    p.add_argument("scenario", type=Path)
+    scenario_options(p, with_stop=False)
+    p.set_defaults(func=_stability)
+
+    p = sub.add_parser("write-ssd", help="regenerate systems/*.ssd from the built FMUs")
+    p.add_argument("--fmus", default=str(ROOT / "build" / "fmus"), help="folder of built FMUs")
+    p.set_defaults(func=_write_ssd)
+
+    p = sub.add_parser("docs", help="regenerate README's FMU port tables")
+    p.set_defaults(func=_docs)
+    return parser
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except SftcError as exc:
+        results = getattr(exc, "results", None)
+        print(f"error: {exc}", file=sys.stderr)
+        if results is not None:
+            print(f"results up to the failure are in {results}", file=sys.stderr)
+        return 130 if type(exc).__name__ == "Interrupted" else 2

@@ -1,0 +1,61 @@
+"""Errors of the co-simulation master.
+
+Before a run, errors name the file, the component, the port or parameter and
+the fix. During a run they also carry the simulated time and the signal.
+"""
+from __future__ import annotations
+
+from sftc_core.errors import SftcError
+
+
+class OrchestratorError(SftcError):
+    """Base class of the master's errors."""
+
+
+class ScenarioError(OrchestratorError):
+    """The scenario file (TOML) is malformed or asks for something that does not exist."""
+
+
+class SystemStructureError(OrchestratorError):
+    """The system structure (``.ssd``) is malformed or inconsistent."""
+
+
+class WiringError(OrchestratorError):
+    """A connection or parameter does not match the FMUs' model descriptions."""
+
+
+class FmuError(OrchestratorError):
+    """An FMU is missing, corrupt, or failed to load or initialise."""
+
+
+class OutputError(OrchestratorError):
+    """The results folder cannot be written."""
+
+
+class SimulationError(OrchestratorError):
+    """A failure during the run.
+
+    Attributes: ``time`` [s] of the failure, ``component`` and ``signal``
+    (either may be None), and ``results`` (path of the CSV that holds every
+    step completed before the failure, set by the master).
+    """
+
+    def __init__(self, message: str, time: float | None = None, component: str | None = None,
+                 signal: str | None = None) -> None:
+        super().__init__(message)
+        self.time = time
+        self.component = component
+        self.signal = signal
+        self.results = None
+
+
+class FmuStepError(SimulationError):
+    """An FMU's doStep (or get/set) returned an error status."""
+
+
+class DivergenceError(SimulationError):
+    """A signal became non-finite or left its declared physical range."""
+
+
+class Interrupted(SimulationError):
+    """The run was interrupted by the user (Ctrl-C)."""

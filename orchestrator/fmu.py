@@ -1,0 +1,230 @@
+"""One FMU instance in the co-simulation: loading, the FMI calling sequence, batched value transfer.
+
+A thin layer over fmpy's :class:`fmpy.fmi2.FMU2Slave`. Value references are
+resolved once; the step loop moves values through pre-allocated ctypes arrays
+(one ``fmi2GetReal``/``fmi2SetReal`` call per component and direction). Every
+failing call raises :class:`FmuStepError` naming the component, the FMU file,
+the simulated time and the FMU's own log message.
+"""
+from __future__ import annotations
+
+import collections
+import ctypes
+import shutil
+import tempfile
+import zipfile
+from pathlib import Path
+
+from .errors import FmuError, FmuStepError
+
+_STATUS = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal", 5: "pending"}
+
+
+def load_model_description(path: Path, component: str):
+    """fmpy's model description of ``path``, or :class:`FmuError` naming the component and the fix."""
+    from fmpy import read_model_description
+
+    path = Path(path)
+    if not path.is_file():
+        hint = " (build the project's FMUs with `python build_fmus.py`)" if "build" in path.parts else ""
+        raise FmuError(f"component {component!r}: FMU file {path} not found{hint}")
+    if not zipfile.is_zipfile(path):
+        raise FmuError(f"component {component!r}: {path} is not an FMU (not a ZIP archive); rebuild or replace it")
+    try:
+        md = read_model_description(str(path), validate=True)
+    except Exception as exc:
+        raise FmuError(f"component {component!r}: {path} has no valid modelDescription.xml: {exc}") from None
+    if md.fmiVersion != "2.0" or md.coSimulation is None:
+        raise FmuError(f"component {component!r}: {path} is not an FMI 2.0 co-simulation FMU "
+                       f"(fmiVersion {md.fmiVersion}, co-simulation {'yes' if md.coSimulation else 'no'})")
+    return md
+
+
+def safe_extract(path: Path, component: str) -> Path:
+    """Extract an FMU to a new temporary folder, refusing entries that would land outside it."""
+    target = Path(tempfile.mkdtemp(prefix=f"sftc_{component}_"))
+    root = target.resolve()
+    try:
+        with zipfile.ZipFile(path) as zf:
+            for info in zf.infolist():
+                dest = (root / info.filename).resolve()
+                if dest != root and root not in dest.parents:
+                    raise FmuError(f"component {component!r}: {path} contains the entry {info.filename!r}, which "
+                                   "points outside the extraction folder; refusing to extract this FMU")
+            zf.extractall(root)
+    except FmuError:
+        shutil.rmtree(target, ignore_errors=True)
+        raise
+    except zipfile.BadZipFile as exc:
+        shutil.rmtree(target, ignore_errors=True)
+        raise FmuError(f"component {component!r}: {path} is a corrupt ZIP archive: {exc}") from None
+    return target
+
+
+class Batch:
+    """Pre-resolved value references of one type and a reusable ctypes value array."""
+
+    __slots__ = ("vrs", "n", "vr_array", "values", "type")
+
+    def __init__(self, type_: str, vrs) -> None:
+        from fmpy.fmi2 import fmi2Boolean, fmi2Integer, fmi2Real, fmi2ValueReference
+
+        ctype = {"Real": fmi2Real, "Integer": fmi2Integer, "Boolean": fmi2Boolean}[type_]
+        self.type = type_
+        self.vrs = list(vrs)
+        self.n = len(self.vrs)
+        self.vr_array = (fmi2ValueReference * self.n)(*self.vrs)
+        self.values = (ctype * self.n)()
+
+
+class FmuInstance:
+    """A loaded, extracted and (after :meth:`instantiate`) instantiated FMU."""
+
+    def __init__(self, component: str, path: Path, model_description=None) -> None:
+        self.component = component
+        self.path = Path(path)
+        self.md = model_description or load_model_description(self.path, component)
+        self.variables = {v.name: v for v in self.md.modelVariables}
+        self.unzip_dir = None
+        self.fmu = None
+        self.log = collections.deque(maxlen=50)
+        self._logger = None
+        self.time = 0.0
+
+    # --- loading ----------------------------------------------------------------
+    def instantiate(self) -> None:
+        from fmpy.fmi2 import (
+            FMU2Slave,
+            fmi2CallbackAllocateMemoryTYPE,
+            fmi2CallbackFreeMemoryTYPE,
+            fmi2CallbackFunctions,
+            fmi2CallbackLoggerTYPE,
+            fmi2StepFinishedTYPE,
+        )
+        import fmpy.fmi2 as fmi2
+
+        self.unzip_dir = safe_extract(self.path, self.component)
+        log = self.log
+
+        def logger(env, instance, status, category, message):
+            text = message.decode("utf-8", "replace") if isinstance(message, bytes) else str(message)
+            log.append((int(status), text))
+
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(fmi2.calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(fmi2.free)
+        callbacks.stepFinished = fmi2StepFinishedTYPE()
+        self._callbacks = callbacks
+        try:
+            self.fmu = FMU2Slave(
+                guid=self.md.guid,
+                unzipDirectory=str(self.unzip_dir),
+                modelIdentifier=self.md.coSimulation.modelIdentifier,
+                instanceName=self.component,
+            )
+            self.fmu.instantiate(callbacks=callbacks, loggingOn=True)
+        except Exception as exc:
+            raise FmuError(f"component {self.component!r}: could not instantiate {self.path}: {exc}{self.last_log()}") from None
+
+    def last_log(self) -> str:
+        """The FMU's most recent error/warning log message, formatted for an error message ('' if none)."""
+        for status, text in reversed(self.log):
+            if status >= 1:
+                return f"; the FMU reports: {text.strip()}"
+        return ""
+
+    def _fail(self, what: str, exc: Exception, time: float | None, signal: str | None = None, cls=FmuStepError):
+        when = f" at t = {time:.6g} s" if time is not None else ""
+        status = getattr(exc, "status", None)
+        st = f" ({_STATUS.get(status, status)})" if status is not None else ""
+        raise cls(f"component {self.component!r} ({self.path.name}): {what} failed{when}{st}{self.last_log()}",
+                  time=time, component=self.component, signal=signal) from None
+
+    # --- FMI calling sequence ------------------------------------------------------
+    def setup(self, start_time: float, stop_time: float) -> None:
+        try:
+            self.fmu.setupExperiment(startTime=start_time, stopTime=stop_time)
+        except Exception as exc:
+            self._fail("fmi2SetupExperiment", exc, start_time, cls=FmuError)
+
+    def enter_initialization(self) -> None:
+        try:
+            self.fmu.enterInitializationMode()
+        except Exception as exc:
+            self._fail("fmi2EnterInitializationMode", exc, None, cls=FmuError)
+
+    def exit_initialization(self) -> None:
+        try:
+            self.fmu.exitInitializationMode()
+        except Exception as exc:
+            self._fail("fmi2ExitInitializationMode (parameter check and initialisation)", exc, None, cls=FmuError)
+
+    def set_start_value(self, name: str, value) -> None:
+        v = self.variables[name]
+        try:
+            if v.type == "Real":
+                self.fmu.setReal([v.valueReference], [float(value)])
+            elif v.type in ("Integer", "Enumeration"):
+                self.fmu.setInteger([v.valueReference], [int(value)])
+            elif v.type == "Boolean":
+                self.fmu.setBoolean([v.valueReference], [bool(value)])
+            else:
+                self.fmu.setString([v.valueReference], [str(value)])
+        except Exception as exc:
+            self._fail(f"setting parameter {name} = {value!r}", exc, None, signal=name, cls=FmuError)
+
+    def batch(self, type_: str, names) -> Batch:
+        return Batch(type_, [self.variables[n].valueReference for n in names])
+
+    def get(self, batch: Batch, time: float):
+        """Read the batch into ``batch.values`` (returned)."""
+        if batch.n:
+            fmu = self.fmu
+            try:
+                if batch.type == "Real":
+                    fmu.fmi2GetReal(fmu.component, batch.vr_array, batch.n, batch.values)
+                elif batch.type == "Integer":
+                    fmu.fmi2GetInteger(fmu.component, batch.vr_array, batch.n, batch.values)
+                else:
+                    fmu.fmi2GetBoolean(fmu.component, batch.vr_array, batch.n, batch.values)
+            except Exception as exc:
+                self._fail(f"fmi2Get{batch.type}", exc, time)
+        return batch.values
+
+    def set(self, batch: Batch, time: float) -> None:
+        """Write ``batch.values`` to the FMU."""
+        if batch.n:
+            fmu = self.fmu
+            try:
+                if batch.type == "Real":
+                    fmu.fmi2SetReal(fmu.component, batch.vr_array, batch.n, batch.values)
+                elif batch.type == "Integer":
+                    fmu.fmi2SetInteger(fmu.component, batch.vr_array, batch.n, batch.values)
+                else:
+                    fmu.fmi2SetBoolean(fmu.component, batch.vr_array, batch.n, batch.values)
+            except Exception as exc:
+                self._fail(f"fmi2Set{batch.type}", exc, time)
+
+    def do_step(self, time: float, step: float) -> None:
+        fmu = self.fmu
+        try:
+            fmu.fmi2DoStep(fmu.component, time, step, 1)
+        except Exception as exc:
+            self._fail(f"fmi2DoStep from t = {time:.6g} s over {step:.6g} s", exc, time)
+
+    def close(self) -> None:
+        """Terminate and free the instance, remove the extracted files; never raises."""
+        fmu, self.fmu = self.fmu, None
+        if fmu is not None:
+            try:
+                fmu.terminate()
+            except Exception:
+                pass
+            try:
+                fmu.freeInstance()
+            except Exception:
+                pass
+        if self.unzip_dir is not None:
+            shutil.rmtree(self.unzip_dir, ignore_errors=True)
+            self.unzip_dir = None

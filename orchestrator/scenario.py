@@ -1,0 +1,180 @@
+"""Scenario files: which system to run, for how long, with which parameters.
+
+A scenario is a TOML file::
+
+    description = "Fig. 5: oscillation with two pretension faults"
+    system = "../systems/maccepa.ssd"          # relative to this file
+
+    [experiment]
+    stop_time = 100.0      # s
+    step = 0.001           # s, communication step
+    algorithm = "gauss-seidel"                  # or "jacobi"
+    seed = 1               # given to every component with a 'seed' parameter not set below
+    record = "all"         # or a list of "component.port"
+
+    [fmus]                 # optional: replace a component's FMU by a path (swap a part)
+    # plant = "my_plant.fmu"
+
+    [parameters.scenario]
+    ref_amplitude = { value = 30, unit = "deg" }  # any unit or display unit of the port
+    P_step_times = [33.0, 68.0]                   # lists become String parameters
+
+Values without a unit are in the port's own (SI) unit.
+"""
+from __future__ import annotations
+
+import math
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .errors import ScenarioError
+
+ALGORITHMS = ("gauss-seidel", "jacobi")
+TOP_KEYS = ("description", "system", "experiment", "fmus", "parameters")
+EXPERIMENT_KEYS = ("stop_time", "step", "algorithm", "seed", "record", "start_time")
+
+
+@dataclass(frozen=True)
+class ParameterValue:
+    """A parameter value from a scenario: ``value`` in ``unit`` ("" = the port's unit); ``origin`` for messages."""
+
+    value: object
+    unit: str = ""
+    origin: str = ""
+
+
+@dataclass
+class Scenario:
+    """A loaded scenario (times in s)."""
+
+    path: Path
+    system: Path
+    description: str = ""
+    start_time: float = 0.0
+    stop_time: float = 10.0
+    step: float = 1e-3
+    algorithm: str = "gauss-seidel"
+    seed: int | None = None
+    record: object = "all"
+    fmus: dict = field(default_factory=dict)
+    parameters: dict = field(default_factory=dict)
+
+    @property
+    def n_steps(self) -> int:
+        """Number of macro steps, ``round((stop - start) / step)``."""
+        return int(round((self.stop_time - self.start_time) / self.step))
+
+
+def _where(path: Path, key: str) -> str:
+    return f"{path}: [{key}]" if key else str(path)
+
+
+def _number(path: Path, key: str, value, positive: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ScenarioError(f"{_where(path, 'experiment')}: {key} = {value!r} must be a number of seconds")
+    v = float(value)
+    if not math.isfinite(v) or (positive and v <= 0.0):
+        raise ScenarioError(f"{_where(path, 'experiment')}: {key} = {value!r} must be a finite number{' > 0' if positive else ''}")
+    return v
+
+
+def _parameter(path: Path, component: str, name: str, raw) -> ParameterValue:
+    origin = f"{path}: [parameters.{component}] {name}"
+    if isinstance(raw, dict):
+        extra = set(raw) - {"value", "unit"}
+        if "value" not in raw or extra:
+            raise ScenarioError(f"{origin}: write a value with a unit as {{ value = 3.8, unit = \"mm\" }}")
+        return ParameterValue(raw["value"], str(raw.get("unit", "")), origin)
+    return ParameterValue(raw, "", origin)
+
+
+def load_scenario(path, overrides=(), stop_time=None, step=None, algorithm=None) -> Scenario:
+    """Read and check a scenario file; ``overrides`` are ``component.param=value`` strings (``--set``)."""
+    path = Path(path)
+    if not path.is_file():
+        raise ScenarioError(f"{path}: scenario file not found; give the path of a .toml scenario (see scenarios/)")
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML: {exc}; fix the syntax at that line") from None
+    except UnicodeDecodeError:
+        raise ScenarioError(f"{path}: not a UTF-8 text file; a scenario is a TOML text file") from None
+    unknown = sorted(set(data) - set(TOP_KEYS))
+    if unknown:
+        raise ScenarioError(f"{path}: unknown top-level key(s) {', '.join(unknown)}; allowed: {', '.join(TOP_KEYS)}")
+    if "system" not in data or not isinstance(data["system"], str):
+        raise ScenarioError(f"{path}: missing 'system = \"path/to/system.ssd\"' (relative to the scenario file)")
+    system = (path.parent / data["system"]).resolve()
+    exp = data.get("experiment", {})
+    if not isinstance(exp, dict):
+        raise ScenarioError(f"{path}: 'experiment' must be a table [experiment]")
+    unknown = sorted(set(exp) - set(EXPERIMENT_KEYS))
+    if unknown:
+        raise ScenarioError(f"{_where(path, 'experiment')}: unknown key(s) {', '.join(unknown)}; allowed: {', '.join(EXPERIMENT_KEYS)}")
+    sc = Scenario(path=path.resolve(), system=system, description=str(data.get("description", "")))
+    sc.start_time = _number(path, "start_time", exp.get("start_time", 0.0))
+    sc.stop_time = _number(path, "stop_time", exp.get("stop_time", sc.stop_time), positive=True)
+    sc.step = _number(path, "step", exp.get("step", sc.step), positive=True)
+    sc.algorithm = exp.get("algorithm", sc.algorithm)
+    if "seed" in exp:
+        if isinstance(exp["seed"], bool) or not isinstance(exp["seed"], int):
+            raise ScenarioError(f"{_where(path, 'experiment')}: seed = {exp['seed']!r} must be an integer")
+        sc.seed = exp["seed"]
+    sc.record = exp.get("record", "all")
+    if not (sc.record == "all" or (isinstance(sc.record, list) and all(isinstance(r, str) for r in sc.record))):
+        raise ScenarioError(f"{_where(path, 'experiment')}: record must be \"all\" or a list of \"component.port\" strings")
+    fmus = data.get("fmus", {})
+    if not isinstance(fmus, dict) or not all(isinstance(v, str) for v in fmus.values()):
+        raise ScenarioError(f"{path}: [fmus] maps a component name to an FMU path, e.g. plant = \"my_plant.fmu\"")
+    sc.fmus = {k: (path.parent / v).resolve() for k, v in fmus.items()}
+    params = data.get("parameters", {})
+    if not isinstance(params, dict) or not all(isinstance(v, dict) for v in params.values()):
+        raise ScenarioError(f"{path}: parameters go in tables [parameters.<component>]")
+    sc.parameters = {c: {n: _parameter(path, c, n, v) for n, v in table.items()} for c, table in params.items()}
+    for text in overrides:
+        component, name, value = parse_override(text)
+        sc.parameters.setdefault(component, {})[name] = value
+    if stop_time is not None:
+        sc.stop_time = _number(path, "stop_time", stop_time, positive=True)
+    if step is not None:
+        sc.step = _number(path, "step", step, positive=True)
+    if algorithm is not None:
+        sc.algorithm = algorithm
+    if sc.algorithm not in ALGORITHMS:
+        raise ScenarioError(f"{_where(path, 'experiment')}: algorithm = {sc.algorithm!r}; use one of {', '.join(ALGORITHMS)}")
+    if sc.stop_time <= sc.start_time:
+        raise ScenarioError(f"{_where(path, 'experiment')}: stop_time {sc.stop_time} s must exceed start_time {sc.start_time} s")
+    if sc.step > sc.stop_time - sc.start_time:
+        raise ScenarioError(f"{_where(path, 'experiment')}: step {sc.step} s is longer than the run; shorten the step")
+    ratio = (sc.stop_time - sc.start_time) / sc.step
+    if abs(ratio - round(ratio)) > 1e-6 * max(1.0, ratio):
+        raise ScenarioError(
+            f"{_where(path, 'experiment')}: the run ({sc.stop_time - sc.start_time} s) is not a whole number of "
+            f"steps of {sc.step} s; choose stop_time as a multiple of the step"
+        )
+    return sc
+
+
+_WITH_UNIT = re.compile(r"^\s*([-+0-9.eE]+)\s+([A-Za-z][A-Za-z0-9./]*)\s*$")
+
+
+def parse_override(text: str):
+    """Parse ``component.param=value`` (value in TOML syntax, or ``number unit``) into ``(component, name, ParameterValue)``."""
+    origin = f"--set {text}"
+    if "=" not in text or "." not in text.split("=", 1)[0]:
+        raise ScenarioError(f"{origin}: write --set component.parameter=value, e.g. --set controller.d_c=1.5")
+    key, raw = text.split("=", 1)
+    component, name = key.strip().split(".", 1)
+    m = _WITH_UNIT.match(raw)
+    if m:
+        try:
+            return component, name, ParameterValue(float(m.group(1)), m.group(2), origin)
+        except ValueError:
+            pass
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw  # a bare word: a string
+    return component, name, ParameterValue(value, "", origin)

@@ -1,0 +1,183 @@
+"""Checks made before a run: connections, parameters, recorded signals, all against the model descriptions.
+
+Every error names the file (scenario or ``.ssd``), the component, the port or
+parameter, and what to do.
+"""
+from __future__ import annotations
+
+import difflib
+import math
+from dataclasses import dataclass
+
+from .errors import WiringError
+
+
+def _suggest(name: str, candidates) -> str:
+    close = difflib.get_close_matches(name, list(candidates), n=3, cutoff=0.5)
+    return f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
+
+
+def _unit(v) -> str:
+    return (v.unit or (v.declaredType.unit if getattr(v, "declaredType", None) is not None else None) or "") if v.type == "Real" else ""
+
+
+@dataclass(frozen=True)
+class Link:
+    """A checked connection: source (component, variable) to destination (component, variable), one type."""
+
+    src: str
+    src_var: object
+    dst: str
+    dst_var: object
+    type: str
+
+
+def check_connections(system, fmus: dict) -> list:
+    """Check every SSD connection against the FMUs; return :class:`Link` objects in file order."""
+    path = system.path
+    links = []
+    driven = {}
+    for comp in system.components.values():
+        md_vars = fmus[comp.name].variables
+        for conn in comp.connectors.values():
+            v = md_vars.get(conn.name)
+            where = f"{path}: line {conn.line}: component {comp.name!r} connector {conn.name!r}"
+            if v is None:
+                raise WiringError(f"{where}: the FMU {fmus[comp.name].path.name} has no variable of that name"
+                                  f"{_suggest(conn.name, md_vars)}; fix the connector name in the .ssd")
+            if conn.kind in ("input", "output") and v.causality != conn.kind:
+                raise WiringError(f"{where}: declared kind {conn.kind!r} but the FMU variable is {v.causality!r}; "
+                                  "make the .ssd connector kind match the FMU")
+            if conn.type is not None and conn.type != v.type:
+                raise WiringError(f"{where}: declared type {conn.type} but the FMU variable is {v.type}; fix the .ssd")
+            if conn.unit is not None and v.type == "Real" and conn.unit != _unit(v):
+                raise WiringError(f"{where}: declared unit {conn.unit!r} but the FMU variable has unit {_unit(v)!r}; "
+                                  "units must match exactly (the master does not convert signals)")
+    for c in system.connections:
+        where = f"{path}: line {c.line}: connection {c}"
+        a = fmus[c.start_element].variables[c.start_connector]
+        b = fmus[c.end_element].variables[c.end_connector]
+        if a.causality != "output":
+            raise WiringError(f"{where}: the start {c.start_element}.{c.start_connector} is {a.causality!r}, not an "
+                              "output; a connection runs from an output to an input")
+        if b.causality != "input":
+            raise WiringError(f"{where}: the end {c.end_element}.{c.end_connector} is {b.causality!r}, not an input; "
+                              "a connection runs from an output to an input")
+        if a.type != b.type:
+            raise WiringError(f"{where}: type mismatch, {a.type} -> {b.type}; connect ports of the same type")
+        if _unit(a) != _unit(b):
+            raise WiringError(f"{where}: unit mismatch, {_unit(a)!r} -> {_unit(b)!r}; connect ports with the same unit "
+                              "or put a converting FMU between them")
+        key = (c.end_element, c.end_connector)
+        if key in driven:
+            raise WiringError(f"{where}: input {c.end_element}.{c.end_connector} is already driven by {driven[key]}; "
+                              "an input takes exactly one connection")
+        driven[key] = f"{c.start_element}.{c.start_connector}"
+        if a.type not in ("Real", "Integer", "Boolean"):
+            raise WiringError(f"{where}: {a.type} signals cannot be exchanged at every step; connect Real, Integer or Boolean ports")
+        links.append(Link(c.start_element, a, c.end_element, b, a.type))
+    return links
+
+
+def _display_factor(md, unit_name: str, display: str):
+    for u in md.unitDefinitions:
+        if u.name == unit_name:
+            for d in u.displayUnits:
+                if d.name == display:
+                    return d.factor, d.offset
+    return None
+
+
+def convert_parameter(component: str, fmu, name: str, pv, scenario_path) -> object:
+    """Check a scenario parameter against the FMU and return the value to set (in the variable's unit)."""
+    v = fmu.variables.get(name)
+    origin = pv.origin or f"{scenario_path}: [parameters.{component}] {name}"
+    if v is None:
+        params = [n for n, x in fmu.variables.items() if x.causality in ("parameter", "input")]
+        raise WiringError(f"{origin}: component {component!r} ({fmu.path.name}) has no parameter {name!r}"
+                          f"{_suggest(name, params)}")
+    if v.causality not in ("parameter", "input") or v.variability == "constant":
+        raise WiringError(f"{origin}: {component}.{name} is {v.causality} ({v.variability}); only parameters and "
+                          "inputs take values from a scenario")
+    value = pv.value
+    if v.type == "String":
+        if isinstance(value, list):
+            if not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in value):
+                raise WiringError(f"{origin}: a list for the String parameter {component}.{name} must hold numbers")
+            return " ".join(repr(float(x)) for x in value)
+        if not isinstance(value, str):
+            raise WiringError(f"{origin}: {component}.{name} is a String parameter; give a string or a list of numbers")
+        return value
+    if v.type == "Boolean":
+        if not isinstance(value, bool):
+            raise WiringError(f"{origin}: {component}.{name} is Boolean; write true or false")
+        return value
+    if v.type in ("Integer", "Enumeration"):
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise WiringError(f"{origin}: {component}.{name} is {v.type}; give an integer, not {value!r}")
+        return value
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise WiringError(f"{origin}: {component}.{name} is Real [{_unit(v) or '1'}]; give a number, not {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise WiringError(f"{origin}: {component}.{name} = {value!r} is not finite; give a finite number")
+    unit = _unit(v)
+    if pv.unit and pv.unit != unit:
+        conv = _display_factor(fmu.md, unit, pv.unit)
+        if conv is None:
+            displays = [d.name for u in fmu.md.unitDefinitions if u.name == unit for d in u.displayUnits]
+            allowed = ", ".join([repr(unit)] + [repr(d) for d in displays]) if unit else "none (dimensionless)"
+            raise WiringError(f"{origin}: unit {pv.unit!r} does not fit {component}.{name} [{unit or '1'}]; "
+                              f"allowed units: {allowed}")
+        factor, offset = conv
+        value = (value - offset) / factor
+    lo, hi = getattr(v, "min", None), getattr(v, "max", None)
+    if lo is not None and value < float(lo) or hi is not None and value > float(hi):
+        raise WiringError(f"{origin}: {component}.{name} = {value!r} {unit} is outside its range "
+                          f"[{lo if lo is not None else '-inf'}, {hi if hi is not None else 'inf'}] {unit}")
+    return value
+
+
+def check_parameters(scenario, system, fmus: dict, connected_inputs: set) -> dict:
+    """Return ``{component: {name: value}}`` ready to set; unknown components, names, types and units are errors."""
+    out = {}
+    for component, table in scenario.parameters.items():
+        if component not in system.components:
+            raise WiringError(f"{scenario.path}: [parameters.{component}]: the system {system.path.name} has no "
+                              f"component {component!r}{_suggest(component, system.components)}; components are "
+                              f"{', '.join(system.components)}")
+        fmu = fmus[component]
+        values = {}
+        for name, pv in table.items():
+            if (component, name) in connected_inputs:
+                raise WiringError(f"{pv.origin}: {component}.{name} is a connected input; its value comes from the "
+                                  "connection, so remove it from the scenario")
+            values[name] = convert_parameter(component, fmu, name, pv, scenario.path)
+        out[component] = values
+    if scenario.seed is not None:
+        for component, fmu in fmus.items():
+            v = fmu.variables.get("seed")
+            if v is not None and v.causality == "parameter" and "seed" not in out.get(component, {}):
+                out.setdefault(component, {})["seed"] = int(scenario.seed)
+    return out
+
+
+def recorded_outputs(scenario, fmus: dict) -> list:
+    """``[(component, variable), ...]`` to record: every Real/Integer/Boolean output by default."""
+    if scenario.record == "all":
+        return [(c, v) for c, f in fmus.items() for v in f.md.modelVariables
+                if v.causality == "output" and v.type in ("Real", "Integer", "Boolean")]
+    result = []
+    for item in scenario.record:
+        if "." not in item:
+            raise WiringError(f"{scenario.path}: [experiment] record entry {item!r}: write \"component.port\"")
+        c, name = item.split(".", 1)
+        if c not in fmus:
+            raise WiringError(f"{scenario.path}: [experiment] record entry {item!r}: no component {c!r}{_suggest(c, fmus)}")
+        v = fmus[c].variables.get(name)
+        if v is None or v.causality != "output":
+            outs = [n for n, x in fmus[c].variables.items() if x.causality == "output"]
+            raise WiringError(f"{scenario.path}: [experiment] record entry {item!r}: {c} has no output {name!r}"
+                              f"{_suggest(name, outs)}")
+        result.append((c, v))
+    return result

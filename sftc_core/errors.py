@@ -1,0 +1,53 @@
+"""Exception types of the project.
+
+Every error the project raises on purpose derives from :class:`SftcError`, so a
+caller can catch the project's errors without catching programming mistakes.
+Messages say what was wrong and what to do about it.
+"""
+
+
+class SftcError(Exception):
+    """Base class of every error raised by this project."""
+
+
+class ParameterError(SftcError, ValueError):
+    """A physical parameter is missing, non-finite or outside its valid range."""
+
+
+class ConvergenceError(SftcError, ArithmeticError):
+    """An iterative solve (Newton-Raphson of Eq. (33)) did not converge."""
+
+
+class EstimatorError(SftcError, ArithmeticError):
+    """A Kalman filter lost a positive-definite covariance or produced a non-finite estimate."""
+
+
+def require_finite(name: str, value: float) -> float:
+    """Return ``value`` as float, or raise :class:`ParameterError` if it is not finite."""
+    import math
+
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} = {value!r} is not a number; give a finite real value") from None
+    if not math.isfinite(v):
+        raise ParameterError(f"{name} = {value!r} is not finite; give a finite real value")
+    return v
+
+
+def require_positive(name: str, value: float, unit: str = "") -> float:
+    """Return ``value`` as float, or raise :class:`ParameterError` unless it is finite and > 0."""
+    v = require_finite(name, value)
+    if v <= 0.0:
+        u = f" {unit}" if unit else ""
+        raise ParameterError(f"{name} = {v!r}{u} must be > 0")
+    return v
+
+
+def require_nonnegative(name: str, value: float, unit: str = "") -> float:
+    """Return ``value`` as float, or raise :class:`ParameterError` unless it is finite and >= 0."""
+    v = require_finite(name, value)
+    if v < 0.0:
+        u = f" {unit}" if unit else ""
+        raise ParameterError(f"{name} = {v!r}{u} must be >= 0")
+    return v

@@ -1,0 +1,260 @@
+"""MACCEPA: nonlinear series elastic actuator (Section 4.1, Table 1).
+
+State and sign conventions (used by the plant, observer and controller alike):
+
+* ``phi_o`` [rad] output (pendulum) angle, 0 with the pendulum hanging down;
+* ``phi_i`` [rad] input (lever arm) angle at the rotation point R;
+* ``deflection = alpha = phi_i - phi_o`` [rad], Eq. (4) for the SEA;
+* ``tau_i`` [N m] motor torque at R, positive in the direction of ``phi_i``;
+* ``tau_int`` [N m] interaction torque on the output, entering Eq. (6a) with a
+  minus sign: a positive ``tau_int`` pushes ``phi_o`` below its reference, so the
+  static interaction law reads ``tau_int = k_int (phi_o,d - phi_o)``;
+* ``pretension`` P [m] of the linear spring, the fault parameter.
+
+Parameter values not given in Table 1 (documented in README):
+
+* Coulomb friction ``mu_c = 0.3 N m`` and tanh shape ``S = 10 s/rad`` (Eq. 21).
+  ``S`` sets the width of the Coulomb transition (about 0.1 rad/s); a larger value
+  makes the input side stiffer for the integrator without changing results at
+  the speeds of the experiments.
+"""
+from __future__ import annotations
+
+import math
+import random
+from dataclasses import dataclass, field
+
+from .errors import ParameterError, require_finite, require_nonnegative, require_positive
+from .loads import GravityLoad
+
+
+@dataclass(frozen=True)
+class MaccepaGeometry:
+    """Spring and lever geometry of the MACCEPA (Table 1).
+
+    Attributes
+    ----------
+    spring_stiffness : k, linear spring stiffness [N/m]
+    lever_arm : L_C, length of segment C-R [m]
+    output_link : L_D, length of segment D-R [m]
+    """
+
+    spring_stiffness: float = 118.3e3
+    lever_arm: float = 0.056
+    output_link: float = 0.0645
+
+    def __post_init__(self) -> None:
+        require_positive("spring stiffness k", self.spring_stiffness, "N/m")
+        require_positive("lever arm L_C", self.lever_arm, "m")
+        require_positive("output link L_D", self.output_link, "m")
+        if self.lever_arm == self.output_link:
+            raise ParameterError("L_C must differ from L_D: with L_C = L_D the spring length L_CD is 0 at zero deflection")
+
+    # Derived constants -------------------------------------------------
+    @property
+    def offset(self) -> float:
+        """``|L_D - L_C|`` [m], the spring length at zero deflection."""
+        return abs(self.output_link - self.lever_arm)
+
+    def spring_length(self, deflection: float) -> float:
+        """``L_CD(alpha) = sqrt(L_C^2 + L_D^2 - 2 L_C L_D cos alpha)`` [m]."""
+        lc, ld = self.lever_arm, self.output_link
+        return math.sqrt(lc * lc + ld * ld - 2.0 * lc * ld * math.cos(deflection))
+
+    # Eq. (18) --------------------------------------------------------------
+    def elastic_torque(self, deflection: float, pretension: float) -> float:
+        """Elastic torque ``f_s,MAC(alpha)`` [N m], Eq. (18).
+
+        ``deflection`` alpha [rad], ``pretension`` P [m].
+        """
+        lc, ld = self.lever_arm, self.output_link
+        l_cd = math.sqrt(lc * lc + ld * ld - 2.0 * lc * ld * math.cos(deflection))
+        return self.spring_stiffness * lc * ld * math.sin(deflection) * (1.0 + (pretension - self.offset) / l_cd)
+
+    def torque_per_pretension(self, deflection: float) -> float:
+        """``d f_s / d P`` [N m/m]: Eq. (18) is linear in P with this slope."""
+        lc, ld = self.lever_arm, self.output_link
+        l_cd = math.sqrt(lc * lc + ld * ld - 2.0 * lc * ld * math.cos(deflection))
+        return self.spring_stiffness * lc * ld * math.sin(deflection) / l_cd
+
+    # Eq. (19) / (44) ---------------------------------------------------------
+    def stiffness(self, deflection: float, pretension: float) -> float:
+        """Instantaneous stiffness ``k_s,MAC = d f_s / d alpha`` [N m/rad], Eq. (19) (and Eq. (44) with P-hat)."""
+        lc, ld, k = self.lever_arm, self.output_link, self.spring_stiffness
+        s, c = math.sin(deflection), math.cos(deflection)
+        l_cd = math.sqrt(lc * lc + ld * ld - 2.0 * lc * ld * c)
+        p = pretension - self.offset
+        return k * lc * ld * c * (1.0 + p / l_cd) - k * lc * lc * ld * ld * s * s * (p / (l_cd * l_cd * l_cd))
+
+    def stiffness_slope(self, deflection: float, pretension: float) -> float:
+        """``d^2 f_s / d alpha^2`` [N m/rad^2], used to differentiate Eq. (3) twice in time.
+
+        With ``A = k L_C L_D``, ``B = L_C L_D``, ``p = P - |L_D - L_C|`` and ``L = L_CD``:
+        ``f'' = -A sin(1 + p/L) - 3 A B p sin cos / L^3 + 3 A B^2 p sin^3 / L^5``.
+        """
+        lc, ld, k = self.lever_arm, self.output_link, self.spring_stiffness
+        s, c = math.sin(deflection), math.cos(deflection)
+        l_cd = math.sqrt(lc * lc + ld * ld - 2.0 * lc * ld * c)
+        a = k * lc * ld
+        b = lc * ld
+        p = pretension - self.offset
+        l3 = l_cd * l_cd * l_cd
+        return -a * s * (1.0 + p / l_cd) - 3.0 * a * b * p * s * c / l3 + 3.0 * a * b * b * p * s * s * s / (l3 * l_cd * l_cd)
+
+
+@dataclass(frozen=True)
+class InputFriction:
+    """Input-side friction ``tau_fric,i = mu_c tanh(S dphi_i) + mu_v dphi_i`` [N m], Eq. (21).
+
+    Attributes
+    ----------
+    coulomb : mu_c [N m]
+    viscous : mu_v [N m s/rad] (Table 1: 0.2)
+    shape : S [s/rad], steepness of the Coulomb transition
+    """
+
+    coulomb: float = 0.3
+    viscous: float = 0.2
+    shape: float = 10.0
+
+    def __post_init__(self) -> None:
+        require_nonnegative("Coulomb friction mu_c", self.coulomb, "N m")
+        require_nonnegative("viscous friction mu_v", self.viscous, "N m s/rad")
+        require_positive("friction shape S", self.shape, "s/rad")
+
+    def torque(self, speed: float) -> float:
+        """Friction torque [N m] at input speed ``speed`` [rad/s], Eq. (21)."""
+        return self.coulomb * math.tanh(self.shape * speed) + self.viscous * speed
+
+
+@dataclass(frozen=True)
+class MaccepaParams:
+    """Every physical parameter of the MACCEPA test bench (Table 1 and the documented additions).
+
+    Attributes
+    ----------
+    geometry : spring and lever geometry
+    input_inertia : J_i [kg m^2] (Table 1: 1.9e-4)
+    friction : input friction, Eq. (21)
+    load : output load, pendulum Eq. (20) by default
+    """
+
+    geometry: MaccepaGeometry = field(default_factory=MaccepaGeometry)
+    input_inertia: float = 1.9e-4
+    friction: InputFriction = field(default_factory=InputFriction)
+    load: GravityLoad = field(default_factory=GravityLoad)
+
+    def __post_init__(self) -> None:
+        require_positive("input inertia J_i", self.input_inertia, "kg m^2")
+
+
+def derivatives(params: MaccepaParams, state: tuple, tau_i: float, tau_int: float, pretension: float) -> tuple:
+    """Time derivative of the state ``(phi_o, phi_i, dphi_o, dphi_i)``, Eq. (6).
+
+    Eq. (6a): ``J_o ddphi_o = f_s(phi_i - phi_o) - tau_g,o - tau_int`` (``tau_fric,o = 0``).
+    Eq. (6b): ``J_i ddphi_i = tau_i - tau_fric,i - f_s(phi_i - phi_o)``.
+    """
+    phi_o, phi_i, dphi_o, dphi_i = state
+    tau_s = params.geometry.elastic_torque(phi_i - phi_o, pretension)
+    ddphi_o = (tau_s - params.load.torque(phi_o) - tau_int) / params.load.inertia
+    ddphi_i = (tau_i - params.friction.torque(dphi_i) - tau_s) / params.input_inertia
+    return (dphi_o, dphi_i, ddphi_o, ddphi_i)
+
+
+class MaccepaPlant:
+    """The MACCEPA on its test bench, integrated with fixed-step RK4 sub-steps.
+
+    The input side is stiff: ``sqrt(k_s / J_i)`` reaches ~1.4e3 rad/s and the
+    friction slope ``(mu_v + mu_c S)/J_i`` ~1.6e4 1/s. ``substeps`` RK4 steps per
+    communication step keep ``|lambda h|`` well inside RK4's stability region
+    (default 20 sub-steps of 50 us at 1 ms: ``|lambda h| <= 0.8``); the test suite
+    measures the error against a tight-tolerance Radau solution.
+
+    Inputs are held constant over a step (zero-order hold). The strain-gauge
+    measurement ``tau_i_meas`` is the torque applied over the last step plus
+    seeded Gaussian noise of variance ``noise_variance`` [N^2 m^2].
+    """
+
+    def __init__(
+        self,
+        params: MaccepaParams,
+        initial_state: tuple = (0.0, 0.0, 0.0, 0.0),
+        substeps: int = 20,
+        noise_variance: float = 0.0,
+        seed: int = 0,
+    ) -> None:
+        if int(substeps) < 1:
+            raise ParameterError(f"substeps = {substeps!r} must be an integer >= 1")
+        self.params = params
+        self.state = tuple(require_finite(f"initial state[{i}]", x) for i, x in enumerate(initial_state))
+        if len(self.state) != 4:
+            raise ParameterError("initial state must be (phi_o, phi_i, dphi_o, dphi_i)")
+        self.substeps = int(substeps)
+        self.noise_std = math.sqrt(require_nonnegative("noise variance", noise_variance, "N^2 m^2"))
+        self._rng = random.Random(int(seed))
+        self.tau_applied = 0.0
+        self.tau_i_meas = self._measure(0.0)
+
+    def _measure(self, tau: float) -> float:
+        if self.noise_std > 0.0:
+            return tau + self._rng.gauss(0.0, self.noise_std)
+        return tau
+
+    def step(self, h: float, tau_i: float, tau_int: float, pretension: float) -> tuple:
+        """Advance the state over ``h`` [s] with inputs held constant; return the new state."""
+        p = self.params
+        geo = p.geometry
+        fric = p.friction
+        load = p.load
+        j_o = load.inertia
+        j_i = p.input_inertia
+        n = self.substeps
+        dt = h / n
+        half = 0.5 * dt
+        sixth = dt / 6.0
+        x0, x1, x2, x3 = self.state
+        elastic = geo.elastic_torque
+        gravity = load.torque
+        friction = fric.torque
+        for _ in range(n):
+            # RK4 stage 1
+            ts = elastic(x1 - x0, pretension)
+            a1 = (ts - gravity(x0) - tau_int) / j_o
+            b1 = (tau_i - friction(x3) - ts) / j_i
+            # stage 2
+            y0 = x0 + half * x2
+            y1 = x1 + half * x3
+            y2 = x2 + half * a1
+            y3 = x3 + half * b1
+            ts = elastic(y1 - y0, pretension)
+            a2 = (ts - gravity(y0) - tau_int) / j_o
+            b2 = (tau_i - friction(y3) - ts) / j_i
+            # stage 3
+            z0 = x0 + half * y2
+            z1 = x1 + half * y3
+            z2 = x2 + half * a2
+            z3 = x3 + half * b2
+            ts = elastic(z1 - z0, pretension)
+            a3 = (ts - gravity(z0) - tau_int) / j_o
+            b3 = (tau_i - friction(z3) - ts) / j_i
+            # stage 4
+            w0 = x0 + dt * z2
+            w1 = x1 + dt * z3
+            w2 = x2 + dt * a3
+            w3 = x3 + dt * b3
+            ts = elastic(w1 - w0, pretension)
+            a4 = (ts - gravity(w0) - tau_int) / j_o
+            b4 = (tau_i - friction(w3) - ts) / j_i
+            x0 += sixth * (x2 + 2.0 * y2 + 2.0 * z2 + w2)
+            x1 += sixth * (x3 + 2.0 * y3 + 2.0 * z3 + w3)
+            x2 += sixth * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+            x3 += sixth * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+        self.state = (x0, x1, x2, x3)
+        self.tau_applied = tau_i
+        self.tau_i_meas = self._measure(tau_i)
+        return self.state
+
+    @property
+    def deflection(self) -> float:
+        """``alpha = phi_i - phi_o`` [rad]."""
+        return self.state[1] - self.state[0]

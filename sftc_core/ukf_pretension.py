@@ -1,0 +1,104 @@
+"""Unscented Kalman filter for the MACCEPA pretension (Section 4.4.1).
+
+Model, Eqs. (37)-(42): state ``x = [P]`` [m] (a random walk, Eq. 41), input the
+measured deflection ``u = alpha`` [rad], output the elastic torque ``y = tau_s``
+[N m] predicted by Eq. (42) (= Eq. 18). The measured ``tau_s`` is formed from the
+strain-gauge torque by removing friction and neglecting the tiny input inertia,
+Eq. (40) with its misprint fixed (the last term is viscous, ``mu_v dphi_i``):
+
+``tau_s = tau_i - mu_c tanh(S dphi_i) - mu_v dphi_i``.
+
+Filter: filterpy's ``UnscentedKalmanFilter`` with ``MerweScaledSigmaPoints``
+(alpha = 1e-3, beta = 2, kappa = 0), ``Q = [1e-10]`` m^2, ``R = [0.7]`` N^2 m^2
+(the paper's tuning). Outputs ``P-hat`` and ``k_s-hat`` of Eq. (44).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
+
+from .errors import EstimatorError, require_finite, require_nonnegative, require_positive
+from .maccepa import InputFriction, MaccepaGeometry
+
+
+def measured_elastic_torque(friction: InputFriction, tau_i_meas: float, dphi_i: float) -> float:
+    """Elastic torque from the strain-gauge torque, Eq. (40) (viscous term fixed) [N m]."""
+    return tau_i_meas - friction.torque(dphi_i)  # Eq. (40)
+
+
+class PretensionUKF:
+    """UKF estimating the spring pretension P of the MACCEPA, Eqs. (37)-(44).
+
+    Parameters
+    ----------
+    geometry, friction : the observer's model of the actuator
+    initial_estimate : P-hat(0) [m] (Fig. 5 starts at 0)
+    initial_variance : variance of P-hat(0) [m^2]
+    process_noise : Q [m^2 per step]
+    measurement_noise : R [N^2 m^2]
+    alpha, beta, kappa : sigma-point parameters (Merwe scaled)
+    dt : sample time [s] (the filter model, Eq. 41, does not depend on it)
+    """
+
+    def __init__(
+        self,
+        geometry: MaccepaGeometry,
+        friction: InputFriction,
+        initial_estimate: float = 0.0,
+        initial_variance: float = 1e-6,
+        process_noise: float = 1e-10,
+        measurement_noise: float = 0.7,
+        alpha: float = 1e-3,
+        beta: float = 2.0,
+        kappa: float = 0.0,
+        dt: float = 1e-3,
+    ) -> None:
+        self.geometry = geometry
+        self.friction = friction
+        points = MerweScaledSigmaPoints(
+            1, alpha=require_positive("UKF alpha", alpha), beta=require_finite("UKF beta", beta),
+            kappa=require_finite("UKF kappa", kappa),
+        )
+        self.filter = UnscentedKalmanFilter(
+            dim_x=1, dim_z=1, dt=require_positive("dt", dt, "s"), hx=self._hx, fx=self._fx, points=points
+        )
+        self.filter.x = np.array([require_finite("initial pretension estimate", initial_estimate)])
+        self.filter.P = np.array([[require_positive("initial estimate variance", initial_variance, "m^2")]])
+        self.filter.Q = np.array([[require_nonnegative("process noise Q", process_noise, "m^2")]])
+        self.filter.R = np.array([[require_positive("measurement noise R", measurement_noise, "N^2 m^2")]])
+        self._z = np.zeros(1)
+        self.p_hat = float(initial_estimate)
+        self.p_std = math.sqrt(initial_variance)
+        self.k_s_hat = geometry.stiffness(0.0, self.p_hat)
+
+    @staticmethod
+    def _fx(x, dt):
+        return x  # Eq. (41): F(x, u) = x
+
+    def _hx(self, x, deflection):
+        return np.array([self.geometry.elastic_torque(deflection, x[0])])  # Eq. (42)
+
+    def step(self, deflection: float, dphi_i: float, tau_i_meas: float) -> float:
+        """One predict/update with the measurements of this sample; returns P-hat [m].
+
+        ``deflection`` alpha [rad], ``dphi_i`` [rad/s], ``tau_i_meas`` [N m].
+        Raises :class:`EstimatorError` if the covariance stops being positive or
+        the estimate becomes non-finite.
+        """
+        f = self.filter
+        f.predict()
+        self._z[0] = measured_elastic_torque(self.friction, tau_i_meas, dphi_i)
+        f.update(self._z, deflection=deflection)
+        p_hat = float(f.x[0])
+        var = float(f.P[0, 0])
+        if not (math.isfinite(p_hat) and math.isfinite(var) and var > 0.0):
+            raise EstimatorError(
+                f"pretension UKF lost its covariance (P-hat = {p_hat!r} m, variance = {var!r} m^2); "
+                "check that the measurements are finite and that Q and R are positive"
+            )
+        self.p_hat = p_hat
+        self.p_std = math.sqrt(var)
+        self.k_s_hat = self.geometry.stiffness(deflection, p_hat)  # Eq. (44)
+        return p_hat

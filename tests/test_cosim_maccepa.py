@@ -1,0 +1,140 @@
+"""Tier 4: full MACCEPA co-simulations through the fmpy master, against the paper and the in-process loop.
+
+The paper's numbers these tests hold the project to (issue 2's acceptance):
+
+* Fig. 5 with torque noise of variance 0.7 N^2 m^2: pretension estimate RMS
+  within 3 % at 3.8 and 2.8 mm and 4 % at 1.7 mm over [step + 2 s, next step)
+  (an independent UKF-only check gave 1.3, 1.6, 2.4 %); tracking RMS over
+  [5 s, end] within 0.5 deg (the paper: "accurately tracked").
+* Estimate feedback off: tracking after the last fault at least 2x worse.
+* Figs. 6, 7: after every interaction, estimate back within 3 % and tracking
+  back within 0.5 deg RMS (1 s window) before the next event.
+"""
+import json
+import math
+
+import numpy as np
+import pytest
+
+from orchestrator.errors import DivergenceError
+from orchestrator.inprocess import run_in_process
+from orchestrator.master import Master
+from orchestrator.metrics import relative_estimate_rms, settling_time, tracking_rms_deg
+from orchestrator.plotting import plot_run, read_results
+from orchestrator.scenario import load_scenario
+
+
+def _run(root, tmp_path_factory, name, *overrides, **kw):
+    sc = load_scenario(root / "scenarios" / f"{name}.toml", overrides, **kw)
+    out = tmp_path_factory.mktemp(name)
+    Master(sc).run(out, progress=False)
+    return out, read_results(out / "results.csv")
+
+
+@pytest.fixture(scope="module")
+def fig5(built_fmus, root, tmp_path_factory):
+    return _run(root, tmp_path_factory, "maccepa_fig5")
+
+
+def test_fig5_pretension_estimates_within_paper_bounds(fig5):
+    _, (c, d) = fig5
+    windows = [(2.0, 33.0, 0.03), (35.0, 68.0, 0.03), (70.0, 100.0, 0.04)]
+    for start, end, bound in windows:
+        err = relative_estimate_rms(c, d, start, end, "scenario.P", "observer.P_hat")
+        assert err <= bound, f"P-hat RMS {err:.2%} over [{start}, {end}) s exceeds {bound:.0%}"
+
+
+def test_fig5_tracks_within_half_a_degree(fig5):
+    _, (c, d) = fig5
+    assert tracking_rms_deg(c, d, 5.0) <= 0.5
+    # the deflection grows after each fault to compensate the softer spring (Fig. 5's observation)
+    alpha = d[:, c.index("plant.alpha")]
+    t = d[:, 0]
+    amp = [np.max(np.abs(alpha[(t >= a) & (t < b)])) for a, b in ((10, 33), (40, 68), (75, 100))]
+    assert amp[0] < amp[1] < amp[2]
+
+
+def test_fig5_writes_summary_and_plot(fig5):
+    out, (c, d) = fig5
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "completed"
+    assert summary["steps"] == 100_000 == d.shape[0]
+    assert summary["order"] == ["observer", "controller", "plant", "scenario"]
+    assert plot_run(out).stat().st_size > 10_000
+
+
+def test_fig5_without_estimate_feedback_tracks_at_least_twice_worse(fig5, root, tmp_path_factory):
+    _, (c, d) = fig5
+    adaptive = tracking_rms_deg(c, d, 70.0)
+    try:
+        _, (c2, d2) = _run(root, tmp_path_factory, "maccepa_fig5", "controller.use_estimates=false")
+    except DivergenceError as exc:  # leaving the physical range is the extreme form of "worse"
+        c2, d2 = read_results(exc.results)
+    nominal = tracking_rms_deg(c2, d2, 70.0)
+    assert nominal >= 2.0 * adaptive, (nominal, adaptive)
+
+
+@pytest.mark.parametrize("name, events", [
+    ("maccepa_fig6", [(16.0, 28.0), (28.0, 46.0), (76.0, 83.0), (83.0, 100.0)]),
+    ("maccepa_fig7", [(43.0, 49.0), (49.0, 79.0), (101.0, 105.0), (105.0, 120.0)]),
+])
+def test_interactions_settle_before_the_next_event(built_fmus, root, tmp_path_factory, name, events):
+    _, (c, d) = _run(root, tmp_path_factory, name)
+    push = 1.5  # push_duration in both scenarios
+    settled = []
+    for start, next_event in events:
+        s = settling_time(c, d, start + push, next_event, window=1.0)
+        assert s is not None, f"{name}: not settled between {start + push} s and {next_event} s"
+        settled.append(s)
+    print(f"{name}: settling times after each interaction [s]: {settled}")
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_fmu_cosimulation_equals_in_process_loop(built_fmus, root, tmp_path, algorithm):
+    """Same blocks, same order, values passed through FMI instead of attributes: phi_o agrees to 1e-9 rad."""
+    sc = load_scenario(root / "scenarios" / "maccepa_fig5.toml", stop_time=3.0, algorithm=algorithm)
+    master = Master(sc)
+    cols, ref = run_in_process(master)
+    master.run(tmp_path, progress=False)
+    c, d = read_results(tmp_path / "results.csv")
+    assert c == cols
+    i = c.index("plant.phi_o")
+    assert np.max(np.abs(d[:, i] - ref[:, i])) <= 1e-9
+    assert np.max(np.abs(d - ref)) <= 1e-9 * max(1.0, np.max(np.abs(ref)))
+
+
+def test_paper_configuration_diverges_at_1ms_with_a_clear_error(built_fmus, root, tmp_path):
+    """Table 1 J_i with J_i,d = J_i and d_c = 2 (the paper's values) is unstable under 1 ms sampling (NOTES.md)."""
+    sc = load_scenario(root / "scenarios" / "maccepa_fig5.toml", ["controller.J_i_d=1.9e-4"], stop_time=2.0)
+    with pytest.raises(DivergenceError, match=r"divergence at t = [0-9.e-]+ s: (plant|observer|controller)\.\w+") as info:
+        Master(sc).run(tmp_path, progress=False)
+    err = info.value
+    assert err.signal and err.component and 0.0 < err.time < 2.0
+    c, d = read_results(tmp_path / "results.csv")
+    # every completed step is on disk, all finite, up to the failure
+    assert d.shape[0] == int(round(err.time / 1e-3)) or d.shape[0] == int(round(err.time / 1e-3)) + 1
+    assert np.all(np.isfinite(d))
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["status"] == "failed" and summary["signal"] == err.signal
+    assert summary["rows"] == d.shape[0]
+
+
+def test_same_configuration_is_stable_at_a_tenth_of_a_millisecond(built_fmus, root, tmp_path):
+    """The instability is the sampling, not the law: at 0.1 ms the paper's J_i,d = J_i runs and converges.
+
+    The start from rest against a moving reference excites the lightly damped
+    output mode (slowest decay -0.15 1/s, see the stability check), so the
+    error shrinks second by second rather than vanishing at once.
+    """
+    from orchestrator.stability_check import check_scenario
+
+    sc = load_scenario(root / "scenarios" / "maccepa_fig5.toml",
+                       ["controller.J_i_d=1.9e-4", "observer.P_hat_0=3.8e-3", "plant.noise_variance=0.0"],
+                       stop_time=2.0, step=1e-4)
+    master = Master(sc)
+    assert check_scenario(master).stable
+    master.run(tmp_path, progress=False)
+    c, d = read_results(tmp_path / "results.csv")
+    first, second = tracking_rms_deg(c, d, 0.0, 1.0), tracking_rms_deg(c, d, 1.0, 2.0)
+    assert second < 0.7 * first
+    assert np.all(np.isfinite(d))
