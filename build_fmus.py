@@ -3,6 +3,7 @@
     python build_fmus.py                 # every FMU into build/fmus/
     python build_fmus.py --out DIR       # somewhere else
     python build_fmus.py --only plant_maccepa controller_maccepa
+    python build_fmus.py --q 4 --out build/fmus_q4   # +SPEA with 4 units
 
 Each FMU is staged in a temporary folder that holds
 
@@ -78,12 +79,14 @@ def build_one(spec, out_dir: Path) -> Path:
     return Path(path)
 
 
-def build(out_dir: Path = DEFAULT_OUT, only=None, quiet: bool = False) -> list:
-    """Build every FMU (or those named in ``only``) into ``out_dir``; return the paths."""
+def build(out_dir: Path = DEFAULT_OUT, only=None, quiet: bool = False, q: int = 3) -> list:
+    """Build every FMU (or those named in ``only``) into ``out_dir``; ``q`` units for the +SPEA; return the paths."""
     sys.path.insert(0, str(ROOT))
     from sftc_core.blocks.registry import fmu_specs
 
-    specs = fmu_specs()
+    if int(q) < 2:
+        raise BuildError(f"--q {q}: the +SPEA needs q >= 2 units (one rigid, at least one elastic)")
+    specs = fmu_specs(int(q))
     names = [s.name for s in specs]
     if only:
         unknown = sorted(set(only) - set(names))
@@ -103,9 +106,10 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"output folder (default {DEFAULT_OUT.relative_to(ROOT)})")
     parser.add_argument("--only", nargs="+", metavar="FMU", help="build only these FMUs")
+    parser.add_argument("--q", type=int, default=3, help="number of +SPEA units, q >= 2 (default 3)")
     args = parser.parse_args(argv)
     try:
-        build(args.out, args.only)
+        build(args.out, args.only, q=args.q)
     except BuildError as exc:
         print(f"build_fmus.py: error: {exc}", file=sys.stderr)
         return 2

@@ -1,9 +1,12 @@
-"""Figures in the style of the paper's Figs. 5-7 from a run's ``results.csv``.
+"""Figures in the style of the paper's Figs. 5-9 from a run's ``results.csv``.
 
-Panels (MACCEPA): output reference and output angle [deg]; deflection
-``phi_i - phi_o`` and its reference ``alpha_d`` [deg]; true and estimated
-pretension [mm]; interaction torque [N m]. Fault steps are marked with grey
-dash-dotted lines, interaction onsets with grey dotted lines, as in the paper.
+Panels, MACCEPA (Figs. 5-7): output reference and output angle [deg];
+deflection ``phi_i - phi_o`` and its reference ``alpha_d`` [deg]; true and
+estimated pretension [mm]; interaction torque [N m]. +SPEA (Figs. 8-9): output
+reference and output [deg]; elastic-unit positions and their references [deg];
+true and estimated spring stiffnesses [N m/rad]; interaction torque [N m].
+Fault steps are marked with grey dash-dotted lines, interaction onsets with
+grey dotted lines, as in the paper.
 """
 from __future__ import annotations
 
@@ -59,7 +62,10 @@ def plot_run(run_dir, out_file=None) -> Path:
     tau_int = _col(columns, data, "scenario.tau_int")
     push_times = event_times(t, tau_int, threshold=1e-6)
     panels = []
-    ref, out = _col(columns, data, "scenario.phi_o_d"), _col(columns, data, "plant.phi_o")
+    ref = _col(columns, data, "scenario.phi_o_d")
+    out = _col(columns, data, "plant.phi_o_true")
+    if out is None:
+        out = _col(columns, data, "plant.phi_o")
     if ref is not None and out is not None:
         panels.append(("output [deg]", [(deg(ref), "reference $\\varphi_{o,d}$", "k--"), (deg(out), "output $\\varphi_o$", "C0-")]))
     phi_i = _col(columns, data, "plant.phi_i")
@@ -75,6 +81,24 @@ def plot_run(run_dir, out_file=None) -> Path:
         if p_hat is not None:
             lines.append((p_hat * 1e3, "estimate $\\hat P$", "C1-"))
         panels.append(("pretension [mm]", lines))
+    units = sorted(int(c.rsplit("_", 1)[1]) for c in columns if c.startswith("plant.phi_") and c.rsplit("_", 1)[1].isdigit())
+    if units:
+        lines = []
+        for j in units:
+            pd = _col(columns, data, f"controller.phi_d_{j}")
+            if pd is not None:
+                lines.append((deg(pd), f"reference $\\varphi_{{d,{j}}}$", "k--"))
+            lines.append((deg(_col(columns, data, f"plant.phi_{j}")), f"unit {j} $\\varphi_{j}$", f"C{j}-"))
+        panels.append(("elastic units [deg]", lines))
+        lines = []
+        for j in units:
+            kt, kh = _col(columns, data, f"scenario.k_{j}"), _col(columns, data, f"observer_{j}.k_hat")
+            if kt is not None:
+                lines.append((kt, f"true $k_{j}$", "k--"))
+            if kh is not None:
+                lines.append((kh, f"estimate $\\hat k_{j}$", f"C{j}-"))
+        if lines:
+            panels.append(("stiffness [N m/rad]", lines))
     if tau_int is not None:
         panels.append(("interaction [N m]", [(tau_int, "$\\tau_{int}$", "C2-")]))
     if not panels:
@@ -90,7 +114,7 @@ def plot_run(run_dir, out_file=None) -> Path:
             ax.axvline(x, color="0.5", ls=":", lw=0.9)
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
-        ax.legend(loc="upper right", fontsize=7, ncol=len(lines))
+        ax.legend(loc="upper right", fontsize=7, ncol=min(len(lines), 4))
     axes[-1].set_xlabel("time [s]")
     axes[0].set_title(run_dir.name)
     fig.tight_layout()

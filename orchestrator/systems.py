@@ -25,6 +25,31 @@ MACCEPA_CONNECTIONS = (
     ("controller", "tau_i", "plant", "tau_i"),
 )
 
+
+
+def spea_components(q: int = 3) -> dict:
+    """+SPEA: plant, one stiffness observer per elastic unit, controller, scenario."""
+    return {"plant": "plant_spea", **{f"observer_{j}": "observer_spea_unit" for j in range(1, q)},
+            "controller": "controller_spea", "scenario": "scenario_spea"}
+
+
+def spea_connections(q: int = 3) -> tuple:
+    units = range(1, q)
+    return (
+        *(("scenario", r, "controller", r) for r in _REFERENCE[:3]),
+        *(("scenario", f"k_{j}", "plant", f"k_{j}") for j in units),
+        ("scenario", "tau_int", "plant", "tau_int"),
+        *(c for j in units for c in (("plant", "phi_o", f"observer_{j}", "phi_o"),
+                                      ("plant", f"phi_{j}", f"observer_{j}", "phi_j"),
+                                      ("plant", f"I_{j}", f"observer_{j}", "I_j"))),
+        *(("plant", s, "controller", s) for s in ("phi_o", "dphi_o", *(f"phi_{j}" for j in units), "tau_o")),
+        *((f"observer_{j}", "k_hat", "controller", f"k_hat_{j}") for j in units),
+        ("controller", "I_q", "plant", "I_q"),
+        *(("controller", f"phi_d_{j}", "plant", f"phi_d_{j}") for j in units),
+    )
+
+
 SYSTEMS = {
     "maccepa": (MACCEPA_COMPONENTS, MACCEPA_CONNECTIONS),
+    "spea": (spea_components(3), spea_connections(3)),
 }

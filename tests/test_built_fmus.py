@@ -44,6 +44,17 @@ out["observer_P_hat_end"] = float(obs["P_hat"][-1])
 ctrl = simulate_fmu(paths["controller_maccepa"], stop_time=0.01, step_size=1e-3, output=["tau_i", "alpha_d"],
                     start_values={"phi_o_d": 0.5235987755982988})
 out["controller_alpha_d_end"] = float(ctrl["alpha_d"][-1])
+spea = simulate_fmu(paths["plant_spea"], stop_time=0.5, step_size=1e-3, start_values={"phi_d_1": 0.2},
+                    output=["phi_1", "I_1", "tau_o"])
+out["spea_phi_1_end"] = float(spea["phi_1"][-1])
+ekf = simulate_fmu(paths["observer_spea_unit"], stop_time=0.05, step_size=1e-3, output=["k_hat"])
+out["ekf_k_hat_end"] = float(ekf["k_hat"][-1])
+pea = simulate_fmu(paths["controller_spea"], stop_time=0.01, step_size=1e-3, output=["phi_d_1", "k_c"],
+                   start_values={"phi_o_d": 0.5235987755982988})
+out["pea_k_c"] = float(pea["k_c"][-1])
+out["pea_phi_d_1"] = float(pea["phi_d_1"][-1])
+sp = simulate_fmu(paths["scenario_spea"], stop_time=0.01, step_size=1e-3, output=["k_1", "k_2"])
+out["scenario_k_2"] = float(sp["k_2"][-1])
 print(json.dumps(out))
 """
 
@@ -63,3 +74,11 @@ def test_each_fmu_loads_and_steps_in_a_fresh_interpreter(built_fmus):
     assert out["observer_P_hat_end"] == pytest.approx(0.0, abs=1e-12)
     # controller holding 30 deg against gravity with P = 3.8 mm (its P_hat start value) needs ~4.5 deg deflection
     assert 0.06 < out["controller_alpha_d_end"] < 0.09
+    # +SPEA elastic unit 1 follows a 0.2 rad setpoint through its drive loop within 0.5 s
+    assert out["spea_phi_1_end"] == pytest.approx(0.2, abs=2e-3)
+    # EKF with no excitation keeps its start estimate 7.4 N m/rad
+    assert out["ekf_k_hat_end"] == pytest.approx(7.4, rel=1e-3)
+    # PEA adaptation, Eq. (17): k_c = 100 - (7.4 + 7.8); allocation puts unit 1 beyond the 30 deg reference
+    assert out["pea_k_c"] == pytest.approx(84.8)
+    assert out["pea_phi_d_1"] > 0.5235987755982988
+    assert out["scenario_k_2"] == pytest.approx(7.8)

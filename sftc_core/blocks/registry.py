@@ -8,9 +8,14 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from .controller_maccepa import MaccepaControllerBlock
+from .controller_spea import SpeaControllerBlock
 from .observer_maccepa import PretensionObserverBlock
+from .observer_spea import StiffnessObserverBlock
 from .plant_maccepa import MaccepaPlantBlock
-from .scenario import MACCEPA_FAULTS, ScenarioBlock
+from .plant_spea import SpeaPlantBlock, nominal_stiffness
+from .scenario import MACCEPA_FAULTS, FaultChannel, ScenarioBlock
+
+DEFAULT_Q = 3
 
 
 @dataclass(frozen=True)
@@ -35,28 +40,53 @@ def _fault_dicts(faults) -> list:
     return [dict(name=f.name, unit=f.unit, initial=f.initial, description=f.description) for f in faults]
 
 
+def controller_block(config: dict):
+    """The controller block for a build configuration: ``{"actuator": "maccepa"}`` or ``{"actuator": "spea", "q": 3}``."""
+    actuator = config.get("actuator", "maccepa")
+    if actuator == "maccepa":
+        return MaccepaControllerBlock()
+    if actuator == "spea":
+        return SpeaControllerBlock(config.get("q", DEFAULT_Q))
+    raise ValueError(f"controller: actuator {actuator!r} unknown; use 'maccepa' or 'spea'")
+
+
+def spea_faults(q: int) -> tuple:
+    """Fault channels ``k_1 ... k_{q-1}`` [N.m/rad] of the +SPEA scenario."""
+    return tuple(FaultChannel(f"k_{j}", "N.m/rad", nominal_stiffness(j), f"true stiffness of spring {j} (fault schedule)")
+                 for j in range(1, q))
+
+
 BLOCK_FACTORIES = {
     "plant_maccepa": lambda cfg: MaccepaPlantBlock(),
     "observer_maccepa": lambda cfg: PretensionObserverBlock(),
-    "controller_maccepa": lambda cfg: MaccepaControllerBlock(),
+    "controller_maccepa": controller_block,
     "scenario_maccepa": ScenarioBlock.from_config,
+    "plant_spea": lambda cfg: SpeaPlantBlock(cfg.get("q", DEFAULT_Q)),
+    "observer_spea_unit": lambda cfg: StiffnessObserverBlock(),
+    "controller_spea": controller_block,
+    "scenario_spea": ScenarioBlock.from_config,
 }
 
 
-def fmu_specs() -> tuple:
-    """Every FMU ``build_fmus.py`` builds."""
+def fmu_specs(q: int = DEFAULT_Q) -> tuple:
+    """Every FMU ``build_fmus.py`` builds; ``q`` sets the +SPEA's number of units."""
     return (
         FmuSpec("plant_maccepa", "fmus/plant_maccepa/sftc_plant_maccepa.py"),
         FmuSpec("observer_maccepa", "fmus/observer_maccepa/sftc_observer_maccepa.py"),
         FmuSpec("controller_maccepa", "fmus/controller/sftc_controller.py", {"actuator": "maccepa"}),
         FmuSpec("scenario_maccepa", "fmus/scenario/sftc_scenario.py",
                 {"actuator": "maccepa", "faults": _fault_dicts(MACCEPA_FAULTS)}),
+        FmuSpec("plant_spea", "fmus/plant_spea/sftc_plant_spea.py", {"q": q}),
+        FmuSpec("observer_spea_unit", "fmus/observer_spea/sftc_observer_spea.py"),
+        FmuSpec("controller_spea", "fmus/controller/sftc_controller.py", {"actuator": "spea", "q": q}),
+        FmuSpec("scenario_spea", "fmus/scenario/sftc_scenario.py",
+                {"actuator": "spea", "q": q, "faults": _fault_dicts(spea_faults(q))}),
     )
 
 
-def spec(name: str) -> FmuSpec:
+def spec(name: str, q: int = DEFAULT_Q) -> FmuSpec:
     """The :class:`FmuSpec` called ``name``; KeyError if the project has no such FMU."""
-    for s in fmu_specs():
+    for s in fmu_specs(q):
         if s.name == name:
             return s
     raise KeyError(name)

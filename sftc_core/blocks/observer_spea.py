@@ -1,0 +1,58 @@
+"""Block ``observer_spea_unit``: EKF for the stiffness of one +SPEA elastic unit (Section 4.4.2).
+
+One FMU per elastic unit, instantiated q-1 times in the system: each of the
+paper's observers uses only its own unit's current and angle and the output
+angle, so the system structure shows that independence, one unit's observer
+can be swapped or retuned alone, and the FMU does not depend on q.
+"""
+from __future__ import annotations
+
+import math
+
+from ..ekf_stiffness import PAPER_Q, PAPER_R, StiffnessEKF
+from ..errors import ParameterError
+from ..ports import Block, parameter, real
+from .spea_common import spea_motor_ports, spea_params_from
+
+
+class StiffnessObserverBlock(Block):
+    """EKF of one unit. ``do_step(t, h)`` filters the measurements at ``t``; ``k_hat`` is the estimate at ``t``."""
+
+    direct_feedthrough = True
+    ports = (
+        real("phi_o", "input", 0.0, "rad", "measured output angle, Eq. (47)"),
+        real("phi_j", "input", 0.0, "rad", "measured angle of this elastic unit, Eq. (47)"),
+        real("I_j", "input", 0.0, "A", "measured current of this unit's motor, Eq. (45)"),
+        *spea_motor_ports(),
+        parameter("k_hat_0", 7.4, "N.m/rad", "initial stiffness estimate", min=0.0),
+        parameter("phi_o_0", 0.0, "rad", "initial output angle estimate"),
+        parameter("phi_j_0", 0.0, "rad", "initial unit angle estimate"),
+        parameter("P0_angle", 1e-6, "rad2", "initial variance of the angle estimates", min=0.0),
+        parameter("P0_speed", 1e-4, "rad2/s2", "initial variance of the unit speed estimate", min=0.0),
+        parameter("P0_k", 1e-4, "N2.m2/rad2", "initial variance of the stiffness estimate", min=0.0),
+        parameter("Q_phi_o", PAPER_Q[0], "rad2", "process noise of phi_o (paper: 1e-9)", min=0.0),
+        parameter("Q_phi_j", PAPER_Q[1], "rad2", "process noise of phi_j (paper: 1e-9)", min=0.0),
+        parameter("Q_dphi_j", PAPER_Q[2], "rad2/s2", "process noise of dphi_j (paper: 1e-9)", min=0.0),
+        parameter("Q_k", PAPER_Q[3], "N2.m2/rad2", "process noise of k_j, its random-walk variance per step (paper: 5e-11)", min=0.0),
+        parameter("R_phi_o", PAPER_R[0], "rad2", "measurement noise of phi_o (paper: 1e-6)", min=0.0),
+        parameter("R_phi_j", PAPER_R[1], "rad2", "measurement noise of phi_j (paper: 1e-6)", min=0.0),
+        real("k_hat", "output", 7.4, "N.m/rad", "estimated spring stiffness k-hat_j"),
+        real("k_hat_std", "output", 0.0, "N.m/rad", "standard deviation of k-hat_j"),
+    )
+
+    def initialize(self, start_time: float) -> None:
+        self.ekf = StiffnessEKF(
+            spea_params_from(self, with_load=False), self.k_hat_0, self.phi_o_0, self.phi_j_0,
+            (self.P0_angle, self.P0_angle, self.P0_speed, self.P0_k),
+            (self.Q_phi_o, self.Q_phi_j, self.Q_dphi_j, self.Q_k), (self.R_phi_o, self.R_phi_j),
+        )
+        self.k_hat = self.ekf.k_hat
+        self.k_hat_std = self.ekf.k_std
+
+    def do_step(self, t: float, h: float) -> None:
+        if not math.isfinite(self.phi_o + self.phi_j + self.I_j):
+            bad = [n for n in ("phi_o", "phi_j", "I_j") if not math.isfinite(getattr(self, n))]
+            raise ParameterError(f"observer_spea_unit input {', '.join(bad)} is not finite at t = {t:.6g} s")
+        self.ekf.dt = h
+        self.k_hat = self.ekf.step(self.I_j, self.phi_o, self.phi_j)
+        self.k_hat_std = self.ekf.k_std

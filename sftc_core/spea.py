@@ -1,0 +1,245 @@
+"""+SPEA: redundant series-parallel elastic actuator (Sections 3.2, 4.2, Table 2).
+
+``q`` actuation units with identical motors and gearboxes drive one pendulum
+output: unit ``q`` is rigidly coupled (current-controlled), units ``1..q-1``
+through torsional springs ``k_j`` whose equilibria ``phi_j`` they set
+(position-controlled). Angles are output-side [rad]; the motor angle of unit j
+is ``r phi_j``.
+
+Conventions: spring torque on the output ``f_s = sum_j k_j (phi_o - phi_j)``
+(Eq. 22) opposes positive ``phi_o`` in Eq. (8); ``tau_j = k_j (phi_j - phi_o)``
+(Eq. 31) is the spring torque on unit j; the transducer torque ``tau_o``
+(Eq. 29) is what the rigid unit delivers to the rest of the system.
+
+The elastic units' low-level position loops (the EPOS 4 drives of the paper)
+are modelled inside the plant as PD loops on the output-side angle with
+velocity feedback, a current limit, and tuned to a bandwidth of about 30 Hz,
+i.e. 150 times the 0.2 Hz motion: the paper's "infinitely fast" assumption.
+"""
+from __future__ import annotations
+
+import math
+import random
+from dataclasses import dataclass, field
+
+from .errors import ParameterError, require_finite, require_nonnegative, require_positive
+from .loads import GravityLoad
+
+
+@dataclass(frozen=True)
+class SpeaParams:
+    """Table 2 parameters of one +SPEA unit type and the pendulum.
+
+    Attributes
+    ----------
+    motor_inertia : J_m, motor + transmission inertia [kg m^2]
+    motor_damping : B_m, viscous friction coefficient [N m s/rad] (also mu_v,m of Eq. 25)
+    torque_constant : K_M [N m/A]
+    ratio : r, transmission reduction ratio
+    efficiency : eta, maximum transmission efficiency
+    load : pendulum, m = 6 kg, l = 0.26 m
+    """
+
+    motor_inertia: float = 3.37e-6
+    motor_damping: float = 6.66e-6
+    torque_constant: float = 0.0136
+    ratio: float = 353.0
+    efficiency: float = 0.64
+    load: GravityLoad = field(default_factory=lambda: GravityLoad("pendulum", 6.0, 0.26))
+
+    def __post_init__(self) -> None:
+        require_positive("motor inertia J_m", self.motor_inertia, "kg m^2")
+        require_nonnegative("motor damping B_m", self.motor_damping, "N m s/rad")
+        require_positive("torque constant K_M", self.torque_constant, "N m/A")
+        require_positive("transmission ratio r", self.ratio)
+        if not 0.0 < require_finite("efficiency eta", self.efficiency) <= 1.0:
+            raise ParameterError(f"efficiency eta = {self.efficiency!r} must lie in (0, 1]")
+
+    def efficiency_factor(self, torque: float, speed: float) -> float:
+        """``c_eta`` of Eqs. (28)/(32): eta if ``torque * speed >= 0`` (power to the load), else 1/eta."""
+        return self.efficiency if torque * speed >= 0.0 else 1.0 / self.efficiency
+
+    def rigid_inertia(self, c_eta: float) -> float:
+        """``J_i = J_m r^2 c_eta,o + m l^2`` [kg m^2], Eq. (24)."""
+        return self.motor_inertia * self.ratio * self.ratio * c_eta + self.load.inertia
+
+    def rigid_friction(self, speed: float, c_eta: float) -> float:
+        """``tau_fric,o = mu_v,m dphi_o r^2 c_eta,o`` [N m], Eq. (25)."""
+        return self.motor_damping * speed * self.ratio * self.ratio * c_eta
+
+    def rigid_torque(self, current: float, c_eta: float) -> float:
+        """``tau_i = K_M I_q r c_eta,o`` [N m], Eq. (27)."""
+        return self.torque_constant * current * self.ratio * c_eta
+
+    def rigid_current(self, torque: float, c_eta: float) -> float:
+        """Eq. (27) inverted: the current ``I_q`` [A] that delivers ``torque`` [N m]."""
+        return torque / (self.torque_constant * self.ratio * c_eta)
+
+
+def spring_torque(stiffness, phi_o: float, phi) -> float:
+    """Combined spring torque ``f_s = sum_j k_j (phi_o - phi_j)`` [N m], Eq. (22)."""
+    return sum(k * (phi_o - p) for k, p in zip(stiffness, phi))
+
+
+def combined_stiffness(stiffness) -> float:
+    """``k_s = sum_j k_j`` [N m/rad], Eq. (23)."""
+    return float(sum(stiffness))
+
+
+def transducer_torque(params: SpeaParams, phi_o: float, stiffness, phi, tau_int: float) -> float:
+    """``tau_o = tau_g,o + sum_j k_j (phi_o - phi_j) + tau_int`` [N m], Eq. (29)."""
+    return params.load.torque(phi_o) + spring_torque(stiffness, phi_o, phi) + tau_int
+
+
+@dataclass(frozen=True)
+class PositionLoop:
+    """Model of an elastic unit's drive (EPOS 4): PD position loop with a current limit.
+
+    ``I_j = clip(kp (phi_ref - phi_j) + kd (dphi_ref - dphi_j), -current_limit, current_limit)``
+    with angles output-side. Like a drive in cyclic synchronous position mode,
+    the loop extrapolates the 1 ms setpoints linearly: ``dphi_ref`` is the
+    difference of the last two setpoints over the step and ``phi_ref`` moves with
+    it during the step, so the reference is continuous and the current smooth. The unit's acceleration per ampere is
+    ``K_M / (J_m r) = 11.4 rad/s^2/A`` (Eq. 30), so the defaults give
+    ``omega = sqrt(11.4 kp) = 185 rad/s`` (29 Hz) and damping ratio 0.8.
+
+    Attributes: kp [A/rad], kd [A s/rad], current_limit [A] (EPOS 4 50/5: 5 A continuous, 15 A peak).
+    """
+
+    kp: float = 3000.0
+    kd: float = 26.0
+    current_limit: float = 15.0
+
+    def __post_init__(self) -> None:
+        require_nonnegative("position loop kp", self.kp, "A/rad")
+        require_nonnegative("position loop kd", self.kd, "A s/rad")
+        require_positive("current limit", self.current_limit, "A")
+
+    def current(self, phi_ref: float, speed_ref: float, phi: float, speed: float) -> float:
+        i = self.kp * (phi_ref - phi) + self.kd * (speed_ref - speed)
+        lim = self.current_limit
+        return lim if i > lim else (-lim if i < -lim else i)
+
+
+class SpeaPlant:
+    """The +SPEA with q units on its pendulum, integrated with fixed-step RK4 sub-steps.
+
+    State: ``phi_o, dphi_o`` and, per elastic unit, ``phi_j, dphi_j``. Inputs held
+    over a step: rigid-unit current ``I_q`` [A], elastic position references
+    ``phi_d_j`` [rad], interaction torque ``tau_int`` [N m], true stiffnesses ``k_j``.
+    Measured outputs: encoder angles (optional Gaussian noise), speeds by
+    low-pass-filtered differentiation of the encoder angles (first order,
+    ``speed_filter_hz``), the elastic motor currents averaged over the step (a
+    drive's "current actual value averaged") and the transducer torque.
+    """
+
+    def __init__(self, params: SpeaParams, q: int = 3, loop: PositionLoop = PositionLoop(),
+                 initial_phi_o: float = 0.0, initial_phi=None, substeps: int = 10,
+                 encoder_noise_variance: float = 0.0, speed_filter_hz: float = 50.0, seed: int = 0) -> None:
+        if int(q) < 2:
+            raise ParameterError(f"q = {q!r}: the +SPEA needs q >= 2 units (one rigid, at least one elastic)")
+        if int(substeps) < 1:
+            raise ParameterError(f"substeps = {substeps!r} must be an integer >= 1")
+        self.params = params
+        self.q = int(q)
+        self.loop = loop
+        n = self.q - 1
+        phi = list(initial_phi) if initial_phi is not None else [initial_phi_o] * n
+        if len(phi) != n:
+            raise ParameterError(f"initial_phi has {len(phi)} values for {n} elastic units")
+        self.phi_o = require_finite("initial phi_o", initial_phi_o)
+        self.dphi_o = 0.0
+        self.phi = [require_finite("initial phi_j", p) for p in phi]
+        self.dphi = [0.0] * n
+        self.substeps = int(substeps)
+        self.noise_std = math.sqrt(require_nonnegative("encoder noise variance", encoder_noise_variance, "rad^2"))
+        self.speed_filter_hz = require_positive("speed filter cut-off", speed_filter_hz, "Hz")
+        self._rng = random.Random(int(seed))
+        self.currents = [0.0] * n
+        self._last_phi_d = None
+        self.tau_o = 0.0
+        self.meas_phi_o = self._encoder(self.phi_o)
+        self.meas_phi = [self._encoder(p) for p in self.phi]
+        self.meas_dphi_o = 0.0
+        self.meas_dphi = [0.0] * n
+
+    def _encoder(self, angle: float) -> float:
+        return angle + self._rng.gauss(0.0, self.noise_std) if self.noise_std > 0.0 else angle
+
+    def _accelerations(self, phi_o, dphi_o, phi, dphi, current_q, refs, speed_refs, stiffness, tau_int):
+        p = self.params
+        r = p.ratio
+        j_m = p.motor_inertia
+        b_m = p.motor_damping
+        k_m = p.torque_constant
+        loop = self.loop
+        f_s = 0.0
+        ddphi = []
+        currents = []
+        for k, pj, vj, ref, vref in zip(stiffness, phi, dphi, refs, speed_refs):
+            f_s += k * (phi_o - pj)  # Eq. (22)
+            tau_j = k * (pj - phi_o)  # Eq. (31)
+            c_j = p.efficiency if tau_j * vj >= 0.0 else 1.0 / p.efficiency  # Eq. (32)
+            i_j = loop.current(ref, vref, pj, vj)
+            currents.append(i_j)
+            ddphi.append((k_m * i_j - b_m * r * vj - tau_j / (r * c_j)) / (j_m * r))  # Eq. (30)
+        tau_g = p.load.torque(phi_o)
+        tau_o = tau_g + f_s + tau_int  # Eq. (29)
+        c_o = p.efficiency if tau_o * dphi_o >= 0.0 else 1.0 / p.efficiency  # Eq. (28)
+        j_i = j_m * r * r * c_o + p.load.inertia  # Eq. (24)
+        tau_i = k_m * current_q * r * c_o  # Eq. (27)
+        tau_fric = b_m * dphi_o * r * r * c_o  # Eq. (25)
+        ddphi_o = (tau_i - tau_fric - tau_g - tau_int - f_s) / j_i  # Eq. (8)
+        return ddphi_o, ddphi, currents, tau_o
+
+    def step(self, h: float, current_q: float, phi_d, tau_int: float, stiffness) -> None:
+        """Advance over ``h`` [s] with the inputs held (zero-order hold) and update the measurements."""
+        n = self.substeps
+        dt = h / n
+        acc = self._accelerations
+        last = self._last_phi_d if self._last_phi_d is not None else list(phi_d)
+        vref = [(a - b) / h for a, b in zip(phi_d, last)]
+        self._last_phi_d = list(phi_d)
+        po, vo, ph, vh = self.phi_o, self.dphi_o, list(self.phi), list(self.dphi)
+        i_sum = [0.0] * len(ph)
+        for m in range(n):
+            t0 = m * dt
+            r1 = [x + v * t0 for x, v in zip(phi_d, vref)]
+            r2 = [x + v * (t0 + 0.5 * dt) for x, v in zip(phi_d, vref)]
+            r4 = [x + v * (t0 + dt) for x, v in zip(phi_d, vref)]
+            a1, b1, cur, _ = acc(po, vo, ph, vh, current_q, r1, vref, stiffness, tau_int)
+            po2 = po + 0.5 * dt * vo
+            vo2 = vo + 0.5 * dt * a1
+            ph2 = [x + 0.5 * dt * v for x, v in zip(ph, vh)]
+            vh2 = [v + 0.5 * dt * a for v, a in zip(vh, b1)]
+            a2, b2, c2, _ = acc(po2, vo2, ph2, vh2, current_q, r2, vref, stiffness, tau_int)
+            po3 = po + 0.5 * dt * vo2
+            vo3 = vo + 0.5 * dt * a2
+            ph3 = [x + 0.5 * dt * v for x, v in zip(ph, vh2)]
+            vh3 = [v + 0.5 * dt * a for v, a in zip(vh, b2)]
+            a3, b3, c3, _ = acc(po3, vo3, ph3, vh3, current_q, r2, vref, stiffness, tau_int)
+            po4 = po + dt * vo3
+            vo4 = vo + dt * a3
+            ph4 = [x + dt * v for x, v in zip(ph, vh3)]
+            vh4 = [v + dt * a for v, a in zip(vh, b3)]
+            a4, b4, c4, _ = acc(po4, vo4, ph4, vh4, current_q, r4, vref, stiffness, tau_int)
+            s = dt / 6.0
+            po = po + s * (vo + 2 * vo2 + 2 * vo3 + vo4)
+            vo = vo + s * (a1 + 2 * a2 + 2 * a3 + a4)
+            ph = [x + s * (v1 + 2 * v2 + 2 * v3 + v4) for x, v1, v2, v3, v4 in zip(ph, vh, vh2, vh3, vh4)]
+            vh = [v + s * (e1 + 2 * e2 + 2 * e3 + e4) for v, e1, e2, e3, e4 in zip(vh, b1, b2, b3, b4)]
+            # Simpson-weighted current over the sub-step, for the step average
+            i_sum = [acc_i + (x1 + 2 * x2 + 2 * x3 + x4) / 6.0 for acc_i, x1, x2, x3, x4 in zip(i_sum, cur, c2, c3, c4)]
+        self.phi_o, self.dphi_o, self.phi, self.dphi = po, vo, ph, vh
+        _, _, _, tau_o = acc(po, vo, ph, vh, current_q, r4, vref, stiffness, tau_int)
+        self.currents = [x / n for x in i_sum]
+        self.tau_o = tau_o
+        # encoders, and speeds by first-order low-pass filtered differentiation
+        a = 1.0 - math.exp(-2.0 * math.pi * self.speed_filter_hz * h)
+        new_o = self._encoder(po)
+        self.meas_dphi_o += a * ((new_o - self.meas_phi_o) / h - self.meas_dphi_o)
+        self.meas_phi_o = new_o
+        for j, x in enumerate(ph):
+            new = self._encoder(x)
+            self.meas_dphi[j] += a * ((new - self.meas_phi[j]) / h - self.meas_dphi[j])
+            self.meas_phi[j] = new

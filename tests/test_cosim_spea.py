@@ -1,0 +1,136 @@
+"""Tier 4: +SPEA co-simulations through the fmpy master (issue 3's acceptance).
+
+Numbers held to, and why:
+
+* Fig. 8 with the paper's EKF tuning (Q_k = 5e-11): k-hat_1 55 s after the fault
+  within 3 % of the paper's reported 5.8 N m/rad (an EKF-only check gave 5.83;
+  the estimate is still converging towards the true 5.55), k-hat_2 within 3 %
+  RMS of 7.8 over [2 s, end], tracking RMS over [5 s, end] within 0.5 deg.
+* fast tuning: RMS of (k-hat_1 - k_1)/k_1 within 3 % over [fault + 10 s, end].
+* allocation: the rigid unit's RMS torque with least squares at most 10 % of
+  the run with the springs held at phi_o.
+* after the fault the stiffer unit 2 deflects more (the paper's Fig. 8 remark).
+"""
+import math
+
+import numpy as np
+import pytest
+
+from orchestrator.inprocess import run_in_process
+from orchestrator.master import Master
+from orchestrator.metrics import column, rms, settling_time, tracking_rms_deg
+from orchestrator.plotting import plot_run, read_results
+from orchestrator.scenario import load_scenario
+
+OUT = "plant.phi_o_true"
+
+
+def _run(root, tmp_path_factory, name, *overrides, **kw):
+    sc = load_scenario(root / "scenarios" / f"{name}.toml", overrides, **kw)
+    out = tmp_path_factory.mktemp(name)
+    Master(sc).run(out, progress=False)
+    return out, read_results(out / "results.csv")
+
+
+def _value_at(c, d, name, t):
+    return column(c, d, name)[int(round(t / 1e-3))]
+
+
+@pytest.fixture(scope="module")
+def fig8(built_fmus, root, tmp_path_factory):
+    return _run(root, tmp_path_factory, "spea_fig8")
+
+
+def test_fig8_paper_tuning(fig8):
+    out, (c, d) = fig8
+    k1 = _value_at(c, d, "observer_1.k_hat", 45.0 + 55.0)
+    print(f"k_hat_1 at fault + 55 s: {k1:.3f} N m/rad")
+    assert k1 == pytest.approx(5.8, rel=0.03)
+    t = d[:, 0]
+    m = t >= 2.0
+    assert rms((column(c, d, "observer_2.k_hat")[m] - 7.8) / 7.8) <= 0.03
+    assert tracking_rms_deg(c, d, 5.0, output=OUT) <= 0.5
+    assert plot_run(out).stat().st_size > 10_000
+
+
+def test_fig8_stiffer_unit_takes_more_load_after_the_fault(fig8):
+    _, (c, d) = fig8
+    t = d[:, 0]
+    deflection = column(c, d, "plant.phi_2") - column(c, d, "plant.phi_o")
+    before = np.max(np.abs(deflection[(t >= 20) & (t < 45)]))
+    after = np.max(np.abs(deflection[(t >= 95) & (t < 120)]))
+    print(f"unit 2 deflection amplitude after/before the fault: {after / before:.3f}")
+    assert after > before
+
+
+def test_fig8_fast_tuning_converges_within_seconds(built_fmus, root, tmp_path_factory):
+    _, (c, d) = _run(root, tmp_path_factory, "spea_fig8_fast")
+    t = d[:, 0]
+    m = t >= 55.0
+    k1 = column(c, d, "observer_1.k_hat")[m]
+    true = column(c, d, "scenario.k_1")[m]
+    assert np.all(true == 5.55)
+    assert rms((k1 - true) / true) <= 0.03
+    assert rms((column(c, d, "observer_2.k_hat")[t >= 2.0] - 7.8) / 7.8) <= 0.03
+    assert tracking_rms_deg(c, d, 5.0, output=OUT) <= 0.5
+
+
+def test_least_squares_allocation_unloads_the_rigid_unit(built_fmus, root, tmp_path_factory):
+    torques = {}
+    for method in ("least-squares", "equal", "none"):
+        _, (c, d) = _run(root, tmp_path_factory, "spea_fig8", f'controller.allocation="{method}"', stop_time=20.0)
+        torques[method] = rms(column(c, d, "controller.tau_i")[d[:, 0] >= 5.0])
+    print("rigid-unit RMS torque [N m]:", torques)
+    assert torques["least-squares"] <= 0.10 * torques["none"]
+    assert torques["equal"] <= 0.10 * torques["none"]
+
+
+def test_fig9_interactions_settle(built_fmus, root, tmp_path_factory):
+    _, (c, d) = _run(root, tmp_path_factory, "spea_fig9")
+    events = [(10.0, 41.0), (41.0, 73.0), (104.0, 130.0)]
+    settled = []
+    for start, nxt in events:
+        s = settling_time(c, d, start + 1.5, nxt, window=1.0, truth="scenario.k_1", estimate="observer_1.k_hat")
+        assert s is not None, f"not settled between {start + 1.5} and {nxt} s"
+        settled.append(s)
+        assert settling_time(c, d, start + 1.5, nxt, window=1.0, truth="scenario.k_2", estimate="observer_2.k_hat") is not None
+    print("fig9 settling times after each interaction [s]:", settled)
+
+
+def test_spea_fmu_cosimulation_equals_in_process_loop(built_fmus, root, tmp_path):
+    sc = load_scenario(root / "scenarios" / "spea_fig8.toml", stop_time=2.0)
+    master = Master(sc)
+    cols, ref = run_in_process(master)
+    master.run(tmp_path, progress=False)
+    c, d = read_results(tmp_path / "results.csv")
+    assert c == cols
+    assert np.max(np.abs(d[:, c.index(OUT)] - ref[:, c.index(OUT)])) <= 1e-9
+    assert np.max(np.abs(d - ref)) <= 1e-9 * max(1.0, np.max(np.abs(ref)))
+
+
+@pytest.mark.parametrize("q", [2, 4])
+def test_other_unit_counts_build_validate_and_run(root, tmp_path, q):
+    import build_fmus
+    from fmpy.validation import validate_fmu
+
+    from orchestrator.ssd_writer import write_ssd
+    from orchestrator.systems import spea_components, spea_connections
+
+    fmu_dir = tmp_path / "fmus"
+    names = ["plant_spea", "observer_spea_unit", "controller_spea", "scenario_spea"]
+    paths = build_fmus.build(fmu_dir, only=names, quiet=True, q=q)
+    for p in paths:
+        assert validate_fmu(str(p)) == []
+    ssd = write_ssd(tmp_path / "spea.ssd", f"spea_q{q}", {c: fmu_dir / f"{m}.fmu" for c, m in spea_components(q).items()},
+                    spea_connections(q))
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(f'system = "{ssd}"\n[experiment]\nstop_time = 3.0\n'
+                        '[parameters.scenario]\nref_amplitude = { value = 30, unit = "deg" }\n')
+    master = Master(load_scenario(scenario))
+    assert master.samplers == tuple(f"observer_{j}" for j in range(1, q)) + ("controller",)
+    master.run(tmp_path / "out", progress=False)
+    c, d = read_results(tmp_path / "out" / "results.csv")
+    assert sum(name.startswith("plant.phi_") and name[-1].isdigit() for name in c) == q - 1
+    # after the start transient the output follows the 30 deg oscillation within a degree
+    assert tracking_rms_deg(c, d, 1.0, output=OUT) < 1.0
+    assert math.isfinite(d[-1, c.index(OUT)])
