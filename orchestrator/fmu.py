@@ -9,7 +9,6 @@ the simulated time and the FMU's own log message.
 from __future__ import annotations
 
 import collections
-import ctypes
 import shutil
 import tempfile
 import zipfile

@@ -20,7 +20,7 @@ steps 1 and 3 only (``tau_c`` and ``tau_comp,i``, Section 3.2).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from .errors import ParameterError, require_finite, require_nonnegative, require_positive
 from .impedance import adapt_sea, control_input, impedance_torque

@@ -26,6 +26,13 @@ from .errors import ParameterError, require_finite, require_nonnegative, require
 from .loads import GravityLoad
 
 
+def unit_count(q) -> int:
+    """``q`` as an int, or :class:`ParameterError` unless q >= 2 (one rigid unit and at least one elastic)."""
+    if isinstance(q, bool) or int(q) != q or int(q) < 2:
+        raise ParameterError(f"q = {q!r}: the +SPEA needs q >= 2 units (one rigid, at least one elastic)")
+    return int(q)
+
+
 @dataclass(frozen=True)
 class SpeaParams:
     """Table 2 parameters of one +SPEA unit type and the pendulum.
@@ -136,12 +143,11 @@ class SpeaPlant:
     def __init__(self, params: SpeaParams, q: int = 3, loop: PositionLoop = PositionLoop(),
                  initial_phi_o: float = 0.0, initial_phi=None, substeps: int = 10,
                  encoder_noise_variance: float = 0.0, speed_filter_hz: float = 50.0, seed: int = 0) -> None:
-        if int(q) < 2:
-            raise ParameterError(f"q = {q!r}: the +SPEA needs q >= 2 units (one rigid, at least one elastic)")
+        q = unit_count(q)
         if int(substeps) < 1:
             raise ParameterError(f"substeps = {substeps!r} must be an integer >= 1")
         self.params = params
-        self.q = int(q)
+        self.q = q
         self.loop = loop
         n = self.q - 1
         phi = list(initial_phi) if initial_phi is not None else [initial_phi_o] * n

@@ -4,7 +4,7 @@ from __future__ import annotations
 import json
 import os
 import traceback
-from xml.etree.ElementTree import Element, SubElement
+from xml.etree.ElementTree import SubElement
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
@@ -71,10 +71,7 @@ class BlockSlave(Fmi2Slave):
             variability = Fmi2Variability.continuous
         else:
             variability = Fmi2Variability.discrete
-        setter = None
-        if port.causality != "output":
-            def setter(value, _name=name):
-                setattr(block, _name, value)
+        setter = None if port.causality == "output" else (lambda value, _name=name: setattr(block, _name, value))
         self.register_variable(
             kind(
                 name,

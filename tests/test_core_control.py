@@ -7,7 +7,7 @@ import pytest
 from sftc_core.controller_sea import MaccepaController, SeaControlSettings
 from sftc_core.errors import EstimatorError, ParameterError
 from sftc_core.impedance import adapt_pea, adapt_sea, control_input, impedance_torque, interaction_stiffness_sea
-from sftc_core.maccepa import MaccepaGeometry, MaccepaParams, MaccepaPlant
+from sftc_core.maccepa import MaccepaGeometry, MaccepaParams
 from sftc_core.newton import solve_increasing
 from sftc_core.stimuli import Interaction, Reference, StepSchedule
 from sftc_core.ukf_pretension import PretensionUKF

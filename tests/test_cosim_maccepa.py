@@ -11,7 +11,6 @@ The paper's numbers these tests hold the project to (issue 2's acceptance):
   back within 0.5 deg RMS (1 s window) before the next event.
 """
 import json
-import math
 
 import numpy as np
 import pytest

@@ -4,6 +4,7 @@ from __future__ import annotations
 import math
 
 from ..controller_pea import ALLOCATIONS, PeaControlSettings, SpeaController
+from ..spea import unit_count
 from ..errors import ParameterError
 from ..ports import Block, Port, parameter, real
 from .plant_spea import nominal_stiffness
@@ -18,9 +19,7 @@ class SpeaControllerBlock(Block):
     direct_feedthrough = True
 
     def __init__(self, q: int = 3) -> None:
-        if int(q) < 2:
-            raise ParameterError(f"q = {q!r}: the +SPEA needs q >= 2 units")
-        self.q = int(q)
+        self.q = unit_count(q)
         units = range(1, self.q)
         self.ports = (
             real("phi_o_d", "input", 0.0, "rad", "output reference phi_o,d"),

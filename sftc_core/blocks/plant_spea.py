@@ -5,7 +5,7 @@ import math
 
 from ..errors import ParameterError
 from ..ports import Block, parameter, real
-from ..spea import PositionLoop, SpeaPlant
+from ..spea import PositionLoop, SpeaPlant, unit_count
 from .spea_common import spea_load_ports, spea_motor_ports, spea_params_from
 
 _L = PositionLoop()
@@ -23,9 +23,7 @@ class SpeaPlantBlock(Block):
     direct_feedthrough = False
 
     def __init__(self, q: int = 3) -> None:
-        if int(q) < 2:
-            raise ParameterError(f"q = {q!r}: the +SPEA needs q >= 2 units")
-        self.q = int(q)
+        self.q = unit_count(q)
         units = range(1, self.q)
         self.ports = (
             real("I_q", "input", 0.0, "A", "current of the rigidly coupled motor M_q, Eq. (27)", -50.0, 50.0),

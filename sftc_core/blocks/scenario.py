@@ -9,10 +9,9 @@ the master converts TOML arrays to that form.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
-from ..ports import Block, Port, parameter, real
+from ..ports import Block, parameter, real
 from ..stimuli import Interaction, Reference, StepSchedule, parse_numbers
 
 _R = Reference()
