@@ -102,6 +102,10 @@ class MaccepaController:
         j_i = params.input_inertia
         self.desired_inertia = j_i if settings.desired_inertia is None else settings.desired_inertia
         self._alpha_guess = 0.0
+        self._pretension = settings.nominal_pretension
+        # h(alpha) of Eq. (33) and its slope, bound once; the pretension of the sample is set before each solve
+        self._torque = lambda a: params.geometry.elastic_torque(a, self._pretension)
+        self._slope = lambda a: params.geometry.stiffness(a, self._pretension)
         self.out = SeaControlOutput()
 
     def compute(
@@ -138,9 +142,10 @@ class MaccepaController:
 
         # Trajectory generation, Eq. (3) solved by Eq. (33).
         target = j_o * ddphi_o_d + load.torque(phi_o_d)  # tau_fric,o = 0
+        self._pretension = pretension
         res = solve_increasing(
-            lambda a: geo.elastic_torque(a, pretension),
-            lambda a: geo.stiffness(a, pretension),
+            self._torque,
+            self._slope,
             target,
             self._alpha_guess,
             -s.max_deflection,
