@@ -7,6 +7,7 @@ plot DIR                   figures in the style of the paper from DIR/results.cs
 demo [--out DIR]           build the FMUs, run the default MACCEPA fault experiment (Fig. 5), plot it
 build [--out DIR]          build the FMUs (same as python build_fmus.py)
 stability SCENARIO         sampled-data eigenvalue check of the MACCEPA loop a scenario configures
+lever [--out DIR]          Figs. 11-12: both inertia-shaping variants, unmodelled friction on/off, figures + RMS table
 write-ssd                  regenerate systems/*.ssd from the built FMUs
 docs                       regenerate README's FMU port tables from the code
 """
@@ -87,6 +88,16 @@ def _stability(args) -> int:
     return 0 if report.stable else 1
 
 
+def _lever(args) -> int:
+    from .lever import FIGURES, run_lever
+
+    figures = args.figure or list(FIGURES)
+    runs = run_lever(args.out, figures, args.stop_time, args.step, args.set or (), progress=not args.quiet)
+    print(f"metrics: {args.out / 'metrics.md'} ({len(runs)} runs)")
+    print((args.out / "metrics.md").read_text(), end="")
+    return 0
+
+
 def _write_ssd(args) -> int:
     from .ssd_writer import write_ssd
     from .systems import SYSTEMS
@@ -144,6 +155,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scenario", type=Path)
     scenario_options(p, with_stop=False)
     p.set_defaults(func=_stability)
+
+    p = sub.add_parser("lever", help="Figs. 11-12: lever interaction with and without inertia shaping, unmodelled friction on and off")
+    p.add_argument("--out", type=Path, default=Path("runs/lever"), help="results folder (default runs/lever)")
+    p.add_argument("--figure", action="append", choices=("fig11", "fig12"), help="only this figure (repeatable; default both)")
+    p.add_argument("--stop-time", type=float, help="override the scenarios' stop time [s] (30 s; the fault is at 15 s)")
+    p.add_argument("--step", type=float, help="override the scenarios' communication step [s] (1 ms)")
+    p.add_argument("--set", action="append", metavar="COMPONENT.PARAM=VALUE",
+                   help="override a parameter in every run, e.g. --set controller.d_c=0 or --set plant.stribeck_neg=0.6")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_lever)
 
     p = sub.add_parser("write-ssd", help="regenerate systems/*.ssd from the built FMUs")
     p.add_argument("--fmus", default=str(ROOT / "build" / "fmus"), help="folder of built FMUs")

@@ -57,3 +57,20 @@ def settling_time(columns, data, after: float, before: float, window: float = 2.
             return s - after
         s += resolution
     return None
+
+
+def interaction_deviation(columns, data, k_int_d: float, reference: str = "scenario.phi_o_d",
+                          output: str = "plant.phi_o", torque: str = "scenario.tau_int") -> np.ndarray:
+    """``tau_int - k_int,d phi~_o`` [N m] at every row, with ``phi~_o = phi_o,d - phi_o`` (Section 5.3).
+
+    ``k_int,d`` [N m/rad]. Positive ``tau_int`` pushes the output below its reference
+    (sign conventions of :mod:`sftc_core.maccepa`), so the static law is ``tau_int = k_int,d phi~_o``.
+    """
+    phi_err = column(columns, data, reference) - column(columns, data, output)
+    return column(columns, data, torque) - k_int_d * phi_err
+
+
+def interaction_deviation_rms(columns, data, k_int_d: float, start: float, end: float = math.inf, **names) -> float:
+    """RMS of ``tau_int - k_int,d (phi_o,d - phi_o)`` over ``[start, end)`` [N m]."""
+    t = data[:, 0]
+    return rms(interaction_deviation(columns, data, k_int_d, **names)[_window(t, start, end)])

@@ -25,6 +25,7 @@ import random
 from dataclasses import dataclass, field
 
 from .errors import ParameterError, require_finite, require_nonnegative, require_positive
+from .friction import StribeckFriction, combined_torque
 from .loads import GravityLoad
 
 
@@ -137,12 +138,15 @@ class MaccepaParams:
     input_inertia : J_i [kg m^2] (Table 1: 1.9e-4)
     friction : input friction, Eq. (21)
     load : output load, pendulum Eq. (20) by default
+    unmodelled_friction : plant-only input friction the controller does not know
+        (:mod:`sftc_core.friction`, Section 5.3); None (default) for none
     """
 
     geometry: MaccepaGeometry = field(default_factory=MaccepaGeometry)
     input_inertia: float = 1.9e-4
     friction: InputFriction = field(default_factory=InputFriction)
     load: GravityLoad = field(default_factory=GravityLoad)
+    unmodelled_friction: StribeckFriction | None = None
 
     def __post_init__(self) -> None:
         require_positive("input inertia J_i", self.input_inertia, "kg m^2")
@@ -152,12 +156,15 @@ def derivatives(params: MaccepaParams, state: tuple, tau_i: float, tau_int: floa
     """Time derivative of the state ``(phi_o, phi_i, dphi_o, dphi_i)``, Eq. (6).
 
     Eq. (6a): ``J_o ddphi_o = f_s(phi_i - phi_o) - tau_g,o - tau_int`` (``tau_fric,o = 0``).
-    Eq. (6b): ``J_i ddphi_i = tau_i - tau_fric,i - f_s(phi_i - phi_o)``.
+    Eq. (6b): ``J_i ddphi_i = tau_i - tau_fric,i - f_s(phi_i - phi_o)``, where the plant's
+    ``tau_fric,i`` is Eq. (21) plus ``params.unmodelled_friction`` when set.
     """
     phi_o, phi_i, dphi_o, dphi_i = state
     tau_s = params.geometry.elastic_torque(phi_i - phi_o, pretension)
     ddphi_o = (tau_s - params.load.torque(phi_o) - tau_int) / params.load.inertia
     ddphi_i = (tau_i - params.friction.torque(dphi_i) - tau_s) / params.input_inertia
+    if params.unmodelled_friction is not None:
+        ddphi_i -= params.unmodelled_friction.torque(dphi_i) / params.input_inertia
     return (dphi_o, dphi_i, ddphi_o, ddphi_i)
 
 
@@ -215,7 +222,7 @@ class MaccepaPlant:
         x0, x1, x2, x3 = self.state
         elastic = geo.elastic_torque
         gravity = load.torque
-        friction = fric.torque
+        friction = fric.torque if p.unmodelled_friction is None else combined_torque(fric, p.unmodelled_friction)
         for _ in range(n):
             # RK4 stage 1
             ts = elastic(x1 - x0, pretension)

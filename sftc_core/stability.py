@@ -14,11 +14,15 @@ operating point and returns
 Operating point: output angle ``phi_o``, pretension ``P`` (taken as exactly known
 by the controller: the estimate's slow dynamics are not part of this check),
 input speed ``dphi_i`` (it sets the slope of the tanh friction, Eq. (21), that the
-controller compensates at the sampled speed), and the static deflection solving
-``f_s(alpha) = tau_g,o(phi_o)``.
+controller compensates at the sampled speed), a steady interaction torque
+``tau_int`` (0 unless the scenario pushes continuously, Section 5.3), and the
+static deflection solving ``f_s(alpha) = tau_g,o(phi_o) + tau_int``.
 
 Linearisation (``r = J_i / J_i,d``, ``c_f = d tau_fric,i / d dphi_i``):
 ``d tau_i = (1 - r) k_s (d phi_i - d phi_o) - r k_c d phi_i + (c_f - r d_c) d dphi_i``.
+The plant's input damping is ``c_f + c_u`` with ``c_u`` the slope of its
+unmodelled friction (:mod:`sftc_core.friction`; 0 when off), which the
+controller does not compensate.
 """
 from __future__ import annotations
 
@@ -36,11 +40,12 @@ from .newton import solve_increasing
 
 @dataclass(frozen=True)
 class OperatingPoint:
-    """Where the loop is linearised: ``phi_o`` [rad], ``pretension`` [m], ``dphi_i`` [rad/s]."""
+    """Where the loop is linearised: ``phi_o`` [rad], ``pretension`` [m], ``dphi_i`` [rad/s], ``tau_int`` [N m]."""
 
     phi_o: float
     pretension: float
     dphi_i: float = 0.0
+    tau_int: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -82,7 +87,7 @@ def linear_loop(params: MaccepaParams, settings: SeaControlSettings, point: Oper
     geo = params.geometry
     load = params.load
     p = point.pretension
-    target = load.torque(point.phi_o)
+    target = load.torque(point.phi_o) + point.tau_int
     alpha = solve_increasing(
         lambda a: geo.elastic_torque(a, p), lambda a: geo.stiffness(a, p), target, 0.0,
         -settings.max_deflection, settings.max_deflection,
@@ -90,6 +95,7 @@ def linear_loop(params: MaccepaParams, settings: SeaControlSettings, point: Oper
     k_s = geo.stiffness(alpha, p)
     g_slope = load.torque_slope(point.phi_o)
     c_f = _friction_slope(params, point.dphi_i)
+    c_u = 0.0 if params.unmodelled_friction is None else params.unmodelled_friction.slope(point.dphi_i)
     j_o = load.inertia
     j_i = params.input_inertia
     j_id = j_i if settings.desired_inertia is None else settings.desired_inertia
@@ -100,7 +106,7 @@ def linear_loop(params: MaccepaParams, settings: SeaControlSettings, point: Oper
             [0.0, 0.0, 1.0, 0.0],
             [0.0, 0.0, 0.0, 1.0],
             [(-k_s - g_slope) / j_o, k_s / j_o, 0.0, 0.0],
-            [k_s / j_i, -k_s / j_i, 0.0, -c_f / j_i],
+            [k_s / j_i, -k_s / j_i, 0.0, -(c_f + c_u) / j_i],
         ]
     )
     b = np.array([[0.0], [0.0], [0.0], [1.0 / j_i]])
@@ -152,12 +158,20 @@ def sweep(
     speeds=(0.0,),
     step: float = 1e-3,
     delay_steps: int = 0,
+    interaction_torques=None,
 ) -> list:
-    """Analyse every combination of output angle [rad], pretension [m] and input speed [rad/s]."""
+    """Analyse every combination of output angle [rad], pretension [m] and input speed [rad/s].
+
+    ``interaction_torques`` [N m], if given, pairs one steady ``tau_int`` with each angle
+    (same length as ``angles``: the output deviates as ``tau_int = k_int (phi_o,d - phi_o)``).
+    """
+    torques = [0.0] * len(angles) if interaction_torques is None else list(interaction_torques)
+    if len(torques) != len(angles):
+        raise ValueError(f"{len(torques)} interaction torques for {len(angles)} angles; give one per angle")
     return [
-        analyse(params, settings, OperatingPoint(phi, p, w), step, delay_steps)
+        analyse(params, settings, OperatingPoint(phi, p, w, tau), step, delay_steps)
         for p in pretensions
-        for phi in angles
+        for phi, tau in zip(angles, torques)
         for w in speeds
     ]
 

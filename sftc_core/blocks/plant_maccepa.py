@@ -1,16 +1,28 @@
 """Block ``plant_maccepa``: the MACCEPA on its pendulum (or lever) test bench, Eq. (6)."""
 from __future__ import annotations
 
+import dataclasses
 import math
 
 from ..errors import ParameterError
+from ..friction import StribeckFriction
 from ..maccepa import MaccepaParams, MaccepaPlant
 from ..ports import Block, parameter, real
 from .common import input_friction_ports, load_ports, maccepa_geometry_ports, maccepa_params_from
 
 _P = MaccepaParams()
+_U = StribeckFriction()
 ANGLE_LIMIT = 2.0 * math.pi
 SPEED_LIMIT = 200.0
+
+
+def plant_params_from(block) -> MaccepaParams:
+    """The plant's :class:`MaccepaParams` from its parameters, with the unmodelled friction when switched on."""
+    params = maccepa_params_from(block)
+    if not block.unmodelled_friction:
+        return params
+    return dataclasses.replace(params, unmodelled_friction=StribeckFriction(
+        block.stribeck_pos, block.stribeck_neg, block.stribeck_speed, block.stribeck_shape, block.stribeck_viscous))
 
 
 class MaccepaPlantBlock(Block):
@@ -25,6 +37,12 @@ class MaccepaPlantBlock(Block):
         *maccepa_geometry_ports(),
         *input_friction_ports(),
         *load_ports(),
+        parameter("unmodelled_friction", False, "", "add the direction-dependent Stribeck friction of sftc_core/friction.py to the plant only (the controller does not compensate it; Section 5.3)"),
+        parameter("stribeck_pos", _U.excess_positive, "N.m", "unmodelled Stribeck excess F_+ for dphi_i >= 0", min=0.0),
+        parameter("stribeck_neg", _U.excess_negative, "N.m", "unmodelled Stribeck excess F_- for dphi_i < 0", min=0.0),
+        parameter("stribeck_speed", _U.stribeck_speed, "rad/s", "Stribeck speed v_s of the unmodelled friction", min=0.0),
+        parameter("stribeck_shape", _U.shape, "s/rad", "tanh shape factor S_u of the unmodelled friction", min=0.0),
+        parameter("stribeck_viscous", _U.viscous, "N.m.s/rad", "viscous excess sigma_u of the unmodelled friction over Eq. (21)'s mu_v", min=0.0),
         parameter("noise_variance", 0.0, "N2.m2", "variance of the Gaussian noise on tau_i_meas (0.7 matches the UKF's R)", min=0.0),
         parameter("seed", 0, "", "seed of the measurement-noise generator"),
         parameter("substeps", 20, "", "RK4 sub-steps per communication step", min=1),
@@ -42,7 +60,7 @@ class MaccepaPlantBlock(Block):
 
     def initialize(self, start_time: float) -> None:
         self.plant = MaccepaPlant(
-            maccepa_params_from(self),
+            plant_params_from(self),
             (self.phi_o_0, self.phi_i_0, self.dphi_o_0, self.dphi_i_0),
             self.substeps,
             self.noise_variance,
