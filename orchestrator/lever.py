@@ -51,7 +51,7 @@ class LeverRun:
 
     @property
     def name(self) -> str:
-        return f"{self.figure}_shaping_{self.shaping}_friction_{'on' if self.friction else 'off'}"
+        return self.out_dir.name
 
 
 def scenario_path(figure: str, shaping: str) -> Path:
@@ -63,7 +63,8 @@ def windows(stop_time: float) -> tuple:
     """``(before, after)`` metric windows [s]: ``[2, 15)`` and ``[17, stop)``; ``after`` is None for short runs."""
     if stop_time <= FAULT_TIME:
         return (SETTLE, stop_time), None
-    return (SETTLE, FAULT_TIME), (FAULT_TIME + SETTLE, stop_time) if stop_time > FAULT_TIME + SETTLE else None
+    after = (FAULT_TIME + SETTLE, stop_time) if stop_time > FAULT_TIME + SETTLE else None
+    return (SETTLE, FAULT_TIME), after
 
 
 def run_one(figure: str, shaping: str, friction: bool, out_dir, stop_time=None, step=None, overrides=(),
@@ -74,10 +75,10 @@ def run_one(figure: str, shaping: str, friction: bool, out_dir, stop_time=None, 
     sc = load_scenario(scenario_path(figure, shaping), (*overrides, f"plant.unmodelled_friction={'true' if friction else 'false'}"),
                        stop_time, step)
     master = Master(sc)
-    report = check_scenario(master)
+    radius = check_scenario(master).worst.spectral_radius
     k_int_d = float(master.parameters["controller"]["k_int_d"])
-    run = LeverRun(figure, k_int_d, shaping, friction, Path(out_dir), sc.step, report.worst.spectral_radius, math.nan, math.nan)
-    run.out_dir = Path(out_dir) / run.name
+    name = f"{figure}_shaping_{shaping}_friction_{'on' if friction else 'off'}"
+    run = LeverRun(figure, k_int_d, shaping, friction, Path(out_dir) / name, sc.step, radius, math.nan, math.nan)
     master.run(run.out_dir, progress=progress)
     columns, data = read_results(run.out_dir / "results.csv")
     before, after = windows(sc.stop_time)

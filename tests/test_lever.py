@@ -12,7 +12,8 @@ import math
 import numpy as np
 import pytest
 
-from orchestrator.lever import FIGURES, run_lever, scenario_path
+from orchestrator.errors import ScenarioError
+from orchestrator.lever import FIGURES, run_lever, run_one, scenario_path, windows
 from orchestrator.master import Master
 from orchestrator.metrics import interaction_deviation_rms
 from orchestrator.scenario import load_scenario
@@ -158,6 +159,13 @@ def test_lever_writes_figures_and_metrics(short_lever):
     m = (d[:, 0] >= 2.0) & (d[:, 0] < 8.0)
     assert r.rms_before == pytest.approx(float(np.sqrt(np.mean(dev[m] ** 2))), rel=1e-12)
     assert interaction_deviation_rms(c, d, r.k_int_d, 2.0, 8.0) == r.rms_before
+
+
+def test_lever_refuses_an_unknown_figure_and_picks_its_windows(tmp_path):
+    with pytest.raises(ScenarioError, match="figure 'fig13' unknown; use one of fig11, fig12"):
+        run_one("fig13", "off", True, tmp_path)
+    assert windows(30.0) == ((2.0, 15.0), (17.0, 30.0))  # 2 s left out after the start and after the 15 s fault
+    assert windows(8.0) == ((2.0, 8.0), None)
 
 
 @pytest.mark.long
