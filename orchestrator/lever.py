@@ -97,7 +97,8 @@ def run_lever(out_dir, figures=tuple(FIGURES), stop_time=None, step=None, overri
         for shaping in VARIANTS:
             for friction in (True, False):
                 run = run_one(figure, shaping, friction, out_dir, stop_time, step, overrides, progress)
-                log(f"{run.name}: step {run.step * 1e3:g} ms, spectral radius {run.spectral_radius:.6f}, "
+                verdict = "" if run.spectral_radius < 1.0 else " (UNSTABLE: see docs, 'Why not d_c = 0')"
+                log(f"{run.name}: step {run.step * 1e3:g} ms, spectral radius {run.spectral_radius:.6f}{verdict}, "
                     f"RMS(tau_int - k_int,d phi~_o) before fault {run.rms_before:.4f} N m, after {run.rms_after:.4f} N m")
                 runs.append(run)
         log(f"figure: {plot_lever(out_dir, figure, [r for r in runs if r.figure == figure])}")

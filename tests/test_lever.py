@@ -66,6 +66,39 @@ def test_plant_adds_the_unmodelled_friction_to_eq_6b_only():
     assert d1[3] == pytest.approx(d0[3] - friction.torque(-0.2) / base.input_inertia, rel=1e-12)
 
 
+def test_plant_integrates_the_friction_like_a_tight_tolerance_reference():
+    """MaccepaPlant's RK4 (20 sub-steps of 50 us) against DOP853 of derivatives() (rtol 1e-12), friction on.
+
+    Open loop from the lever's equilibrium, the input torque reversing at 1 Hz so that
+    dphi_i crosses zero (the steepest friction slope, 7.8 N m s/rad from the left:
+    |lambda dt| = 2.05, inside RK4's stability interval of 2.78). The step loop binds the friction
+    separately from derivatives(), so this also checks that both apply the same term.
+    """
+    from scipy.integrate import solve_ivp
+    from sftc_core.maccepa import MaccepaPlant
+
+    params = MaccepaParams(load=GravityLoad("lever", 1.8, 0.2), unmodelled_friction=StribeckFriction())
+    x0 = (math.radians(30.0), 0.540802, 0.0, 0.0)
+    h = 1e-3
+    inputs = [(3.06 + 0.5 * math.sin(2 * math.pi * k * h), 2.0 * math.sin(2 * math.pi * 0.4 * k * h), 3.5e-3)
+              for k in range(600)]
+    plant = MaccepaPlant(params, x0, substeps=20)
+    ours = np.array([plant.step(h, *u) for u in inputs])
+    x = np.array(x0)
+    ref = []
+    for u in inputs:
+        x = solve_ivp(lambda t, y: derivatives(params, tuple(y), *u), (0.0, h), x, method="DOP853",
+                      rtol=1e-12, atol=1e-14).y[:, -1]
+        ref.append(x)
+    ref = np.array(ref)
+    assert np.ptp(ours[:, 3]) > 0.1 and np.min(ours[:, 3]) < 0.0 < np.max(ours[:, 3])  # the input reverses
+    assert np.max(np.abs(ours[:, :2] - ref[:, :2])) < 1e-7  # rad, the README's plant accuracy claim
+    assert np.max(np.abs(ours[:, 2:] - ref[:, 2:])) < 1e-4  # rad/s
+    # measured 2e-9 rad; with 5 sub-steps (|lambda dt| = 8 at rest) the error is 8.5e-3 rad
+    coarse = MaccepaPlant(params, x0, substeps=5)
+    assert np.max(np.abs(np.array([coarse.step(h, *u) for u in inputs])[:, :2] - ref[:, :2])) > 1e-4
+
+
 def test_plant_block_switches_the_friction_with_its_parameter():
     block = MaccepaPlantBlock()
     assert plant_params_from(block).unmodelled_friction is None  # off by default: existing scenarios unchanged
