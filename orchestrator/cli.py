@@ -6,7 +6,8 @@ run SCENARIO --out DIR     co-simulate a scenario, write DIR/results.csv and DIR
 plot DIR                   figures in the style of the paper from DIR/results.csv
 demo [--out DIR]           build the FMUs, run the default MACCEPA fault experiment (Fig. 5), plot it
 build [--out DIR]          build the FMUs (same as python build_fmus.py)
-stability SCENARIO         sampled-data eigenvalue check of the MACCEPA loop a scenario configures
+stability SCENARIO         sampled-data eigenvalue check of the MACCEPA or +SPEA loop a scenario configures
+stiffness --actuator A     measure the static interaction stiffness tau_int / phi~_o before and after a fault
 write-ssd                  regenerate systems/*.ssd from the built FMUs
 docs                       regenerate README's FMU port tables from the code
 """
@@ -81,10 +82,23 @@ def _stability(args) -> int:
     scenario = load_scenario(args.scenario, args.set or (), None, args.step, args.algorithm)
     report = check_scenario(Master(scenario))
     if report is None:
-        print(f"{scenario.path}: the stability check covers the MACCEPA controller only")
+        print(f"{scenario.path}: the stability check covers the project's MACCEPA and +SPEA controllers only")
         return 0
     print(report.text())
     return 0 if report.stable else 1
+
+
+def _stiffness(args) -> int:
+    from .stiffness import SPEA_TIMELINE, Timeline, measure
+
+    timeline = None
+    if args.torques or args.hold:
+        base = Timeline() if args.actuator == "maccepa" else SPEA_TIMELINE
+        timeline = Timeline(tuple(args.torques or base.torques), args.hold or base.hold, base.ramp, base.settle)
+    table = measure(args.actuator, args.k_int, timeline, args.set or (), args.allow_saturation, args.eta,
+                    loop="master" if args.fmu else "inprocess", out_dir=args.out)
+    print(table.text())
+    return 0
 
 
 def _write_ssd(args) -> int:
@@ -144,6 +158,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scenario", type=Path)
     scenario_options(p, with_stop=False)
     p.set_defaults(func=_stability)
+
+    p = sub.add_parser("stiffness", help="measure the static interaction stiffness before and after a fault")
+    p.add_argument("--actuator", choices=("maccepa", "spea"), default="maccepa")
+    p.add_argument("--k-int", type=float, nargs="+", default=[20.0, 50.0, 100.0], help="k_int,d values [N m/rad]")
+    p.add_argument("--torques", type=float, nargs="+", help="constant interaction torques [N m] (default 2 4 -2 -4)")
+    p.add_argument("--hold", type=float, help="time each torque is held [s], blend included")
+    p.add_argument("--eta", type=float, help="+SPEA: gear efficiency for plant, controller and observers (1 = lossless)")
+    p.add_argument("--allow-saturation", action="store_true",
+                   help="run a k_int,d outside the Eq. (12) bound and measure the documented saturation")
+    p.add_argument("--fmu", action="store_true", help="run the FMUs through the master instead of the in-process loop")
+    p.add_argument("--out", type=Path, help="results folder with --fmu (default runs/stiffness)")
+    p.add_argument("--set", action="append", metavar="COMPONENT.PARAM=VALUE", help="override a parameter")
+    p.set_defaults(func=_stiffness)
 
     p = sub.add_parser("write-ssd", help="regenerate systems/*.ssd from the built FMUs")
     p.add_argument("--fmus", default=str(ROOT / "build" / "fmus"), help="folder of built FMUs")

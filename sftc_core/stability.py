@@ -42,6 +42,9 @@ class OperatingPoint:
     pretension: float
     dphi_i: float = 0.0
 
+    def describe(self) -> str:
+        return f"P = {self.pretension * 1e3:.2f} mm, phi_o = {math.degrees(self.phi_o):.1f} deg, dphi_i = {self.dphi_i:.2f} rad/s"
+
 
 @dataclass(frozen=True)
 class LoopSpectrum:
@@ -60,11 +63,22 @@ class LoopSpectrum:
     continuous: np.ndarray
     max_real: float
     spectral_radius: float
+    paper: np.ndarray = None
 
     @property
     def stable(self) -> bool:
         """Sampled-data loop is asymptotically stable (spectral radius < 1)."""
         return self.spectral_radius < 1.0
+
+
+def eq7_eigenvalues(output_inertia: float, desired_inertia: float, d_c: float, k_s: float, k_c: float) -> np.ndarray:
+    """Eigenvalues [1/s] of the paper's SEA closed loop, Eq. (7): ``M x'' + D x' + K x = 0`` with
+    ``M = diag(J_o, J_i,d)``, ``D = diag(0, d_c)``, ``K = [[k_s, -k_s], [-k_s, k_s + k_c]]``."""
+    m_inv = np.diag([1.0 / output_inertia, 1.0 / desired_inertia])
+    k = np.array([[k_s, -k_s], [-k_s, k_s + k_c]])
+    d = np.diag([0.0, d_c])
+    a = np.block([[np.zeros((2, 2)), np.eye(2)], [-m_inv @ k, -m_inv @ d]])
+    return np.linalg.eigvals(a)
 
 
 def _friction_slope(params: MaccepaParams, speed: float) -> float:
@@ -140,8 +154,10 @@ def analyse(
     else:
         raise ValueError("delay_steps must be 0 (Gauss-Seidel) or 1 (Jacobi)")
     radius = float(np.max(np.abs(np.linalg.eigvals(closed))))
+    j_id = params.input_inertia if settings.desired_inertia is None else settings.desired_inertia
+    paper = eq7_eigenvalues(params.load.inertia, j_id, settings.damping, info["k_s"], info["k_c"])
     return LoopSpectrum(point, info["deflection"], info["k_s"], info["k_c"], continuous,
-                        float(np.max(continuous.real)), radius)
+                        float(np.max(continuous.real)), radius, paper)
 
 
 def sweep(

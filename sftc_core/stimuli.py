@@ -12,7 +12,12 @@ is a scenario file rather than new code.
   spring stiffness k_j [N m/rad]) that jumps to ``values[i]`` at ``times[i]``.
 * :class:`Interaction` -- the interaction torque ``tau_int`` [N m]: smooth pushes
   ``a sin^2(pi (t - t_i)/T)`` of duration T starting at ``t_i``, plus an optional
-  sinusoid ``A sin(2 pi f (t - t_0))`` on ``[t_0, t_1)`` (the 0.4 Hz lever pushes of Section 5.3).
+  sinusoid ``A sin(2 pi f (t - t_0))`` on ``[t_0, t_1)`` (the 0.4 Hz lever pushes of Section 5.3),
+  plus optional constant levels: from ``level_times[i]`` on the torque blends to
+  ``level_values[i]`` over ``level_ramp`` seconds with the quintic smooth step
+  ``10 x^3 - 15 x^4 + 6 x^5`` (zero slope and curvature at both ends, so a
+  level change barely excites the lightly damped output mode) and stays there
+  (the static interaction-stiffness experiment, :mod:`orchestrator.stiffness`).
 """
 from __future__ import annotations
 
@@ -131,6 +136,9 @@ class Interaction:
     push_duration : duration T of each push [s]
     sine_amplitude, sine_frequency : sinusoidal torque [N m], [Hz]
     sine_start, sine_stop : the sinusoid is on for ``sine_start <= t < sine_stop`` [s]
+    level_times : times at which a constant level starts to blend in [s], increasing
+    level_values : the constant torque from each level time on [N m] (0 before the first)
+    level_ramp : duration of the blend from one level to the next [s]; 0 = a jump
     """
 
     push_times: tuple = ()
@@ -140,6 +148,9 @@ class Interaction:
     sine_frequency: float = 0.4
     sine_start: float = 0.0
     sine_stop: float = 0.0
+    level_times: tuple = ()
+    level_values: tuple = ()
+    level_ramp: float = 1.0
 
     def __post_init__(self) -> None:
         if len(self.push_amplitudes) not in (1, len(self.push_times)) and self.push_times:
@@ -152,6 +163,16 @@ class Interaction:
         require_nonnegative("sine frequency", self.sine_frequency, "Hz")
         require_finite("sine start", self.sine_start)
         require_finite("sine stop", self.sine_stop)
+        if len(self.level_times) != len(self.level_values):
+            raise ParameterError(
+                f"{len(self.level_times)} torque level times but {len(self.level_values)} level values; give one value per time"
+            )
+        ramp = require_nonnegative("torque level ramp", self.level_ramp, "s")
+        if any(b < a + ramp for a, b in zip(self.level_times, self.level_times[1:])):
+            raise ParameterError(
+                f"torque level times {list(self.level_times)} must increase by at least the level ramp ({ramp} s) "
+                "so that each blend ends before the next begins"
+            )
 
     @property
     def intervals(self) -> list:
@@ -159,7 +180,23 @@ class Interaction:
         spans = [(t0, t0 + self.push_duration) for t0 in self.push_times]
         if self.sine_amplitude != 0.0 and self.sine_stop > self.sine_start:
             spans.append((self.sine_start, self.sine_stop))
+        for i, t0 in enumerate(self.level_times):
+            if self.level_values[i] != 0.0:
+                end = self.level_times[i + 1] if i + 1 < len(self.level_times) else math.inf
+                spans.append((t0, end))
         return spans
+
+    def level(self, t: float) -> float:
+        """The constant-level part of the torque [N m] at time ``t`` [s]."""
+        i = bisect.bisect_right(self.level_times, t)
+        if i == 0:
+            return 0.0
+        new = self.level_values[i - 1]
+        old = self.level_values[i - 2] if i >= 2 else 0.0
+        x = (t - self.level_times[i - 1]) / self.level_ramp if self.level_ramp > 0.0 else 1.0
+        if x >= 1.0:
+            return new
+        return old + (new - old) * x * x * x * (10.0 - 15.0 * x + 6.0 * x * x)
 
     def torque(self, t: float) -> float:
         """Interaction torque [N m] at time ``t`` [s]."""
@@ -173,4 +210,6 @@ class Interaction:
                 tau += a * s * s
         if self.sine_amplitude != 0.0 and self.sine_start <= t < self.sine_stop:
             tau += self.sine_amplitude * math.sin(2.0 * math.pi * self.sine_frequency * (t - self.sine_start))
+        if self.level_times:
+            tau += self.level(t)
         return tau

@@ -72,6 +72,9 @@ class ScenarioBlock(Block):
             parameter("tau_sine_frequency", _I.sine_frequency, "Hz", "frequency of the sinusoidal interaction torque", min=0.0),
             parameter("tau_sine_start", _I.sine_start, "s", "start time of the sinusoidal interaction torque"),
             parameter("tau_sine_stop", _I.sine_stop, "s", "stop time of the sinusoidal interaction torque"),
+            parameter("tau_level_times", "", "", "times [s] at which a constant interaction torque level starts to blend in (list of numbers)"),
+            parameter("tau_level_values", "", "", "constant interaction torque [N.m] from each level time on (list of numbers)"),
+            parameter("tau_level_ramp", _I.level_ramp, "s", "duration of the smooth blend between torque levels", min=0.0),
             *fault_ports,
             real("phi_o_d", "output", 0.0, "rad", "output reference phi_o,d"),
             real("dphi_o_d", "output", 0.0, "rad/s", "first time derivative of the reference"),
@@ -100,6 +103,8 @@ class ScenarioBlock(Block):
         self.interaction = Interaction(
             times, amps, self.push_duration, self.tau_sine_amplitude, self.tau_sine_frequency,
             self.tau_sine_start, self.tau_sine_stop,
+            parse_numbers("tau_level_times", self.tau_level_times),
+            parse_numbers("tau_level_values", self.tau_level_values), self.tau_level_ramp,
         )
         self.schedules = tuple(
             (f.name, StepSchedule(

@@ -1,0 +1,356 @@
+"""Static interaction stiffness as a measured property (``python -m orchestrator stiffness``).
+
+Section 3.4 defines the interaction stiffness as the static relation
+``tau_int = k_int phi~_o`` (``phi~_o = phi_o,d - phi_o``; a positive ``tau_int`` pushes
+``phi_o`` below the reference, see :mod:`sftc_core.maccepa`), and Eq. (17) adapts
+``k_c`` so that ``k_int = k_int,d`` whatever ``k_s`` (fault or nonlinearity). This
+module measures it: the loop holds a fixed reference, the scenario block applies
+constant interaction torques (smoothly blended levels), and at the end of each
+level the ratio ``tau_int / phi~_o`` is taken as the mean over two periods of the
+loop's slowest oscillatory mode (from the linearisation at that point, so a
+residual ringing averages out). The sequence runs once with the nominal
+actuator and again after a fault (MACCEPA pretension, +SPEA spring 1), with the
+observer in the loop.
+
+What is measured, and gravity. The +SPEA compensates gravity at the measured
+angle (``tau_comp,i = tau_g,o(phi_o)``, Section 3.2), so ``tau_int / phi~_o`` is the
+interaction stiffness itself. The MACCEPA's trajectory generation, Eq. (3),
+compensates ``tau_g,o`` at the *reference* only, so the pendulum's own gravity
+stiffness acts in parallel with the actuator (Eq. (7) leaves it out): the user
+feels ``k_int,d + [tau_g,o(phi_o,d) - tau_g,o(phi_o)] / phi~_o`` (about
+``k_int,d + m g l cos phi_o,d``). The table gives both; the actuator's part,
+``(tau_int - [tau_g,o(phi_o,d) - tau_g,o(phi_o)]) / phi~_o``, is compared with k_int,d.
+
+Eq. (12) bounds are checked before anything runs (:func:`check_bounds`).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from sftc_core.blocks.common import maccepa_params_from
+from sftc_core.blocks.spea_common import spea_params_from
+from sftc_core.controller_pea import PeaControlSettings, allocate
+from sftc_core.controller_sea import SeaControlSettings
+from sftc_core.errors import ParameterError
+from sftc_core.impedance import adapt_pea, adapt_sea, interaction_stiffness_pea, interaction_stiffness_sea
+from sftc_core.newton import solve_increasing
+from sftc_core.stability import OperatingPoint, analyse
+from sftc_core.stability_pea import PeaOperatingPoint
+from sftc_core.stability_pea import analyse as analyse_pea
+
+from .inprocess import run_in_process
+from .master import Master
+from .metrics import column
+from .scenario import load_scenario
+from .stability_check import _block_with
+
+ROOT = Path(__file__).resolve().parent.parent
+SCENARIOS = {"maccepa": ROOT / "scenarios" / "maccepa_stiffness.toml", "spea": ROOT / "scenarios" / "spea_stiffness.toml"}
+SPEA_TIMELINE_ARGS = dict(hold=5.0, ramp=2.0, settle=8.0)  # the EKF (fast tuning) needs ~8 s to re-converge
+FAULTS = {"maccepa": ("P", 1.7e-3), "spea": ("k_1", 5.55)}  # 3.8 -> 1.7 mm (Fig. 5's second fault); 7.4 -> 5.55 N m/rad (Fig. 8)
+
+
+@dataclass(frozen=True)
+class Timeline:
+    """Torque levels [N m], each held ``hold`` s (blend of ``ramp`` s included); a level of 0 is inserted
+    (not measured) where the sign changes, so no blend spans more than the largest torque. The
+    sequence runs before the fault and again after it; the fault strikes at zero torque, ``settle`` s
+    before the second sequence."""
+
+    torques: tuple = (2.0, 4.0, -2.0, -4.0)
+    hold: float = 5.0
+    ramp: float = 1.5
+    settle: float = 3.0
+    start: float = 0.5
+
+    def sequence(self) -> tuple:
+        """Levels of one sequence [N m], zeros inserted at sign changes."""
+        out = []
+        for tau in self.torques:
+            if out and out[-1] * tau < 0.0:
+                out.append(0.0)
+            out.append(float(tau))
+        return tuple(out)
+
+    def level_times(self) -> tuple:
+        seq = self.sequence()
+        n = len(seq)
+        first = [self.start + i * self.hold for i in range(n + 1)]
+        second0 = first[-1] + self.ramp + self.settle
+        second = [second0 + i * self.hold for i in range(n)]
+        return tuple(first + second), tuple(list(seq) + [0.0] + list(seq))
+
+    @property
+    def fault_time(self) -> float:
+        return self.start + len(self.sequence()) * self.hold + self.ramp
+
+    @property
+    def stop_time(self) -> float:
+        times, _ = self.level_times()
+        return round((times[-1] + self.hold) / 1e-3) * 1e-3
+
+    def plateaus(self):
+        """``(phase, tau, end time)`` of every measured level, phase 'before' or 'after' the fault."""
+        times, values = self.level_times()
+        n = len(self.sequence())
+        return [("before" if i < n else "after", tau, t0 + self.hold)
+                for i, (t0, tau) in enumerate(zip(times, values)) if i != n and tau != 0.0]
+
+
+SPEA_TIMELINE = Timeline(**SPEA_TIMELINE_ARGS)
+
+
+@dataclass
+class StiffnessRow:
+    """One static point: k_int,d and expected k_int [N m/rad], phase, fault value, tau_int [N m],
+    phi~_o [rad], ratio tau_int/phi~_o, gravity part and actuator part [N m/rad], saturated flag."""
+
+    k_int_d: float
+    phase: str
+    fault_value: float
+    tau_int: float
+    phi_err: float
+    ratio: float
+    gravity: float
+    actuator: float
+    expected: float
+    saturated: bool
+
+    @property
+    def error(self) -> float:
+        """Relative error of the actuator's stiffness against the expected one."""
+        return self.actuator / self.expected - 1.0
+
+
+@dataclass
+class StiffnessTable:
+    actuator: str
+    rows: list = field(default_factory=list)
+
+    def text(self) -> str:
+        fault = "P [mm]" if self.actuator == "maccepa" else "k_1"
+        scale = 1e3 if self.actuator == "maccepa" else 1.0
+        head = (f"{'k_int,d':>7} {'fault':>6} {fault:>7} {'tau_int':>7} {'phi~_o[deg]':>11} {'tau/phi~':>9} "
+                f"{'gravity':>8} {'actuator':>9} {'expected':>9} {'error':>7}")
+        lines = [head]
+        for r in self.rows:
+            lines.append(f"{r.k_int_d:7g} {r.phase:>6} {r.fault_value * scale:7.3g} {r.tau_int:+7.2f} "
+                         f"{math.degrees(r.phi_err):+11.4f} {r.ratio:9.3f} {r.gravity:8.3f} {r.actuator:9.3f} "
+                         f"{r.expected:9.3f} {100 * r.error:+6.2f}%{'  saturated' if r.saturated else ''}")
+        worst = max(self.rows, key=lambda r: abs(r.error))
+        lines.append(f"largest error {100 * abs(worst.error):.2f} % (k_int,d = {worst.k_int_d:g}, {worst.phase} the fault, "
+                     f"tau_int = {worst.tau_int:+g} N m)")
+        return "\n".join(lines)
+
+
+def _components(master):
+    by_model = {master.fmus[c].md.modelName: c for c in master.components}
+    return by_model
+
+
+def _sea_static_points(master, k_int_d, torques, pretensions):
+    """Predicted static points ``(P, tau, alpha, k_s)`` of the SEA experiment (phi~_o = tau / (k_int,d + k_g))."""
+    from sftc_core.blocks.plant_maccepa import MaccepaPlantBlock
+    from sftc_core.blocks.scenario import ScenarioBlock
+
+    by = _components(master)
+    plant = _block_with(MaccepaPlantBlock(), master.parameters.get(by["plant_maccepa"], {}))
+    scen = _block_with(ScenarioBlock(), master.parameters.get(by["scenario_maccepa"], {}))
+    params = maccepa_params_from(plant)
+    geo, load = params.geometry, params.load
+    ref = scen.ref_offset
+    points = []
+    for p in pretensions:
+        for tau in (0.0, *torques):
+            phi_o = ref - tau / (k_int_d + load.torque_slope(ref))
+            target = load.torque(phi_o) + tau
+            alpha = solve_increasing(lambda a: geo.elastic_torque(a, p), lambda a: geo.stiffness(a, p), target, 0.0, -1.4, 1.4).root
+            points.append((p, tau, alpha, geo.stiffness(alpha, p)))
+    return params, ref, points
+
+
+def check_bounds(actuator: str, master, k_int_d: float, torques, fault_value: float, allow_saturation: bool = False) -> bool:
+    """Eq. (12) for the experiment: raise :class:`ParameterError` (component, parameter, allowed range) if
+    ``k_int_d`` is outside, unless ``allow_saturation``; return True if the documented saturation will act."""
+    by = _components(master)
+    ctrl_params = master.parameters.get(by[f"controller_{actuator}"], {})
+    if actuator == "maccepa":
+        ratio = ctrl_params.get("k_s_min_ratio", SeaControlSettings().min_stiffness_ratio)
+        p0 = master.parameters.get(by["scenario_maccepa"], {}).get("P_initial", 3.8e-3)
+        _, _, points = _sea_static_points(master, k_int_d, torques, (p0, fault_value))
+        p_min, tau_min, _, k_min = min(points, key=lambda x: x[3])
+        bound = k_min / ratio
+        if k_int_d <= bound and k_int_d > 0.0:
+            return False
+        if allow_saturation and k_int_d > 0.0:
+            return True
+        raise ParameterError(
+            f"component 'controller' (controller_maccepa), parameter k_int_d = {k_int_d:g} N.m/rad is outside the Eq. (12) "
+            f"bound for this experiment: the SEA needs 0 < k_int,d < k_s and the controller holds k_s >= k_s_min_ratio k_int,d "
+            f"(ratio {ratio:g}); k_s falls to {k_min:.1f} N.m/rad (P = {p_min * 1e3:.2f} mm, tau_int = {tau_min:+g} N m), so "
+            f"k_int_d must lie in (0, {bound:.1f}] N.m/rad; choose --k-int in that range, or pass --allow-saturation to "
+            "measure the documented saturation (k_s held at k_s_min_ratio k_int,d)")
+    k_min_c = ctrl_params.get("k_c_min", PeaControlSettings().min_virtual_stiffness)
+    k_before = _spea_stiffness(master)
+    k_after = [fault_value] + k_before[1:]
+    k_s_max = max(sum(k_before), sum(k_after))
+    bound = k_s_max + k_min_c
+    if k_int_d > bound:
+        return False
+    if allow_saturation:
+        return True
+    raise ParameterError(
+        f"component 'controller' (controller_spea), parameter k_int_d = {k_int_d:g} N.m/rad is outside the Eq. (12) bound "
+        f"for this experiment: the PEA needs k_int,d > k_s + k_c_min, and k_s = sum k_j reaches {k_s_max:.2f} N.m/rad, "
+        f"so k_int_d must lie in ({bound:.2f}, inf) N.m/rad; choose --k-int above that, or pass --allow-saturation to "
+        "measure the documented saturation (k_c held at k_c_min)")
+
+
+def _spea_stiffness(master) -> list:
+    by = _components(master)
+    scen = master.parameters.get(by["scenario_spea"], {})
+    names = [v.name for v in master.fmus[by["scenario_spea"]].md.modelVariables
+             if v.name.startswith("k_") and v.name.endswith("_initial")]
+    return [scen.get(n, float(master.fmus[by["scenario_spea"]].variables[n].start)) for n in sorted(names)]
+
+
+def _overrides(actuator: str, timeline: Timeline, k_int_d: float, fault_value: float, eta) -> list:
+    times, values = timeline.level_times()
+    name = FAULTS[actuator][0]
+    out = [f"controller.k_int_d={k_int_d}", f"scenario.tau_level_times={list(times)}",
+           f"scenario.tau_level_values={list(values)}", f"scenario.tau_level_ramp={timeline.ramp}",
+           f"scenario.{name}_step_times=[{timeline.fault_time}]", f"scenario.{name}_step_values=[{fault_value}]"]
+    if eta is not None and actuator == "spea":
+        out += [f"plant.eta={eta}", f"controller.eta={eta}", f"observer_1.eta={eta}", f"observer_2.eta={eta}"]
+    return out
+
+
+def _initial_state(actuator: str, master) -> list:
+    """Overrides that start plant and observers at the static equilibrium of the reference."""
+    by = _components(master)
+    if actuator == "maccepa":
+        p0 = master.parameters.get(by["scenario_maccepa"], {}).get("P_initial", 3.8e-3)
+        params, ref, points = _sea_static_points(master, 1.0, (), (p0,))
+        return [f"plant.phi_o_0={ref!r}", f"plant.phi_i_0={ref + points[0][2]!r}"]
+    from sftc_core.blocks.plant_spea import SpeaPlantBlock
+    from sftc_core.blocks.scenario import ScenarioBlock
+    from sftc_core.blocks.registry import spea_faults
+
+    k = _spea_stiffness(master)
+    q = len(k) + 1
+    plant = _block_with(SpeaPlantBlock(q), master.parameters.get(by["plant_spea"], {}))
+    scen = _block_with(ScenarioBlock(spea_faults(q)), master.parameters.get(by["scenario_spea"], {}))
+    params = spea_params_from(plant)
+    ref = scen.ref_offset
+    alloc = master.parameters.get(by["controller_spea"], {}).get("allocation", "least-squares")
+    phi = allocate(alloc, k, ref, params.load.torque(ref))
+    out = [f"plant.phi_o_0={ref!r}"]
+    for j, pj in enumerate(phi, start=1):
+        out += [f"plant.phi_{j}_0={pj!r}", f"observer_{j}.phi_o_0={ref!r}", f"observer_{j}.phi_j_0={pj!r}"]
+    return out
+
+
+def _expected_and_period(actuator, master, k_int_d, fault_value, phase):
+    """Expected stiffness (Eq. 16 with the k_c the controller will use) and the slowest mode's period [s]."""
+    by = _components(master)
+    ctrl = master.parameters.get(by[f"controller_{actuator}"], {})
+    if actuator == "maccepa":
+        from sftc_core.blocks.controller_maccepa import MaccepaControllerBlock
+
+        c = _block_with(MaccepaControllerBlock(), ctrl)
+        settings = SeaControlSettings(desired_inertia=c.J_i_d, damping=c.d_c, interaction_stiffness=k_int_d,
+                                      min_stiffness_ratio=c.k_s_min_ratio)
+        p0 = master.parameters.get(by["scenario_maccepa"], {}).get("P_initial", 3.8e-3)
+        p = p0 if phase == "before" else fault_value
+        params, ref, points = _sea_static_points(master, k_int_d, (), (p,))
+        spec = analyse(params, settings, OperatingPoint(ref, p, 0.0))
+        a = adapt_sea(spec.k_s, k_int_d, c.k_s_min_ratio)
+        expected = interaction_stiffness_sea(spec.k_s, a.k_c)
+    else:
+        from sftc_core.blocks.controller_spea import SpeaControllerBlock
+        from sftc_core.blocks.plant_spea import SpeaPlantBlock
+
+        k = _spea_stiffness(master)
+        if phase == "after":
+            k = [fault_value] + k[1:]
+        q = len(k) + 1
+        c = _block_with(SpeaControllerBlock(q), ctrl)
+        plant = _block_with(SpeaPlantBlock(q), master.parameters.get(by["plant_spea"], {}))
+        params = spea_params_from(plant)
+        settings = PeaControlSettings(desired_inertia=c.J_i_d if c.J_i_d > 0 else None, damping=c.d_c,
+                                      interaction_stiffness=k_int_d, min_virtual_stiffness=c.k_c_min)
+        ref = master.parameters.get(by["scenario_spea"], {}).get("ref_offset", 0.0)
+        spec = analyse_pea(params, settings, PeaOperatingPoint(ref, tuple(k), params.efficiency, params.efficiency))
+        expected = interaction_stiffness_pea(sum(k), adapt_pea(sum(k), k_int_d, c.k_c_min).k_c)
+    osc = [z for z in spec.continuous if abs(z.imag) > 1e-6]
+    slow = max(osc, key=lambda z: z.real) if osc else None
+    period = 2.0 * math.pi / abs(slow.imag) if slow is not None else 0.5
+    return expected, period
+
+
+def measure(actuator: str, k_int_values=(20.0, 50.0, 100.0), timeline: Timeline | None = None, overrides=(),
+            allow_saturation: bool = False, eta=None, fault_value=None, loop: str = "inprocess", out_dir=None) -> StiffnessTable:
+    """Run the static experiment for every k_int,d and return the table.
+
+    ``loop``: 'inprocess' (the blocks without FMI, equal to the FMU co-simulation to 1e-9 rad) or
+    'master' (the FMUs through fmpy; writes ``out_dir/k<k_int_d>/results.csv``).
+    """
+    if actuator not in SCENARIOS:
+        raise ParameterError(f"actuator {actuator!r} is unknown; use 'maccepa' or 'spea'")
+    if timeline is None:
+        timeline = Timeline() if actuator == "maccepa" else SPEA_TIMELINE
+    fault_value = FAULTS[actuator][1] if fault_value is None else fault_value
+    table = StiffnessTable(actuator)
+    for k_int_d in k_int_values:
+        base = _overrides(actuator, timeline, k_int_d, fault_value, eta) + list(overrides)
+        probe = Master(load_scenario(SCENARIOS[actuator], base, stop_time=timeline.stop_time))
+        saturated = check_bounds(actuator, probe, k_int_d, timeline.torques, fault_value, allow_saturation)
+        master = Master(load_scenario(SCENARIOS[actuator], _initial_state(actuator, probe) + base,
+                                      stop_time=timeline.stop_time))
+        if loop == "master":
+            from .plotting import read_results
+
+            run_dir = Path(out_dir or "runs/stiffness") / f"{actuator}_k{k_int_d:g}"
+            master.run(run_dir, progress=False)
+            c, d = read_results(run_dir / "results.csv")
+        else:
+            c, d = run_in_process(master)
+        table.rows += _rows(actuator, master, c, d, k_int_d, timeline, fault_value, saturated)
+    return table
+
+
+def _rows(actuator, master, c, d, k_int_d, timeline, fault_value, saturated):
+    t = d[:, 0]
+    out_name = "plant.phi_o" if actuator == "maccepa" else "plant.phi_o_true"
+    err = column(c, d, "scenario.phi_o_d") - column(c, d, out_name)
+    tau = column(c, d, "scenario.tau_int")
+    phi_o = column(c, d, out_name)
+    ref = column(c, d, "scenario.phi_o_d")
+    flag = column(c, d, "controller.adaptation_saturated")
+    by = _components(master)
+    if actuator == "maccepa":
+        from sftc_core.blocks.plant_maccepa import MaccepaPlantBlock
+
+        load = maccepa_params_from(_block_with(MaccepaPlantBlock(), master.parameters.get(by["plant_maccepa"], {}))).load
+    rows = []
+    nominal = {}
+    for phase in ("before", "after"):
+        nominal[phase] = _expected_and_period(actuator, master, k_int_d, fault_value, phase)
+    fault_col = column(c, d, f"scenario.{FAULTS[actuator][0]}")
+    for phase, level, end in timeline.plateaus():
+        expected, period = nominal[phase]
+        m = (t >= end - 2.0 * period) & (t < end)
+        e = float(np.mean(err[m]))
+        tau_mean = float(np.mean(tau[m]))
+        if actuator == "maccepa":
+            grav = float(np.mean([load.torque(r) - load.torque(x) for r, x in zip(ref[m], phi_o[m])])) / e
+        else:
+            grav = 0.0  # compensated at the measured angle, tau_comp,i = tau_g,o(phi_o)
+        ratio = tau_mean / e
+        rows.append(StiffnessRow(k_int_d, phase, float(np.mean(fault_col[m])), tau_mean, e, ratio, grav, ratio - grav,
+                                 expected, bool(np.any(flag[m] > 0.5)) or saturated))
+    return rows

@@ -1,0 +1,62 @@
+"""The stability check's verdict and the co-simulation agree (issue: stability analysis acceptance).
+
+* Table 1 + d_c = 2 + J_i,d = J_i at 1 ms: the check says UNSTABLE (spectral radius 5.48 > 1, NOTES.md's
+  trap) and the co-simulation leaves the physical range within a few steps with a DivergenceError.
+* The default MACCEPA configuration (J_i,d = 5 J_i): stable (radius < 1) and the run tracks.
+* The default +SPEA configuration (Fig. 8): stable, and the run tracks.
+In continuous time both MACCEPA configurations are stable (Eq. 7 and the model's loop have Re(s) < 0):
+the instability is the sampling.
+"""
+import numpy as np
+import pytest
+
+from orchestrator.errors import DivergenceError
+from orchestrator.master import Master
+from orchestrator.metrics import tracking_rms_deg
+from orchestrator.plotting import read_results
+from orchestrator.scenario import load_scenario
+from orchestrator.stability_check import check_scenario
+
+PAPER = ["controller.J_i_d=1.9e-4"]
+
+
+def test_paper_configuration_is_called_unstable_and_diverges(built_fmus, root, tmp_path):
+    master = Master(load_scenario(root / "scenarios" / "maccepa_fig5.toml", PAPER, stop_time=1.0))
+    report = check_scenario(master)
+    assert not report.stable and report.worst.spectral_radius > 5.0 and report.margin < -4.0
+    assert max(np.max(s.paper.real) for s in report.spectra) < 0.0  # Eq. (7): stable in continuous time
+    assert max(s.max_real for s in report.spectra) < 0.0
+    assert "UNSTABLE" in report.summary_line() and "k_s =" in report.summary_line()
+    with pytest.raises(DivergenceError, match=r"divergence at t = [0-9.e-]+ s: \w+\.\w+ .*left its physical range"):
+        master.run(tmp_path, progress=False)
+
+
+def test_default_maccepa_configuration_is_called_stable_and_tracks(built_fmus, root, tmp_path):
+    master = Master(load_scenario(root / "scenarios" / "maccepa_fig5.toml", ["observer.P_hat_0=3.8e-3"], stop_time=6.0))
+    report = check_scenario(master)
+    assert report.stable and 0.0 < report.margin < 1e-3  # the lightly damped pendulum mode, radius 0.99989
+    master.run(tmp_path, progress=False)
+    c, d = read_results(tmp_path / "results.csv")
+    assert tracking_rms_deg(c, d, 3.0) < 0.5
+
+
+def test_default_spea_configuration_is_called_stable_and_tracks(built_fmus, root, tmp_path):
+    master = Master(load_scenario(root / "scenarios" / "spea_fig8.toml", stop_time=6.0))
+    report = check_scenario(master)
+    assert report.actuator == "spea" and report.stable
+    # Eq. (9) at the worst point: J_i,d s^2 + d_c s + k_int,d with J_i = J_m r^2 / eta + m l^2 (generating branch)
+    j_i = 3.37e-6 * 353.0 ** 2 / 0.64 + 6.0 * 0.26 ** 2
+    assert np.max(report.worst.paper.real) == pytest.approx(-1.0 / (2.0 * j_i), rel=1e-9)
+    # the sampled loop's slowest decay matches the continuous one (ZOH at 1 ms barely matters for this inertia)
+    assert np.log(report.worst.spectral_radius) / 1e-3 == pytest.approx(report.worst.max_real, rel=0.05)
+    master.run(tmp_path, progress=False)
+    c, d = read_results(tmp_path / "results.csv")
+    assert tracking_rms_deg(c, d, 3.0, output="plant.phi_o_true") < 0.5
+
+
+def test_spea_check_flags_a_jacobi_delay_and_the_stability_command_prints_both_spectra(built_fmus, root, capsys):
+    from orchestrator.cli import main
+
+    assert main(["stability", str(root / "scenarios" / "spea_fig8.toml"), "--algorithm", "jacobi"]) == 0
+    out = capsys.readouterr().out
+    assert "Jacobi, 1-step delay" in out and "Eq. (9):" in out and "model:" in out and "c_eta,o" in out
