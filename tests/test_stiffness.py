@@ -44,7 +44,7 @@ def _probe(root, actuator):
 
 
 def test_k_int_outside_eq12_is_refused_before_the_run(built_fmus, root):
-    # SEA: k_s falls to ~171.6 N m/rad (P = 1.7 mm, 30 deg, -2 N m); the controller's floor 1.25 k_int,d
+    # SEA: k_s falls to ~199 N m/rad (P = 1.7 mm, 30 deg, -2 N m); the controller keeps k_s >= 1.25 k_int,d
     with pytest.raises(ParameterError, match=r"component 'controller' \(controller_maccepa\), parameter k_int_d = 200 "
                                              r"N.m/rad .*Eq. \(12\).* must lie in \(0, 1[0-9]{2}\.[0-9]\] N.m/rad"):
         check_bounds("maccepa", _probe(root, "maccepa"), 200.0, SMALL, 1.7e-3)
