@@ -144,7 +144,28 @@ class StiffnessTable:
         worst = max(self.rows, key=lambda r: abs(r.error))
         lines.append(f"largest error {100 * abs(worst.error):.2f} % (k_int,d = {worst.k_int_d:g}, {worst.phase} the fault, "
                      f"tau_int = {worst.tau_int:+g} N m)")
+        pairs = self.central()
+        if pairs:
+            lines += ["", "symmetric stiffness between +tau and -tau (cancels the spring's curvature):",
+                      f"{'k_int,d':>7} {'fault':>6} {'|tau|':>6} {'actuator':>9} {'error':>7}"]
+            for k_int_d, phase, tau, k in pairs:
+                lines.append(f"{k_int_d:7g} {phase:>6} {tau:6.2f} {k:9.3f} {100 * (k / k_int_d - 1):+6.2f}%")
         return "\n".join(lines)
+
+    def central(self) -> list:
+        """``(k_int_d, phase, |tau|, k)`` for every level measured with both signs:
+        ``k = (A(+tau) - A(-tau)) / (phi~(+tau) - phi~(-tau))`` with ``A = actuator * phi~`` the actuator's torque."""
+        out = []
+        for r in self.rows:
+            if r.tau_int <= 0.0 or r.saturated:
+                continue
+            neg = [m for m in self.rows if m.k_int_d == r.k_int_d and m.phase == r.phase
+                   and abs(m.tau_int + r.tau_int) < 1e-9 * max(1.0, abs(r.tau_int))]
+            if neg:
+                m = neg[0]
+                k = (r.actuator * r.phi_err - m.actuator * m.phi_err) / (r.phi_err - m.phi_err)
+                out.append((r.k_int_d, r.phase, r.tau_int, k))
+        return out
 
 
 def _components(master):

@@ -79,3 +79,58 @@ def test_paper_configuration_at_1ms_gains_energy():
     t, e_o, e_i, de_o, de_i, k_s, k_c = r.T
     v = storage_sea(p.load.inertia, j_id, k_s, k_c, e_o, e_i, de_o, de_i, p.load.torque_slope(0.0))
     assert v[-1] > 10.0 * v[0]
+
+
+def _spea_free_motion(eta, desired_inertia=None, duration=4.0):
+    """+SPEA loop of the core classes (q = 3, k-hat = k, no noise, no interaction), k_int,d = 100, d_c = 1:
+    fixed reference 0 deg, output started at rest 3 deg off it, springs at their equilibria.
+    With inertia shaping, tau_int comes from the transducer as in the controller block."""
+    from sftc_core.controller_pea import PeaControlSettings, SpeaController
+    from sftc_core.spea import SpeaParams, SpeaPlant
+
+    p = SpeaParams(efficiency=eta)
+    k = [7.4, 7.8]
+    ctrl = SpeaController(p, PeaControlSettings(desired_inertia=desired_inertia, damping=1.0, interaction_stiffness=100.0))
+    plant = SpeaPlant(p, 3, initial_phi_o=math.radians(3.0), initial_phi=[0.0, 0.0], substeps=10)
+    h = 1e-3
+    rows = []
+    for n in range(int(round(duration / h))):
+        tau_int = 0.0
+        if desired_inertia is not None:
+            f_s = sum(kj * (plant.meas_phi_o - pj) for kj, pj in zip(k, plant.meas_phi))
+            tau_int = plant.tau_o - p.load.torque(plant.meas_phi_o) - f_s
+        o = ctrl.compute(0.0, 0.0, 0.0, plant.meas_phi_o, plant.meas_dphi_o, plant.meas_phi, plant.tau_o, k, tau_int)
+        j_id = p.rigid_inertia(o.c_eta) if desired_inertia is None else desired_inertia
+        rows.append((n * h, -plant.phi_o, -plant.dphi_o, o.k_s, o.k_c, j_id, o.c_eta))
+        plant.step(h, o.current_q, o.phi_d, 0.0, k)
+    return np.array(rows).T
+
+
+def test_spea_storage_never_grows_with_a_lossless_gear():
+    """Eq. (11) along the +SPEA's free motion, eta = 1 (J_i constant): dV/dt <= 0 at every sample.
+
+    Tolerance 1e-12 W, the central difference's round-off (2.2e-16 x 0.137 J / 1 ms); measured max
+    dV/dt = -1.2e-7 W. The loop includes the elastic drives and the 50 Hz speed filter that Eq. (9)
+    idealises away, which is why |dV/dt + d_c e'^2| is 0.01 W rather than 0 (peak dissipation 0.28 W).
+    """
+    t, e, de, k_s, k_c, j_id, c = _spea_free_motion(1.0)
+    v = storage_pea(j_id, k_s, k_c, e, de)
+    _, vdot, diss = power_balance(t, v, dissipation(1.0, de))
+    assert np.max(vdot) <= 1e-12
+    assert np.max(np.abs(vdot + diss)) <= 0.05 * np.max(diss)
+    assert v[-1] < 0.02 * v[0]
+
+
+def test_spea_efficiency_switch_breaks_the_storage_function():
+    """eta = 0.64 with J_i,d fixed (inertia shaping): the Eq. (28) branch the controller takes from the filtered
+    speed lags the plant's near zero speed, and V rises at some samples (measured up to +5.3e-3 W, 2.4 % of the
+    peak dissipation). Without shaping J_i,d = J_i jumps by 1/eta^2 at each switch and V jumps with it."""
+    from sftc_core.spea import SpeaParams
+
+    j_fixed = SpeaParams().rigid_inertia(1.0 / 0.64)
+    t, e, de, k_s, k_c, j_id, c = _spea_free_motion(0.64, j_fixed)
+    v = storage_pea(j_id, k_s, k_c, e, de)
+    _, vdot, diss = power_balance(t, v, dissipation(1.0, de))
+    assert np.count_nonzero(np.diff(c)) > 10  # the power flow reverses as the output rings
+    assert np.max(vdot) > 1e-3
+    assert v[-1] < 0.05 * v[0]  # still stable: the energy that leaks in is small

@@ -65,3 +65,14 @@ def test_spea_check_flags_a_jacobi_delay_and_the_stability_command_prints_both_s
     assert main(["stability", str(root / "scenarios" / "spea_fig8.toml"), "--algorithm", "jacobi"]) == 0
     out = capsys.readouterr().out
     assert "Jacobi, 1-step delay" in out and "Eq. (9):" in out and "model:" in out and "c_eta,o" in out
+
+
+def test_run_warns_before_starting_an_unstable_scenario(built_fmus, root, tmp_path, capsys):
+    from orchestrator.cli import main
+
+    rc = main(["run", str(root / "scenarios" / "maccepa_fig5.toml"), "--set", "controller.J_i_d=1.9e-4",
+               "--stop-time", "0.05", "--out", str(tmp_path), "--quiet"])
+    err = capsys.readouterr().err
+    assert rc == 2
+    warning, error = err.index("warning: maccepa_fig5.toml: sampled-data loop UNSTABLE"), err.index("error: divergence")
+    assert warning < error

@@ -26,6 +26,10 @@ def test_maccepa_static_stiffness_within_2_percent_before_and_after_a_pretension
         # what the user feels includes the pendulum's gravity stiffness, about m g l cos 30 deg = 23.8 N m/rad
         assert r.gravity == pytest.approx(7.0 * 9.81 * 0.40 * 0.8660, rel=0.03)
     assert {round(r.fault_value, 6) for r in table.rows} == {3.8e-3, 1.7e-3}
+    central = table.central()
+    assert len(central) == 3 * 2
+    for k_int_d, phase, tau, k in central:
+        assert k == pytest.approx(k_int_d, rel=0.02)
 
 
 @pytest.mark.long
@@ -74,3 +78,15 @@ def test_constant_torque_levels_blend_smoothly():
         [0.0, 0.0, 2.0, 4.0, 4.0, 1.0, -2.0, -2.0])
     with pytest.raises(ParameterError, match="must increase by at least the level ramp"):
         Interaction(level_times=(1.0, 1.5), level_values=(1.0, 2.0), level_ramp=1.0)
+
+
+@pytest.mark.long
+def test_spea_saturation_below_the_bound_is_measured_as_documented(built_fmus):
+    """k_int,d = 12 < k_s = 15.2 N m/rad with --allow-saturation: k_c is held at k_c_min = 0, so the user
+    feels the springs alone, k_s = 15.2 before and 13.35 N m/rad after the fault (Eq. 16, PEA)."""
+    table = measure("spea", (12.0,), Timeline(torques=(2.0, -2.0), **SPEA_TIMELINE_ARGS), allow_saturation=True, eta=1.0)
+    print("\n" + table.text())
+    for r in table.rows:
+        assert r.saturated
+        assert r.expected == pytest.approx(15.2 if r.phase == "before" else 13.35)
+        assert abs(r.error) <= 0.02
