@@ -96,7 +96,8 @@ def _stiffness(args) -> int:
         base = Timeline() if args.actuator == "maccepa" else SPEA_TIMELINE
         timeline = Timeline(tuple(args.torques or base.torques), args.hold or base.hold, base.ramp, base.settle)
     table = measure(args.actuator, args.k_int, timeline, args.set or (), args.allow_saturation, args.eta,
-                    loop="master" if args.fmu else "inprocess", out_dir=args.out)
+                    loop="master" if args.fmu else "inprocess", out_dir=args.out,
+                    on_unstable=lambda line: print(f"warning: {line}", file=sys.stderr))
     print(table.text())
     return 0
 

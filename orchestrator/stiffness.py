@@ -46,7 +46,7 @@ from .inprocess import run_in_process
 from .master import Master
 from .metrics import column
 from .scenario import load_scenario
-from .stability_check import _block_with
+from .stability_check import _block_with, check_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = {"maccepa": ROOT / "scenarios" / "maccepa_stiffness.toml", "spea": ROOT / "scenarios" / "spea_stiffness.toml"}
@@ -128,8 +128,12 @@ class StiffnessRow:
 
 @dataclass
 class StiffnessTable:
+    """The measured rows; ``unstable`` holds the stability check's summary of every k_int,d whose loop it
+    finds unstable (the run then diverges, see :mod:`orchestrator.stability_check`)."""
+
     actuator: str
     rows: list = field(default_factory=list)
+    unstable: list = field(default_factory=list)
 
     def text(self) -> str:
         fault = "P [mm]" if self.actuator == "maccepa" else "k_1"
@@ -210,7 +214,7 @@ def check_bounds(actuator: str, master, k_int_d: float, torques, fault_value: fl
         if allow_saturation and k_int_d > 0.0:
             return True
         raise ParameterError(
-            f"component 'controller' (controller_maccepa), parameter k_int_d = {k_int_d:g} N.m/rad is outside the Eq. (12) "
+            f"{master.scenario.path.name}: component 'controller' (controller_maccepa), parameter k_int_d = {k_int_d:g} N.m/rad is outside the Eq. (12) "
             f"bound for this experiment: the SEA needs 0 < k_int,d < k_s and the controller holds k_s >= k_s_min_ratio k_int,d "
             f"(ratio {ratio:g}); k_s falls to {k_min:.1f} N.m/rad (P = {p_min * 1e3:.2f} mm, tau_int = {tau_min:+g} N m), so "
             f"k_int_d must lie in (0, {bound:.1f}] N.m/rad; choose --k-int in that range, or pass --allow-saturation to "
@@ -225,7 +229,7 @@ def check_bounds(actuator: str, master, k_int_d: float, torques, fault_value: fl
     if allow_saturation:
         return True
     raise ParameterError(
-        f"component 'controller' (controller_spea), parameter k_int_d = {k_int_d:g} N.m/rad is outside the Eq. (12) bound "
+        f"{master.scenario.path.name}: component 'controller' (controller_spea), parameter k_int_d = {k_int_d:g} N.m/rad is outside the Eq. (12) bound "
         f"for this experiment: the PEA needs k_int,d > k_s + k_c_min, and k_s = sum k_j reaches {k_s_max:.2f} N.m/rad, "
         f"so k_int_d must lie in ({bound:.2f}, inf) N.m/rad; choose --k-int above that, or pass --allow-saturation to "
         "measure the documented saturation (k_c held at k_c_min)")
@@ -236,18 +240,25 @@ def _spea_stiffness(master) -> list:
     scen = master.parameters.get(by["scenario_spea"], {})
     names = [v.name for v in master.fmus[by["scenario_spea"]].md.modelVariables
              if v.name.startswith("k_") and v.name.endswith("_initial")]
-    return [scen.get(n, float(master.fmus[by["scenario_spea"]].variables[n].start)) for n in sorted(names)]
+    names.sort(key=lambda n: int(n.split("_")[1]))
+    return [scen.get(n, float(master.fmus[by["scenario_spea"]].variables[n].start)) for n in names]
 
 
-def _overrides(actuator: str, timeline: Timeline, k_int_d: float, fault_value: float, eta) -> list:
+def _overrides(actuator: str, timeline: Timeline, k_int_d: float, fault_value: float) -> list:
     times, values = timeline.level_times()
     name = FAULTS[actuator][0]
     out = [f"controller.k_int_d={k_int_d}", f"scenario.tau_level_times={list(times)}",
            f"scenario.tau_level_values={list(values)}", f"scenario.tau_level_ramp={timeline.ramp}",
            f"scenario.{name}_step_times=[{timeline.fault_time}]", f"scenario.{name}_step_values=[{fault_value}]"]
-    if eta is not None and actuator == "spea":
-        out += [f"plant.eta={eta}", f"controller.eta={eta}", f"observer_1.eta={eta}", f"observer_2.eta={eta}"]
     return out
+
+
+def _eta_overrides(master, eta) -> list:
+    """``eta`` for the +SPEA's plant, controller and every observer (their models all carry the gear)."""
+    if eta is None:
+        return []
+    models = ("plant_spea", "controller_spea", "observer_spea_unit")
+    return [f"{c}.eta={eta}" for c in master.components if master.fmus[c].md.modelName in models]
 
 
 def _initial_state(actuator: str, master) -> list:
@@ -314,11 +325,13 @@ def _expected_and_period(actuator, master, k_int_d, fault_value, phase):
 
 
 def measure(actuator: str, k_int_values=(20.0, 50.0, 100.0), timeline: Timeline | None = None, overrides=(),
-            allow_saturation: bool = False, eta=None, fault_value=None, loop: str = "inprocess", out_dir=None) -> StiffnessTable:
+            allow_saturation: bool = False, eta=None, fault_value=None, loop: str = "inprocess", out_dir=None,
+            on_unstable=None) -> StiffnessTable:
     """Run the static experiment for every k_int,d and return the table.
 
     ``loop``: 'inprocess' (the blocks without FMI, equal to the FMU co-simulation to 1e-9 rad) or
-    'master' (the FMUs through fmpy; writes ``out_dir/k<k_int_d>/results.csv``).
+    'master' (the FMUs through fmpy; writes ``out_dir/<actuator>_k<k_int_d>/results.csv``).
+    ``on_unstable(message)`` is called before a run the stability check finds unstable.
     """
     if actuator not in SCENARIOS:
         raise ParameterError(f"actuator {actuator!r} is unknown; use 'maccepa' or 'spea'")
@@ -327,11 +340,16 @@ def measure(actuator: str, k_int_values=(20.0, 50.0, 100.0), timeline: Timeline 
     fault_value = FAULTS[actuator][1] if fault_value is None else fault_value
     table = StiffnessTable(actuator)
     for k_int_d in k_int_values:
-        base = _overrides(actuator, timeline, k_int_d, fault_value, eta) + list(overrides)
+        base = _overrides(actuator, timeline, k_int_d, fault_value) + list(overrides)
         probe = Master(load_scenario(SCENARIOS[actuator], base, stop_time=timeline.stop_time))
         saturated = check_bounds(actuator, probe, k_int_d, timeline.torques, fault_value, allow_saturation)
-        master = Master(load_scenario(SCENARIOS[actuator], _initial_state(actuator, probe) + base,
+        master = Master(load_scenario(SCENARIOS[actuator], _initial_state(actuator, probe) + _eta_overrides(probe, eta) + base,
                                       stop_time=timeline.stop_time))
+        report = check_scenario(master)
+        if report is not None and not report.stable:
+            table.unstable.append(report.summary_line())
+            if on_unstable is not None:
+                on_unstable(report.summary_line())
         if loop == "master":
             from .plotting import read_results
 

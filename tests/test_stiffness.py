@@ -39,7 +39,7 @@ def test_spea_static_stiffness_within_2_percent_with_a_lossless_gear(built_fmus)
     print("\n" + table.text())
     for r in table.rows:
         assert abs(r.error) <= 0.02, (r.k_int_d, r.phase, r.tau_int, r.actuator)
-    assert {r.fault_value for r in table.rows} == {7.4, 5.55}
+    assert {round(r.fault_value, 6) for r in table.rows} == {7.4, 5.55}
 
 
 def _probe(root, actuator):
