@@ -18,6 +18,7 @@ delay under Jacobi.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -132,8 +133,8 @@ def _stiffness_sets(scen, q: int) -> list:
 
 
 def _unit_count(master, component: str) -> int:
-    names = {v.name for v in master.fmus[component].md.modelVariables}
-    return 1 + sum(1 for j in range(1, 1000) if f"phi_d_{j}" in names) if "phi_d_1" in names else 2
+    """q of the +SPEA controller FMU: one rigid unit plus one ``phi_d_j`` output per elastic unit."""
+    return 1 + sum(1 for v in master.fmus[component].md.modelVariables if re.fullmatch(r"phi_d_\d+", v.name))
 
 
 def check_scenario(master, n_angles: int = 9) -> StabilityReport | None:

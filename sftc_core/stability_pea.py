@@ -39,17 +39,28 @@ from .stability import zoh
 @dataclass(frozen=True)
 class PeaOperatingPoint:
     """Output angle ``phi_o`` [rad], spring stiffnesses ``stiffness`` [N m/rad] (true = estimated),
-    efficiency factors ``c_o`` (rigid unit) and ``c_j`` (every elastic unit), each eta or 1/eta."""
+    efficiency factors ``c_o`` (rigid unit) and ``c_j`` (every elastic unit), each eta or 1/eta, and
+    ``c_ctrl``, the branch the controller assumes for the rigid unit (None: the plant's ``c_o``).
+
+    The controller takes its branch from the filtered speed and the transducer torque, the plant
+    from the true speed: around a speed reversal they differ for a few steps, and the loop gain of
+    ``I_q`` is then ``c_o / c_ctrl`` = eta^2 or 1/eta^2 times the designed one.
+    """
 
     phi_o: float
     stiffness: tuple
     c_o: float
     c_j: float
+    c_ctrl: float | None = None
+
+    @property
+    def controller_branch(self) -> float:
+        return self.c_o if self.c_ctrl is None else self.c_ctrl
 
     def describe(self) -> str:
         ks = ", ".join(f"{k:g}" for k in self.stiffness)
-        return (f"phi_o = {math.degrees(self.phi_o):.1f} deg, k = ({ks}) N m/rad, c_eta,o = {self.c_o:.4g}, "
-                f"c_eta,j = {self.c_j:.4g}")
+        return (f"phi_o = {math.degrees(self.phi_o):.1f} deg, k = ({ks}) N m/rad, c_eta,o = {self.c_o:.4g} "
+                f"(controller: {self.controller_branch:.4g}), c_eta,j = {self.c_j:.4g}")
 
 
 @dataclass(frozen=True)
@@ -92,10 +103,11 @@ def linear_loop(params: SpeaParams, settings: PeaControlSettings, point: PeaOper
         raise ParameterError("the +SPEA needs at least one elastic unit for the stability check")
     p = params
     r = p.ratio
-    c_o, c_j = point.c_o, point.c_j
-    j_i = p.rigid_inertia(c_o)  # Eq. (24)
-    j_id = j_i if settings.desired_inertia is None else settings.desired_inertia
-    ratio = j_i / j_id
+    c_o, c_j, c_c = point.c_o, point.c_j, point.controller_branch
+    j_i = p.rigid_inertia(c_o)  # Eq. (24), the plant's
+    j_i_ctrl = p.rigid_inertia(c_c)  # the controller's model of it
+    j_id = j_i_ctrl if settings.desired_inertia is None else settings.desired_inertia
+    ratio = j_i_ctrl / j_id
     k_s = sum(k)  # Eq. (23)
     k_c = adapt_pea(k_s, settings.interaction_stiffness, settings.min_virtual_stiffness).k_c  # Eq. (17)
     k_g = p.load.torque_slope(point.phi_o)
@@ -115,12 +127,12 @@ def linear_loop(params: SpeaParams, settings: PeaControlSettings, point: PeaOper
         a[vj, 0] = kj / (r * c_j) / j_u
     b = np.zeros((dim, 1))
     b[1, 0] = p.torque_constant * r * c_o / j_i  # Eq. (27)
-    gain = 1.0 / (p.torque_constant * r * c_o)  # Eq. (27) inverted
+    gain = 1.0 / (p.torque_constant * r * c_c)  # Eq. (27) inverted with the controller's branch
     g = np.zeros((1, dim + 1))
     g[0, 0] = (k_g + (1.0 - ratio) * k_s - ratio * k_c) * gain
     for j, kj in enumerate(k):
         g[0, 2 + j] = -(1.0 - ratio) * kj * gain
-    g[0, dim] = (p.motor_damping * r * r * c_o - ratio * settings.damping) * gain
+    g[0, dim] = (p.motor_damping * r * r * c_c - ratio * settings.damping) * gain
     return a, b, g, {"k_s": k_s, "k_c": k_c, "J_i": j_i, "J_i_d": j_id}
 
 
@@ -164,14 +176,17 @@ def analyse(params: SpeaParams, settings: PeaControlSettings, point: PeaOperatin
 
 
 def sweep(params: SpeaParams, settings: PeaControlSettings, angles, stiffness_sets, step: float = 1e-3,
-          delay_steps: int = 0, loop: PositionLoop = PositionLoop(), speed_filter_hz: float = 50.0) -> list:
-    """Analyse every output angle [rad] x stiffness vector x efficiency branch (eta, 1/eta for c_o and c_j)."""
+          delay_steps: int = 0, loop: PositionLoop = PositionLoop(), speed_filter_hz: float = 50.0,
+          mismatched: bool = True) -> list:
+    """Analyse every output angle [rad] x stiffness vector x efficiency branch (eta, 1/eta for c_o and c_j),
+    and, with ``mismatched``, every branch the controller may assume for the rigid unit."""
     eta = params.efficiency
     branches = sorted({eta, 1.0 / eta})
     return [
-        analyse(params, settings, PeaOperatingPoint(phi, tuple(k), c_o, c_j), step, delay_steps, loop, speed_filter_hz)
+        analyse(params, settings, PeaOperatingPoint(phi, tuple(k), c_o, c_j, c_c), step, delay_steps, loop, speed_filter_hz)
         for k in stiffness_sets
         for phi in angles
         for c_o in branches
+        for c_c in (branches if mismatched else (c_o,))
         for c_j in branches
     ]

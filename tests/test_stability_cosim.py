@@ -76,3 +76,15 @@ def test_run_warns_before_starting_an_unstable_scenario(built_fmus, root, tmp_pa
     assert rc == 2
     warning, error = err.index("warning: maccepa_fig5.toml: sampled-data loop UNSTABLE"), err.index("error: divergence")
     assert warning < error
+
+
+def test_overdamped_spea_is_called_unstable_and_diverges(built_fmus, root, tmp_path):
+    """d_c = 1500 N m s/rad: the virtual damper sampled at 1 ms on J_i = 0.67-1.06 kg m^2, seen through
+    the 50 Hz speed filter and the efficiency branch the controller may get wrong near a speed reversal
+    (loop gain x 1/eta^2), leaves the unit circle (the check's boundary is d_c = 873 N m s/rad)."""
+    master = Master(load_scenario(root / "scenarios" / "spea_fig8.toml", ["controller.d_c=1500"], stop_time=1.0))
+    report = check_scenario(master)
+    assert not report.stable and report.worst.point.c_o != report.worst.point.controller_branch
+    assert np.max(report.worst.paper.real) < 0.0  # Eq. (9) is stable for any d_c > 0
+    with pytest.raises(DivergenceError, match=r"divergence at t = [0-9.e-]+ s: plant\.\w+ .*left its physical range"):
+        master.run(tmp_path, progress=False)
