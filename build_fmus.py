@@ -14,6 +14,9 @@ Each FMU is staged in a temporary folder that holds
   different versions of them, apart in one process),
 * ``fmu_config.json``, the build-time configuration (model name, actuator, fault channels).
 
+The native FMUs (``fmus/plant_maccepa_c/``, C against the FMI 2.0 headers) are
+compiled by :mod:`build_native` when a C compiler is present.
+
 The script's ``import sftc_core`` / ``import sftc_fmu`` lines are rewritten to
 the bundled names; the packages use relative imports internally.
 """
@@ -86,8 +89,10 @@ def build(out_dir: Path = DEFAULT_OUT, only=None, quiet: bool = False, q: int = 
 
     if int(q) < 2:
         raise BuildError(f"--q {q}: the +SPEA needs q >= 2 units (one rigid, at least one elastic)")
+    from build_native import NATIVE_FMUS, NativeBuildError, build_native
+
     specs = fmu_specs(int(q))
-    names = [s.name for s in specs]
+    names = [s.name for s in specs] + list(NATIVE_FMUS)
     if only:
         unknown = sorted(set(only) - set(names))
         if unknown:
@@ -99,6 +104,10 @@ def build(out_dir: Path = DEFAULT_OUT, only=None, quiet: bool = False, q: int = 
         if not quiet:
             print(f"built {path}")
         paths.append(path)
+    try:
+        paths += build_native(Path(out_dir), only, quiet)
+    except NativeBuildError as exc:
+        raise BuildError(str(exc)) from None
     return paths
 
 

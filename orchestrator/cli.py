@@ -3,12 +3,14 @@
 Commands
 --------
 run SCENARIO --out DIR     co-simulate a scenario, write DIR/results.csv and DIR/summary.json
+                           (--fmu COMPONENT=PATH swaps a component's FMU)
 plot DIR                   figures in the style of the paper from DIR/results.csv
 demo [--out DIR]           build the FMUs, run the default MACCEPA fault experiment (Fig. 5), plot it
 build [--out DIR]          build the FMUs (same as python build_fmus.py)
 stability SCENARIO         sampled-data eigenvalue check of the MACCEPA loop a scenario configures
 write-ssd                  regenerate systems/*.ssd from the built FMUs
 docs                       regenerate README's FMU port tables from the code
+check-fmu CONTRACT FMU     does FMU fit where our FMU CONTRACT sits (ports, causality, types, units)?
 """
 from __future__ import annotations
 
@@ -26,8 +28,10 @@ def _run(args) -> int:
     from .master import Master
     from .scenario import load_scenario
 
-    scenario = load_scenario(args.scenario, args.set or (), args.stop_time, args.step, args.algorithm)
+    scenario = load_scenario(args.scenario, args.set or (), args.stop_time, args.step, args.algorithm, args.fmu or ())
     master = Master(scenario)
+    for component, path in scenario.fmus.items():
+        print(f"component {component!r} uses {path}")
     _warn_if_unstable(master)
     print(f"running {scenario.path.name}: {scenario.stop_time - scenario.start_time:g} s at {scenario.step * 1e3:g} ms, "
           f"{scenario.algorithm} ({' -> '.join(master.samplers + master.others) if scenario.algorithm == 'gauss-seidel' else 'all at once'})")
@@ -69,7 +73,7 @@ def _demo(args) -> int:
 
     build_fmus.build(build_fmus.DEFAULT_OUT)
     ns = argparse.Namespace(scenario=DEFAULT_SCENARIO, out=args.out, set=None, stop_time=None, step=None,
-                            algorithm=None, quiet=False, plot=True)
+                            algorithm=None, fmu=None, quiet=False, plot=True)
     return _run(ns)
 
 
@@ -78,7 +82,7 @@ def _stability(args) -> int:
     from .scenario import load_scenario
     from .stability_check import check_scenario
 
-    scenario = load_scenario(args.scenario, args.set or (), None, args.step, args.algorithm)
+    scenario = load_scenario(args.scenario, args.set or (), None, args.step, args.algorithm, args.fmu or ())
     report = check_scenario(Master(scenario))
     if report is None:
         print(f"{scenario.path}: the stability check covers the MACCEPA controller only")
@@ -107,6 +111,14 @@ def _docs(args) -> int:
     return 0
 
 
+def _check_fmu(args) -> int:
+    from .contract import check_fmu
+
+    report = check_fmu(args.contract, args.fmu)
+    print(report.text())
+    return 0 if report.ok else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m orchestrator", description=__doc__.split("\n\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -118,6 +130,8 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), help="override the scenario's algorithm")
         p.add_argument("--set", action="append", metavar="COMPONENT.PARAM=VALUE",
                        help="override a parameter, e.g. --set controller.d_c=1.5 or --set 'scenario.P_initial=3.5 mm'")
+        p.add_argument("--fmu", action="append", metavar="COMPONENT=PATH",
+                       help="replace a component's FMU (swap a part), e.g. --fmu plant=build/fmus/plant_maccepa_c.fmu")
 
     p = sub.add_parser("run", help="co-simulate a scenario")
     p.add_argument("scenario", type=Path)
@@ -151,6 +165,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("docs", help="regenerate README's FMU port tables")
     p.set_defaults(func=_docs)
+
+    p = sub.add_parser("check-fmu", help="check an FMU against the interface contract of one of ours (docs/contract.md)")
+    p.add_argument("contract", help="the FMU it replaces, e.g. plant_maccepa")
+    p.add_argument("fmu", type=Path, help="the replacement FMU")
+    p.set_defaults(func=_check_fmu)
     return parser
 
 

@@ -13,7 +13,7 @@ A scenario is a TOML file::
     record = "all"         # or a list of "component.port"
 
     [fmus]                 # optional: replace a component's FMU by a path (swap a part)
-    # plant = "my_plant.fmu"
+    # plant = "my_plant.fmu"                    # relative to this file; or `run ... --fmu plant=my_plant.fmu`
 
     [parameters.scenario]
     ref_amplitude = { value = 30, unit = "deg" }  # any unit or display unit of the port
@@ -90,8 +90,13 @@ def _parameter(path: Path, component: str, name: str, raw) -> ParameterValue:
     return ParameterValue(raw, "", origin)
 
 
-def load_scenario(path, overrides=(), stop_time=None, step=None, algorithm=None) -> Scenario:
-    """Read and check a scenario file; ``overrides`` are ``component.param=value`` strings (``--set``)."""
+def load_scenario(path, overrides=(), stop_time=None, step=None, algorithm=None, fmus=()) -> Scenario:
+    """Read and check a scenario file.
+
+    ``overrides`` are ``component.param=value`` strings (``--set``); ``fmus`` are
+    ``component=path.fmu`` strings (``--fmu``, paths relative to the current
+    folder) that replace a component's FMU, after the file's ``[fmus]`` table.
+    """
     path = Path(path)
     if not path.is_file():
         raise ScenarioError(f"{path}: scenario file not found; give the path of a .toml scenario (see scenarios/)")
@@ -125,10 +130,13 @@ def load_scenario(path, overrides=(), stop_time=None, step=None, algorithm=None)
     sc.record = exp.get("record", "all")
     if not (sc.record == "all" or (isinstance(sc.record, list) and all(isinstance(r, str) for r in sc.record))):
         raise ScenarioError(f"{_where(path, 'experiment')}: record must be \"all\" or a list of \"component.port\" strings")
-    fmus = data.get("fmus", {})
-    if not isinstance(fmus, dict) or not all(isinstance(v, str) for v in fmus.values()):
+    data_fmus = data.get("fmus", {})
+    if not isinstance(data_fmus, dict) or not all(isinstance(v, str) for v in data_fmus.values()):
         raise ScenarioError(f"{path}: [fmus] maps a component name to an FMU path, e.g. plant = \"my_plant.fmu\"")
-    sc.fmus = {k: (path.parent / v).resolve() for k, v in fmus.items()}
+    sc.fmus = {k: (path.parent / v).resolve() for k, v in data_fmus.items()}
+    for text in fmus:
+        component, fmu = parse_fmu_override(text)
+        sc.fmus[component] = fmu
     params = data.get("parameters", {})
     if not isinstance(params, dict) or not all(isinstance(v, dict) for v in params.values()):
         raise ScenarioError(f"{path}: parameters go in tables [parameters.<component>]")
@@ -155,6 +163,14 @@ def load_scenario(path, overrides=(), stop_time=None, step=None, algorithm=None)
             f"steps of {sc.step} s; choose stop_time as a multiple of the step"
         )
     return sc
+
+
+def parse_fmu_override(text: str):
+    """Parse ``component=path.fmu`` (``--fmu``) into ``(component, absolute path)``; the path is relative to the current folder."""
+    component, sep, fmu = text.partition("=")
+    if not sep or not component.strip() or not fmu.strip() or "." in component:
+        raise ScenarioError(f"--fmu {text}: write --fmu component=path/to/file.fmu, e.g. --fmu plant=build/fmus/plant_maccepa_c.fmu")
+    return component.strip(), Path(fmu.strip()).expanduser().resolve()
 
 
 _WITH_UNIT = re.compile(r"^\s*([-+0-9.eE]+)\s+([A-Za-z][A-Za-z0-9./]*)\s*$")

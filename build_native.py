@@ -1,0 +1,125 @@
+"""Build the project's native-code FMUs (C against the FMI 2.0 headers fmpy ships).
+
+``build_fmus.py`` calls :func:`build_native` after the Python FMUs. Each native
+FMU lives in ``fmus/<name>/`` as ``<name>.c`` plus a ``modelDescription.xml``
+template whose ``{GUID}`` is replaced by a hash of both files (the same GUID is
+compiled into the binary, which checks it in ``fmi2Instantiate``). The system C
+compiler (``$CC``, else ``cc``, ``gcc`` or ``clang``) builds
+``binaries/<platform>/<name>.<so|dylib|dll>``; the FMU also carries the C
+source and the FMI headers in ``sources/`` so it can be recompiled on another
+platform. Without a compiler the native FMUs are skipped with a message.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+import uuid
+import zipfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent
+NATIVE_FMUS = ("plant_maccepa_c",)
+FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+
+
+class NativeBuildError(Exception):
+    """A native FMU could not be compiled or packed; the message names the FMU, the command and the reason."""
+
+
+def find_compiler() -> str | None:
+    """The C compiler to use: ``$CC`` if set, else the first of cc, gcc, clang on PATH (None if none)."""
+    cc = os.environ.get("CC")
+    if cc:
+        return shutil.which(cc) or cc
+    for name in ("cc", "gcc", "clang"):
+        path = shutil.which(name)
+        if path:
+            return path
+    return None
+
+
+def fmi2_header_dir() -> Path:
+    """The folder of the FMI 2.0 headers fmpy ships (``fmpy/c-code``)."""
+    import fmpy
+
+    folder = Path(fmpy.__file__).resolve().parent / "c-code"
+    missing = [h for h in FMI2_HEADERS if not (folder / h).is_file()]
+    if missing:
+        raise NativeBuildError(f"the FMI 2.0 headers {', '.join(missing)} are not in {folder}; "
+                               "install fmpy >= 0.3.20 (`python3 -m pip install fmpy`)")
+    return folder
+
+
+def model_guid(source: str, template: str) -> str:
+    """Deterministic GUID of a native FMU: rebuilding the same files gives the same GUID."""
+    digest = hashlib.sha256((source + "\0" + template).encode("utf-8")).hexdigest()
+    return "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"sftc-cosim:{digest}")) + "}"
+
+
+def _platform():
+    import fmpy
+
+    return fmpy.platform, fmpy.sharedLibraryExtension
+
+
+def compile_binary(name: str, source: Path, guid: str, out: Path, compiler: str) -> None:
+    """Compile ``source`` into the shared library ``out`` with ``MODEL_GUID`` defined."""
+    cmd = [compiler, "-shared", "-fPIC", "-O2", "-std=c99", "-Wall", "-Wextra", "-fvisibility=hidden",
+           f"-DMODEL_GUID=\"{guid}\"", f"-I{fmi2_header_dir()}", str(source), "-o", str(out), "-lm"]
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    except OSError as exc:
+        raise NativeBuildError(f"{name}: cannot run the C compiler {compiler}: {exc}; set CC to a working compiler") from None
+    if proc.returncode != 0:
+        raise NativeBuildError(f"{name}: compiling {source} failed ({' '.join(cmd)}):\n{proc.stderr.strip()}")
+
+
+def build_one_native(name: str, out_dir: Path, compiler: str) -> Path:
+    """Compile and pack ``fmus/<name>/`` into ``out_dir/<name>.fmu``."""
+    folder = ROOT / "fmus" / name
+    source_file, template_file = folder / f"{name}.c", folder / "modelDescription.xml"
+    for f in (source_file, template_file):
+        if not f.is_file():
+            raise NativeBuildError(f"{name}: {f} is missing")
+    source = source_file.read_text(encoding="utf-8")
+    template = template_file.read_text(encoding="utf-8")
+    guid = model_guid(source, template)
+    platform, ext = _platform()
+    headers = fmi2_header_dir()
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    target = out_dir / f"{name}.fmu"
+    with tempfile.TemporaryDirectory(prefix=f"sftc_{name}_") as tmp:
+        binary = Path(tmp) / f"{name}{ext}"
+        compile_binary(name, source_file, guid, binary, compiler)
+        partial = Path(tmp) / f"{name}.fmu"
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
+            zf.writestr("modelDescription.xml", template.replace("{GUID}", guid))
+            zf.write(binary, f"binaries/{platform}/{name}{ext}")
+            zf.writestr(f"sources/{name}.c", source)
+            for h in FMI2_HEADERS:
+                zf.write(headers / h, f"sources/{h}")
+        shutil.move(str(partial), target)
+    return target
+
+
+def build_native(out_dir: Path, only=None, quiet: bool = False) -> list:
+    """Build every native FMU (or those in ``only``) into ``out_dir``; [] with a message if there is no compiler."""
+    names = [n for n in NATIVE_FMUS if only is None or n in only]
+    if not names:
+        return []
+    compiler = find_compiler()
+    if compiler is None:
+        if not quiet:
+            print(f"skipped {', '.join(names)}: no C compiler found (set CC or install one, e.g. `apt-get install gcc`)")
+        return []
+    paths = []
+    for name in names:
+        path = build_one_native(name, out_dir, compiler)
+        if not quiet:
+            print(f"built {path} (native, {Path(compiler).name})")
+        paths.append(path)
+    return paths

@@ -1,0 +1,451 @@
+/*
+ * plant_maccepa_c: the MACCEPA on its pendulum (or lever) test bench as a native
+ * FMI 2.0 co-simulation FMU, written in C against the FMI 2.0 headers.
+ *
+ * An independent implementation of the interface contract of the project's
+ * Python plant `plant_maccepa` (docs/contract.md): same port names, units,
+ * causalities and start values, written from the paper's equations, not from
+ * the Python code. It needs no Python at run time.
+ *
+ * Model (Velasco-Guillen et al., Sections 3.1 and 4.1, Table 1), SI units:
+ *   alpha  = phi_i - phi_o                                     deflection, Eq. (4)
+ *   L_CD   = sqrt(L_C^2 + L_D^2 - 2 L_C L_D cos alpha)        spring length [m]
+ *   f_s    = k L_C L_D sin(alpha) (1 + (P - |L_D - L_C|) / L_CD)   elastic torque [N m], Eq. (18)
+ *   tau_g  = m g l sin(phi_o)  (pendulum, Eq. 20)  or  m g l cos(phi_o)  (lever, Eq. 51)
+ *   J_o    = m l^2                                             output inertia [kg m^2], Eq. (20)
+ *   tau_f  = mu_c tanh(S dphi_i) + mu_v dphi_i                 input friction [N m], Eq. (21)
+ *   J_o ddphi_o = f_s - tau_g - tau_int                        Eq. (6a), tau_fric,o = 0
+ *   J_i ddphi_i = tau_i - tau_f - f_s                          Eq. (6b)
+ *
+ * Inputs are held over each communication step (zero-order hold); the state is
+ * integrated with `substeps` classical Runge-Kutta (RK4) steps per step.
+ * Outputs after fmi2DoStep(t, h) are the state at t + h (no direct feedthrough).
+ * tau_i_meas is the torque applied over the last step plus zero-mean Gaussian
+ * noise of variance noise_variance, drawn from this file's own generator
+ * (splitmix64 + Box-Muller, seeded by `seed`): the same statistics as the Python
+ * plant, a different sequence.
+ */
+#include <math.h>
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi2Functions.h"
+
+#ifndef MODEL_GUID
+#error "compile with -DMODEL_GUID=\"{...}\" (build_fmus.py does)"
+#endif
+
+/* Value references: Real, Integer and String variables (same numbering as modelDescription.xml). */
+enum {
+    VR_TAU_I = 0, VR_TAU_INT = 1, VR_P = 2,
+    VR_J_I = 3, VR_K = 4, VR_L_C = 5, VR_L_D = 6, VR_MU_C = 7, VR_MU_V = 8, VR_S = 9,
+    VR_LOAD = 10,                       /* String */
+    VR_M = 11, VR_L = 12, VR_G = 13, VR_NOISE_VARIANCE = 14,
+    VR_SEED = 15, VR_SUBSTEPS = 16,     /* Integer */
+    VR_PHI_O_0 = 17, VR_PHI_I_0 = 18, VR_DPHI_O_0 = 19, VR_DPHI_I_0 = 20,
+    VR_PHI_O = 21, VR_PHI_I = 22, VR_DPHI_O = 23, VR_DPHI_I = 24, VR_ALPHA = 25, VR_TAU_I_MEAS = 26,
+    N_VR = 27
+};
+
+enum { MODE_INSTANTIATED, MODE_INITIALIZATION, MODE_STEPPING, MODE_TERMINATED, MODE_ERROR };
+enum { LOAD_PENDULUM, LOAD_LEVER };
+
+typedef struct {
+    fmi2CallbackFunctions cb;
+    char *instance_name;
+    int logging_on;
+    int mode;
+    fmi2Real r[N_VR];          /* Real variables by value reference */
+    fmi2Integer seed, substeps;
+    char load[32];
+    /* derived at initialisation */
+    int load_kind;
+    double j_o, mgl, offset;
+    double x[4];               /* phi_o, phi_i, dphi_o, dphi_i */
+    uint64_t rng;
+    int has_spare;
+    double spare;
+} Plant;
+
+static const double DEFAULTS[N_VR] = {
+    [VR_TAU_I] = 0.0, [VR_TAU_INT] = 0.0, [VR_P] = 3.8e-3,
+    [VR_J_I] = 1.9e-4, [VR_K] = 118.3e3, [VR_L_C] = 0.056, [VR_L_D] = 0.0645,
+    [VR_MU_C] = 0.3, [VR_MU_V] = 0.2, [VR_S] = 10.0,
+    [VR_M] = 7.0, [VR_L] = 0.40, [VR_G] = 9.81, [VR_NOISE_VARIANCE] = 0.0,
+};
+
+static void logf_(Plant *p, fmi2Status status, const char *category, const char *fmt, ...) {
+    char msg[1024];
+    va_list ap;
+    if (p == NULL || p->cb.logger == NULL) return;
+    if (status == fmi2OK && !p->logging_on) return;
+    char escaped[2 * sizeof msg];
+    size_t i, j;
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    /* the message is passed as the format string (hosts written in Python cannot read varargs): escape '%' */
+    for (i = 0, j = 0; msg[i] != '\0' && j + 2 < sizeof escaped; ++i) {
+        if (msg[i] == '%') escaped[j++] = '%';
+        escaped[j++] = msg[i];
+    }
+    escaped[j] = '\0';
+    p->cb.logger(p->cb.componentEnvironment, p->instance_name, status, category, escaped);
+}
+
+static fmi2Status fail(Plant *p, const char *fmt, const char *what, double value) {
+    char msg[768];
+    snprintf(msg, sizeof msg, fmt, what, value);
+    logf_(p, fmi2Error, "logStatusError", "plant_maccepa_c: %s", msg);
+    return fmi2Error;
+}
+
+/* ---- random numbers: splitmix64, Marsaglia's polar method ---------------------------- */
+static uint64_t splitmix64(uint64_t *s) {
+    uint64_t z = (*s += 0x9E3779B97F4A7C15ULL);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+    return z ^ (z >> 31);
+}
+
+static double uniform_pm1(uint64_t *s) { /* uniform on (-1, 1) */
+    return ((double)(splitmix64(s) >> 11) + 0.5) * (2.0 / 9007199254740992.0) - 1.0;
+}
+
+static double gauss(Plant *p) {
+    double u, v, q, f;
+    if (p->has_spare) { p->has_spare = 0; return p->spare; }
+    do { u = uniform_pm1(&p->rng); v = uniform_pm1(&p->rng); q = u * u + v * v; } while (q >= 1.0 || q == 0.0);
+    f = sqrt(-2.0 * log(q) / q);
+    p->spare = v * f;
+    p->has_spare = 1;
+    return u * f;
+}
+
+static double measure(Plant *p, double tau) {
+    double var = p->r[VR_NOISE_VARIANCE];
+    return var > 0.0 ? tau + sqrt(var) * gauss(p) : tau;
+}
+
+/* ---- the model, Eq. (6) ---------------------------------------------------------------- */
+static void rhs(const Plant *p, const double *x, double tau_i, double tau_int, double P, double *dx) {
+    const double lc = p->r[VR_L_C], ld = p->r[VR_L_D];
+    const double alpha = x[1] - x[0];                                        /* Eq. (4) */
+    const double l_cd = sqrt(lc * lc + ld * ld - 2.0 * lc * ld * cos(alpha));
+    const double f_s = p->r[VR_K] * lc * ld * sin(alpha) * (1.0 + (P - p->offset) / l_cd);  /* Eq. (18) */
+    const double tau_g = p->load_kind == LOAD_PENDULUM ? p->mgl * sin(x[0]) : p->mgl * cos(x[0]);  /* Eq. (20)/(51) */
+    const double tau_f = p->r[VR_MU_C] * tanh(p->r[VR_S] * x[3]) + p->r[VR_MU_V] * x[3];    /* Eq. (21) */
+    dx[0] = x[2];
+    dx[1] = x[3];
+    dx[2] = (f_s - tau_g - tau_int) / p->j_o;                                /* Eq. (6a) */
+    dx[3] = (tau_i - tau_f - f_s) / p->r[VR_J_I];                            /* Eq. (6b) */
+}
+
+static void rk4(Plant *p, double h, double tau_i, double tau_int, double P) {
+    double k1[4], k2[4], k3[4], k4[4], y[4];
+    const double dt = h / (double)p->substeps;
+    int n, i;
+    for (n = 0; n < p->substeps; ++n) {
+        rhs(p, p->x, tau_i, tau_int, P, k1);
+        for (i = 0; i < 4; ++i) y[i] = p->x[i] + 0.5 * dt * k1[i];
+        rhs(p, y, tau_i, tau_int, P, k2);
+        for (i = 0; i < 4; ++i) y[i] = p->x[i] + 0.5 * dt * k2[i];
+        rhs(p, y, tau_i, tau_int, P, k3);
+        for (i = 0; i < 4; ++i) y[i] = p->x[i] + dt * k3[i];
+        rhs(p, y, tau_i, tau_int, P, k4);
+        for (i = 0; i < 4; ++i) p->x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+    }
+}
+
+static void publish(Plant *p) {
+    p->r[VR_PHI_O] = p->x[0];
+    p->r[VR_PHI_I] = p->x[1];
+    p->r[VR_DPHI_O] = p->x[2];
+    p->r[VR_DPHI_I] = p->x[3];
+    p->r[VR_ALPHA] = p->x[1] - p->x[0];
+}
+
+static void set_defaults(Plant *p) {
+    memcpy(p->r, DEFAULTS, sizeof p->r);
+    p->seed = 0;
+    p->substeps = 20;
+    strcpy(p->load, "pendulum");
+    p->x[0] = p->x[1] = p->x[2] = p->x[3] = 0.0;
+    publish(p);
+    p->r[VR_TAU_I_MEAS] = 0.0;
+}
+
+/* Check the parameters and build the initial state; fmi2Error with the parameter's name otherwise. */
+static fmi2Status initialise(Plant *p) {
+    static const struct { int vr; const char *name; const char *unit; int strict; } positive[] = {
+        {VR_J_I, "J_i", "kg.m2", 1}, {VR_K, "k", "N/m", 1}, {VR_L_C, "L_C", "m", 1}, {VR_L_D, "L_D", "m", 1},
+        {VR_M, "m", "kg", 1}, {VR_L, "l", "m", 1}, {VR_S, "S", "s/rad", 1},
+        {VR_MU_C, "mu_c", "N.m", 0}, {VR_MU_V, "mu_v", "N.m.s/rad", 0}, {VR_G, "g", "m/s2", 0},
+        {VR_NOISE_VARIANCE, "noise_variance", "N2.m2", 0},
+    };
+    static const int initial[] = {VR_PHI_O_0, VR_PHI_I_0, VR_DPHI_O_0, VR_DPHI_I_0};
+    size_t i;
+    for (i = 0; i < sizeof positive / sizeof positive[0]; ++i) {
+        double v = p->r[positive[i].vr];
+        if (!isfinite(v) || v < 0.0 || (positive[i].strict && v == 0.0)) {
+            char what[96];
+            snprintf(what, sizeof what, "%s [%s]", positive[i].name, positive[i].unit);
+            return fail(p, positive[i].strict ? "parameter %s = %g must be a finite number > 0"
+                                              : "parameter %s = %g must be a finite number >= 0", what, v);
+        }
+    }
+    if (p->r[VR_L_C] == p->r[VR_L_D])
+        return fail(p, "parameter %s = %g m equals L_D: the spring length L_CD is 0 at zero deflection; use L_C != L_D", "L_C", p->r[VR_L_C]);
+    if (p->substeps < 1)
+        return fail(p, "parameter %s = %g must be an integer >= 1 (RK4 sub-steps per step)", "substeps", (double)p->substeps);
+    if (strcmp(p->load, "pendulum") == 0) p->load_kind = LOAD_PENDULUM;
+    else if (strcmp(p->load, "lever") == 0) p->load_kind = LOAD_LEVER;
+    else {
+        logf_(p, fmi2Error, "logStatusError", "plant_maccepa_c: parameter load = \"%s\" is unknown; use \"pendulum\" (Eq. 20) or \"lever\" (Eq. 51)", p->load);
+        return fmi2Error;
+    }
+    for (i = 0; i < 4; ++i) {
+        if (!isfinite(p->r[initial[i]])) return fail(p, "initial state %s = %g is not finite", "phi_o_0/phi_i_0/dphi_o_0/dphi_i_0", p->r[initial[i]]);
+        p->x[i] = p->r[initial[i]];
+    }
+    p->j_o = p->r[VR_M] * p->r[VR_L] * p->r[VR_L];                    /* Eq. (20) */
+    p->mgl = p->r[VR_M] * p->r[VR_G] * p->r[VR_L];
+    p->offset = fabs(p->r[VR_L_D] - p->r[VR_L_C]);
+    p->rng = (uint64_t)(int64_t)p->seed;
+    p->has_spare = 0;
+    publish(p);
+    p->r[VR_TAU_I_MEAS] = measure(p, 0.0);   /* no torque applied before the first step */
+    return fmi2OK;
+}
+
+/* ---- variable access ------------------------------------------------------------------- */
+static int is_real_vr(fmi2ValueReference vr) {
+    return vr < N_VR && vr != VR_LOAD && vr != VR_SEED && vr != VR_SUBSTEPS;
+}
+
+static int is_parameter(fmi2ValueReference vr) { return vr >= VR_J_I && vr <= VR_DPHI_I_0; }
+
+#define PLANT(c) ((Plant *)(c))
+
+/* ---- FMI 2.0 common functions ------------------------------------------------------------ */
+const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+const char *fmi2GetVersion(void) { return fmi2Version; }
+
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cats[]) {
+    (void)n; (void)cats;
+    PLANT(c)->logging_on = on ? 1 : 0;
+    return fmi2OK;
+}
+
+fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String resources,
+                              const fmi2CallbackFunctions *functions, fmi2Boolean visible, fmi2Boolean logging_on) {
+    Plant *p;
+    (void)resources; (void)visible;
+    if (functions == NULL || functions->logger == NULL) return NULL;
+    if (type != fmi2CoSimulation) {
+        functions->logger(functions->componentEnvironment, name, fmi2Error, "logStatusError",
+                          "plant_maccepa_c: only co-simulation is supported (fmi2CoSimulation)");
+        return NULL;
+    }
+    if (guid == NULL || strcmp(guid, MODEL_GUID) != 0) {
+        char msg[256];
+        snprintf(msg, sizeof msg, "plant_maccepa_c: GUID %.64s does not match the binary's " MODEL_GUID
+                 "; the modelDescription.xml belongs to another build", guid ? guid : "(null)");
+        functions->logger(functions->componentEnvironment, name, fmi2Error, "logStatusError", msg);
+        return NULL;
+    }
+    p = (Plant *)calloc(1, sizeof(Plant));
+    if (p == NULL) return NULL;
+    p->cb = *functions;
+    p->instance_name = (char *)malloc(strlen(name ? name : "") + 1);
+    if (p->instance_name == NULL) { free(p); return NULL; }
+    strcpy(p->instance_name, name ? name : "");
+    p->logging_on = logging_on ? 1 : 0;
+    p->mode = MODE_INSTANTIATED;
+    set_defaults(p);
+    return p;
+}
+
+void fmi2FreeInstance(fmi2Component c) {
+    Plant *p = PLANT(c);
+    if (p == NULL) return;
+    free(p->instance_name);
+    free(p);
+}
+
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tol_defined, fmi2Real tol, fmi2Real start,
+                               fmi2Boolean stop_defined, fmi2Real stop) {
+    (void)c; (void)tol_defined; (void)tol; (void)start; (void)stop_defined; (void)stop;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
+    PLANT(c)->mode = MODE_INITIALIZATION;
+    return fmi2OK;
+}
+
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
+    Plant *p = PLANT(c);
+    fmi2Status s = initialise(p);
+    p->mode = s == fmi2OK ? MODE_STEPPING : MODE_ERROR;
+    return s;
+}
+
+fmi2Status fmi2Terminate(fmi2Component c) {
+    PLANT(c)->mode = MODE_TERMINATED;
+    return fmi2OK;
+}
+
+fmi2Status fmi2Reset(fmi2Component c) {
+    Plant *p = PLANT(c);
+    set_defaults(p);
+    p->mode = MODE_INSTANTIATED;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real value[]) {
+    Plant *p = PLANT(c);
+    size_t i;
+    for (i = 0; i < n; ++i) {
+        if (!is_real_vr(vr[i])) return fail(p, "fmi2GetReal: %s %g is not a Real variable", "value reference", (double)vr[i]);
+        value[i] = p->r[vr[i]];
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer value[]) {
+    Plant *p = PLANT(c);
+    size_t i;
+    for (i = 0; i < n; ++i) {
+        if (vr[i] == VR_SEED) value[i] = p->seed;
+        else if (vr[i] == VR_SUBSTEPS) value[i] = p->substeps;
+        else return fail(p, "fmi2GetInteger: %s %g is not an Integer variable", "value reference", (double)vr[i]);
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean value[]) {
+    (void)value;
+    return n == 0 ? fmi2OK : fail(PLANT(c), "fmi2GetBoolean: %s %g: the plant has no Boolean variables", "value reference", (double)vr[0]);
+}
+
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String value[]) {
+    Plant *p = PLANT(c);
+    size_t i;
+    for (i = 0; i < n; ++i) {
+        if (vr[i] != VR_LOAD) return fail(p, "fmi2GetString: %s %g is not a String variable", "value reference", (double)vr[i]);
+        value[i] = p->load;
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real value[]) {
+    Plant *p = PLANT(c);
+    size_t i;
+    for (i = 0; i < n; ++i) {
+        if (!is_real_vr(vr[i]) || vr[i] >= VR_PHI_O)
+            return fail(p, "fmi2SetReal: %s %g is not a Real input or parameter", "value reference", (double)vr[i]);
+        if (is_parameter(vr[i]) && p->mode == MODE_STEPPING)
+            return fail(p, "fmi2SetReal: %s %g is a fixed parameter; set it before fmi2ExitInitializationMode", "value reference", (double)vr[i]);
+        p->r[vr[i]] = value[i];
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer value[]) {
+    Plant *p = PLANT(c);
+    size_t i;
+    for (i = 0; i < n; ++i) {
+        if (p->mode == MODE_STEPPING)
+            return fail(p, "fmi2SetInteger: %s %g is a fixed parameter; set it before fmi2ExitInitializationMode", "value reference", (double)vr[i]);
+        if (vr[i] == VR_SEED) p->seed = value[i];
+        else if (vr[i] == VR_SUBSTEPS) p->substeps = value[i];
+        else return fail(p, "fmi2SetInteger: %s %g is not an Integer variable", "value reference", (double)vr[i]);
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean value[]) {
+    (void)value;
+    return n == 0 ? fmi2OK : fail(PLANT(c), "fmi2SetBoolean: %s %g: the plant has no Boolean variables", "value reference", (double)vr[0]);
+}
+
+fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String value[]) {
+    Plant *p = PLANT(c);
+    size_t i;
+    for (i = 0; i < n; ++i) {
+        if (vr[i] != VR_LOAD) return fail(p, "fmi2SetString: %s %g is not a String variable", "value reference", (double)vr[i]);
+        if (p->mode == MODE_STEPPING) return fail(p, "fmi2SetString: %s %g (load) is a fixed parameter; set it before fmi2ExitInitializationMode", "value reference", (double)vr[i]);
+        if (value[i] == NULL || strlen(value[i]) >= sizeof p->load) {
+            logf_(p, fmi2Error, "logStatusError", "plant_maccepa_c: parameter load must be \"pendulum\" or \"lever\"");
+            return fmi2Error;
+        }
+        strcpy(p->load, value[i]);
+    }
+    return fmi2OK;
+}
+
+/* Not supported (canGetAndSetFMUstate, providesDirectionalDerivative = false). */
+static fmi2Status unsupported(fmi2Component c, const char *what) {
+    logf_(PLANT(c), fmi2Error, "logStatusError", "plant_maccepa_c: %s is not supported by this FMU", what);
+    return fmi2Error;
+}
+
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) { (void)s; return unsupported(c, "fmi2GetFMUstate"); }
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) { (void)s; return unsupported(c, "fmi2SetFMUstate"); }
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s) { (void)s; return unsupported(c, "fmi2FreeFMUstate"); }
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *n) { (void)s; (void)n; return unsupported(c, "fmi2SerializedFMUstateSize"); }
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n) { (void)s; (void)b; (void)n; return unsupported(c, "fmi2SerializeFMUstate"); }
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n, fmi2FMUstate *s) { (void)b; (void)n; (void)s; return unsupported(c, "fmi2DeSerializeFMUstate"); }
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu, const fmi2ValueReference z[],
+                                        size_t nz, const fmi2Real dv[], fmi2Real dz[]) {
+    (void)u; (void)nu; (void)z; (void)nz; (void)dv; (void)dz;
+    return unsupported(c, "fmi2GetDirectionalDerivative");
+}
+
+/* ---- FMI 2.0 co-simulation functions --------------------------------------------------------- */
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer order[], const fmi2Real value[]) {
+    (void)vr; (void)n; (void)order; (void)value;
+    return unsupported(c, "fmi2SetRealInputDerivatives (canInterpolateInputs = false)");
+}
+
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer order[], fmi2Real value[]) {
+    (void)vr; (void)n; (void)order; (void)value;
+    return unsupported(c, "fmi2GetRealOutputDerivatives (maxOutputDerivativeOrder = 0)");
+}
+
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_prior) {
+    Plant *p = PLANT(c);
+    const double tau_i = p->r[VR_TAU_I], tau_int = p->r[VR_TAU_INT], P = p->r[VR_P];
+    (void)no_prior;
+    if (p->mode != MODE_STEPPING) {
+        logf_(p, fmi2Error, "logStatusError", "plant_maccepa_c: fmi2DoStep at t = %g s before fmi2ExitInitializationMode succeeded", t);
+        return fmi2Error;
+    }
+    if (!(h > 0.0) || !isfinite(h)) return fail(p, "fmi2DoStep: %s = %g s must be a finite number > 0", "step size", h);
+    if (!isfinite(tau_i) || !isfinite(tau_int) || !isfinite(P)) {
+        logf_(p, fmi2Error, "logStatusError", "plant_maccepa_c: input tau_i = %g N.m, tau_int = %g N.m or P = %g m is not finite at t = %g s",
+              tau_i, tau_int, P, t);
+        return fmi2Error;
+    }
+    rk4(p, h, tau_i, tau_int, P);
+    publish(p);
+    p->r[VR_TAU_I_MEAS] = measure(p, tau_i);
+    if (!isfinite(p->x[0] + p->x[1] + p->x[2] + p->x[3])) {
+        logf_(p, fmi2Error, "logStatusError", "plant_maccepa_c: the state became non-finite in the step from t = %g s; "
+              "the inputs drive the plant out of its range or substeps = %d is too few for h = %g s", t, p->substeps, h);
+        return fmi2Error;
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2CancelStep(fmi2Component c) { return unsupported(c, "fmi2CancelStep (fmi2DoStep never returns fmi2Pending)"); }
+
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind k, fmi2Status *v) { (void)k; (void)v; return unsupported(c, "fmi2GetStatus"); }
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real *v) { (void)k; (void)v; return unsupported(c, "fmi2GetRealStatus"); }
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind k, fmi2Integer *v) { (void)k; (void)v; return unsupported(c, "fmi2GetIntegerStatus"); }
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v) { (void)k; (void)v; return unsupported(c, "fmi2GetBooleanStatus"); }
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind k, fmi2String *v) { (void)k; (void)v; return unsupported(c, "fmi2GetStringStatus"); }

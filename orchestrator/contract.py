@@ -1,0 +1,105 @@
+"""Interface contracts: does an FMU fit where one of ours sits (``python -m orchestrator check-fmu``)?
+
+The contract of each of the project's FMUs is its block's port declaration
+(:mod:`sftc_core.blocks`, documented in ``docs/contract.md``). A replacement
+FMU must provide every input and output of the contract with the same
+causality, type and unit; it may add ports (inputs need a start value, which
+FMI requires anyway) and may lack parameters (a scenario that sets a missing
+parameter is refused by the master with the parameter's name). Differences that
+change the co-simulation without breaking it -- direct feedthrough where the
+contract has none, other start values or ranges -- are reported as notes.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from sftc_core.blocks.registry import fmu_specs
+
+from .errors import FmuError
+from .fmu import load_model_description
+from .schedule import has_feedthrough
+
+
+@dataclass
+class ContractReport:
+    """Result of :func:`check_fmu`: ``problems`` break the contract, ``notes`` only inform."""
+
+    contract: str
+    path: Path
+    problems: list = field(default_factory=list)
+    notes: list = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return not self.problems
+
+    def text(self) -> str:
+        head = (f"{self.path}: meets the {self.contract} contract" if self.ok
+                else f"{self.path}: does NOT meet the {self.contract} contract ({len(self.problems)} problem(s))")
+        lines = [head] + [f"  problem: {p}" for p in self.problems] + [f"  note: {n}" for n in self.notes]
+        return "\n".join(lines)
+
+
+def contract_names() -> list:
+    """Names of the FMUs that define a contract (the project's Python FMUs)."""
+    return [s.name for s in fmu_specs()]
+
+
+def _contract_block(name: str):
+    for spec in fmu_specs():
+        if spec.name == name:
+            return spec.make_block()
+    raise FmuError(f"no contract {name!r}; contracts are {', '.join(contract_names())} (see docs/contract.md)")
+
+
+def _same_number(a, b) -> bool:
+    if a is None or b is None:
+        return a is None and b is None
+    try:
+        return abs(float(a) - float(b)) <= 1e-12 * max(1.0, abs(float(a)))
+    except (TypeError, ValueError):
+        return str(a) == str(b)
+
+
+def check_fmu(contract: str, path) -> ContractReport:
+    """Compare the FMU at ``path`` with the contract of our FMU ``contract`` (e.g. ``plant_maccepa``)."""
+    block = _contract_block(contract)
+    path = Path(path)
+    md = load_model_description(path, contract)
+    report = ContractReport(contract, path)
+    variables = {v.name: v for v in md.modelVariables}
+    for port in block.ports:
+        v = variables.get(port.name)
+        where = f"{port.causality} {port.name!r}"
+        if v is None:
+            (report.problems if port.causality != "parameter" else report.notes).append(
+                f"{where} [{port.unit or '1'}] is missing" + (
+                    "; scenarios that set it will be refused" if port.causality == "parameter" else ""))
+            continue
+        if v.causality != port.causality:
+            report.problems.append(f"{where} has causality {v.causality!r}")
+            continue
+        if v.type != port.type:
+            report.problems.append(f"{where} has type {v.type}, the contract {port.type}")
+        unit = v.unit or ""
+        if port.type == "Real" and unit != (port.unit or ""):
+            report.problems.append(f"{where} has unit {unit or '(none)'!r}, the contract {port.unit or '(none)'!r}")
+        if port.causality != "output" and not _same_number(v.start, port.start) and str(v.start) != str(port.start):
+            report.notes.append(f"{where}: start value {v.start} differs from the contract's {port.start}")
+        if port.type == "Real" and port.causality == "output":
+            if not (_same_number(v.min, port.min) and _same_number(v.max, port.max)):
+                report.notes.append(f"{where}: range [{v.min}, {v.max}] differs from the contract's [{port.min}, {port.max}] "
+                                    "(the master stops a run when an output leaves its declared range)")
+    declared = {p.name for p in block.ports}
+    for v in md.modelVariables:
+        if v.name not in declared and v.causality == "input" and v.start is None:
+            report.problems.append(f"extra input {v.name!r} has no start value; it stays unconnected in our systems")
+    feedthrough = has_feedthrough(md)
+    if feedthrough and not block.direct_feedthrough:
+        report.notes.append("its outputs depend directly on its inputs (the contract's do not): the Gauss-Seidel "
+                            "order puts it before the components it feeds")
+    elif block.direct_feedthrough and not feedthrough:
+        report.notes.append("its outputs do not depend on its inputs (the contract's do): under Gauss-Seidel its "
+                            "outputs lag the contract's by one step")
+    return report
