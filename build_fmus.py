@@ -12,7 +12,11 @@ Each FMU is staged in a temporary folder that holds
   ``sftc_fmu_<fmu>`` (pythonfmu puts every FMU's ``resources/`` on one
   interpreter's ``sys.path``: unique names keep several of our FMUs, and
   different versions of them, apart in one process),
-* ``fmu_config.json``, the build-time configuration (model name, actuator, fault channels).
+* ``fmu_config.json``, the build-time configuration (model name, actuator, fault channels),
+* ``requirements.txt``, the packages the bundled code imports with their minimum
+  versions and the pythonfmu that built the binary (``pythonfmu deploy`` installs
+  them); a check inserted at the top of the script reports a missing or
+  too-old one as an ``fmi2Error`` at instantiation (:mod:`sftc_fmu.requirements`).
 
 The native FMUs (``fmus/plant_maccepa_c/``, C against the FMI 2.0 headers) are
 compiled by :mod:`build_native` when a C compiler is present.
@@ -23,6 +27,7 @@ the bundled names; the packages use relative imports internally.
 from __future__ import annotations
 
 import argparse
+import ast
 import json
 import re
 import shutil
@@ -45,6 +50,38 @@ def _rewrite_imports(source: str, suffix: str) -> str:
     return source
 
 
+def _insert_requirement_check(source: str, suffix: str) -> str:
+    """Put the requirement check before the script's first import (after its docstring and __future__ imports)."""
+    tree = ast.parse(source)
+    line = 0
+    for i, node in enumerate(tree.body):
+        is_doc = i == 0 and isinstance(node, ast.Expr) and isinstance(getattr(node, "value", None), ast.Constant) \
+            and isinstance(node.value.value, str)
+        if is_doc or (isinstance(node, ast.ImportFrom) and node.module == "__future__"):
+            line = node.end_lineno
+        else:
+            break
+    lines = source.splitlines(keepends=True)
+    check = (
+        "# inserted by build_fmus.py: a missing or too-old package of resources/requirements.txt is an fmi2Error\n"
+        "import os as _os\n"
+        f"from sftc_fmu_{suffix}.requirements import check_requirements as _check_requirements\n"
+        f"_check_requirements(_os.path.dirname(_os.path.abspath(__file__)), {suffix!r})\n"
+    )
+    return "".join(lines[:line]) + check + "".join(lines[line:])
+
+
+def _requirements_text(spec) -> str:
+    import pythonfmu
+
+    sys.path.insert(0, str(ROOT))
+    from sftc_fmu.requirements import requirement_lines
+
+    lines = requirement_lines(spec.requires, pythonfmu.__version__)
+    return (f"# run-time requirements of {spec.name}.fmu; install with `pythonfmu deploy -f {spec.name}.fmu`\n"
+            + "\n".join(lines) + "\n")
+
+
 def _copy_package(name: str, dest: Path) -> None:
     shutil.copytree(ROOT / name, dest, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
 
@@ -60,7 +97,8 @@ def build_one(spec, out_dir: Path) -> Path:
     with tempfile.TemporaryDirectory(prefix=f"sftc_{spec.name}_") as tmp:
         stage = Path(tmp)
         module = stage / f"sftc_{spec.name}.py"
-        module.write_text(_rewrite_imports(script.read_text(encoding="utf-8"), suffix), encoding="utf-8")
+        source = _rewrite_imports(script.read_text(encoding="utf-8"), suffix)
+        module.write_text(_insert_requirement_check(source, suffix), encoding="utf-8")
         project_files = []
         for package in BUNDLED_PACKAGES:
             target = stage / f"{package}_{suffix}"
@@ -70,6 +108,9 @@ def build_one(spec, out_dir: Path) -> Path:
         config_file = stage / "fmu_config.json"
         config_file.write_text(json.dumps(config, indent=2, sort_keys=True), encoding="utf-8")
         project_files.append(config_file)
+        requirements = stage / "requirements.txt"
+        requirements.write_text(_requirements_text(spec), encoding="utf-8")
+        project_files.append(requirements)
         out_dir.mkdir(parents=True, exist_ok=True)
         try:
             path = FmuBuilder.build_FMU(module, dest=out_dir, project_files=project_files)

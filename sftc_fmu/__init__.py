@@ -10,9 +10,18 @@ output ``dependencies`` that tell a master whether the FMU has direct
 feedthrough.
 
 This package imports pythonfmu but never the project's core, so
-``build_fmus.py`` can bundle both under per-FMU names.
+``build_fmus.py`` can bundle both under per-FMU names. Its names are loaded on
+first use, so ``requirements`` (the check that runs before anything else in
+an FMU, :mod:`sftc_fmu.requirements`) can be imported without pythonfmu.
 """
-from .slave import BlockSlave, read_fmu_config
-from .units import UNITS, unit_definitions_element
-
 __all__ = ["BlockSlave", "read_fmu_config", "UNITS", "unit_definitions_element"]
+
+_SOURCES = {"BlockSlave": "slave", "read_fmu_config": "slave", "UNITS": "units", "unit_definitions_element": "units"}
+
+
+def __getattr__(name):
+    if name in _SOURCES:
+        import importlib
+
+        return getattr(importlib.import_module(f".{_SOURCES[name]}", __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -16,6 +16,7 @@ from .plant_spea import SpeaPlantBlock, nominal_stiffness
 from .scenario import MACCEPA_FAULTS, FaultChannel, ScenarioBlock
 
 DEFAULT_Q = 3
+KALMAN_FILTER_PACKAGES = ("numpy", "scipy", "filterpy")  # the UKF and EKF blocks (filterpy needs scipy)
 
 
 @dataclass(frozen=True)
@@ -25,11 +26,14 @@ class FmuSpec:
     name : model name and identifier (``plant_maccepa``), also the ``.fmu`` file stem
     script : FMU script, relative to the repository root
     config : build-time configuration written to ``resources/fmu_config.json``
+    requires : third-party packages the block imports at run time (written, with
+        their minimum versions and pythonfmu, to ``resources/requirements.txt``)
     """
 
     name: str
     script: str
     config: dict = field(default_factory=dict)
+    requires: tuple = ()
 
     def make_block(self):
         """The plain-Python block this FMU wraps."""
@@ -72,12 +76,12 @@ def fmu_specs(q: int = DEFAULT_Q) -> tuple:
     """Every FMU ``build_fmus.py`` builds; ``q`` sets the +SPEA's number of units."""
     return (
         FmuSpec("plant_maccepa", "fmus/plant_maccepa/sftc_plant_maccepa.py"),
-        FmuSpec("observer_maccepa", "fmus/observer_maccepa/sftc_observer_maccepa.py"),
+        FmuSpec("observer_maccepa", "fmus/observer_maccepa/sftc_observer_maccepa.py", requires=KALMAN_FILTER_PACKAGES),
         FmuSpec("controller_maccepa", "fmus/controller/sftc_controller.py", {"actuator": "maccepa"}),
         FmuSpec("scenario_maccepa", "fmus/scenario/sftc_scenario.py",
                 {"actuator": "maccepa", "faults": _fault_dicts(MACCEPA_FAULTS)}),
         FmuSpec("plant_spea", "fmus/plant_spea/sftc_plant_spea.py", {"q": q}),
-        FmuSpec("observer_spea_unit", "fmus/observer_spea/sftc_observer_spea.py"),
+        FmuSpec("observer_spea_unit", "fmus/observer_spea/sftc_observer_spea.py", requires=KALMAN_FILTER_PACKAGES),
         FmuSpec("controller_spea", "fmus/controller/sftc_controller.py", {"actuator": "spea", "q": q}),
         FmuSpec("scenario_spea", "fmus/scenario/sftc_scenario.py",
                 {"actuator": "spea", "q": q, "faults": _fault_dicts(spea_faults(q))}),
