@@ -14,7 +14,7 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-from .errors import FmuError, FmuStepError
+from .errors import FmuError, FmuStepError, SimulationError
 
 _STATUS = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal", 5: "pending"}
 
@@ -137,8 +137,10 @@ class FmuInstance:
         when = f" at t = {time:.6g} s" if time is not None else ""
         status = getattr(exc, "status", None)
         st = f" ({_STATUS.get(status, status)})" if status is not None else ""
-        raise cls(f"component {self.component!r} ({self.path.name}): {what} failed{when}{st}{self.last_log()}",
-                  time=time, component=self.component, signal=signal) from None
+        message = f"component {self.component!r} ({self.path.name}): {what} failed{when}{st}{self.last_log()}"
+        if issubclass(cls, SimulationError):
+            raise cls(message, time=time, component=self.component, signal=signal) from None
+        raise cls(message) from None
 
     # --- FMI calling sequence ------------------------------------------------------
     def setup(self, start_time: float, stop_time: float) -> None:

@@ -1,0 +1,171 @@
+"""The native C MACCEPA plant (fmus/plant_maccepa_c/) against the Python plant_maccepa.
+
+The C plant is an independent implementation of the plant_maccepa contract,
+written from the paper's Eqs. (4), (6), (18), (20), (21), (51) and Table 1
+with its own RK4 integrator and its own noise generator. What the tests hold
+it to:
+
+* interface: ``check-fmu plant_maccepa`` finds no problem and no note;
+* open loop, noise off, the same 20 RK4 sub-steps: the same discretisation
+  of the same equations, so the two agree to rounding (1e-12 rad over 10 s);
+* open loop with the C plant converged at 10x finer sub-steps: the
+  difference is the Python integrator's own error (Richardson estimate from
+  the C plant at 20 and 40 sub-steps), no more;
+* closed loop (Fig. 5 system, noise on, each plant with its own generator):
+  tracking RMS within 0.1 deg of the run with our plant; noise off the two
+  loops agree to 1e-9 rad.
+"""
+import math
+
+import numpy as np
+import pytest
+
+from orchestrator.contract import check_fmu
+from orchestrator.errors import FmuError
+from orchestrator.fmu import FmuInstance
+from orchestrator.master import Master
+from orchestrator.metrics import tracking_rms_deg
+from orchestrator.plotting import read_results
+from orchestrator.scenario import load_scenario
+
+H = 1e-3
+STATES = ("phi_o", "phi_i", "dphi_o", "dphi_i", "alpha", "tau_i_meas")
+
+
+@pytest.fixture(scope="module")
+def plants(built_fmus):
+    if "plant_maccepa_c" not in built_fmus:
+        pytest.skip("no C compiler: build_fmus.py skipped the native plant")
+    return built_fmus["plant_maccepa"], built_fmus["plant_maccepa_c"]
+
+
+def open_loop(path, n_steps, inputs, parameters=None):
+    """Drive one plant FMU through ``n_steps`` steps of 1 ms; ``inputs(t) -> (tau_i, tau_int, P)``; return states."""
+    inst = FmuInstance("plant", path)
+    inst.instantiate()
+    try:
+        for name, value in (parameters or {}).items():
+            inst.set_start_value(name, value)
+        inst.setup(0.0, n_steps * H)
+        inst.enter_initialization()
+        inst.exit_initialization()
+        u, y = inst.batch("Real", ("tau_i", "tau_int", "P")), inst.batch("Real", STATES)
+        out = np.empty((n_steps + 1, len(STATES)))
+        out[0] = inst.get(y, 0.0)[:]
+        for k in range(n_steps):
+            t = k * H
+            u.values[:] = inputs(t)
+            inst.set(u, t)
+            inst.do_step(t, H)
+            out[k + 1] = inst.get(y, t + H)[:]
+        return out
+    finally:
+        inst.close()
+
+
+def pendulum_inputs(t):
+    """Motor torque of two sines, a sin^2 push of 5 N m at 3 s, pretension faults 3.8 -> 2.8 -> 1.7 mm."""
+    tau_i = 4.0 * math.sin(2 * math.pi * 0.3 * t) + 2.0 * math.sin(2 * math.pi * 1.1 * t)
+    tau_int = 5.0 * math.sin(math.pi * (t - 3.0) / 1.5) ** 2 if 3.0 <= t < 4.5 else 0.0
+    pretension = 3.8e-3 if t < 5.0 else (2.8e-3 if t < 7.5 else 1.7e-3)
+    return tau_i, tau_int, pretension
+
+
+def test_native_plant_meets_the_plant_maccepa_contract(plants):
+    from fmpy.validation import validate_fmu
+
+    _, native = plants
+    assert validate_fmu(str(native)) == []
+    report = check_fmu("plant_maccepa", native)
+    assert report.ok, report.text()
+    assert report.notes == [], report.text()
+
+
+def test_open_loop_same_substeps_agrees_to_rounding(plants):
+    """10 s of the pendulum under torque, a push and two faults; 1.5 s of the lever (Eq. 51) falling from horizontal."""
+    ours, native = plants
+    a = open_loop(ours, 10_000, pendulum_inputs, {"phi_i_0": 0.05})
+    b = open_loop(native, 10_000, pendulum_inputs, {"phi_i_0": 0.05})  # released from a 0.05 rad deflection
+    assert np.ptp(a[:, 0]) > 0.5  # the pendulum really swings (over 0.5 rad peak to peak)
+    assert np.max(np.abs(a[:, :5] - b[:, :5])) <= 1e-12
+    assert np.max(np.abs(a[:, 5] - b[:, 5])) == 0.0  # noise off: tau_i_meas is the applied torque
+    lever = {"load": "lever", "m": 2.0, "l": 0.3}
+    a = open_loop(ours, 1500, lambda t: (1.0, 0.0, 3.5e-3), lever)
+    b = open_loop(native, 1500, lambda t: (1.0, 0.0, 3.5e-3), lever)
+    assert a[-1, 0] < -0.5  # m g l cos(phi_o) pulls the horizontal lever down
+    assert np.max(np.abs(a[:, :5] - b[:, :5])) <= 1e-12
+
+
+def test_open_loop_agrees_within_the_integrator_tolerance(plants):
+    """Ours at 20 RK4 sub-steps (50 us) against the C plant converged at 200 and 400 sub-steps.
+
+    The tolerance is the 20-sub-step integrator's own error, estimated by
+    Richardson extrapolation from the C plant at 20 and 40 sub-steps
+    (RK4 is 4th order: error(20) = 16/15 |x20 - x40|). The largest error
+    follows the pretension step at 7.5 s, which excites the fast input mode
+    (sqrt(k_s / J_i) ~ 1e3 rad/s).
+    """
+    ours, native = plants
+    a = open_loop(ours, 10_000, pendulum_inputs)
+    c = {n: open_loop(native, 10_000, pendulum_inputs, {"substeps": n}) for n in (20, 40, 200, 400)}
+
+    def angle_difference(x, y):
+        return np.max(np.abs(x[:, :2] - y[:, :2]))
+
+    tolerance = 16.0 / 15.0 * angle_difference(c[20], c[40])
+    difference = angle_difference(a, c[200])
+    print(f"open-loop angles: ours (20 sub-steps) vs C plant (200): {difference:.3g} rad; "
+          f"RK4 error estimate at 20 sub-steps {tolerance:.3g} rad; C 200 vs 400: {angle_difference(c[200], c[400]):.3g} rad")
+    assert angle_difference(c[200], c[400]) <= 1e-3 * tolerance  # the 200-sub-step solution is converged
+    assert 0.0 < difference <= 1.1 * tolerance  # ours differs from it by its integrator error, no more
+    assert tolerance <= 2e-6  # and that error is small: 2e-6 rad on a 0.54 rad swing
+
+
+def test_native_noise_has_the_declared_variance_and_follows_the_seed(plants):
+    """10 000 samples of variance 0.7 N^2 m^2: sample variance within 0.04 (4 standard errors of 0.0099)."""
+    _, native = plants
+    noisy = {"noise_variance": 0.7, "seed": 3}
+    a = open_loop(native, 10_000, lambda t: (0.5, 0.0, 3.8e-3), noisy)
+    b = open_loop(native, 10_000, lambda t: (0.5, 0.0, 3.8e-3), noisy)
+    c = open_loop(native, 10_000, lambda t: (0.5, 0.0, 3.8e-3), dict(noisy, seed=4))
+    noise = a[1:, 5] - 0.5
+    assert abs(np.mean(noise)) <= 4 * math.sqrt(0.7 / noise.size)
+    assert abs(np.var(noise) - 0.7) <= 0.04
+    assert np.array_equal(a[:, 5], b[:, 5])
+    assert not np.array_equal(a[:, 5], c[:, 5])
+
+
+def test_native_plant_reports_a_bad_parameter_as_an_fmi_error(plants, root, tmp_path):
+    _, native = plants
+    sc = load_scenario(root / "scenarios" / "maccepa_fig5.toml", ['plant.load="spring"'], stop_time=0.01,
+                       fmus=[f"plant={native}"])
+    with pytest.raises(FmuError, match=r"component 'plant'.*fmi2ExitInitializationMode.*load = \"spring\" is unknown; "
+                                        r"use \"pendulum\""):
+        Master(sc).run(tmp_path, progress=False)
+
+
+def _closed_loop(root, out, *overrides, fmus=(), stop_time=20.0):
+    sc = load_scenario(root / "scenarios" / "maccepa_fig5.toml", overrides, stop_time=stop_time, fmus=fmus)
+    Master(sc).run(out, progress=False)
+    return read_results(out / "results.csv")
+
+
+def test_closed_loop_with_the_native_plant_tracks_as_with_ours(plants, root, tmp_path):
+    """Fig. 5 system, 20 s, torque noise 0.7 N^2 m^2 from each plant's own generator: RMS [5, 20] s within 0.1 deg."""
+    _, native = plants
+    c1, d1 = _closed_loop(root, tmp_path / "ours")
+    c2, d2 = _closed_loop(root, tmp_path / "native", fmus=[f"plant={native}"])
+    ours, theirs = tracking_rms_deg(c1, d1, 5.0), tracking_rms_deg(c2, d2, 5.0)
+    print(f"tracking RMS [5, 20] s: plant_maccepa {ours:.4f} deg, plant_maccepa_c {theirs:.4f} deg")
+    assert ours <= 0.5 and theirs <= 0.5  # the paper's "accurately tracked" bound
+    assert abs(ours - theirs) <= 0.1
+
+
+def test_closed_loop_without_noise_is_the_same_loop(plants, root, tmp_path):
+    """Noise off, 5 s: the loops with either plant agree to 1e-9 rad (same discrete plant, rounding only)."""
+    _, native = plants
+    c1, d1 = _closed_loop(root, tmp_path / "ours", "plant.noise_variance=0", stop_time=5.0)
+    c2, d2 = _closed_loop(root, tmp_path / "native", "plant.noise_variance=0", stop_time=5.0, fmus=[f"plant={native}"])
+    assert c1 == c2
+    i = c1.index("plant.phi_o")
+    assert np.max(np.abs(d1[:, i] - d2[:, i])) <= 1e-9
