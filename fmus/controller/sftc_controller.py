@@ -5,7 +5,7 @@ FMU's configuration: ``maccepa`` -- SEA law, Eqs. (1)-(3), (17), (33);
 ``spea`` -- PEA law with control allocation, Eqs. (1), (2), (17), (34).
 Thin wrapper: ports and control laws live in ``sftc_core.blocks``.
 """
-from sftc_core.blocks.registry import controller_block
+from sftc_core.blocks.controllers import controller_block
 from sftc_fmu import BlockSlave
 
 

@@ -7,15 +7,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from .controller_maccepa import MaccepaControllerBlock
-from .controller_spea import SpeaControllerBlock
+from .controllers import DEFAULT_Q, controller_block
 from .observer_maccepa import PretensionObserverBlock
 from .observer_spea import StiffnessObserverBlock
 from .plant_maccepa import MaccepaPlantBlock
 from .plant_spea import SpeaPlantBlock, nominal_stiffness
 from .scenario import MACCEPA_FAULTS, FaultChannel, ScenarioBlock
 
-DEFAULT_Q = 3
 KALMAN_FILTER_PACKAGES = ("numpy", "scipy", "filterpy")  # the UKF and EKF blocks (filterpy needs scipy)
 
 
@@ -42,16 +40,6 @@ class FmuSpec:
 
 def _fault_dicts(faults) -> list:
     return [dict(name=f.name, unit=f.unit, initial=f.initial, description=f.description) for f in faults]
-
-
-def controller_block(config: dict):
-    """The controller block for a build configuration: ``{"actuator": "maccepa"}`` or ``{"actuator": "spea", "q": 3}``."""
-    actuator = config.get("actuator", "maccepa")
-    if actuator == "maccepa":
-        return MaccepaControllerBlock()
-    if actuator == "spea":
-        return SpeaControllerBlock(config.get("q", DEFAULT_Q))
-    raise ValueError(f"controller: actuator {actuator!r} unknown; use 'maccepa' or 'spea'")
 
 
 def spea_faults(q: int) -> tuple:

@@ -98,7 +98,7 @@ int main(int argc, char **argv) {
     terminate = (fmi2TerminateTYPE *)load(lib, "fmi2Terminate");
     free_instance = (fmi2FreeInstanceTYPE *)load(lib, "fmi2FreeInstance");
 
-    c = instantiate("host", fmi2CoSimulation, argv[2], argv[3], &cb, fmi2False, fmi2False);
+    c = instantiate("host", fmi2CoSimulation, argv[2], argv[3], &cb, fmi2False, fmi2True);  /* loggingOn */
     if (c == NULL) {
         fprintf(stderr, "fmi2_host: fmi2Instantiate returned NULL\n");
         return 4;
@@ -128,6 +128,7 @@ int main(int argc, char **argv) {
         check(get_real(c, &vr, 1, &x), "fmi2GetReal");
         printf("%u %.17g\n", vr, x);
     }
+    fflush(stdout);
     check(terminate(c), "fmi2Terminate");
     free_instance(c);
     return 0;
