@@ -9,7 +9,7 @@ demo [--out DIR]           build the FMUs, run the default MACCEPA fault experim
 build [--out DIR]          build the FMUs (same as python build_fmus.py)
 stability SCENARIO         sampled-data eigenvalue check of the MACCEPA loop a scenario configures
 write-ssd                  regenerate systems/*.ssd from the built FMUs
-docs                       regenerate README's FMU port tables from the code
+docs                       regenerate the FMU port tables of README and docs/contract.md from the code
 check-fmu CONTRACT FMU     does FMU fit where our FMU CONTRACT sits (ports, causality, types, units)?
 """
 from __future__ import annotations
@@ -104,10 +104,11 @@ def _write_ssd(args) -> int:
 
 
 def _docs(args) -> int:
-    from .docs import update_readme
+    from .docs import update_generated
 
-    changed = update_readme(ROOT / "README.md")
-    print("README.md port tables " + ("updated" if changed else "already current"))
+    for path in (ROOT / "README.md", ROOT / "docs" / "contract.md"):
+        changed = update_generated(path)
+        print(f"{path.relative_to(ROOT)} generated tables " + ("updated" if changed else "already current"))
     return 0
 
 

@@ -1,8 +1,10 @@
 """Generated documentation: the port tables of every FMU, from the blocks' declarations.
 
-``python -m orchestrator docs`` rewrites the part of README.md between the
-``<!-- ports:begin -->`` and ``<!-- ports:end -->`` markers; a test checks that
-README matches the code.
+``python -m orchestrator docs`` rewrites the part of README.md and of
+docs/contract.md between the ``<!-- ports:begin -->`` and ``<!-- ports:end -->``
+markers (and, in docs/contract.md, the connection lists between
+``<!-- connections:begin -->`` and ``<!-- connections:end -->``); tests check
+that both match the code.
 """
 from __future__ import annotations
 
@@ -12,6 +14,8 @@ from sftc_core.blocks.registry import fmu_specs
 
 BEGIN = "<!-- ports:begin -->"
 END = "<!-- ports:end -->"
+CONNECTIONS_BEGIN = "<!-- connections:begin -->"
+CONNECTIONS_END = "<!-- connections:end -->"
 
 
 def _fmt(x) -> str:
@@ -47,13 +51,40 @@ def port_tables() -> str:
     return "\n".join(parts)
 
 
-def update_readme(path: Path) -> bool:
-    """Rewrite the generated section of ``path``; return True if it changed."""
+def connection_tables() -> str:
+    """Markdown: for each shipped system, which output feeds which input."""
+    from .systems import SYSTEMS
+
+    parts = []
+    for name, (components, connections) in SYSTEMS.items():
+        parts.append(f"#### `systems/{name}.ssd`\n")
+        parts.append("Components: " + ", ".join(f"`{c}` = `{m}`" for c, m in components.items()) + ".\n")
+        parts.append("| from | to |")
+        parts.append("|---|---|")
+        for src, out, dst, inp in connections:
+            parts.append(f"| `{src}.{out}` | `{dst}.{inp}` |")
+        parts.append("")
+    return "\n".join(parts)
+
+
+def _replace(text: str, begin: str, end: str, body: str) -> str:
+    head, rest = text.split(begin, 1)
+    _, tail = rest.split(end, 1)
+    return f"{head}{begin}\n{body}{end}{tail}"
+
+
+def update_generated(path: Path) -> bool:
+    """Rewrite the generated sections of ``path`` (those whose markers it has); return True if it changed."""
     text = path.read_text(encoding="utf-8")
-    head, rest = text.split(BEGIN, 1)
-    _, tail = rest.split(END, 1)
-    new = f"{head}{BEGIN}\n{port_tables()}{END}{tail}"
+    new = _replace(text, BEGIN, END, port_tables())
+    if CONNECTIONS_BEGIN in new:
+        new = _replace(new, CONNECTIONS_BEGIN, CONNECTIONS_END, connection_tables())
     if new != text:
         path.write_text(new, encoding="utf-8")
         return True
     return False
+
+
+def update_readme(path: Path) -> bool:
+    """Rewrite README's generated port tables; return True if they changed."""
+    return update_generated(path)
