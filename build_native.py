@@ -6,8 +6,9 @@ template whose ``{GUID}`` is replaced by a hash of both files (the same GUID is
 compiled into the binary, which checks it in ``fmi2Instantiate``). The system C
 compiler (``$CC``, else ``cc``, ``gcc`` or ``clang``) builds
 ``binaries/<platform>/<name>.<so|dylib|dll>``; the FMU also carries the C
-source and the FMI headers in ``sources/`` so it can be recompiled on another
-platform. Without a compiler the native FMUs are skipped with a message.
+source, the FMI headers and ``model_guid.h`` in ``sources/`` so it can be
+recompiled on another platform: ``cc -shared -fPIC -O2 -std=c99 -Isources
+sources/<name>.c -o binaries/<platform>/<name>.so -lm`` in the unzipped FMU. Without a compiler the native FMUs are skipped with a message.
 """
 from __future__ import annotations
 
@@ -100,6 +101,7 @@ def build_one_native(name: str, out_dir: Path, compiler: str) -> Path:
             zf.writestr("modelDescription.xml", template.replace("{GUID}", guid))
             zf.write(binary, f"binaries/{platform}/{name}{ext}")
             zf.writestr(f"sources/{name}.c", source)
+            zf.writestr("sources/model_guid.h", f'#define MODEL_GUID "{guid}"\n')
             for h in FMI2_HEADERS:
                 zf.write(headers / h, f"sources/{h}")
         shutil.move(str(partial), target)

@@ -169,3 +169,31 @@ def test_closed_loop_without_noise_is_the_same_loop(plants, root, tmp_path):
     assert c1 == c2
     i = c1.index("plant.phi_o")
     assert np.max(np.abs(d1[:, i] - d2[:, i])) <= 1e-9
+
+
+def test_native_fmu_recompiles_from_its_sources(plants, tmp_path):
+    """sources/ alone (C file, FMI headers, model_guid.h) rebuild a binary that computes the same response."""
+    import shutil
+    import subprocess
+    import zipfile
+
+    from fmpy import platform, sharedLibraryExtension
+
+    from build_native import find_compiler
+
+    _, native = plants
+    unzip = tmp_path / "fmu"
+    with zipfile.ZipFile(native) as zf:
+        zf.extractall(unzip)
+    library = unzip / "binaries" / platform / f"plant_maccepa_c{sharedLibraryExtension}"
+    library.unlink()
+    proc = subprocess.run([find_compiler(), "-shared", "-fPIC", "-O2", "-std=c99", f"-I{unzip / 'sources'}",
+                           str(unzip / "sources" / "plant_maccepa_c.c"), "-o", str(library), "-lm"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    rebuilt = tmp_path / "plant_maccepa_c.fmu"
+    shutil.make_archive(str(rebuilt.with_suffix("")), "zip", unzip)
+    rebuilt.with_suffix(".zip").rename(rebuilt)
+    a = open_loop(native, 2000, pendulum_inputs)
+    b = open_loop(rebuilt, 2000, pendulum_inputs)
+    assert np.array_equal(a, b)

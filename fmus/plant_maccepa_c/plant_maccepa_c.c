@@ -35,7 +35,7 @@
 #include "fmi2Functions.h"
 
 #ifndef MODEL_GUID
-#error "compile with -DMODEL_GUID=\"{...}\" (build_fmus.py does)"
+#include "model_guid.h" /* the FMU's sources/ hold it; build_fmus.py passes -DMODEL_GUID instead */
 #endif
 
 /* Value references: Real, Integer and String variables (same numbering as modelDescription.xml). */
