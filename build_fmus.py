@@ -7,11 +7,13 @@
 
 Each FMU is staged in a temporary folder that holds
 
-* its script under a unique module name (``sftc_<fmu>.py``),
-* the shared core bundled as ``sftc_core_<fmu>`` and the pythonfmu plumbing as
-  ``sftc_fmu_<fmu>`` (pythonfmu puts every FMU's ``resources/`` on one
-  interpreter's ``sys.path``: unique names keep several of our FMUs, and
-  different versions of them, apart in one process),
+* its script under a unique module name (``sftc_<fmu>_<tag>.py``),
+* the shared core bundled as ``sftc_core_<fmu>_<tag>`` and the pythonfmu
+  plumbing as ``sftc_fmu_<fmu>_<tag>`` (pythonfmu puts every FMU's
+  ``resources/`` on one interpreter's ``sys.path`` and Python imports a name
+  once per process: unique names keep several of our FMUs apart, and the
+  ``<tag>``, a hash of the bundled sources, keeps different versions of one FMU
+  apart),
 * ``fmu_config.json``, the build-time configuration (model name, actuator, fault channels),
 * ``requirements.txt``, the packages the bundled code imports with their minimum
   versions and the pythonfmu that built the binary (``pythonfmu deploy`` installs
@@ -28,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import ast
+import hashlib
 import json
 import re
 import shutil
@@ -50,7 +53,18 @@ def _rewrite_imports(source: str, suffix: str) -> str:
     return source
 
 
-def _insert_requirement_check(source: str, suffix: str) -> str:
+def source_tag(script: Path, config: dict) -> str:
+    """8 hex digits of a hash of everything an FMU bundles: the same code gives the same module names."""
+    digest = hashlib.sha256(script.read_bytes())
+    digest.update(json.dumps(config, sort_keys=True).encode())
+    for package in BUNDLED_PACKAGES:
+        for path in sorted((ROOT / package).rglob("*.py")):
+            digest.update(path.relative_to(ROOT).as_posix().encode())
+            digest.update(path.read_bytes())
+    return digest.hexdigest()[:8]
+
+
+def _insert_requirement_check(source: str, suffix: str, fmu: str) -> str:
     """Put the requirement check before the script's first import (after its docstring and __future__ imports)."""
     tree = ast.parse(source)
     line = 0
@@ -66,7 +80,7 @@ def _insert_requirement_check(source: str, suffix: str) -> str:
         "# inserted by build_fmus.py: a missing or too-old package of resources/requirements.txt is an fmi2Error\n"
         "import os as _os\n"
         f"from sftc_fmu_{suffix}.requirements import check_requirements as _check_requirements\n"
-        f"_check_requirements(_os.path.dirname(_os.path.abspath(__file__)), {suffix!r})\n"
+        f"_check_requirements(_os.path.dirname(_os.path.abspath(__file__)), {fmu!r})\n"
     )
     return "".join(lines[:line]) + check + "".join(lines[line:])
 
@@ -93,18 +107,18 @@ def build_one(spec, out_dir: Path) -> Path:
     script = ROOT / spec.script
     if not script.is_file():
         raise BuildError(f"{spec.name}: FMU script {script} is missing")
-    suffix = spec.name
+    config = dict(spec.config, model_name=spec.name)
+    suffix = f"{spec.name}_{source_tag(script, config)}"
     with tempfile.TemporaryDirectory(prefix=f"sftc_{spec.name}_") as tmp:
         stage = Path(tmp)
-        module = stage / f"sftc_{spec.name}.py"
+        module = stage / f"sftc_{suffix}.py"
         source = _rewrite_imports(script.read_text(encoding="utf-8"), suffix)
-        module.write_text(_insert_requirement_check(source, suffix), encoding="utf-8")
+        module.write_text(_insert_requirement_check(source, suffix, spec.name), encoding="utf-8")
         project_files = []
         for package in BUNDLED_PACKAGES:
             target = stage / f"{package}_{suffix}"
             _copy_package(package, target)
             project_files.append(target)
-        config = dict(spec.config, model_name=spec.name)
         config_file = stage / "fmu_config.json"
         config_file.write_text(json.dumps(config, indent=2, sort_keys=True), encoding="utf-8")
         project_files.append(config_file)

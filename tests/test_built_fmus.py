@@ -18,11 +18,19 @@ def test_validate_fmu_reports_no_problems(built_fmus, name):
 
 @pytest.mark.parametrize("name", FMU_NAMES)
 def test_bundled_core_has_a_unique_module_name(built_fmus, name):
+    """Modules named after the FMU and a hash of the bundled sources (build_fmus.source_tag)."""
+    import build_fmus
+    from sftc_core.blocks.registry import spec
+
+    s = spec(name)
+    tag = build_fmus.source_tag(build_fmus.ROOT / s.script, dict(s.config, model_name=name))
+    assert len(tag) == 8 and int(tag, 16) >= 0
     with zipfile.ZipFile(built_fmus[name]) as zf:
         names = zf.namelist()
-        assert f"resources/sftc_{name}.py" in names
-        assert zf.read("resources/slavemodule.txt").decode().strip() == f"sftc_{name}"
-        assert any(n.startswith(f"resources/sftc_core_{name}/") for n in names)
+        assert f"resources/sftc_{name}_{tag}.py" in names
+        assert zf.read("resources/slavemodule.txt").decode().strip() == f"sftc_{name}_{tag}"
+        assert any(n.startswith(f"resources/sftc_core_{name}_{tag}/") for n in names)
+        assert any(n.startswith(f"resources/sftc_fmu_{name}_{tag}/") for n in names)
         assert not any(n.startswith("resources/sftc_core/") for n in names)
         assert json.loads(zf.read("resources/fmu_config.json"))["model_name"] == name
 

@@ -12,6 +12,7 @@
   and stepping in one process, each computing with its own code.
 """
 import json
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -231,4 +232,38 @@ def test_our_fmus_and_a_third_party_pythonfmu_fmu_coexist_in_one_process(built_f
     for k in range(200):
         ctrl.do_step(k * 1e-3, 1e-3)
     assert out["alpha_d"] == pytest.approx(ctrl.alpha_d, rel=1e-12)
-    assert {"sftc_core", "sftc_core_plant_maccepa", "sftc_core_controller_maccepa"} <= set(out["modules"])
+    assert "sftc_core" in out["modules"]  # the third party's
+    assert any(m.startswith("sftc_core_plant_maccepa_") for m in out["modules"])
+    assert any(m.startswith("sftc_core_controller_maccepa_") for m in out["modules"])
+
+
+_TWO_VERSIONS = r"""
+import json, sys
+from fmpy import simulate_fmu
+out = [float(simulate_fmu(p, stop_time=0.5, step_size=1e-3, start_values={"phi_i_0": 0.1}, output=["phi_o"])["phi_o"][-1])
+       for p in sys.argv[1:]]
+print(json.dumps(out))
+"""
+
+
+def test_two_versions_of_one_fmu_each_run_their_own_code_in_one_process(built_fmus, root, tmp_path):
+    """plant_maccepa built from a copy of the sources with another default mu_v, loaded after ours in one process."""
+    copy = tmp_path / "v2"
+    for item in ("sftc_core", "sftc_fmu", "fmus", "build_fmus.py", "build_native.py"):
+        (shutil.copytree if (root / item).is_dir() else shutil.copy)(root / item, copy / item)
+    maccepa = copy / "sftc_core" / "maccepa.py"
+    text = maccepa.read_text()
+    maccepa.write_text(text.replace("viscous: float = 0.2", "viscous: float = 2.0"))
+    proc = subprocess.run([PY, "build_fmus.py", "--only", "plant_maccepa", "--out", str(tmp_path / "out")],
+                          capture_output=True, text=True, cwd=copy, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    v2 = tmp_path / "out" / "plant_maccepa.fmu"
+    runs = {}
+    for order in ((built_fmus["plant_maccepa"], v2), (v2,)):
+        proc = subprocess.run([PY, "-c", _TWO_VERSIONS, *map(str, order)], capture_output=True, text=True,
+                              cwd=tmp_path, timeout=120)
+        assert proc.returncode == 0, proc.stderr
+        runs[len(order)] = json.loads(proc.stdout.strip().splitlines()[-1])
+    ours_then_v2, v2_alone = runs[2], runs[1][0]
+    assert ours_then_v2[1] == v2_alone  # v2 in the same process as ours computes what it computes alone
+    assert ours_then_v2[0] != ours_then_v2[1]  # and not with our code (10x the input friction: another response)
