@@ -146,3 +146,15 @@ def test_malformed_ssd(tmp_path, root):
     path = _scenario(tmp_path, root, "", "<ssd:SystemStructureDescription")
     with pytest.raises(SystemStructureError, match=r"system\.ssd: line 1: not well-formed XML"):
         Master(load_scenario(path))
+
+
+def test_fmu_swap_option_is_checked(built_fmus, root, tmp_path):
+    path = _scenario(tmp_path, root, "")
+    with pytest.raises(ScenarioError, match=r"--fmu plant: write --fmu component=path/to/file.fmu"):
+        load_scenario(path, fmus=["plant"])
+    sc = load_scenario(path, fmus=[f"plnt={built_fmus['plant_maccepa']}"])
+    with pytest.raises(ScenarioError, match=r"\[fmus\] plnt = \.\.\.: the system has no component 'plnt'; components are plant"):
+        Master(sc)
+    sc = load_scenario(path, fmus=[f"plant={built_fmus['observer_maccepa']}"])
+    with pytest.raises(WiringError, match=r"observer_maccepa"):
+        Master(sc)
