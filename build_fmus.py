@@ -7,12 +7,21 @@
 
 Each FMU is staged in a temporary folder that holds
 
-* its script under a unique module name (``sftc_<fmu>.py``),
-* the shared core bundled as ``sftc_core_<fmu>`` and the pythonfmu plumbing as
-  ``sftc_fmu_<fmu>`` (pythonfmu puts every FMU's ``resources/`` on one
-  interpreter's ``sys.path``: unique names keep several of our FMUs, and
-  different versions of them, apart in one process),
-* ``fmu_config.json``, the build-time configuration (model name, actuator, fault channels).
+* its script under a unique module name (``sftc_<fmu>_<tag>.py``),
+* the shared core bundled as ``sftc_core_<fmu>_<tag>`` and the pythonfmu
+  plumbing as ``sftc_fmu_<fmu>_<tag>`` (pythonfmu puts every FMU's
+  ``resources/`` on one interpreter's ``sys.path`` and Python imports a name
+  once per process: unique names keep several of our FMUs apart, and the
+  ``<tag>``, a hash of the bundled sources, keeps different versions of one FMU
+  apart),
+* ``fmu_config.json``, the build-time configuration (model name, actuator, fault channels),
+* ``requirements.txt``, the packages the bundled code imports with their minimum
+  versions and the pythonfmu that built the binary (``pythonfmu deploy`` installs
+  them); a check inserted at the top of the script reports a missing or
+  too-old one as an ``fmi2Error`` at instantiation (:mod:`sftc_fmu.requirements`).
+
+The native FMUs (``fmus/plant_maccepa_c/``, C against the FMI 2.0 headers) are
+compiled by :mod:`build_native` when a C compiler is present.
 
 The script's ``import sftc_core`` / ``import sftc_fmu`` lines are rewritten to
 the bundled names; the packages use relative imports internally.
@@ -20,6 +29,8 @@ the bundled names; the packages use relative imports internally.
 from __future__ import annotations
 
 import argparse
+import ast
+import hashlib
 import json
 import re
 import shutil
@@ -42,6 +53,49 @@ def _rewrite_imports(source: str, suffix: str) -> str:
     return source
 
 
+def source_tag(script: Path, config: dict) -> str:
+    """8 hex digits of a hash of everything an FMU bundles: the same code gives the same module names."""
+    digest = hashlib.sha256(script.read_bytes())
+    digest.update(json.dumps(config, sort_keys=True).encode())
+    for package in BUNDLED_PACKAGES:
+        for path in sorted((ROOT / package).rglob("*.py")):
+            digest.update(path.relative_to(ROOT).as_posix().encode())
+            digest.update(path.read_bytes())
+    return digest.hexdigest()[:8]
+
+
+def _insert_requirement_check(source: str, suffix: str, fmu: str) -> str:
+    """Put the requirement check before the script's first import (after its docstring and __future__ imports)."""
+    tree = ast.parse(source)
+    line = 0
+    for i, node in enumerate(tree.body):
+        is_doc = i == 0 and isinstance(node, ast.Expr) and isinstance(getattr(node, "value", None), ast.Constant) \
+            and isinstance(node.value.value, str)
+        if is_doc or (isinstance(node, ast.ImportFrom) and node.module == "__future__"):
+            line = node.end_lineno
+        else:
+            break
+    lines = source.splitlines(keepends=True)
+    check = (
+        "# inserted by build_fmus.py: a missing or too-old package of resources/requirements.txt is an fmi2Error\n"
+        "import os as _os\n"
+        f"from sftc_fmu_{suffix}.requirements import check_requirements as _check_requirements\n"
+        f"_check_requirements(_os.path.dirname(_os.path.abspath(__file__)), {fmu!r})\n"
+    )
+    return "".join(lines[:line]) + check + "".join(lines[line:])
+
+
+def _requirements_text(spec) -> str:
+    import pythonfmu
+
+    sys.path.insert(0, str(ROOT))
+    from sftc_fmu.requirements import requirement_lines
+
+    lines = requirement_lines(spec.requires, pythonfmu.__version__)
+    return (f"# run-time requirements of {spec.name}.fmu; install with `pythonfmu deploy -f {spec.name}.fmu`\n"
+            + "\n".join(lines) + "\n")
+
+
 def _copy_package(name: str, dest: Path) -> None:
     shutil.copytree(ROOT / name, dest, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
 
@@ -53,20 +107,24 @@ def build_one(spec, out_dir: Path) -> Path:
     script = ROOT / spec.script
     if not script.is_file():
         raise BuildError(f"{spec.name}: FMU script {script} is missing")
-    suffix = spec.name
+    config = dict(spec.config, model_name=spec.name)
+    suffix = f"{spec.name}_{source_tag(script, config)}"
     with tempfile.TemporaryDirectory(prefix=f"sftc_{spec.name}_") as tmp:
         stage = Path(tmp)
-        module = stage / f"sftc_{spec.name}.py"
-        module.write_text(_rewrite_imports(script.read_text(encoding="utf-8"), suffix), encoding="utf-8")
+        module = stage / f"sftc_{suffix}.py"
+        source = _rewrite_imports(script.read_text(encoding="utf-8"), suffix)
+        module.write_text(_insert_requirement_check(source, suffix, spec.name), encoding="utf-8")
         project_files = []
         for package in BUNDLED_PACKAGES:
             target = stage / f"{package}_{suffix}"
             _copy_package(package, target)
             project_files.append(target)
-        config = dict(spec.config, model_name=spec.name)
         config_file = stage / "fmu_config.json"
         config_file.write_text(json.dumps(config, indent=2, sort_keys=True), encoding="utf-8")
         project_files.append(config_file)
+        requirements = stage / "requirements.txt"
+        requirements.write_text(_requirements_text(spec), encoding="utf-8")
+        project_files.append(requirements)
         out_dir.mkdir(parents=True, exist_ok=True)
         try:
             path = FmuBuilder.build_FMU(module, dest=out_dir, project_files=project_files)
@@ -86,8 +144,10 @@ def build(out_dir: Path = DEFAULT_OUT, only=None, quiet: bool = False, q: int = 
 
     if int(q) < 2:
         raise BuildError(f"--q {q}: the +SPEA needs q >= 2 units (one rigid, at least one elastic)")
+    from build_native import NATIVE_FMUS, NativeBuildError, build_native
+
     specs = fmu_specs(int(q))
-    names = [s.name for s in specs]
+    names = [s.name for s in specs] + list(NATIVE_FMUS)
     if only:
         unknown = sorted(set(only) - set(names))
         if unknown:
@@ -99,6 +159,10 @@ def build(out_dir: Path = DEFAULT_OUT, only=None, quiet: bool = False, q: int = 
         if not quiet:
             print(f"built {path}")
         paths.append(path)
+    try:
+        paths += build_native(Path(out_dir), only, quiet)
+    except NativeBuildError as exc:
+        raise BuildError(str(exc)) from None
     return paths
 
 

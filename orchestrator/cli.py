@@ -3,6 +3,7 @@
 Commands
 --------
 run SCENARIO --out DIR     co-simulate a scenario, write DIR/results.csv and DIR/summary.json
+                           (--fmu COMPONENT=PATH swaps a component's FMU)
 plot DIR                   figures in the style of the paper from DIR/results.csv
 demo [--out DIR]           build the FMUs, run the default MACCEPA fault experiment (Fig. 5), plot it
 build [--out DIR]          build the FMUs (same as python build_fmus.py)
@@ -10,7 +11,8 @@ stability SCENARIO         sampled-data eigenvalue check of the MACCEPA or +SPEA
 lever [--out DIR]          Figs. 11-12: both inertia-shaping variants, unmodelled friction on/off, figures + RMS table
 stiffness --actuator A     measure the static interaction stiffness tau_int / phi~_o before and after a fault
 write-ssd                  regenerate systems/*.ssd from the built FMUs
-docs                       regenerate README's FMU port tables from the code
+docs                       regenerate the FMU port tables of README and docs/contract.md from the code
+check-fmu CONTRACT FMU     does FMU fit where our FMU CONTRACT sits (ports, causality, types, units)?
 """
 from __future__ import annotations
 
@@ -28,8 +30,10 @@ def _run(args) -> int:
     from .master import Master
     from .scenario import load_scenario
 
-    scenario = load_scenario(args.scenario, args.set or (), args.stop_time, args.step, args.algorithm)
+    scenario = load_scenario(args.scenario, args.set or (), args.stop_time, args.step, args.algorithm, args.fmu or ())
     master = Master(scenario)
+    for component, path in scenario.fmus.items():
+        print(f"component {component!r} uses {path}")
     _warn_if_unstable(master)
     print(f"running {scenario.path.name}: {scenario.stop_time - scenario.start_time:g} s at {scenario.step * 1e3:g} ms, "
           f"{scenario.algorithm} ({' -> '.join(master.samplers + master.others) if scenario.algorithm == 'gauss-seidel' else 'all at once'})")
@@ -71,7 +75,7 @@ def _demo(args) -> int:
 
     build_fmus.build(build_fmus.DEFAULT_OUT)
     ns = argparse.Namespace(scenario=DEFAULT_SCENARIO, out=args.out, set=None, stop_time=None, step=None,
-                            algorithm=None, quiet=False, plot=True)
+                            algorithm=None, fmu=None, quiet=False, plot=True)
     return _run(ns)
 
 
@@ -80,7 +84,7 @@ def _stability(args) -> int:
     from .scenario import load_scenario
     from .stability_check import check_scenario
 
-    scenario = load_scenario(args.scenario, args.set or (), None, args.step, args.algorithm)
+    scenario = load_scenario(args.scenario, args.set or (), None, args.step, args.algorithm, args.fmu or ())
     report = check_scenario(Master(scenario))
     if report is None:
         print(f"{scenario.path}: the stability check covers the project's MACCEPA and +SPEA controllers only")
@@ -126,11 +130,20 @@ def _write_ssd(args) -> int:
 
 
 def _docs(args) -> int:
-    from .docs import update_readme
+    from .docs import update_generated
 
-    changed = update_readme(ROOT / "README.md")
-    print("README.md port tables " + ("updated" if changed else "already current"))
+    for path in (ROOT / "README.md", ROOT / "docs" / "contract.md"):
+        changed = update_generated(path)
+        print(f"{path.relative_to(ROOT)} generated tables " + ("updated" if changed else "already current"))
     return 0
+
+
+def _check_fmu(args) -> int:
+    from .contract import check_fmu
+
+    report = check_fmu(args.contract, args.fmu)
+    print(report.text())
+    return 0 if report.ok else 1
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -144,6 +157,8 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), help="override the scenario's algorithm")
         p.add_argument("--set", action="append", metavar="COMPONENT.PARAM=VALUE",
                        help="override a parameter, e.g. --set controller.d_c=1.5 or --set 'scenario.P_initial=3.5 mm'")
+        p.add_argument("--fmu", action="append", metavar="COMPONENT=PATH",
+                       help="replace a component's FMU (swap a part), e.g. --fmu plant=build/fmus/plant_maccepa_c.fmu")
 
     p = sub.add_parser("run", help="co-simulate a scenario")
     p.add_argument("scenario", type=Path)
@@ -200,6 +215,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("docs", help="regenerate README's FMU port tables")
     p.set_defaults(func=_docs)
+
+    p = sub.add_parser("check-fmu", help="check an FMU against the interface contract of one of ours (docs/contract.md)")
+    p.add_argument("contract", help="the FMU it replaces, e.g. plant_maccepa")
+    p.add_argument("fmu", type=Path, help="the replacement FMU")
+    p.set_defaults(func=_check_fmu)
     return parser
 
 
