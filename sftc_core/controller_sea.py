@@ -103,10 +103,20 @@ class MaccepaController:
         self.desired_inertia = j_i if settings.desired_inertia is None else settings.desired_inertia
         self._alpha_guess = 0.0
         self._pretension = settings.nominal_pretension
-        # h(alpha) of Eq. (33) and its slope, bound once; the pretension of the sample is set before each solve
-        self._torque = lambda a: params.geometry.elastic_torque(a, self._pretension)
-        self._slope = lambda a: params.geometry.stiffness(a, self._pretension)
+        # h(alpha) of Eq. (33) and its slope, bound once (bound methods, so the controller pickles for the
+        # FMU state); the pretension of the sample is set before each solve
+        self._geometry = params.geometry
+        self._torque = self._elastic_torque
+        self._slope = self._stiffness
         self.out = SeaControlOutput()
+
+    def _elastic_torque(self, alpha: float) -> float:
+        """h(alpha) of Eq. (33) at the sample's pretension [N.m]."""
+        return self._geometry.elastic_torque(alpha, self._pretension)
+
+    def _stiffness(self, alpha: float) -> float:
+        """dh/dalpha, the stiffness at the sample's pretension [N.m/rad]."""
+        return self._geometry.stiffness(alpha, self._pretension)
 
     def compute(
         self,

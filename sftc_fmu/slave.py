@@ -1,8 +1,10 @@
 """Generic pythonfmu slave around a plain-Python block."""
 from __future__ import annotations
 
+import copy
 import json
 import os
+import pickle
 import traceback
 from xml.etree.ElementTree import SubElement
 
@@ -57,11 +59,15 @@ class BlockSlave(Fmi2Slave):
         self.modelName = self.config.get("model_name", self.model_name)
         self.block = self.make_block(self.config)
         self._start_time = 0.0
-        block = self.block
-        for port in block.ports:
-            self._register(block, port)
+        # between fmi2EnterInitializationMode and fmi2ExitInitializationMode outputs are computed on demand
+        # from the current parameters and inputs (FMI 2.0 initial unknowns), so an importer that propagates
+        # connected values in initialisation mode (fmpy's container FMU, libcosim) reads the initial outputs
+        self._in_initialization = False
+        self._initial_outputs_stale = True
+        for port in self.block.ports:
+            self._register(port)
 
-    def _register(self, block, port) -> None:
+    def _register(self, port) -> None:
         name = port.name
         kind = _VARIABLE_TYPES[port.type]
         causality = _CAUSALITY[port.causality]
@@ -71,23 +77,59 @@ class BlockSlave(Fmi2Slave):
             variability = Fmi2Variability.continuous
         else:
             variability = Fmi2Variability.discrete
-        setter = None if port.causality == "output" else (lambda value, _name=name: setattr(block, _name, value))
+        # getters and setters look the block up at call time: fmi2SetFMUstate replaces it
+        if port.causality == "output":
+            setter = None
+            getter = self._output_getter(name)
+        else:
+            getter = lambda _name=name: getattr(self.block, _name)
+            setter = self._input_setter(name)
         self.register_variable(
             kind(
                 name,
                 causality=causality,
                 variability=variability,
                 description=port.description or None,
-                getter=lambda _name=name: getattr(block, _name),
+                getter=getter,
                 setter=setter,
             )
         )
+
+    def _input_setter(self, name):
+        def setter(value):
+            setattr(self.block, name, value)
+            self._initial_outputs_stale = True
+        return setter
+
+    def _output_getter(self, name):
+        def getter():
+            if self._in_initialization and self._initial_outputs_stale:
+                self._compute_initial_outputs()
+            return getattr(self.block, name)
+        return getter
+
+    def _compute_initial_outputs(self) -> None:
+        """Initial outputs from the values set so far, on a copy: exitInitializationMode initialises for real."""
+        self._initial_outputs_stale = False
+        trial = copy.deepcopy(self.block)
+        try:
+            trial.initialize(self._start_time)
+        except Exception:  # an invalid parameter is reported by fmi2ExitInitializationMode
+            return
+        for port in self.block.ports:
+            if port.causality == "output":
+                setattr(self.block, port.name, getattr(trial, port.name))
 
     # FMI calling sequence ----------------------------------------------------
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         self._start_time = float(start_time or 0.0)
 
+    def enter_initialization_mode(self):
+        self._in_initialization = True
+        self._initial_outputs_stale = True
+
     def exit_initialization_mode(self):
+        self._in_initialization = False
         try:
             self.block.initialize(self._start_time)
         except Exception as exc:  # reported to the importer as fmi2Error with the reason
@@ -104,9 +146,34 @@ class BlockSlave(Fmi2Slave):
             return False
         return True
 
+    # FMU state (fmi2GetFMUstate / fmi2SetFMUstate / fmi2SerializeFMUstate) --------
+    # pythonfmu's default saves the registered variables only; a block also holds filter objects
+    # (filterpy UKF/EKF), the plant integrator state, RNG state and extrapolation memory, so the
+    # state is a deep copy of the whole block.
+    def _get_fmu_state(self):
+        return {"block": copy.deepcopy(self.block), "start_time": self._start_time,
+                "in_initialization": self._in_initialization}
+
+    def _set_fmu_state(self, state):
+        self.block = copy.deepcopy(state["block"])
+        self._start_time = state["start_time"]
+        self._in_initialization = state["in_initialization"]
+        self._initial_outputs_stale = True
+
+    @staticmethod
+    def _fmu_state_to_bytes(state) -> bytes:
+        return pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+
+    @staticmethod
+    def _fmu_state_from_bytes(state: bytes):
+        return pickle.loads(state)
+
     # Model description ---------------------------------------------------------
     def to_xml(self, model_options=None):
         root = super().to_xml(model_options or {})
+        cosim = root.find("CoSimulation")
+        cosim.set("canGetAndSetFMUstate", "true")
+        cosim.set("canSerializeFMUstate", "true")
         ports = {p.name: p for p in self.block.ports}
         units = {p.unit for p in self.block.ports if p.unit and p.type == "Real"}
         children = list(root)

@@ -1,0 +1,122 @@
+"""FMU state: fmi2GetFMUstate / fmi2SetFMUstate / fmi2(De)SerializeFMUstate on every FMU.
+
+Each FMU is driven alone with smooth synthetic inputs (start value plus a small
+sinusoid) for 200 steps of 1 ms, its state saved (t1 = 0.2 s), run on to
+t2 = 0.4 s (run A), restored and run again to t2 (run B), and restored from
+the serialized bytes in a fresh instance and run to t2 (run C). A, B and C
+must equal each other and an unbroken run bit for bit: the saved state holds
+the filters (UKF/EKF), the plant integrator, the noise generators and the
+drives' extrapolation memory, not only the FMI variables.
+"""
+import math
+
+import pytest
+
+from conftest import FMU_NAMES
+
+H = 1e-3
+K1, K2 = 200, 400  # t1 = 0.2 s, t2 = 0.4 s
+# noise on, so the generators' state is part of what must round-trip
+PARAMETERS = {"plant_maccepa": {"noise_variance": 0.7, "seed": 3},
+              "plant_spea": {"encoder_noise_variance": 1e-6, "seed": 3},
+              "scenario_maccepa": {"push_times": "0.1", "push_amplitudes": "2.0", "push_duration": 0.5},
+              "scenario_spea": {"push_times": "0.1", "push_amplitudes": "2.0", "push_duration": 0.5}}
+
+
+def _inputs(md):
+    return [(v.valueReference, float(v.start or 0.0)) for v in md.modelVariables if v.causality == "input" and v.type == "Real"]
+
+
+def _input_values(inputs, k):
+    t = k * H
+    return [start * (1.0 + 0.05 * math.sin(2.0 * t)) + 0.01 * math.sin(3.0 * t + i) for i, (_, start) in enumerate(inputs)]
+
+
+class _Driven:
+    """One FMU instance under fmpy, stepped with the synthetic inputs."""
+
+    def __init__(self, path, name, tmp_path, suffix):
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Slave
+
+        self.md = read_model_description(str(path))
+        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=extract(str(path), str(tmp_path / f"{name}_{suffix}")),
+                             modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=f"{name}_{suffix}")
+        self.inputs = _inputs(self.md)
+        self.outputs = [v.valueReference for v in self.md.modelVariables if v.causality == "output" and v.type == "Real"]
+        variables = {v.name: v for v in self.md.modelVariables}
+        self.fmu.instantiate()
+        self.fmu.setupExperiment(startTime=0.0)
+        for pname, value in PARAMETERS.get(name, {}).items():
+            vr = [variables[pname].valueReference]
+            if isinstance(value, str):
+                self.fmu.setString(vr, [value])
+            elif isinstance(value, int):
+                self.fmu.setInteger(vr, [value])
+            else:
+                self.fmu.setReal(vr, [value])
+        self.fmu.enterInitializationMode()
+        self.fmu.exitInitializationMode()
+
+    def run(self, k_from, k_to):
+        vrs = [vr for vr, _ in self.inputs]
+        for k in range(k_from, k_to):
+            if vrs:
+                self.fmu.setReal(vrs, _input_values(self.inputs, k))
+            self.fmu.doStep(k * H, H)
+        return list(self.fmu.getReal(self.outputs))
+
+    def close(self):
+        self.fmu.terminate()
+        self.fmu.freeInstance()
+
+
+def test_every_fmu_declares_state_support(built_fmus):
+    from fmpy import read_model_description
+
+    for name in FMU_NAMES:
+        cs = read_model_description(str(built_fmus[name])).coSimulation
+        assert cs.canGetAndSetFMUstate and cs.canSerializeFMUstate, name
+
+
+@pytest.mark.parametrize("name", FMU_NAMES)
+def test_saved_state_restores_and_continues_bit_for_bit(built_fmus, name, tmp_path):
+    unbroken = _Driven(built_fmus[name], name, tmp_path, "unbroken")
+    reference = unbroken.run(0, K2)
+    unbroken.close()
+
+    fmu = _Driven(built_fmus[name], name, tmp_path, "paused")
+    fmu.run(0, K1)
+    state = fmu.fmu.getFMUstate()
+    blob = fmu.fmu.serializeFMUstate(state)
+    run_a = fmu.run(K1, K2)
+    fmu.fmu.setFMUstate(state)
+    run_b = fmu.run(K1, K2)
+    fmu.fmu.freeFMUstate(state)
+    fmu.close()
+
+    fresh = _Driven(built_fmus[name], name, tmp_path, "fresh")
+    restored = fresh.fmu.deSerializeFMUstate(blob)
+    fresh.fmu.setFMUstate(restored)
+    run_c = fresh.run(K1, K2)
+    fresh.fmu.freeFMUstate(restored)
+    fresh.close()
+
+    assert run_a == reference  # pausing to save changes nothing
+    assert run_b == run_a  # restored in the same instance
+    assert run_c == run_a  # restored from bytes in another instance
+    assert any(x != 0.0 for x in run_a), f"{name}: the outputs never moved, so the test would prove nothing"
+
+
+@pytest.mark.parametrize("name", ["observer_maccepa", "plant_spea"])
+def test_restore_rewinds_the_filter_and_integrator_not_only_the_variables(built_fmus, name, tmp_path):
+    """After restoring the state saved at t1, the outputs at t1 come back, though the run went on to t2."""
+    fmu = _Driven(built_fmus[name], name, tmp_path, "rewind")
+    at_t1 = fmu.run(0, K1)
+    state = fmu.fmu.getFMUstate()
+    at_t2 = fmu.run(K1, K2)
+    fmu.fmu.setFMUstate(state)
+    back = list(fmu.fmu.getReal(fmu.outputs))
+    fmu.close()
+    assert at_t2 != at_t1
+    assert back == at_t1
