@@ -2,7 +2,9 @@
 
 Commands
 --------
-run SCENARIO --out DIR     co-simulate a scenario, write DIR/results.csv and DIR/summary.json
+run SCENARIO --out DIR     co-simulate a scenario (.toml) or an SSP archive (.ssp), write DIR/results.csv and DIR/summary.json
+export-ssp SCENARIO --out FILE.ssp   write the scenario as a standard SSP archive (SSD, FMUs, parameter bindings, 1 ms step)
+export-fmu SCENARIO --out FILE.fmu   write the closed loop as one co-simulation FMU (fmpy container FMU)
 plot DIR                   figures in the style of the paper from DIR/results.csv
 demo [--out DIR]           build the FMUs, run the default MACCEPA fault experiment (Fig. 5), plot it
 build [--out DIR]          build the FMUs (same as python build_fmus.py)
@@ -22,11 +24,21 @@ ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_SCENARIO = ROOT / "scenarios" / "maccepa_fig5.toml"
 
 
-def _run(args) -> int:
-    from .master import Master
+def _load(args):
+    """A scenario file (.toml) or an SSP archive (.ssp) with the command line's overrides."""
+    if Path(args.scenario).suffix.lower() == ".ssp":
+        from .ssp_archive import load_ssp
+
+        return load_ssp(args.scenario, args.set or (), getattr(args, "stop_time", None), args.step, args.algorithm)
     from .scenario import load_scenario
 
-    scenario = load_scenario(args.scenario, args.set or (), args.stop_time, args.step, args.algorithm)
+    return load_scenario(args.scenario, args.set or (), getattr(args, "stop_time", None), args.step, args.algorithm)
+
+
+def _run(args) -> int:
+    from .master import Master
+
+    scenario = _load(args)
     master = Master(scenario)
     _warn_if_unstable(master)
     print(f"running {scenario.path.name}: {scenario.stop_time - scenario.start_time:g} s at {scenario.step * 1e3:g} ms, "
@@ -87,6 +99,27 @@ def _stability(args) -> int:
     return 0 if report.stable else 1
 
 
+def _export_ssp(args) -> int:
+    from .master import Master
+    from .ssp_export import export_ssp
+
+    master = Master(_load(args))
+    path = export_ssp(master, args.out)
+    print(f"wrote {path} ({len(master.components)} components, {master.scenario.stop_time:g} s at "
+          f"{master.scenario.step * 1e3:g} ms)")
+    return 0
+
+
+def _export_fmu(args) -> int:
+    from .container import export_container
+    from .master import Master
+
+    master = Master(_load(args))
+    path = export_container(master, args.out)
+    print(f"wrote {path}: {len(master.components)} FMUs in one container, fixed step {master.scenario.step * 1e3:g} ms")
+    return 0
+
+
 def _write_ssd(args) -> int:
     from .ssd_writer import write_ssd
     from .systems import SYSTEMS
@@ -126,6 +159,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--plot", action="store_true", help="also write DIR/figure.png")
     p.set_defaults(func=_run)
+
+    p = sub.add_parser("export-ssp", help="write a scenario as a standard SSP archive")
+    p.add_argument("scenario", type=Path)
+    p.add_argument("--out", type=Path, required=True, help="the .ssp file to write")
+    scenario_options(p)
+    p.set_defaults(func=_export_ssp)
+
+    p = sub.add_parser("export-fmu", help="write a scenario's closed loop as one co-simulation FMU")
+    p.add_argument("scenario", type=Path)
+    p.add_argument("--out", type=Path, required=True, help="the .fmu file to write")
+    scenario_options(p)
+    p.set_defaults(func=_export_fmu)
 
     p = sub.add_parser("plot", help="plot a run's results")
     p.add_argument("dir", type=Path)

@@ -1,0 +1,136 @@
+"""Run an SSP archive (``.ssp``) with the master: ``python -m orchestrator run FILE.ssp --out DIR``.
+
+The archive is extracted to a temporary folder; its ``SystemStructure.ssd`` is
+the system, the components' inline or ``.ssv`` parameter bindings are the
+parameters, ``ssd:DefaultExperiment`` gives the start and stop time, the OSP
+annotation ``osp:FixedStepAlgorithm baseStepSize`` the step and the
+``org.sftc-cosim`` annotation the step order (Jacobi when absent: what other
+SSP tools do). ``--stop-time``, ``--step``, ``--algorithm`` and ``--set``
+override them as for a scenario file.
+"""
+from __future__ import annotations
+
+import atexit
+import shutil
+import tempfile
+import zipfile
+from pathlib import Path
+
+from lxml import etree
+
+from .errors import ScenarioError
+from .scenario import ALGORITHMS, ParameterValue, Scenario, parse_override
+from .ssd import NS
+from .ssp_export import OSP_NS, OSP_TYPE, SFTC_NS, SFTC_TYPE, SSD_NAME
+
+_NS = dict(NS, osp=OSP_NS, sftc=SFTC_NS)
+
+
+def _extract(path: Path) -> Path:
+    if not zipfile.is_zipfile(path):
+        raise ScenarioError(f"{path}: not an SSP archive (not a ZIP file); export one with "
+                            "`python -m orchestrator export-ssp SCENARIO --out FILE.ssp`")
+    target = Path(tempfile.mkdtemp(prefix="sftc_ssp_"))
+    atexit.register(shutil.rmtree, target, True)
+    root = target.resolve()
+    with zipfile.ZipFile(path) as zf:
+        for info in zf.infolist():
+            dest = (root / info.filename).resolve()
+            if dest != root and root not in dest.parents:
+                raise ScenarioError(f"{path}: entry {info.filename!r} points outside the archive; refusing to extract it")
+        if SSD_NAME not in zf.namelist():
+            raise ScenarioError(f"{path}: no {SSD_NAME} at the root of the archive; an .ssp holds its system there")
+        zf.extractall(root)
+    return root
+
+
+def _typed_value(element, origin: str):
+    kind = etree.QName(element).localname
+    raw = element.get("value")
+    try:
+        if kind == "Real":
+            return float(raw)
+        if kind in ("Integer", "Enumeration"):
+            return int(raw)
+        if kind == "Boolean":
+            if raw not in ("true", "false", "1", "0"):
+                raise ValueError(raw)
+            return raw in ("true", "1")
+        if kind == "String":
+            return raw if raw is not None else ""
+    except (TypeError, ValueError):
+        raise ScenarioError(f"{origin}: value {raw!r} is not a valid {kind}") from None
+    raise ScenarioError(f"{origin}: parameters of type {kind} are not supported; use Real, Integer, Boolean or String")
+
+
+def parameter_bindings(ssd_path: Path) -> dict:
+    """``{component: {parameter: value}}`` from the components' first parameter binding (inline or ``.ssv``)."""
+    tree = etree.parse(str(ssd_path))
+    out = {}
+    for comp in tree.getroot().findall("ssd:System/ssd:Elements/ssd:Component", NS):
+        name = comp.get("name")
+        binding = comp.find("ssd:ParameterBindings/ssd:ParameterBinding", NS)
+        if binding is None:
+            continue
+        if binding.get("source"):
+            ssv = ssd_path.parent / binding.get("source")
+            if not ssv.is_file():
+                raise ScenarioError(f"{ssd_path}: line {binding.sourceline}: component {name!r} binds parameters from "
+                                    f"{binding.get('source')}, which is not in the archive")
+            pset = etree.parse(str(ssv)).getroot()
+        else:
+            pset = binding.find("ssd:ParameterValues/ssv:ParameterSet", NS)
+        if pset is None:
+            continue
+        values = {}
+        for p in pset.findall("ssv:Parameters/ssv:Parameter", NS):
+            typed = next((ch for ch in p if isinstance(ch.tag, str)), None)
+            origin = f"{ssd_path}: line {p.sourceline}: component {name!r} parameter {p.get('name')!r}"
+            if typed is None:
+                raise ScenarioError(f"{origin}: no value element (ssv:Real, ssv:Integer, ...)")
+            values[p.get("name")] = ParameterValue(_typed_value(typed, origin), "", origin)
+        out[name] = values
+    return out
+
+
+def load_ssp(path, overrides=(), stop_time=None, step=None, algorithm=None) -> Scenario:
+    """A :class:`~orchestrator.scenario.Scenario` for the archive ``path`` (``overrides`` as ``--set``)."""
+    path = Path(path)
+    if not path.is_file():
+        raise ScenarioError(f"{path}: SSP archive not found")
+    root_dir = _extract(path)
+    ssd_path = root_dir / SSD_NAME
+    try:
+        root = etree.parse(str(ssd_path)).getroot()
+    except etree.XMLSyntaxError as exc:
+        raise ScenarioError(f"{path}: {SSD_NAME}: line {exc.lineno}: not well-formed XML: {exc.msg}") from None
+    sc = Scenario(path=path.resolve(), system=ssd_path, description=f"SSP archive {path.name}", algorithm="jacobi")
+    exp = root.find("ssd:DefaultExperiment", NS)
+    if exp is not None:
+        sc.start_time = float(exp.get("startTime", 0.0))
+        if exp.get("stopTime") is not None:
+            sc.stop_time = float(exp.get("stopTime"))
+        for ann in exp.findall("ssd:Annotations/ssc:Annotation", NS):
+            if ann.get("type") == OSP_TYPE:
+                fixed = ann.find("osp:Algorithm/osp:FixedStepAlgorithm", _NS)
+                if fixed is not None and fixed.get("baseStepSize"):
+                    sc.step = float(fixed.get("baseStepSize"))
+            elif ann.get("type") == SFTC_TYPE:
+                ours = ann.find("sftc:Master", _NS)
+                if ours is not None and ours.get("algorithm") in ALGORITHMS:
+                    sc.algorithm = ours.get("algorithm")
+    sc.parameters = parameter_bindings(ssd_path)
+    for text in overrides:
+        component, name, value = parse_override(text)
+        sc.parameters.setdefault(component, {})[name] = value
+    if stop_time is not None:
+        sc.stop_time = float(stop_time)
+    if step is not None:
+        sc.step = float(step)
+    if algorithm is not None:
+        sc.algorithm = algorithm
+    ratio = (sc.stop_time - sc.start_time) / sc.step
+    if sc.stop_time <= sc.start_time or abs(ratio - round(ratio)) > 1e-6 * max(1.0, ratio):
+        raise ScenarioError(f"{path}: the run from {sc.start_time} s to {sc.stop_time} s is not a positive whole number "
+                            f"of steps of {sc.step} s; set --stop-time or --step")
+    return sc
