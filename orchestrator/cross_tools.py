@@ -1,0 +1,120 @@
+"""Run an exported ``.ssp`` in other co-simulation engines and line their results up with ours.
+
+* :func:`run_libcosim` -- libcosim (``libcosimpy``) loads the archive as it
+  is (``CosimExecution.from_ssp_file``): the parameter bindings and the OSP
+  fixed step come from the ``SystemStructure.ssd``. A time-series observer
+  records every Real output at every step; libcosim's sample ``k`` is the
+  value at ``t_k`` (sample 0 is the initial output), which is row ``k`` of our
+  ``results.csv``.
+* :func:`run_fmpy_ssp` -- ``fmpy.ssp.simulation.simulate_ssp`` through the
+  adapter :mod:`orchestrator.fmpy_ssp` (fmpy reads but does not apply the
+  archive's parameter bindings). fmpy's row ``k`` holds the connector values
+  after the step from ``t_k``, i.e. at ``t_{k+1}``: :func:`run_fmpy_ssp`
+  shifts it by one row so that row ``k`` is again the value at ``t_k``.
+
+Both engines step every FMU from the same inputs and exchange values after
+the step: our master's Jacobi mode.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import SimulationError
+
+
+def _fixed_step(ssp_path):
+    from .ssp_archive import load_ssp
+
+    sc = load_ssp(ssp_path)
+    return sc.start_time, sc.stop_time, sc.step
+
+
+def run_libcosim(ssp_path, stop_time: float | None = None) -> tuple:
+    """Run ``ssp_path`` in libcosim; return ``(columns, array)`` shaped like our ``results.csv`` (Real outputs)."""
+    from libcosimpy.CosimEnums import CosimVariableCausality, CosimVariableType
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+
+    start, stop, h = _fixed_step(ssp_path)
+    stop = stop if stop_time is None else float(stop_time)
+    n = int(round((stop - start) / h))
+    log_output_level(CosimLogLevel.ERROR)
+    execution = CosimExecution.from_ssp_file(str(ssp_path))
+    observer = CosimObserver.create_time_series(buffer_size=2 * n + 10)
+    execution.add_observer(observer)
+    signals = []
+    for info in sorted(execution.slave_infos(), key=lambda s: s.index):
+        name = info.name.decode()
+        for v in execution.slave_variables(info.index):
+            if v.causality == CosimVariableCausality.OUTPUT.value and v.type == CosimVariableType.REAL.value:
+                signals.append((f"{name}.{v.name.decode()}", info.index, v.reference))
+                observer.start_time_series(info.index, v.reference, CosimVariableType.REAL)
+    # step(n) records samples 0 .. n-1 (sample 0 is the initial output at t_0), the n rows of our results.csv
+    if not execution.step(n):
+        raise SimulationError(f"{ssp_path}: libcosim stopped before {stop:g} s; see its log above", time=None)
+    columns = ["time"]
+    data = [start + np.arange(n) * h]
+    for label, index, ref in signals:
+        # libcosimpy 0.0.6 returns one sample fewer than asked for: ask for n + 1, keep n
+        times_ns, steps, values = (list(x)[:n] for x in observer.time_series_real_samples(index, ref, 0, n + 1))
+        if len(values) != n or steps[0] != 0 or abs(times_ns[-1] * 1e-9 - (start + (n - 1) * h)) > 1e-9:
+            raise SimulationError(f"{ssp_path}: libcosim recorded {len(values)} samples of {label} from step "
+                                  f"{steps[0] if steps else '-'}, expected {n} from step 0", time=None)
+        columns.append(label)
+        data.append(np.asarray(values, dtype=float))
+    return columns, np.column_stack(data)
+
+
+def run_fmpy_ssp(ssp_path, stop_time: float | None = None) -> tuple:
+    """Run ``ssp_path`` in ``fmpy.ssp``; return ``(columns, array)`` with row ``k`` at ``t_k`` (``k >= 1``).
+
+    Row 0 is fmpy's starting point, every connector 0.0 (fmpy does not read the
+    FMUs' initial outputs), so it is NaN here: there is no fmpy value at ``t_0``.
+    """
+    from .fmpy_ssp import simulate
+
+    start, stop, h = _fixed_step(ssp_path)
+    stop = stop if stop_time is None else float(stop_time)
+    n = int(round((stop - start) / h))
+    result = simulate(ssp_path, start, n, h)
+    names = [nm for nm in result.dtype.names if nm != "time"]
+    data = np.full((n, len(names) + 1), np.nan)
+    data[:, 0] = start + np.arange(n) * h
+    for j, nm in enumerate(names, start=1):
+        data[1:, j] = result[nm][: n - 1]
+    return ["time", *names], data
+
+
+def compare(ours: tuple, theirs: tuple, skip_rows: int = 0) -> dict:
+    """``{signal: max |ours - theirs|}`` over the signals both have, rows ``skip_rows..``; times must match."""
+    cols_a, a = ours
+    cols_b, b = theirs
+    if a.shape[0] != b.shape[0] or np.max(np.abs(a[:, 0] - b[:, 0])) > 1e-12:
+        raise ValueError(f"the runs are sampled at different times ({a.shape[0]} and {b.shape[0]} rows)")
+    index_b = {c: i for i, c in enumerate(cols_b)}
+    out = {}
+    for i, c in enumerate(cols_a):
+        if c != "time" and c in index_b:
+            out[c] = float(np.max(np.abs(a[skip_rows:, i] - b[skip_rows:, index_b[c]])))
+    return out
+
+
+class ZeroStartMaster:
+    """Our master with fmpy.ssp's start convention: every exchanged value is 0.0 for the first step.
+
+    fmpy.ssp sets each connector to 0.0 before the first step and does not read
+    the FMUs' initial outputs, so in its first step every input is 0 (the plant's
+    pretension P, the controller's reference and estimates). Running our Jacobi
+    master with the same convention isolates that difference from the rest.
+    """
+
+    def __new__(cls, scenario):
+        from .master import Master
+
+        class _Master(Master):
+            def _initialize(self, ports, buf):
+                super()._initialize(ports, buf)
+                buf[:] = [0.0] * len(buf)
+
+        return _Master(scenario)
