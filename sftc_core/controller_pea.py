@@ -70,6 +70,8 @@ def allocate(method: str, stiffness, phi_o_d: float, torque: float) -> list:
     n = len(stiffness)
     if method == "least-squares":
         kk = sum(k * k for k in stiffness)
+        if kk == 0.0:  # the Moore-Penrose pseudo-inverse of k = 0 is 0: no spring takes load, the rigid unit does
+            return [phi_o_d] * n
         return [phi_o_d + k * torque / kk for k in stiffness]  # Eq. (34), k^+ = k^T / (k k^T), plus sign
     if method == "equal":
         return [phi_o_d + torque / (n * k) for k in stiffness]
