@@ -120,3 +120,44 @@ def test_restore_rewinds_the_filter_and_integrator_not_only_the_variables(built_
     fmu.close()
     assert at_t2 != at_t1
     assert back == at_t1
+
+
+@pytest.mark.parametrize("name", FMU_NAMES)
+def test_slave_class_state_round_trips_in_process(root, name, tmp_path):
+    """The same save / continue / restore / continue on the pythonfmu class, with no FMI library in between."""
+    from test_fmu_classes import _slave
+
+    def make():
+        slave = _slave(root, name, tmp_path)
+        slave.setup_experiment(0.0)
+        variables = {v.name: v for v in slave.vars.values()}
+        for pname, value in PARAMETERS.get(name, {}).items():
+            setter = {str: slave.set_string, int: slave.set_integer, float: slave.set_real}[type(value)]
+            setter([variables[pname].value_reference], [value])
+        slave.enter_initialization_mode()
+        slave.exit_initialization_mode()
+        inputs = [(v.value_reference, float(v.start or 0.0)) for v in slave.vars.values()
+                  if v.causality.name == "input" and type(v).__name__ == "Real"]
+        outputs = [v.value_reference for v in slave.vars.values()
+                   if v.causality.name == "output" and type(v).__name__ == "Real"]
+        return slave, inputs, outputs
+
+    def run(slave, inputs, outputs, k_from, k_to):
+        for k in range(k_from, k_to):
+            if inputs:
+                slave.set_real([vr for vr, _ in inputs], _input_values(inputs, k))
+            assert slave.do_step(k * H, H)
+        return slave.get_real(outputs)
+
+    slave, inputs, outputs = make()
+    assert outputs and (inputs or name.startswith("scenario"))  # the scenario is the only FMU without inputs
+    run(slave, inputs, outputs, 0, K1)
+    state = slave._get_fmu_state()
+    blob = slave._fmu_state_to_bytes(state)
+    run_a = run(slave, inputs, outputs, K1, K2)
+    slave._set_fmu_state(state)
+    run_b = run(slave, inputs, outputs, K1, K2)
+    fresh, _, _ = make()
+    fresh._set_fmu_state(fresh._fmu_state_from_bytes(blob))
+    run_c = run(fresh, inputs, outputs, K1, K2)
+    assert run_b == run_a and run_c == run_a
