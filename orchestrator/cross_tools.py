@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import SimulationError
+from .master import Master
 
 
 def _fixed_step(ssp_path):
@@ -86,21 +87,7 @@ def run_fmpy_ssp(ssp_path, stop_time: float | None = None) -> tuple:
     return ["time", *names], data
 
 
-def compare(ours: tuple, theirs: tuple, skip_rows: int = 0) -> dict:
-    """``{signal: max |ours - theirs|}`` over the signals both have, rows ``skip_rows..``; times must match."""
-    cols_a, a = ours
-    cols_b, b = theirs
-    if a.shape[0] != b.shape[0] or np.max(np.abs(a[:, 0] - b[:, 0])) > 1e-12:
-        raise ValueError(f"the runs are sampled at different times ({a.shape[0]} and {b.shape[0]} rows)")
-    index_b = {c: i for i, c in enumerate(cols_b)}
-    out = {}
-    for i, c in enumerate(cols_a):
-        if c != "time" and c in index_b:
-            out[c] = float(np.max(np.abs(a[skip_rows:, i] - b[skip_rows:, index_b[c]])))
-    return out
-
-
-class ZeroStartMaster:
+class ZeroStartMaster(Master):
     """Our master with fmpy.ssp's start convention: every exchanged value is 0.0 for the first step.
 
     fmpy.ssp sets each connector to 0.0 before the first step and does not read
@@ -109,12 +96,6 @@ class ZeroStartMaster:
     master with the same convention isolates that difference from the rest.
     """
 
-    def __new__(cls, scenario):
-        from .master import Master
-
-        class _Master(Master):
-            def _initialize(self, ports, buf):
-                super()._initialize(ports, buf)
-                buf[:] = [0.0] * len(buf)
-
-        return _Master(scenario)
+    def _initialize(self, ports, buf) -> None:
+        super()._initialize(ports, buf)
+        buf[:] = [0.0] * len(buf)
