@@ -2,8 +2,10 @@
 
 Commands
 --------
-run SCENARIO --out DIR     co-simulate a scenario, write DIR/results.csv and DIR/summary.json
+run SCENARIO --out DIR     co-simulate a scenario (.toml) or an SSP archive (.ssp), write DIR/results.csv and DIR/summary.json
                            (--fmu COMPONENT=PATH swaps a component's FMU)
+export-ssp SCENARIO --out FILE.ssp   write the scenario as a standard SSP archive (SSD, FMUs, parameter bindings, 1 ms step)
+export-fmu SCENARIO --out FILE.fmu   write the closed loop as one co-simulation FMU (fmpy container FMU)
 plot DIR                   figures in the style of the paper from DIR/results.csv
 demo [--out DIR]           build the FMUs, run the default MACCEPA fault experiment (Fig. 5), plot it
 build [--out DIR]          build the FMUs (same as python build_fmus.py)
@@ -26,11 +28,28 @@ ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_SCENARIO = ROOT / "scenarios" / "maccepa_fig5.toml"
 
 
-def _run(args) -> int:
-    from .master import Master
+def _load(args):
+    """A scenario file (.toml) or an SSP archive (.ssp) with the command line's overrides."""
+    if Path(args.scenario).suffix.lower() == ".ssp":
+        from .ssp_archive import load_ssp
+
+        scenario = load_ssp(args.scenario, args.set or (), getattr(args, "stop_time", None), args.step, args.algorithm)
+        from .scenario import parse_fmu_override
+
+        for text in getattr(args, "fmu", None) or ():
+            component, fmu = parse_fmu_override(text)
+            scenario.fmus[component] = fmu
+        return scenario
     from .scenario import load_scenario
 
-    scenario = load_scenario(args.scenario, args.set or (), args.stop_time, args.step, args.algorithm, args.fmu or ())
+    return load_scenario(args.scenario, args.set or (), getattr(args, "stop_time", None), args.step, args.algorithm,
+                         getattr(args, "fmu", None) or ())
+
+
+def _run(args) -> int:
+    from .master import Master
+
+    scenario = _load(args)
     master = Master(scenario)
     for component, path in scenario.fmus.items():
         print(f"component {component!r} uses {path}")
@@ -111,9 +130,30 @@ def _stiffness(args) -> int:
         base = Timeline() if args.actuator == "maccepa" else SPEA_TIMELINE
         timeline = Timeline(tuple(args.torques or base.torques), args.hold or base.hold, base.ramp, base.settle)
     table = measure(args.actuator, args.k_int, timeline, args.set or (), args.allow_saturation, args.eta,
-                    loop="master" if args.fmu else "inprocess", out_dir=args.out,
+                    loop="master" if args.cosim else "inprocess", out_dir=args.out,
                     on_unstable=lambda line: print(f"warning: {line}", file=sys.stderr))
     print(table.text())
+    return 0
+
+
+def _export_ssp(args) -> int:
+    from .master import Master
+    from .ssp_export import export_ssp
+
+    master = Master(_load(args))
+    path = export_ssp(master, args.out)
+    print(f"wrote {path} ({len(master.components)} components, {master.scenario.stop_time:g} s at "
+          f"{master.scenario.step * 1e3:g} ms)")
+    return 0
+
+
+def _export_fmu(args) -> int:
+    from .container import export_container
+    from .master import Master
+
+    master = Master(_load(args))
+    path = export_container(master, args.out)
+    print(f"wrote {path}: {len(master.components)} FMUs in one container, fixed step {master.scenario.step * 1e3:g} ms")
     return 0
 
 
@@ -168,6 +208,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", action="store_true", help="also write DIR/figure.png")
     p.set_defaults(func=_run)
 
+    p = sub.add_parser("export-ssp", help="write a scenario as a standard SSP archive")
+    p.add_argument("scenario", type=Path)
+    p.add_argument("--out", type=Path, required=True, help="the .ssp file to write")
+    scenario_options(p)
+    p.set_defaults(func=_export_ssp)
+
+    p = sub.add_parser("export-fmu", help="write a scenario's closed loop as one co-simulation FMU")
+    p.add_argument("scenario", type=Path)
+    p.add_argument("--out", type=Path, required=True, help="the .fmu file to write")
+    scenario_options(p)
+    p.set_defaults(func=_export_fmu)
+
     p = sub.add_parser("plot", help="plot a run's results")
     p.add_argument("dir", type=Path)
     p.add_argument("--output", type=Path, help="figure file (default DIR/figure.png)")
@@ -181,7 +233,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=ROOT / "build" / "fmus")
     p.set_defaults(func=_build)
 
-    p = sub.add_parser("stability", help="sampled-data stability check of a MACCEPA scenario")
+    p = sub.add_parser("stability", help="sampled-data stability check of a MACCEPA or +SPEA scenario")
     p.add_argument("scenario", type=Path)
     scenario_options(p, with_stop=False)
     p.set_defaults(func=_stability)
@@ -204,8 +256,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--eta", type=float, help="+SPEA: gear efficiency for plant, controller and observers (1 = lossless)")
     p.add_argument("--allow-saturation", action="store_true",
                    help="run a k_int,d outside the Eq. (12) bound and measure the documented saturation")
-    p.add_argument("--fmu", action="store_true", help="run the FMUs through the master instead of the in-process loop")
-    p.add_argument("--out", type=Path, help="results folder with --fmu (default runs/stiffness)")
+    p.add_argument("--cosim", action="store_true", help="co-simulate the built FMUs through the master instead of the in-process loop")
+    p.add_argument("--out", type=Path, help="results folder with --cosim (default runs/stiffness)")
     p.add_argument("--set", action="append", metavar="COMPONENT.PARAM=VALUE", help="override a parameter")
     p.set_defaults(func=_stiffness)
 
