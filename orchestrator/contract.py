@@ -56,6 +56,8 @@ def _contract_block(name: str):
 def _same_number(a, b) -> bool:
     if a is None or b is None:
         return a is None and b is None
+    if isinstance(a, bool) or isinstance(b, bool):  # a Boolean start is "true"/"false" in modelDescription.xml
+        return str(a).lower() == str(b).lower()
     try:
         return abs(float(a) - float(b)) <= 1e-12 * max(1.0, abs(float(a)))
     except (TypeError, ValueError):

@@ -11,6 +11,9 @@ it to:
 * open loop with the C plant converged at 10x finer sub-steps: the
   difference is the Python integrator's own error (Richardson estimate from
   the C plant at 20 and 40 sub-steps), no more;
+* the same two open-loop checks with the plant-only Stribeck friction of
+  sftc_core/friction.py switched on (Section 5.3), whose direction selection
+  F_+ / F_- the run is shown to depend on;
 * closed loop (Fig. 5 system, noise on, each plant with its own generator):
   tracking RMS within 0.1 deg of the run with our plant; noise off the two
   loops agree to 1e-9 rad.
@@ -72,13 +75,15 @@ def pendulum_inputs(t):
 
 
 def test_native_plant_meets_the_plant_maccepa_contract(plants):
+    """No problem and no note, for the C plant and for ours (whose Boolean start "false" is the contract's False)."""
     from fmpy.validation import validate_fmu
 
-    _, native = plants
+    ours, native = plants
     assert validate_fmu(str(native)) == []
-    report = check_fmu("plant_maccepa", native)
-    assert report.ok, report.text()
-    assert report.notes == [], report.text()
+    for fmu in (native, ours):
+        report = check_fmu("plant_maccepa", fmu)
+        assert report.ok, report.text()
+        assert report.notes == [], report.text()
 
 
 def test_open_loop_same_substeps_agrees_to_rounding(plants):
@@ -121,6 +126,63 @@ def test_open_loop_agrees_within_the_integrator_tolerance(plants):
     assert tolerance <= 2e-6  # and that error is small: 2e-6 rad on a 0.54 rad swing
 
 
+FRICTION = {"unmodelled_friction": True}  # F_+ = 0.1, F_- = 0.4 N m, v_s = 0.5 rad/s, S_u = 10 s/rad, sigma_u = 0.6 N m s/rad
+
+
+def test_open_loop_with_unmodelled_friction_agrees_to_rounding(plants):
+    """Friction on, 10 s, 20 sub-steps each: the angles agree to 1e-12 rad, and the run depends on the friction.
+
+    The input speed crosses zero in both directions (-10.4 to 2.5 rad/s), the
+    friction moves phi_i by about 0.09 rad, and swapping F_+ and F_- moves the
+    angles by about 0.017 rad: so agreement to rounding also checks that both
+    plants pick F_+ for dphi_i >= 0 and F_- below.
+    """
+    ours, native = plants
+    start = dict(FRICTION, phi_i_0=0.05)
+    a = open_loop(ours, 10_000, pendulum_inputs, start)
+    b = open_loop(native, 10_000, pendulum_inputs, start)
+    off = open_loop(native, 10_000, pendulum_inputs, {"phi_i_0": 0.05})
+    swapped = open_loop(native, 10_000, pendulum_inputs, dict(start, stribeck_pos=0.4, stribeck_neg=0.1))
+    print(f"friction on, 20 sub-steps: max angle difference {np.max(np.abs(a[:, :5] - b[:, :5])):.3g}; "
+          f"friction moves phi_i by {np.max(np.abs(b[:, 1] - off[:, 1])):.3g} rad, "
+          f"swapping F_+/F_- the angles by {np.max(np.abs(b[:, :2] - swapped[:, :2])):.3g} rad")
+    assert np.min(a[:, 3]) < -1.0 and np.max(a[:, 3]) > 1.0  # through the Stribeck region both ways
+    assert np.max(np.abs(b[:, 1] - off[:, 1])) > 0.05
+    assert np.max(np.abs(b[:, :2] - swapped[:, :2])) > 1e-3
+    assert np.max(np.abs(a[:, :5] - b[:, :5])) <= 1e-12
+    assert np.max(np.abs(a[:, 5] - b[:, 5])) == 0.0
+
+
+def test_open_loop_with_unmodelled_friction_agrees_within_the_integrator_tolerance(plants):
+    """Friction on: ours at 20 RK4 sub-steps against the C plant converged at 200 and 400 sub-steps.
+
+    The friction's slope at rest, (mu_c S + mu_v + F_- S_u + sigma_u) / J_i =
+    7.8 / 1.9e-4 ~ 4.1e4 1/s, puts the fast input mode at |lambda dt| ~ 2 for
+    dt = 50 us, where RK4 is not yet in its 4th-order regime: the C plant's
+    differences at 20, 40, 80 sub-steps shrink with an observed order p ~ 2.6,
+    not 4, and 16/15 |x20 - x40| underestimates the error by 10 %. The
+    tolerance is therefore Richardson's estimate with the observed order,
+    |x20 - x40| / (1 - 2^-p), with the same 1.1 margin as without friction.
+    """
+    ours, native = plants
+    a = open_loop(ours, 10_000, pendulum_inputs, FRICTION)
+    c = {n: open_loop(native, 10_000, pendulum_inputs, dict(FRICTION, substeps=n)) for n in (20, 40, 80, 200, 400)}
+
+    def angle_difference(x, y):
+        return np.max(np.abs(x[:, :2] - y[:, :2]))
+
+    order = math.log2(angle_difference(c[20], c[40]) / angle_difference(c[40], c[80]))
+    tolerance = angle_difference(c[20], c[40]) / (1.0 - 2.0 ** -order)
+    difference = angle_difference(a, c[200])
+    print(f"friction on, open-loop angles: ours (20 sub-steps) vs C plant (200): {difference:.3g} rad; observed order "
+          f"{order:.2f}, RK4 error estimate at 20 sub-steps {tolerance:.3g} rad; C 200 vs 400: "
+          f"{angle_difference(c[200], c[400]):.3g} rad")
+    assert 2.0 < order < 4.0  # pre-asymptotic, as explained above
+    assert angle_difference(c[200], c[400]) <= 1e-3 * tolerance  # the 200-sub-step solution is converged
+    assert 0.0 < difference <= 1.1 * tolerance  # ours differs from it by its integrator error, no more
+    assert tolerance <= 2e-7  # and that error is small: a tenth of the frictionless one (the friction damps the input mode)
+
+
 def test_native_noise_has_the_declared_variance_and_follows_the_seed(plants):
     """10 000 samples of variance 0.7 N^2 m^2: sample variance within 0.04 (4 standard errors of 0.0099)."""
     _, native = plants
@@ -142,6 +204,20 @@ def test_native_plant_reports_a_bad_parameter_as_an_fmi_error(plants, root, tmp_
     with pytest.raises(FmuError, match=r"component 'plant'.*fmi2ExitInitializationMode.*load = \"spring\" is unknown; "
                                         r"use \"pendulum\""):
         Master(sc).run(tmp_path, progress=False)
+
+
+def test_native_plant_reports_a_bad_stribeck_parameter_only_with_the_friction_on(plants, root, tmp_path):
+    """v_s = 0 divides by zero in tau_u: refused when the friction is on, ignored (as by our plant) when it is off."""
+    ours, native = plants
+    for fmu in (ours, native):
+        sc = load_scenario(root / "scenarios" / "maccepa_fig5.toml", ["plant.stribeck_speed=0.0"], stop_time=0.01,
+                           fmus=[f"plant={fmu}"])
+        Master(sc).run(tmp_path / f"off_{fmu.stem}", progress=False)
+    sc = load_scenario(root / "scenarios" / "maccepa_fig5.toml", ["plant.unmodelled_friction=true", "plant.stribeck_speed=0.0"],
+                       stop_time=0.01, fmus=[f"plant={native}"])
+    with pytest.raises(FmuError, match=r"component 'plant'.*fmi2ExitInitializationMode.*stribeck_speed \(v_s\) \[rad/s\] = 0 "
+                                        r"must be a finite number > 0 \(unmodelled_friction is on\)"):
+        Master(sc).run(tmp_path / "on", progress=False)
 
 
 def _closed_loop(root, out, *overrides, fmus=(), stop_time=20.0):

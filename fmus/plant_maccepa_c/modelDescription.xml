@@ -3,7 +3,7 @@
      plant_maccepa_c.c with the same GUID. Ports, units, causalities and start values follow the
      contract of plant_maccepa (docs/contract.md). -->
 <fmiModelDescription fmiVersion="2.0" modelName="plant_maccepa_c" guid="{GUID}"
-    description="MACCEPA series elastic actuator with pendulum/lever load, native C implementation of the plant_maccepa contract (Eqs. 6, 18, 20, 21, 51)"
+    description="MACCEPA series elastic actuator with pendulum/lever load, native C implementation of the plant_maccepa contract (Eqs. 6, 18, 20, 21, 51; Section 5.3 friction)"
     author="sftc-cosim" license="MIT" version="0.1.0" generationTool="sftc-cosim build_fmus.py (C compiler)"
     variableNamingConvention="structured" numberOfEventIndicators="0">
 	<CoSimulation modelIdentifier="plant_maccepa_c" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true"
@@ -63,50 +63,63 @@
 			<Real start="0.4" unit="m" min="0.0"/></ScalarVariable>
 		<ScalarVariable name="g" valueReference="13" causality="parameter" variability="fixed" description="gravitational acceleration g">
 			<Real start="9.81" unit="m/s2" min="0.0"/></ScalarVariable>
-		<ScalarVariable name="noise_variance" valueReference="14" causality="parameter" variability="fixed" description="variance of the Gaussian noise on tau_i_meas (splitmix64 + polar method, seeded by seed)">
+		<!-- plant-only unmodelled friction (Section 5.3): tau_u = F_+- exp(-(dphi_i/v_s)^2) tanh(S_u dphi_i) + sigma_u dphi_i -->
+		<ScalarVariable name="unmodelled_friction" valueReference="14" causality="parameter" variability="fixed" description="add the direction-dependent Stribeck friction tau_u to the plant only (the controller does not compensate it; Section 5.3)">
+			<Boolean start="false"/></ScalarVariable>
+		<ScalarVariable name="stribeck_pos" valueReference="15" causality="parameter" variability="fixed" description="unmodelled Stribeck excess F_+ for dphi_i &gt;= 0">
+			<Real start="0.1" unit="N.m" min="0.0"/></ScalarVariable>
+		<ScalarVariable name="stribeck_neg" valueReference="16" causality="parameter" variability="fixed" description="unmodelled Stribeck excess F_- for dphi_i &lt; 0">
+			<Real start="0.4" unit="N.m" min="0.0"/></ScalarVariable>
+		<ScalarVariable name="stribeck_speed" valueReference="17" causality="parameter" variability="fixed" description="Stribeck speed v_s of the unmodelled friction (must be &gt; 0 when it is on)">
+			<Real start="0.5" unit="rad/s" min="0.0"/></ScalarVariable>
+		<ScalarVariable name="stribeck_shape" valueReference="18" causality="parameter" variability="fixed" description="tanh shape factor S_u of the unmodelled friction (must be &gt; 0 when it is on)">
+			<Real start="10" unit="s/rad" min="0.0"/></ScalarVariable>
+		<ScalarVariable name="stribeck_viscous" valueReference="19" causality="parameter" variability="fixed" description="viscous excess sigma_u of the unmodelled friction over Eq. (21)'s mu_v">
+			<Real start="0.6" unit="N.m.s/rad" min="0.0"/></ScalarVariable>
+		<ScalarVariable name="noise_variance" valueReference="20" causality="parameter" variability="fixed" description="variance of the Gaussian noise on tau_i_meas (splitmix64 + polar method, seeded by seed)">
 			<Real start="0" unit="N2.m2" min="0.0"/></ScalarVariable>
-		<ScalarVariable name="seed" valueReference="15" causality="parameter" variability="fixed" description="seed of the measurement-noise generator">
+		<ScalarVariable name="seed" valueReference="21" causality="parameter" variability="fixed" description="seed of the measurement-noise generator">
 			<Integer start="0"/></ScalarVariable>
-		<ScalarVariable name="substeps" valueReference="16" causality="parameter" variability="fixed" description="RK4 sub-steps per communication step">
+		<ScalarVariable name="substeps" valueReference="22" causality="parameter" variability="fixed" description="RK4 sub-steps per communication step">
 			<Integer start="20" min="1"/></ScalarVariable>
-		<ScalarVariable name="phi_o_0" valueReference="17" causality="parameter" variability="fixed" description="initial output angle">
+		<ScalarVariable name="phi_o_0" valueReference="23" causality="parameter" variability="fixed" description="initial output angle">
 			<Real start="0" unit="rad"/></ScalarVariable>
-		<ScalarVariable name="phi_i_0" valueReference="18" causality="parameter" variability="fixed" description="initial input angle">
+		<ScalarVariable name="phi_i_0" valueReference="24" causality="parameter" variability="fixed" description="initial input angle">
 			<Real start="0" unit="rad"/></ScalarVariable>
-		<ScalarVariable name="dphi_o_0" valueReference="19" causality="parameter" variability="fixed" description="initial output speed">
+		<ScalarVariable name="dphi_o_0" valueReference="25" causality="parameter" variability="fixed" description="initial output speed">
 			<Real start="0" unit="rad/s"/></ScalarVariable>
-		<ScalarVariable name="dphi_i_0" valueReference="20" causality="parameter" variability="fixed" description="initial input speed">
+		<ScalarVariable name="dphi_i_0" valueReference="26" causality="parameter" variability="fixed" description="initial input speed">
 			<Real start="0" unit="rad/s"/></ScalarVariable>
 		<!-- outputs: the state at t + h after fmi2DoStep(t, h) -->
-		<ScalarVariable name="phi_o" valueReference="21" causality="output" variability="continuous" description="output (pendulum) angle, 0 hanging down">
+		<ScalarVariable name="phi_o" valueReference="27" causality="output" variability="continuous" description="output (pendulum) angle, 0 hanging down">
 			<Real unit="rad" min="-6.283185307179586" max="6.283185307179586"/></ScalarVariable>
-		<ScalarVariable name="phi_i" valueReference="22" causality="output" variability="continuous" description="input (lever arm) angle">
+		<ScalarVariable name="phi_i" valueReference="28" causality="output" variability="continuous" description="input (lever arm) angle">
 			<Real unit="rad" min="-6.283185307179586" max="6.283185307179586"/></ScalarVariable>
-		<ScalarVariable name="dphi_o" valueReference="23" causality="output" variability="continuous" description="output speed">
+		<ScalarVariable name="dphi_o" valueReference="29" causality="output" variability="continuous" description="output speed">
 			<Real unit="rad/s" min="-200.0" max="200.0"/></ScalarVariable>
-		<ScalarVariable name="dphi_i" valueReference="24" causality="output" variability="continuous" description="input speed">
+		<ScalarVariable name="dphi_i" valueReference="30" causality="output" variability="continuous" description="input speed">
 			<Real unit="rad/s" min="-200.0" max="200.0"/></ScalarVariable>
-		<ScalarVariable name="alpha" valueReference="25" causality="output" variability="continuous" description="deflection alpha = phi_i - phi_o, Eq. (4)">
+		<ScalarVariable name="alpha" valueReference="31" causality="output" variability="continuous" description="deflection alpha = phi_i - phi_o, Eq. (4)">
 			<Real unit="rad"/></ScalarVariable>
-		<ScalarVariable name="tau_i_meas" valueReference="26" causality="output" variability="continuous" description="strain-gauge measurement of the torque applied over the last step, with noise">
+		<ScalarVariable name="tau_i_meas" valueReference="32" causality="output" variability="continuous" description="strain-gauge measurement of the torque applied over the last step, with noise">
 			<Real unit="N.m"/></ScalarVariable>
 	</ModelVariables>
 	<ModelStructure>
 		<Outputs>
-			<Unknown index="22" dependencies=""/>
-			<Unknown index="23" dependencies=""/>
-			<Unknown index="24" dependencies=""/>
-			<Unknown index="25" dependencies=""/>
-			<Unknown index="26" dependencies=""/>
-			<Unknown index="27" dependencies=""/>
+			<Unknown index="28" dependencies=""/>
+			<Unknown index="29" dependencies=""/>
+			<Unknown index="30" dependencies=""/>
+			<Unknown index="31" dependencies=""/>
+			<Unknown index="32" dependencies=""/>
+			<Unknown index="33" dependencies=""/>
 		</Outputs>
 		<InitialUnknowns>
-			<Unknown index="22"/>
-			<Unknown index="23"/>
-			<Unknown index="24"/>
-			<Unknown index="25"/>
-			<Unknown index="26"/>
-			<Unknown index="27"/>
+			<Unknown index="28"/>
+			<Unknown index="29"/>
+			<Unknown index="30"/>
+			<Unknown index="31"/>
+			<Unknown index="32"/>
+			<Unknown index="33"/>
 		</InitialUnknowns>
 	</ModelStructure>
 </fmiModelDescription>

@@ -14,8 +14,17 @@
  *   tau_g  = m g l sin(phi_o)  (pendulum, Eq. 20)  or  m g l cos(phi_o)  (lever, Eq. 51)
  *   J_o    = m l^2                                             output inertia [kg m^2], Eq. (20)
  *   tau_f  = mu_c tanh(S dphi_i) + mu_v dphi_i                 input friction [N m], Eq. (21)
+ *   tau_u  = F_+- exp(-(dphi_i/v_s)^2) tanh(S_u dphi_i) + sigma_u dphi_i
+ *            F_+- = F_+ (stribeck_pos) for dphi_i >= 0, F_- (stribeck_neg) for dphi_i < 0
+ *                                                              unmodelled Stribeck friction [N m]
  *   J_o ddphi_o = f_s - tau_g - tau_int                        Eq. (6a), tau_fric,o = 0
- *   J_i ddphi_i = tau_i - tau_f - f_s                          Eq. (6b)
+ *   J_i ddphi_i = tau_i - tau_f - tau_u - f_s                  Eq. (6b)
+ *
+ * tau_u is the plant-only, direction-dependent Stribeck friction of Section 5.3
+ * (the breakaway excess F_s - F_c over Eq. (21)'s Coulomb level, decaying with
+ * speed, plus a viscous excess sigma_u over mu_v), on the input side; it is in
+ * the model only with unmodelled_friction = true (the controller and observer
+ * keep Eq. (21)). It is continuous at dphi_i = 0, where tanh vanishes.
  *
  * Inputs are held over each communication step (zero-order hold); the state is
  * integrated with `substeps` classical Runge-Kutta (RK4) steps per step.
@@ -38,16 +47,19 @@
 #include "model_guid.h" /* the FMU's sources/ hold it; build_fmus.py passes -DMODEL_GUID instead */
 #endif
 
-/* Value references: Real, Integer and String variables (same numbering as modelDescription.xml). */
+/* Value references: Real, Boolean, Integer and String variables (same numbering as modelDescription.xml). */
 enum {
     VR_TAU_I = 0, VR_TAU_INT = 1, VR_P = 2,
     VR_J_I = 3, VR_K = 4, VR_L_C = 5, VR_L_D = 6, VR_MU_C = 7, VR_MU_V = 8, VR_S = 9,
     VR_LOAD = 10,                       /* String */
-    VR_M = 11, VR_L = 12, VR_G = 13, VR_NOISE_VARIANCE = 14,
-    VR_SEED = 15, VR_SUBSTEPS = 16,     /* Integer */
-    VR_PHI_O_0 = 17, VR_PHI_I_0 = 18, VR_DPHI_O_0 = 19, VR_DPHI_I_0 = 20,
-    VR_PHI_O = 21, VR_PHI_I = 22, VR_DPHI_O = 23, VR_DPHI_I = 24, VR_ALPHA = 25, VR_TAU_I_MEAS = 26,
-    N_VR = 27
+    VR_M = 11, VR_L = 12, VR_G = 13,
+    VR_UNMODELLED_FRICTION = 14,        /* Boolean */
+    VR_STRIBECK_POS = 15, VR_STRIBECK_NEG = 16, VR_STRIBECK_SPEED = 17, VR_STRIBECK_SHAPE = 18, VR_STRIBECK_VISCOUS = 19,
+    VR_NOISE_VARIANCE = 20,
+    VR_SEED = 21, VR_SUBSTEPS = 22,     /* Integer */
+    VR_PHI_O_0 = 23, VR_PHI_I_0 = 24, VR_DPHI_O_0 = 25, VR_DPHI_I_0 = 26,
+    VR_PHI_O = 27, VR_PHI_I = 28, VR_DPHI_O = 29, VR_DPHI_I = 30, VR_ALPHA = 31, VR_TAU_I_MEAS = 32,
+    N_VR = 33
 };
 
 enum { MODE_INSTANTIATED, MODE_INITIALIZATION, MODE_STEPPING, MODE_TERMINATED, MODE_ERROR };
@@ -60,6 +72,7 @@ typedef struct {
     int mode;
     fmi2Real r[N_VR];          /* Real variables by value reference */
     fmi2Integer seed, substeps;
+    fmi2Boolean unmodelled_friction;
     char load[32];
     /* derived at initialisation */
     int load_kind;
@@ -74,7 +87,11 @@ static const double DEFAULTS[N_VR] = {
     [VR_TAU_I] = 0.0, [VR_TAU_INT] = 0.0, [VR_P] = 3.8e-3,
     [VR_J_I] = 1.9e-4, [VR_K] = 118.3e3, [VR_L_C] = 0.056, [VR_L_D] = 0.0645,
     [VR_MU_C] = 0.3, [VR_MU_V] = 0.2, [VR_S] = 10.0,
-    [VR_M] = 7.0, [VR_L] = 0.40, [VR_G] = 9.81, [VR_NOISE_VARIANCE] = 0.0,
+    [VR_M] = 7.0, [VR_L] = 0.40, [VR_G] = 9.81,
+    /* unmodelled Stribeck friction (Section 5.3): F_+, F_-, v_s, S_u, sigma_u */
+    [VR_STRIBECK_POS] = 0.1, [VR_STRIBECK_NEG] = 0.4, [VR_STRIBECK_SPEED] = 0.5, [VR_STRIBECK_SHAPE] = 10.0,
+    [VR_STRIBECK_VISCOUS] = 0.6,
+    [VR_NOISE_VARIANCE] = 0.0,
 };
 
 static void logf_(Plant *p, fmi2Status status, const char *category, const char *fmt, ...) {
@@ -137,7 +154,12 @@ static void rhs(const Plant *p, const double *x, double tau_i, double tau_int, d
     const double l_cd = sqrt(lc * lc + ld * ld - 2.0 * lc * ld * cos(alpha));
     const double f_s = p->r[VR_K] * lc * ld * sin(alpha) * (1.0 + (P - p->offset) / l_cd);  /* Eq. (18) */
     const double tau_g = p->load_kind == LOAD_PENDULUM ? p->mgl * sin(x[0]) : p->mgl * cos(x[0]);  /* Eq. (20)/(51) */
-    const double tau_f = p->r[VR_MU_C] * tanh(p->r[VR_S] * x[3]) + p->r[VR_MU_V] * x[3];    /* Eq. (21) */
+    double tau_f = p->r[VR_MU_C] * tanh(p->r[VR_S] * x[3]) + p->r[VR_MU_V] * x[3];          /* Eq. (21) */
+    if (p->unmodelled_friction) {                                            /* Section 5.3, plant only */
+        const double f = x[3] >= 0.0 ? p->r[VR_STRIBECK_POS] : p->r[VR_STRIBECK_NEG];  /* F_+ or F_- */
+        const double v = x[3] / p->r[VR_STRIBECK_SPEED];
+        tau_f += f * exp(-v * v) * tanh(p->r[VR_STRIBECK_SHAPE] * x[3]) + p->r[VR_STRIBECK_VISCOUS] * x[3];
+    }
     dx[0] = x[2];
     dx[1] = x[3];
     dx[2] = (f_s - tau_g - tau_int) / p->j_o;                                /* Eq. (6a) */
@@ -172,6 +194,7 @@ static void set_defaults(Plant *p) {
     memcpy(p->r, DEFAULTS, sizeof p->r);
     p->seed = 0;
     p->substeps = 20;
+    p->unmodelled_friction = fmi2False;
     strcpy(p->load, "pendulum");
     p->x[0] = p->x[1] = p->x[2] = p->x[3] = 0.0;
     publish(p);
@@ -186,6 +209,12 @@ static fmi2Status initialise(Plant *p) {
         {VR_MU_C, "mu_c", "N.m", 0}, {VR_MU_V, "mu_v", "N.m.s/rad", 0}, {VR_G, "g", "m/s2", 0},
         {VR_NOISE_VARIANCE, "noise_variance", "N2.m2", 0},
     };
+    /* checked only when the friction is on, as its parameters mean nothing otherwise */
+    static const struct { int vr; const char *name; const char *unit; int strict; } stribeck[] = {
+        {VR_STRIBECK_POS, "stribeck_pos (F_+)", "N.m", 0}, {VR_STRIBECK_NEG, "stribeck_neg (F_-)", "N.m", 0},
+        {VR_STRIBECK_SPEED, "stribeck_speed (v_s)", "rad/s", 1}, {VR_STRIBECK_SHAPE, "stribeck_shape (S_u)", "s/rad", 1},
+        {VR_STRIBECK_VISCOUS, "stribeck_viscous (sigma_u)", "N.m.s/rad", 0},
+    };
     static const int initial[] = {VR_PHI_O_0, VR_PHI_I_0, VR_DPHI_O_0, VR_DPHI_I_0};
     size_t i;
     for (i = 0; i < sizeof positive / sizeof positive[0]; ++i) {
@@ -195,6 +224,15 @@ static fmi2Status initialise(Plant *p) {
             snprintf(what, sizeof what, "%s [%s]", positive[i].name, positive[i].unit);
             return fail(p, positive[i].strict ? "parameter %s = %g must be a finite number > 0"
                                               : "parameter %s = %g must be a finite number >= 0", what, v);
+        }
+    }
+    for (i = 0; p->unmodelled_friction && i < sizeof stribeck / sizeof stribeck[0]; ++i) {
+        double v = p->r[stribeck[i].vr];
+        if (!isfinite(v) || v < 0.0 || (stribeck[i].strict && v == 0.0)) {
+            char what[96];
+            snprintf(what, sizeof what, "%s [%s]", stribeck[i].name, stribeck[i].unit);
+            return fail(p, stribeck[i].strict ? "parameter %s = %g must be a finite number > 0 (unmodelled_friction is on)"
+                                              : "parameter %s = %g must be a finite number >= 0 (unmodelled_friction is on)", what, v);
         }
     }
     if (p->r[VR_L_C] == p->r[VR_L_D])
@@ -223,7 +261,7 @@ static fmi2Status initialise(Plant *p) {
 
 /* ---- variable access ------------------------------------------------------------------- */
 static int is_real_vr(fmi2ValueReference vr) {
-    return vr < N_VR && vr != VR_LOAD && vr != VR_SEED && vr != VR_SUBSTEPS;
+    return vr < N_VR && vr != VR_LOAD && vr != VR_UNMODELLED_FRICTION && vr != VR_SEED && vr != VR_SUBSTEPS;
 }
 
 static int is_parameter(fmi2ValueReference vr) { return vr >= VR_J_I && vr <= VR_DPHI_I_0; }
@@ -328,8 +366,13 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 }
 
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean value[]) {
-    (void)value;
-    return n == 0 ? fmi2OK : fail(PLANT(c), "fmi2GetBoolean: %s %g: the plant has no Boolean variables", "value reference", (double)vr[0]);
+    Plant *p = PLANT(c);
+    size_t i;
+    for (i = 0; i < n; ++i) {
+        if (vr[i] != VR_UNMODELLED_FRICTION) return fail(p, "fmi2GetBoolean: %s %g is not a Boolean variable", "value reference", (double)vr[i]);
+        value[i] = p->unmodelled_friction;
+    }
+    return fmi2OK;
 }
 
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String value[]) {
@@ -369,8 +412,15 @@ fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
 }
 
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean value[]) {
-    (void)value;
-    return n == 0 ? fmi2OK : fail(PLANT(c), "fmi2SetBoolean: %s %g: the plant has no Boolean variables", "value reference", (double)vr[0]);
+    Plant *p = PLANT(c);
+    size_t i;
+    for (i = 0; i < n; ++i) {
+        if (vr[i] != VR_UNMODELLED_FRICTION) return fail(p, "fmi2SetBoolean: %s %g is not a Boolean variable", "value reference", (double)vr[i]);
+        if (p->mode == MODE_STEPPING)
+            return fail(p, "fmi2SetBoolean: %s %g (unmodelled_friction) is a fixed parameter; set it before fmi2ExitInitializationMode", "value reference", (double)vr[i]);
+        p->unmodelled_friction = value[i] ? fmi2True : fmi2False;
+    }
+    return fmi2OK;
 }
 
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String value[]) {
