@@ -24,17 +24,24 @@ DEFAULT_SCENARIO = ROOT / "scenarios" / "maccepa_fig5.toml"
 
 def _run(args) -> int:
     from .master import Master
-    from .scenario import load_scenario
+    from .scenario import load_scenario, set_recording
 
     scenario = load_scenario(args.scenario, args.set or (), args.stop_time, args.step, args.algorithm)
+    if getattr(args, "record_every", None) is not None or getattr(args, "record_format", None) is not None:
+        set_recording(scenario, args.record_every if args.record_every is not None else scenario.record_every,
+                      args.record_format or scenario.record_format, "--record-every/--record-format")
     master = Master(scenario)
     _warn_if_unstable(master)
     print(f"running {scenario.path.name}: {scenario.stop_time - scenario.start_time:g} s at {scenario.step * 1e3:g} ms, "
           f"{scenario.algorithm} ({' -> '.join(master.samplers + master.others) if scenario.algorithm == 'gauss-seidel' else 'all at once'})")
-    result = master.run(args.out, progress=not args.quiet)
+    result = master.run(args.out, progress=not args.quiet, profile=getattr(args, "profile", False))
     s = result.summary
     print(f"done: {s['time_reached'] - s['start_time']:g} s simulated in {s['wall_time']:.1f} s wall, "
           f"real-time factor {s['real_time_factor']:.3f}; results in {result.results}")
+    if "profile" in s:
+        from .profiling import format_profile
+
+        print(format_profile(s["profile"]))
     if args.plot:
         from .plotting import plot_run
 
@@ -125,6 +132,11 @@ def build_parser() -> argparse.ArgumentParser:
     scenario_options(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--plot", action="store_true", help="also write DIR/figure.png")
+    p.add_argument("--record-every", type=int, metavar="N", help="write a row every N steps (default: the scenario's, 1)")
+    p.add_argument("--record-format", choices=("csv", "binary"),
+                   help="results.csv (default) or results.bin (float64 rows, faster); both readable by `plot`")
+    p.add_argument("--profile", action="store_true",
+                   help="time doStep and get/set per component and the master itself; printed and in summary.json")
     p.set_defaults(func=_run)
 
     p = sub.add_parser("plot", help="plot a run's results")

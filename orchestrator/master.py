@@ -15,6 +15,7 @@ connections, parameters, recorded signals) without instantiating anything;
 """
 from __future__ import annotations
 
+import functools
 import math
 import operator
 import time as _time
@@ -23,7 +24,8 @@ from pathlib import Path
 
 from .errors import DivergenceError, Interrupted, OutputError, ScenarioError, SimulationError
 from .fmu import FmuInstance, load_model_description
-from .recorder import CsvRecorder, write_summary
+from .profiling import StepProfile
+from .recorder import RESULT_FILES, make_recorder, write_summary
 from .schedule import gauss_seidel_order, has_feedthrough
 from .ssd import read_system
 from .wiring import check_connections, check_parameters, recorded_outputs
@@ -179,8 +181,13 @@ class Master:
             "input was invalid", time=t, component=inst.component, signal=bad[0])
 
     # ------------------------------------------------------------------------------
-    def run(self, out_dir, progress: bool = True, flush_every: int = 1) -> RunResult:
-        """Run the scenario, writing ``out_dir/results.csv`` and ``out_dir/summary.json``."""
+    def run(self, out_dir, progress: bool = True, flush_every: int = 1, profile: bool = False) -> RunResult:
+        """Run the scenario, writing ``out_dir/results.csv`` (or ``.bin``) and ``out_dir/summary.json``.
+
+        ``profile=True`` times every component's doStep and get/set and the
+        master's own work (:mod:`orchestrator.profiling`); the split is in
+        ``summary["profile"]``. Off, it costs nothing.
+        """
         sc = self.scenario
         out_dir = Path(out_dir)
         try:
@@ -190,27 +197,35 @@ class Master:
                               "folder with --out") from None
         ports, n_signals, columns, record_idx = self._plan()
         buf = [0.0] * n_signals
-        results = out_dir / "results.csv"
+        results = out_dir / RESULT_FILES[sc.record_format]
         summary = {
             "scenario": str(sc.path), "system": str(self.system.path), "algorithm": sc.algorithm,
             "step": sc.step, "start_time": sc.start_time, "stop_time": sc.stop_time, "status": "running",
             "time_reached": sc.start_time, "steps": 0, "results": str(results),
+            "record_every": sc.record_every, "record_format": sc.record_format,
             "order": list(self.samplers) + list(self.others) if sc.algorithm == "gauss-seidel" else list(self.components),
         }
         write_summary(out_dir / "summary.json", summary)
-        recorder = CsvRecorder(results, columns, flush_every)
+        recorder = make_recorder(out_dir, sc.record_format, columns, flush_every)
         record = operator.itemgetter(*record_idx) if len(record_idx) > 1 else (lambda b: (b[record_idx[0]],))
+        row = recorder.row
+        every_n = sc.record_every
         h = sc.step
         t0 = sc.start_time
         n_steps = sc.n_steps
-        samplers = [ports[c] for c in self.samplers]
-        others = [ports[c] for c in self.others]
-        every = [ports[c] for c in self.components]
+        # per component: (set inputs, doStep, get outputs), resolved once
+        timer = StepProfile(self.components) if profile else None
+        calls = {}
+        for c in self.components:
+            p = ports[c]
+            fns = (functools.partial(self._set_inputs, p), p.inst.do_step, functools.partial(self._get_outputs, p))
+            calls[c] = timer.wrap_port(c, *fns) if timer is not None else fns
+        samplers = [calls[c] for c in self.samplers]
+        others = [calls[c] for c in self.others]
+        every = [calls[c] for c in self.components]
         jacobi = sc.algorithm == "jacobi"
-        set_inputs = self._set_inputs
-        get_outputs = self._get_outputs
         bar = None
-        wall0 = _time.perf_counter()
+        wall0 = loop0 = _time.perf_counter()
         k = 0
         t = t0
         try:
@@ -219,27 +234,32 @@ class Master:
                 from tqdm import tqdm
 
                 bar = tqdm(total=n_steps, unit="step", mininterval=0.5, desc=sc.path.stem, leave=False)
+            loop0 = _time.perf_counter()
             for k in range(n_steps):
                 t = t0 + k * h
                 if jacobi:
-                    recorder.row((t, *record(buf)))
-                    for p in every:
-                        set_inputs(p, buf, t)
-                    for p in every:
-                        p.inst.do_step(t, h)
-                    for p in every:
-                        get_outputs(p, buf, t + h)
+                    if k % every_n == 0:
+                        row((t, *record(buf)))
+                    for set_inputs, _, _ in every:
+                        set_inputs(buf, t)
+                    for _, do_step, _ in every:
+                        do_step(t, h)
+                    t_next = t + h
+                    for _, _, get_outputs in every:
+                        get_outputs(buf, t_next)
                 else:
-                    for p in samplers:
-                        set_inputs(p, buf, t)
-                        p.inst.do_step(t, h)
-                        get_outputs(p, buf, t)
-                    recorder.row((t, *record(buf)))
-                    for p in others:
-                        set_inputs(p, buf, t)
-                    for p in others:
-                        p.inst.do_step(t, h)
-                        get_outputs(p, buf, t + h)
+                    for set_inputs, do_step, get_outputs in samplers:
+                        set_inputs(buf, t)
+                        do_step(t, h)
+                        get_outputs(buf, t)
+                    if k % every_n == 0:
+                        row((t, *record(buf)))
+                    for set_inputs, _, _ in others:
+                        set_inputs(buf, t)
+                    t_next = t + h
+                    for _, do_step, get_outputs in others:
+                        do_step(t, h)
+                        get_outputs(buf, t_next)
                 if bar is not None and k % 1000 == 999:
                     bar.update(1000)
             k = n_steps
@@ -263,7 +283,10 @@ class Master:
             summary.update(status="failed", error=str(exc), error_type=type(exc).__name__)
             raise
         finally:
-            wall = _time.perf_counter() - wall0
+            wall_end = _time.perf_counter()
+            wall = wall_end - wall0
+            if timer is not None:
+                summary["profile"] = timer.summary(wall_end - loop0, k)
             if bar is not None:
                 bar.close()
             recorder.close()

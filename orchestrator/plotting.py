@@ -18,14 +18,10 @@ from .errors import OutputError
 
 
 def read_results(path) -> tuple:
-    """``(columns, array)`` of a ``results.csv``."""
-    path = Path(path)
-    if not path.is_file():
-        raise OutputError(f"{path}: no results here; run a scenario first (python -m orchestrator run SCENARIO --out DIR)")
-    with open(path, encoding="ascii") as f:
-        columns = f.readline().strip().split(",")
-    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    return columns, data
+    """``(columns, array)`` of a ``results.csv`` or ``results.bin``."""
+    from .recorder import read_results as _read
+
+    return _read(path)
 
 
 def _col(columns, data, name):
@@ -52,9 +48,12 @@ def plot_run(run_dir, out_file=None) -> Path:
     import matplotlib.pyplot as plt
 
     run_dir = Path(run_dir)
-    columns, data = read_results(run_dir / "results.csv")
+    results = run_dir / "results.csv"
+    if not results.is_file() and (run_dir / "results.bin").is_file():
+        results = run_dir / "results.bin"  # record_format = "binary"
+    columns, data = read_results(results)
     if data.shape[0] < 2:
-        raise OutputError(f"{run_dir / 'results.csv'}: fewer than two rows; nothing to plot")
+        raise OutputError(f"{results}: fewer than two rows; nothing to plot")
     t = data[:, 0]
     deg = np.degrees
     faults = [c for c in columns if c.startswith("scenario.") and c.split(".", 1)[1] in ("P",) or c.startswith("scenario.k_")]

@@ -33,7 +33,8 @@ from .errors import ScenarioError
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
 TOP_KEYS = ("description", "system", "experiment", "fmus", "parameters")
-EXPERIMENT_KEYS = ("stop_time", "step", "algorithm", "seed", "record", "start_time")
+EXPERIMENT_KEYS = ("stop_time", "step", "algorithm", "seed", "record", "start_time", "record_every", "record_format")
+RECORD_FORMATS = ("csv", "binary")
 
 
 @dataclass(frozen=True)
@@ -58,6 +59,8 @@ class Scenario:
     algorithm: str = "gauss-seidel"
     seed: int | None = None
     record: object = "all"
+    record_every: int = 1
+    record_format: str = "csv"
     fmus: dict = field(default_factory=dict)
     parameters: dict = field(default_factory=dict)
 
@@ -125,6 +128,7 @@ def load_scenario(path, overrides=(), stop_time=None, step=None, algorithm=None)
     sc.record = exp.get("record", "all")
     if not (sc.record == "all" or (isinstance(sc.record, list) and all(isinstance(r, str) for r in sc.record))):
         raise ScenarioError(f"{_where(path, 'experiment')}: record must be \"all\" or a list of \"component.port\" strings")
+    set_recording(sc, exp.get("record_every", 1), exp.get("record_format", "csv"), _where(path, "experiment"))
     fmus = data.get("fmus", {})
     if not isinstance(fmus, dict) or not all(isinstance(v, str) for v in fmus.values()):
         raise ScenarioError(f"{path}: [fmus] maps a component name to an FMU path, e.g. plant = \"my_plant.fmu\"")
@@ -155,6 +159,16 @@ def load_scenario(path, overrides=(), stop_time=None, step=None, algorithm=None)
             f"steps of {sc.step} s; choose stop_time as a multiple of the step"
         )
     return sc
+
+
+def set_recording(sc: Scenario, record_every, record_format, where: str) -> None:
+    """Check and set ``record_every`` (a row every N steps, N >= 1) and ``record_format`` ("csv" or "binary")."""
+    if isinstance(record_every, bool) or not isinstance(record_every, int) or record_every < 1:
+        raise ScenarioError(f"{where}: record_every = {record_every!r} must be an integer >= 1 (1 records every step)")
+    if record_format not in RECORD_FORMATS:
+        raise ScenarioError(f"{where}: record_format = {record_format!r}; use one of {', '.join(RECORD_FORMATS)}")
+    sc.record_every = record_every
+    sc.record_format = record_format
 
 
 _WITH_UNIT = re.compile(r"^\s*([-+0-9.eE]+)\s+([A-Za-z][A-Za-z0-9./]*)\s*$")

@@ -75,6 +75,7 @@ class StiffnessEKF:
         f.Q = np.diag([require_nonnegative("process noise Q", v) for v in process_noise])
         f.R = np.diag([require_positive("measurement noise R", v) for v in measurement_noise])
         self.filter = f
+        self._jac = np.eye(4)
         self._z = np.zeros(2)
         self._u = np.zeros(1)
         self.k_hat = float(initial_stiffness)
@@ -92,16 +93,22 @@ class StiffnessEKF:
         return np.array([x[0], x[1] + dt * x[2], x[2] + dt * ddphi, x[3]])
 
     def jacobian(self, x) -> np.ndarray:
-        """``dF/dx`` of Eq. (48) at ``x`` (``c_eta,j`` held)."""
+        """``dF/dx`` of Eq. (48) at ``x`` (``c_eta,j`` held).
+
+        Written into one preallocated array (only its third row depends on ``x``):
+        building a new 4x4 array from nested lists each step cost more than the
+        arithmetic. The returned array is overwritten by the next call.
+        """
         c = self._c_eta(x)
         dt = self.dt
         ak = self._a_k / c
-        return np.array([
-            [1.0, 0.0, 0.0, 0.0],
-            [0.0, 1.0, dt, 0.0],
-            [dt * ak * x[3], -dt * ak * x[3], 1.0 - dt * self._a_v, -dt * ak * (x[1] - x[0])],
-            [0.0, 0.0, 0.0, 1.0],
-        ])
+        jac = self._jac
+        jac[1, 2] = dt
+        jac[2, 0] = dt * ak * x[3]
+        jac[2, 1] = -dt * ak * x[3]
+        jac[2, 2] = 1.0 - dt * self._a_v
+        jac[2, 3] = -dt * ak * (x[1] - x[0])
+        return jac
 
     def step(self, current: float, phi_o: float, phi_j: float) -> float:
         """One update with the measurement at this sample, then the prediction to the next; returns k-hat [N m/rad].

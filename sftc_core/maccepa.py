@@ -201,7 +201,15 @@ class MaccepaPlant:
         return tau
 
     def step(self, h: float, tau_i: float, tau_int: float, pretension: float) -> tuple:
-        """Advance the state over ``h`` [s] with inputs held constant; return the new state."""
+        """Advance the state over ``h`` [s] with inputs held constant; return the new state.
+
+        Eqs. (6), (18), (20)/(51) and (21) are written out inline with their
+        constants bound once (the hot loop of the whole co-simulation: 4 stages x
+        ``substeps`` per step); every product and sum is evaluated in the same
+        order as :meth:`MaccepaGeometry.elastic_torque`, :meth:`GravityLoad.torque`
+        and :meth:`InputFriction.torque`, so the result is bit-identical to
+        calling them.
+        """
         p = self.params
         geo = p.geometry
         fric = p.friction
@@ -213,38 +221,48 @@ class MaccepaPlant:
         half = 0.5 * dt
         sixth = dt / 6.0
         x0, x1, x2, x3 = self.state
-        elastic = geo.elastic_torque
-        gravity = load.torque
-        friction = fric.torque
+        lc, ld = geo.lever_arm, geo.output_link
+        c_sq = lc * lc + ld * ld  # Eq. (18): L_CD^2 = c_sq - c_cos cos(alpha)
+        c_cos = 2.0 * lc * ld
+        a_s = geo.spring_stiffness * lc * ld
+        p_rel = pretension - geo.offset
+        mgl = load.mgl
+        trig = math.sin if load.kind == "pendulum" else math.cos  # Eq. (20) / Eq. (51)
+        mu_c, mu_v, shape = fric.coulomb, fric.viscous, fric.shape
+        sin, cos, sqrt, tanh = math.sin, math.cos, math.sqrt, math.tanh
         for _ in range(n):
             # RK4 stage 1
-            ts = elastic(x1 - x0, pretension)
-            a1 = (ts - gravity(x0) - tau_int) / j_o
-            b1 = (tau_i - friction(x3) - ts) / j_i
+            d = x1 - x0
+            ts = a_s * sin(d) * (1.0 + p_rel / sqrt(c_sq - c_cos * cos(d)))  # Eq. (18)
+            a1 = (ts - mgl * trig(x0) - tau_int) / j_o  # Eq. (6a)
+            b1 = (tau_i - (mu_c * tanh(shape * x3) + mu_v * x3) - ts) / j_i  # Eqs. (6b), (21)
             # stage 2
             y0 = x0 + half * x2
             y1 = x1 + half * x3
             y2 = x2 + half * a1
             y3 = x3 + half * b1
-            ts = elastic(y1 - y0, pretension)
-            a2 = (ts - gravity(y0) - tau_int) / j_o
-            b2 = (tau_i - friction(y3) - ts) / j_i
+            d = y1 - y0
+            ts = a_s * sin(d) * (1.0 + p_rel / sqrt(c_sq - c_cos * cos(d)))
+            a2 = (ts - mgl * trig(y0) - tau_int) / j_o
+            b2 = (tau_i - (mu_c * tanh(shape * y3) + mu_v * y3) - ts) / j_i
             # stage 3
             z0 = x0 + half * y2
             z1 = x1 + half * y3
             z2 = x2 + half * a2
             z3 = x3 + half * b2
-            ts = elastic(z1 - z0, pretension)
-            a3 = (ts - gravity(z0) - tau_int) / j_o
-            b3 = (tau_i - friction(z3) - ts) / j_i
+            d = z1 - z0
+            ts = a_s * sin(d) * (1.0 + p_rel / sqrt(c_sq - c_cos * cos(d)))
+            a3 = (ts - mgl * trig(z0) - tau_int) / j_o
+            b3 = (tau_i - (mu_c * tanh(shape * z3) + mu_v * z3) - ts) / j_i
             # stage 4
             w0 = x0 + dt * z2
             w1 = x1 + dt * z3
             w2 = x2 + dt * a3
             w3 = x3 + dt * b3
-            ts = elastic(w1 - w0, pretension)
-            a4 = (ts - gravity(w0) - tau_int) / j_o
-            b4 = (tau_i - friction(w3) - ts) / j_i
+            d = w1 - w0
+            ts = a_s * sin(d) * (1.0 + p_rel / sqrt(c_sq - c_cos * cos(d)))
+            a4 = (ts - mgl * trig(w0) - tau_int) / j_o
+            b4 = (tau_i - (mu_c * tanh(shape * w3) + mu_v * w3) - ts) / j_i
             x0 += sixth * (x2 + 2.0 * y2 + 2.0 * z2 + w2)
             x1 += sixth * (x3 + 2.0 * y3 + 2.0 * z3 + w3)
             x2 += sixth * (a1 + 2.0 * a2 + 2.0 * a3 + a4)

@@ -198,38 +198,97 @@ class SpeaPlant:
         ddphi_o = (tau_i - tau_fric - tau_g - tau_int - f_s) / j_i  # Eq. (8)
         return ddphi_o, ddphi, currents, tau_o
 
+    def _stage_function(self, current_q: float, stiffness, tau_int: float):
+        """Eqs. (8), (22)-(32) for one RK4 stage, constants bound once per step.
+
+        Returns ``acc(phi_o, dphi_o, phi, dphi, refs, speed_refs) -> (ddphi_o, ddphi, currents)``;
+        every product and sum is evaluated in the order of :meth:`_accelerations`,
+        so the result is bit-identical to it (test ``test_inlined_step_equals_reference_step``).
+        """
+        p = self.params
+        r = p.ratio
+        j_m = p.motor_inertia
+        b_m = p.motor_damping
+        k_m = p.torque_constant
+        eta = p.efficiency
+        eta_inv = 1.0 / p.efficiency
+        load = p.load
+        mgl = load.mgl
+        trig = math.sin if load.kind == "pendulum" else math.cos  # Eq. (26) pendulum / Eq. (51) lever
+        j_mr = j_m * r
+        b_mr = b_m * r
+        r_eta, r_eta_inv = r * eta, r * eta_inv
+        j_i_eta = j_m * r * r * eta + load.inertia  # Eq. (24) with c_eta,o = eta
+        j_i_inv = j_m * r * r * eta_inv + load.inertia  # ... with c_eta,o = 1/eta
+        tau_i_base = k_m * current_q * r  # Eq. (27) before c_eta,o
+        kp, kd, lim = self.loop.kp, self.loop.kd, self.loop.current_limit
+        units = tuple(stiffness)
+
+        def acc(phi_o, dphi_o, phi, dphi, refs, speed_refs):
+            f_s = 0.0
+            ddphi = []
+            currents = []
+            for k, pj, vj, ref, vref in zip(units, phi, dphi, refs, speed_refs):
+                f_s += k * (phi_o - pj)  # Eq. (22)
+                tau_j = k * (pj - phi_o)  # Eq. (31)
+                i_j = kp * (ref - pj) + kd * (vref - vj)  # drive position loop
+                i_j = lim if i_j > lim else (-lim if i_j < -lim else i_j)
+                currents.append(i_j)
+                # Eq. (30) with c_eta,j of Eq. (32)
+                ddphi.append((k_m * i_j - b_mr * vj - tau_j / (r_eta if tau_j * vj >= 0.0 else r_eta_inv)) / j_mr)
+            tau_g = mgl * trig(phi_o)
+            if (tau_g + f_s + tau_int) * dphi_o >= 0.0:  # Eq. (28) on tau_o of Eq. (29)
+                c_o, j_i = eta, j_i_eta
+            else:
+                c_o, j_i = eta_inv, j_i_inv
+            tau_fric = b_m * dphi_o * r * r * c_o  # Eq. (25)
+            return (tau_i_base * c_o - tau_fric - tau_g - tau_int - f_s) / j_i, ddphi, currents  # Eq. (8)
+
+        return acc
+
     def step(self, h: float, current_q: float, phi_d, tau_int: float, stiffness) -> None:
         """Advance over ``h`` [s] with the inputs held (zero-order hold) and update the measurements."""
-        n = self.substeps
-        dt = h / n
-        acc = self._accelerations
         last = self._last_phi_d if self._last_phi_d is not None else list(phi_d)
         vref = [(a - b) / h for a, b in zip(phi_d, last)]
         self._last_phi_d = list(phi_d)
+        if self.q == 3:
+            self._integrate_two_units(h, current_q, phi_d, vref, tau_int, stiffness)
+        else:
+            self._integrate(h, current_q, phi_d, vref, tau_int, stiffness)
+        self._update_sensors(h)
+
+    def _integrate(self, h: float, current_q: float, phi_d, vref, tau_int: float, stiffness) -> None:
+        """RK4 over ``h`` for any q: ``substeps`` sub-steps of :meth:`_stage_function`."""
+        n = self.substeps
+        dt = h / n
+        acc = self._stage_function(current_q, stiffness, tau_int)
         po, vo, ph, vh = self.phi_o, self.dphi_o, list(self.phi), list(self.dphi)
         i_sum = [0.0] * len(ph)
+        hd = 0.5 * dt
+        s = dt / 6.0
         for m in range(n):
             t0 = m * dt
+            t_half = t0 + 0.5 * dt
+            t_end = t0 + dt
             r1 = [x + v * t0 for x, v in zip(phi_d, vref)]
-            r2 = [x + v * (t0 + 0.5 * dt) for x, v in zip(phi_d, vref)]
-            r4 = [x + v * (t0 + dt) for x, v in zip(phi_d, vref)]
-            a1, b1, cur, _ = acc(po, vo, ph, vh, current_q, r1, vref, stiffness, tau_int)
-            po2 = po + 0.5 * dt * vo
-            vo2 = vo + 0.5 * dt * a1
-            ph2 = [x + 0.5 * dt * v for x, v in zip(ph, vh)]
-            vh2 = [v + 0.5 * dt * a for v, a in zip(vh, b1)]
-            a2, b2, c2, _ = acc(po2, vo2, ph2, vh2, current_q, r2, vref, stiffness, tau_int)
-            po3 = po + 0.5 * dt * vo2
-            vo3 = vo + 0.5 * dt * a2
-            ph3 = [x + 0.5 * dt * v for x, v in zip(ph, vh2)]
-            vh3 = [v + 0.5 * dt * a for v, a in zip(vh, b2)]
-            a3, b3, c3, _ = acc(po3, vo3, ph3, vh3, current_q, r2, vref, stiffness, tau_int)
+            r2 = [x + v * t_half for x, v in zip(phi_d, vref)]
+            r4 = [x + v * t_end for x, v in zip(phi_d, vref)]
+            a1, b1, cur = acc(po, vo, ph, vh, r1, vref)
+            po2 = po + hd * vo
+            vo2 = vo + hd * a1
+            ph2 = [x + hd * v for x, v in zip(ph, vh)]
+            vh2 = [v + hd * a for v, a in zip(vh, b1)]
+            a2, b2, c2 = acc(po2, vo2, ph2, vh2, r2, vref)
+            po3 = po + hd * vo2
+            vo3 = vo + hd * a2
+            ph3 = [x + hd * v for x, v in zip(ph, vh2)]
+            vh3 = [v + hd * a for v, a in zip(vh, b2)]
+            a3, b3, c3 = acc(po3, vo3, ph3, vh3, r2, vref)
             po4 = po + dt * vo3
             vo4 = vo + dt * a3
             ph4 = [x + dt * v for x, v in zip(ph, vh3)]
             vh4 = [v + dt * a for v, a in zip(vh, b3)]
-            a4, b4, c4, _ = acc(po4, vo4, ph4, vh4, current_q, r4, vref, stiffness, tau_int)
-            s = dt / 6.0
+            a4, b4, c4 = acc(po4, vo4, ph4, vh4, r4, vref)
             po = po + s * (vo + 2 * vo2 + 2 * vo3 + vo4)
             vo = vo + s * (a1 + 2 * a2 + 2 * a3 + a4)
             ph = [x + s * (v1 + 2 * v2 + 2 * v3 + v4) for x, v1, v2, v3, v4 in zip(ph, vh, vh2, vh3, vh4)]
@@ -237,10 +296,105 @@ class SpeaPlant:
             # Simpson-weighted current over the sub-step, for the step average
             i_sum = [acc_i + (x1 + 2 * x2 + 2 * x3 + x4) / 6.0 for acc_i, x1, x2, x3, x4 in zip(i_sum, cur, c2, c3, c4)]
         self.phi_o, self.dphi_o, self.phi, self.dphi = po, vo, ph, vh
-        _, _, _, tau_o = acc(po, vo, ph, vh, current_q, r4, vref, stiffness, tau_int)
         self.currents = [x / n for x in i_sum]
-        self.tau_o = tau_o
-        # encoders, and speeds by first-order low-pass filtered differentiation
+        self.tau_o = transducer_torque(self.params, po, stiffness, ph, tau_int)  # Eq. (29)
+
+    def _integrate_two_units(self, h: float, current_q: float, phi_d, vref, tau_int: float, stiffness) -> None:
+        """:meth:`_integrate` for q = 3 (two elastic units, the paper's +SPEA) with scalars instead of lists.
+
+        Same equations, same order of every product and sum (so the same bits:
+        test ``test_two_unit_integrator_is_bit_identical``); about twice as fast.
+        """
+        p = self.params
+        r = p.ratio
+        b_m = p.motor_damping
+        k_m = p.torque_constant
+        eta = p.efficiency
+        eta_inv = 1.0 / p.efficiency
+        load = p.load
+        mgl = load.mgl
+        trig = math.sin if load.kind == "pendulum" else math.cos
+        j_mr = p.motor_inertia * r
+        b_mr = b_m * r
+        r_eta, r_eta_inv = r * eta, r * eta_inv
+        j_i_eta = p.motor_inertia * r * r * eta + load.inertia  # Eq. (24)
+        j_i_inv = p.motor_inertia * r * r * eta_inv + load.inertia
+        tau_i_base = k_m * current_q * r  # Eq. (27) before c_eta,o
+        kp, kd, lim = self.loop.kp, self.loop.kd, self.loop.current_limit
+        k1, k2 = stiffness
+        w1, w2 = vref
+        d1, d2 = phi_d
+
+        def stage(po, vo, p1, v1, p2, v2, ref1, ref2):
+            f_s = k1 * (po - p1) + k2 * (po - p2)  # Eq. (22)
+            tau_1 = k1 * (p1 - po)  # Eq. (31)
+            tau_2 = k2 * (p2 - po)
+            i_1 = kp * (ref1 - p1) + kd * (w1 - v1)  # drive position loops
+            i_1 = lim if i_1 > lim else (-lim if i_1 < -lim else i_1)
+            i_2 = kp * (ref2 - p2) + kd * (w2 - v2)
+            i_2 = lim if i_2 > lim else (-lim if i_2 < -lim else i_2)
+            tau_g = mgl * trig(po)
+            if (tau_g + f_s + tau_int) * vo >= 0.0:  # Eq. (28) on tau_o of Eq. (29)
+                c_o, j_i = eta, j_i_eta
+            else:
+                c_o, j_i = eta_inv, j_i_inv
+            return ((tau_i_base * c_o - b_m * vo * r * r * c_o - tau_g - tau_int - f_s) / j_i,  # Eqs. (8), (25)
+                    (k_m * i_1 - b_mr * v1 - tau_1 / (r_eta if tau_1 * v1 >= 0.0 else r_eta_inv)) / j_mr,  # Eq. (30)
+                    (k_m * i_2 - b_mr * v2 - tau_2 / (r_eta if tau_2 * v2 >= 0.0 else r_eta_inv)) / j_mr,
+                    i_1, i_2)
+
+        n = self.substeps
+        dt = h / n
+        hd = 0.5 * dt
+        s = dt / 6.0
+        po, vo = self.phi_o, self.dphi_o
+        p1, p2 = self.phi
+        v1, v2 = self.dphi
+        i1_sum = i2_sum = 0.0
+        for m in range(n):
+            t0 = m * dt
+            t_half = t0 + 0.5 * dt
+            t_end = t0 + dt
+            ref1_h = d1 + w1 * t_half
+            ref2_h = d2 + w2 * t_half
+            a1, e1, f1, c1, g1 = stage(po, vo, p1, v1, p2, v2, d1 + w1 * t0, d2 + w2 * t0)
+            po2 = po + hd * vo
+            vo2 = vo + hd * a1
+            p12 = p1 + hd * v1
+            v12 = v1 + hd * e1
+            p22 = p2 + hd * v2
+            v22 = v2 + hd * f1
+            a2, e2, f2, c2, g2 = stage(po2, vo2, p12, v12, p22, v22, ref1_h, ref2_h)
+            po3 = po + hd * vo2
+            vo3 = vo + hd * a2
+            p13 = p1 + hd * v12
+            v13 = v1 + hd * e2
+            p23 = p2 + hd * v22
+            v23 = v2 + hd * f2
+            a3, e3, f3, c3, g3 = stage(po3, vo3, p13, v13, p23, v23, ref1_h, ref2_h)
+            po4 = po + dt * vo3
+            vo4 = vo + dt * a3
+            p14 = p1 + dt * v13
+            v14 = v1 + dt * e3
+            p24 = p2 + dt * v23
+            v24 = v2 + dt * f3
+            a4, e4, f4, c4, g4 = stage(po4, vo4, p14, v14, p24, v24, d1 + w1 * t_end, d2 + w2 * t_end)
+            po = po + s * (vo + 2 * vo2 + 2 * vo3 + vo4)
+            vo = vo + s * (a1 + 2 * a2 + 2 * a3 + a4)
+            p1 = p1 + s * (v1 + 2 * v12 + 2 * v13 + v14)
+            p2 = p2 + s * (v2 + 2 * v22 + 2 * v23 + v24)
+            v1 = v1 + s * (e1 + 2 * e2 + 2 * e3 + e4)
+            v2 = v2 + s * (f1 + 2 * f2 + 2 * f3 + f4)
+            # Simpson-weighted current over the sub-step, for the step average
+            i1_sum = i1_sum + (c1 + 2 * c2 + 2 * c3 + c4) / 6.0
+            i2_sum = i2_sum + (g1 + 2 * g2 + 2 * g3 + g4) / 6.0
+        self.phi_o, self.dphi_o, self.phi, self.dphi = po, vo, [p1, p2], [v1, v2]
+        self.currents = [i1_sum / n, i2_sum / n]
+        self.tau_o = transducer_torque(p, po, stiffness, self.phi, tau_int)  # Eq. (29)
+
+    def _update_sensors(self, h: float) -> None:
+        """Encoders, and speeds by first-order low-pass filtered differentiation."""
+        po, ph = self.phi_o, self.phi
         a = 1.0 - math.exp(-2.0 * math.pi * self.speed_filter_hz * h)
         new_o = self._encoder(po)
         self.meas_dphi_o += a * ((new_o - self.meas_phi_o) / h - self.meas_dphi_o)

@@ -23,6 +23,20 @@ from .errors import EstimatorError, require_finite, require_nonnegative, require
 from .maccepa import InputFriction, MaccepaGeometry
 
 
+def _sqrt_1x1(a):
+    """Matrix square root of a 1x1 covariance: ``sqrt(a)``, what Cholesky computes for one element.
+
+    filterpy's default (``scipy.linalg.cholesky`` with its argument checks) costs
+    ~6 us per call, twice per step; this is the same number in ~0.3 us.
+    """
+    return np.sqrt(a)
+
+
+def _inv_1x1(a):
+    """Inverse of a 1x1 innovation covariance: ``1 / a`` (filterpy's default ``np.linalg.inv`` costs ~3 us)."""
+    return 1.0 / a
+
+
 def measured_elastic_torque(friction: InputFriction, tau_i_meas: float, dphi_i: float) -> float:
     """Elastic torque from the strain-gauge torque, Eq. (40) (viscous term fixed) [N m]."""
     return tau_i_meas - friction.torque(dphi_i)  # Eq. (40)
@@ -59,11 +73,13 @@ class PretensionUKF:
         self.friction = friction
         points = MerweScaledSigmaPoints(
             1, alpha=require_positive("UKF alpha", alpha), beta=require_finite("UKF beta", beta),
-            kappa=require_finite("UKF kappa", kappa),
+            kappa=require_finite("UKF kappa", kappa), sqrt_method=_sqrt_1x1,
         )
         self.filter = UnscentedKalmanFilter(
-            dim_x=1, dim_z=1, dt=require_positive("dt", dt, "s"), hx=self._hx, fx=self._fx, points=points
+            dim_x=1, dim_z=1, dt=require_positive("dt", dt, "s"), hx=self._hx, fx=self._fx, points=points,
+            sqrt_fn=_sqrt_1x1,
         )
+        self.filter.inv = _inv_1x1
         self.filter.x = np.array([require_finite("initial pretension estimate", initial_estimate)])
         self.filter.P = np.array([[require_positive("initial estimate variance", initial_variance, "m^2")]])
         self.filter.Q = np.array([[require_nonnegative("process noise Q", process_noise, "m^2")]])

@@ -60,6 +60,12 @@ class BlockSlave(Fmi2Slave):
         block = self.block
         for port in block.ports:
             self._register(block, port)
+        # value reference -> block attribute per type, for the batched get/set below
+        kinds = (("Real", Real), ("Integer", Integer), ("Boolean", Boolean))
+        self._names = {kind: {vr: v.name for vr, v in self.vars.items() if isinstance(v, cls)} for kind, cls in kinds}
+        self._names.update({"set " + kind: {vr: v.name for vr, v in self.vars.items()
+                                            if isinstance(v, cls) and v.setter is not None} for kind, cls in kinds})
+        self._batches = {}
 
     def _register(self, block, port) -> None:
         name = port.name
@@ -103,6 +109,48 @@ class BlockSlave(Fmi2Slave):
             self.log(f"{self.modelName}: doStep at t = {current_time:.6g} s failed: {exc}{detail}", Fmi2Status.error)
             return False
         return True
+
+    # Batched value transfer ----------------------------------------------------
+    # pythonfmu's get_real/set_real look every reference up and call a getter or
+    # setter closure per variable; the master asks for the same reference lists
+    # every step, so each list is resolved once to the block's attribute names.
+    def _batch(self, kind: str, vrs) -> tuple:
+        key = (kind, tuple(vrs))
+        names = self._batches.get(key)
+        if names is None:
+            known = self._names[kind]
+            bad = [vr for vr in key[1] if vr not in known]
+            if bad:
+                raise TypeError(f"Variable with valueReference={bad[0]} is not of type {kind}!")
+            names = self._batches[key] = tuple(known[vr] for vr in key[1])
+        return names
+
+    def _get(self, kind: str, cast, vrs) -> list:
+        block = self.block
+        return [cast(getattr(block, name)) for name in self._batch(kind, vrs)]
+
+    def _set(self, kind: str, vrs, values) -> None:
+        block = self.block
+        for name, value in zip(self._batch("set " + kind, vrs), values):
+            setattr(block, name, value)
+
+    def get_real(self, vrs):
+        return self._get("Real", float, vrs)
+
+    def get_integer(self, vrs):
+        return self._get("Integer", int, vrs)
+
+    def get_boolean(self, vrs):
+        return self._get("Boolean", bool, vrs)
+
+    def set_real(self, vrs, values):
+        self._set("Real", vrs, values)
+
+    def set_integer(self, vrs, values):
+        self._set("Integer", vrs, values)
+
+    def set_boolean(self, vrs, values):
+        self._set("Boolean", vrs, values)
 
     # Model description ---------------------------------------------------------
     def to_xml(self, model_options=None):
