@@ -285,6 +285,7 @@ class Master:
         finally:
             wall_end = _time.perf_counter()
             wall = wall_end - wall0
+            summary["loop_time"] = wall_end - loop0  # the stepping alone (wall_time includes instantiation)
             if timer is not None:
                 summary["profile"] = timer.summary(wall_end - loop0, k)
             if bar is not None:

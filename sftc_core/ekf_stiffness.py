@@ -28,7 +28,7 @@ _H = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0]])
 
 
 def _hx(x):
-    return _H @ x  # Eq. (49)
+    return x[:2]  # Eq. (49): H x with H = [I 0], i.e. (phi_o, phi_j), without the matrix product
 
 
 def _h_jacobian(x):
@@ -76,7 +76,6 @@ class StiffnessEKF:
         f.R = np.diag([require_positive("measurement noise R", v) for v in measurement_noise])
         self.filter = f
         self._jac = np.eye(4)
-        self._z = np.zeros(2)
         self._u = np.zeros(1)
         self.k_hat = float(initial_stiffness)
         self.k_std = math.sqrt(f.P[3, 3])
@@ -117,9 +116,7 @@ class StiffnessEKF:
         :class:`EstimatorError` if the covariance loses positive definiteness.
         """
         f = self.filter
-        self._z[0] = phi_o
-        self._z[1] = phi_j
-        f.update(self._z, _h_jacobian, _hx)
+        f.update((phi_o, phi_j), _h_jacobian, _hx)  # a tuple: filterpy deep-copies z, cheap for a tuple
         k_hat = float(f.x[3])
         var = float(f.P[3, 3])
         if not (math.isfinite(k_hat) and math.isfinite(var) and var > 0.0 and np.all(np.isfinite(f.P))):

@@ -23,13 +23,26 @@ from .errors import EstimatorError, require_finite, require_nonnegative, require
 from .maccepa import InputFriction, MaccepaGeometry
 
 
-def _sqrt_1x1(a):
-    """Matrix square root of a 1x1 covariance: ``sqrt(a)``, what Cholesky computes for one element.
+class ScalarSigmaPoints(MerweScaledSigmaPoints):
+    """filterpy's Merwe scaled sigma points for a one-dimensional state, without array overhead.
 
-    filterpy's default (``scipy.linalg.cholesky`` with its argument checks) costs
-    ~6 us per call, twice per step; this is the same number in ~0.3 us.
+    The filter's ``points`` object is filterpy's hook for the sigma-point
+    scheme. For ``n = 1`` this computes what :class:`MerweScaledSigmaPoints`
+    computes -- ``x``, ``x + U``, ``x - U`` with ``U = sqrt((lambda + n) P)``
+    (Cholesky of a 1x1 matrix is its square root) and the same weights -- in the
+    same floating-point operations, so the filter's results are bit-identical,
+    in ~1 us instead of ~10 us (argument checks, ``scipy.linalg.cholesky``).
     """
-    return np.sqrt(a)
+
+    def __init__(self, alpha: float, beta: float, kappa: float) -> None:
+        super().__init__(1, alpha=alpha, beta=beta, kappa=kappa)
+        self._scale = self.alpha**2 * (1 + self.kappa) - 1 + 1  # lambda + n, as filterpy forms it
+
+    def sigma_points(self, x, P):
+        x0 = x[0]
+        v = self._scale * P[0, 0]
+        u = math.sqrt(v) if v >= 0.0 else math.nan  # a negative variance is reported by PretensionUKF.step
+        return np.array([[x0], [x0 + u], [x0 - u]])
 
 
 def _inv_1x1(a):
@@ -71,20 +84,16 @@ class PretensionUKF:
     ) -> None:
         self.geometry = geometry
         self.friction = friction
-        points = MerweScaledSigmaPoints(
-            1, alpha=require_positive("UKF alpha", alpha), beta=require_finite("UKF beta", beta),
-            kappa=require_finite("UKF kappa", kappa), sqrt_method=_sqrt_1x1,
-        )
+        points = ScalarSigmaPoints(require_positive("UKF alpha", alpha), require_finite("UKF beta", beta),
+                                   require_finite("UKF kappa", kappa))
         self.filter = UnscentedKalmanFilter(
             dim_x=1, dim_z=1, dt=require_positive("dt", dt, "s"), hx=self._hx, fx=self._fx, points=points,
-            sqrt_fn=_sqrt_1x1,
         )
         self.filter.inv = _inv_1x1
         self.filter.x = np.array([require_finite("initial pretension estimate", initial_estimate)])
         self.filter.P = np.array([[require_positive("initial estimate variance", initial_variance, "m^2")]])
         self.filter.Q = np.array([[require_nonnegative("process noise Q", process_noise, "m^2")]])
         self.filter.R = np.array([[require_positive("measurement noise R", measurement_noise, "N^2 m^2")]])
-        self._z = np.zeros(1)
         self.p_hat = float(initial_estimate)
         self.p_std = math.sqrt(initial_variance)
         self.k_s_hat = geometry.stiffness(0.0, self.p_hat)
@@ -105,8 +114,8 @@ class PretensionUKF:
         """
         f = self.filter
         f.predict()
-        self._z[0] = measured_elastic_torque(self.friction, tau_i_meas, dphi_i)
-        f.update(self._z, deflection=deflection)
+        z = measured_elastic_torque(self.friction, tau_i_meas, dphi_i)
+        f.update(z, deflection=deflection)  # a float: filterpy deep-copies z, which is cheap for a float
         p_hat = float(f.x[0])
         var = float(f.P[0, 0])
         if not (math.isfinite(p_hat) and math.isfinite(var) and var > 0.0):

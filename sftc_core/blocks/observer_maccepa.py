@@ -49,6 +49,8 @@ class PretensionObserverBlock(Block):
         if not math.isfinite(self.phi_o + self.phi_i + self.dphi_i + self.tau_i_meas):
             bad = [n for n in ("phi_o", "phi_i", "dphi_i", "tau_i_meas") if not math.isfinite(getattr(self, n))]
             raise ParameterError(f"observer_maccepa input {', '.join(bad)} is not finite at t = {t:.6g} s")
-        deflection = self.phi_i - self.phi_o
-        self.ukf.step(deflection, self.dphi_i, self.tau_i_meas)
-        self._publish(deflection)
+        u = self.ukf
+        u.step(self.phi_i - self.phi_o, self.dphi_i, self.tau_i_meas)
+        self.P_hat = u.p_hat
+        self.P_hat_std = u.p_std
+        self.k_s_hat = u.k_s_hat  # Eq. (44) at the measured deflection, computed by the filter step
