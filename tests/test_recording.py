@@ -1,0 +1,70 @@
+"""Tier 3: recording options (binary, decimation) and the profiled run, through the master on the built FMUs."""
+import json
+
+import numpy as np
+import pytest
+
+from orchestrator.errors import ScenarioError
+from orchestrator.master import Master
+from orchestrator.recorder import BINARY_MAGIC, read_results
+from orchestrator.scenario import load_scenario, set_recording
+
+
+def _run(root, out, record_format="csv", record_every=1, profile=False, stop=0.3):
+    sc = load_scenario(root / "scenarios" / "maccepa_fig5.toml", stop_time=stop)
+    set_recording(sc, record_every, record_format, "test")
+    return Master(sc).run(out, progress=False, profile=profile)
+
+
+def test_binary_and_decimated_results_equal_the_csv(built_fmus, root, tmp_path):
+    """300 steps: results.bin holds the CSV's 300 rows exactly; record_every = 7 keeps rows 0, 7, 14, ... (43 rows)."""
+    csv = _run(root, tmp_path / "csv")
+    binary = _run(root, tmp_path / "bin", "binary")
+    every = _run(root, tmp_path / "every", record_every=7)
+    c_cols, c = read_results(csv.results)
+    b_cols, b = read_results(binary.results)
+    e_cols, e = read_results(every.results)
+    assert binary.results.name == "results.bin" and binary.results.read_bytes().startswith(BINARY_MAGIC)
+    assert c_cols == b_cols == e_cols and c.shape == (300, len(c_cols))
+    assert np.array_equal(c, b)
+    assert e.shape[0] == 43 and np.array_equal(e, c[::7])
+    assert json.loads((tmp_path / "every" / "summary.json").read_text())["record_every"] == 7
+
+
+def test_partial_last_binary_row_is_dropped(built_fmus, root, tmp_path):
+    """A file cut mid-row (a kill during a write) reads as its complete rows."""
+    binary = _run(root, tmp_path / "bin", "binary", stop=0.01)
+    cols, full = read_results(binary.results)
+    raw = binary.results.read_bytes()
+    cut = tmp_path / "cut.bin"
+    cut.write_bytes(raw[:-12])
+    _, part = read_results(cut)
+    assert part.shape == (full.shape[0] - 1, len(cols)) and np.array_equal(part, full[:-1])
+
+
+def test_profile_splits_the_step_per_component(built_fmus, root, tmp_path):
+    """profile=True: every component has doStep and get/set times, and with the master's they add up to the loop."""
+    prof = _run(root, tmp_path / "p", profile=True).summary["profile"]
+    assert set(prof["components"]) == {"plant", "observer", "controller", "scenario"} and prof["steps"] == 300
+    parts = sum(v["do_step_us"] + v["get_set_us"] for v in prof["components"].values()) + prof["master_us"]
+    assert parts == pytest.approx(prof["wall_us_per_step"], rel=1e-9)
+    assert all(v["do_step_us"] > 0 and v["get_set_us"] > 0 for v in prof["components"].values())
+
+
+@pytest.mark.parametrize("every, fmt, match", [(0, "csv", "record_every = 0"), (2.5, "csv", "record_every = 2.5"),
+                                               (1, "hdf5", "record_format = 'hdf5'")])
+def test_bad_recording_options_are_refused(root, every, fmt, match):
+    sc = load_scenario(root / "scenarios" / "maccepa_fig5.toml", stop_time=0.1)
+    with pytest.raises(ScenarioError, match=match):
+        set_recording(sc, every, fmt, "scenarios/maccepa_fig5.toml: [experiment]")
+
+
+def test_scenario_file_sets_the_recording(root, tmp_path):
+    """[experiment] record_every = 5, record_format = "binary" are read from the file."""
+    text = (root / "scenarios" / "maccepa_fig5.toml").read_text()
+    text = text.replace('system = "../systems/maccepa.ssd"', f'system = "{(root / "systems" / "maccepa.ssd").as_posix()}"')
+    text = text.replace('record = "all"', 'record = "all"\nrecord_every = 5\nrecord_format = "binary"')
+    path = tmp_path / "decimated.toml"
+    path.write_text(text)
+    sc = load_scenario(path)
+    assert (sc.record_every, sc.record_format) == (5, "binary")
