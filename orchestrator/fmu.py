@@ -125,6 +125,34 @@ class FmuInstance:
             self.fmu.instantiate(callbacks=callbacks, loggingOn=True)
         except Exception as exc:
             raise FmuError(f"component {self.component!r}: could not instantiate {self.path}: {exc}{self.last_log()}") from None
+        self._bind_calls()
+
+    def _bind_calls(self) -> None:
+        """The per-step FMI functions as ctypes calls, bypassing fmpy's two Python wrapper layers.
+
+        fmpy keeps the loaded functions (argument types set) in ``_functions``;
+        with no FMI call logger its wrapper only adds the status check done in
+        :meth:`_check`. Older fmpy without that dict: its methods are used.
+        """
+        fmu = self.fmu
+        raw = getattr(fmu, "_functions", None) or {}
+        names = ("fmi2GetReal", "fmi2GetInteger", "fmi2GetBoolean", "fmi2SetReal", "fmi2SetInteger",
+                 "fmi2SetBoolean", "fmi2DoStep")
+        direct = getattr(fmu, "fmiCallLogger", None) is None and all(n in raw for n in names)
+        self._calls = {n: raw[n] if direct else getattr(fmu, n) for n in names}
+        self._get_calls = {"Real": self._calls["fmi2GetReal"], "Integer": self._calls["fmi2GetInteger"],
+                           "Boolean": self._calls["fmi2GetBoolean"]}
+        self._set_calls = {"Real": self._calls["fmi2SetReal"], "Integer": self._calls["fmi2SetInteger"],
+                           "Boolean": self._calls["fmi2SetBoolean"]}
+        self._do_step = self._calls["fmi2DoStep"]
+
+    @staticmethod
+    def _check(function: str, status: int) -> None:
+        """Raise fmpy's FMICallException for a status above warning, as fmpy's own wrapper does."""
+        if status > 1:
+            from fmpy.fmi1 import FMICallException
+
+            raise FMICallException(function=function, status=status)
 
     def last_log(self) -> str:
         """The FMU's most recent error/warning log message, formatted for an error message ('' if none)."""
@@ -179,14 +207,10 @@ class FmuInstance:
     def get(self, batch: Batch, time: float):
         """Read the batch into ``batch.values`` (returned)."""
         if batch.n:
-            fmu = self.fmu
             try:
-                if batch.type == "Real":
-                    fmu.fmi2GetReal(fmu.component, batch.vr_array, batch.n, batch.values)
-                elif batch.type == "Integer":
-                    fmu.fmi2GetInteger(fmu.component, batch.vr_array, batch.n, batch.values)
-                else:
-                    fmu.fmi2GetBoolean(fmu.component, batch.vr_array, batch.n, batch.values)
+                status = self._get_calls[batch.type](self.fmu.component, batch.vr_array, batch.n, batch.values)
+                if status > 1:
+                    self._check("fmi2Get" + batch.type, status)
             except Exception as exc:
                 self._fail(f"fmi2Get{batch.type}", exc, time)
         return batch.values
@@ -194,21 +218,18 @@ class FmuInstance:
     def set(self, batch: Batch, time: float) -> None:
         """Write ``batch.values`` to the FMU."""
         if batch.n:
-            fmu = self.fmu
             try:
-                if batch.type == "Real":
-                    fmu.fmi2SetReal(fmu.component, batch.vr_array, batch.n, batch.values)
-                elif batch.type == "Integer":
-                    fmu.fmi2SetInteger(fmu.component, batch.vr_array, batch.n, batch.values)
-                else:
-                    fmu.fmi2SetBoolean(fmu.component, batch.vr_array, batch.n, batch.values)
+                status = self._set_calls[batch.type](self.fmu.component, batch.vr_array, batch.n, batch.values)
+                if status > 1:
+                    self._check("fmi2Set" + batch.type, status)
             except Exception as exc:
                 self._fail(f"fmi2Set{batch.type}", exc, time)
 
     def do_step(self, time: float, step: float) -> None:
-        fmu = self.fmu
         try:
-            fmu.fmi2DoStep(fmu.component, time, step, 1)
+            status = self._do_step(self.fmu.component, time, step, 1)
+            if status > 1:
+                self._check("fmi2DoStep", status)
         except Exception as exc:
             self._fail(f"fmi2DoStep from t = {time:.6g} s over {step:.6g} s", exc, time)
 
