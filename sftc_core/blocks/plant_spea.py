@@ -52,11 +52,14 @@ class SpeaPlantBlock(Block):
         super().__init__()
 
     def _inputs(self):
-        units = range(1, self.q)
-        return ([getattr(self, f"phi_d_{j}") for j in units], [getattr(self, f"k_{j}") for j in units])
+        return [getattr(self, n) for n in self._phi_d_names], [getattr(self, n) for n in self._k_names]
 
     def initialize(self, start_time: float) -> None:
         units = range(1, self.q)
+        # attribute names resolved once (do_step runs every 1 ms)
+        self._phi_d_names = [f"phi_d_{j}" for j in units]
+        self._k_names = [f"k_{j}" for j in units]
+        self._unit_outputs = [(f"phi_{j}", f"dphi_{j}", f"I_{j}") for j in units]
         self.plant = SpeaPlant(
             spea_params_from(self), self.q, PositionLoop(self.kp, self.kd, self.I_max), self.phi_o_0,
             [getattr(self, f"phi_{j}_0") for j in units], self.substeps, self.encoder_noise_variance,
@@ -70,10 +73,10 @@ class SpeaPlantBlock(Block):
         self.dphi_o = pl.meas_dphi_o
         self.tau_o = pl.tau_o
         self.phi_o_true = pl.phi_o
-        for j in range(1, self.q):
-            setattr(self, f"phi_{j}", pl.meas_phi[j - 1])
-            setattr(self, f"dphi_{j}", pl.meas_dphi[j - 1])
-            setattr(self, f"I_{j}", pl.currents[j - 1])
+        for (phi, dphi, current), a, b, c in zip(self._unit_outputs, pl.meas_phi, pl.meas_dphi, pl.currents):
+            setattr(self, phi, a)
+            setattr(self, dphi, b)
+            setattr(self, current, c)
 
     def do_step(self, t: float, h: float) -> None:
         phi_d, k = self._inputs()
