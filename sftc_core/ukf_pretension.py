@@ -103,7 +103,8 @@ class PretensionUKF:
         return x  # Eq. (41): F(x, u) = x
 
     def _hx(self, x, deflection):
-        return np.array([self.geometry.elastic_torque(deflection, x[0])])  # Eq. (42)
+        # Eq. (42); a 1-tuple: filterpy stacks the three sigma points' outputs with np.atleast_2d anyway
+        return (self.geometry.elastic_torque(deflection, x[0]),)
 
     def step(self, deflection: float, dphi_i: float, tau_i_meas: float) -> float:
         """One predict/update with the measurements of this sample; returns P-hat [m].
