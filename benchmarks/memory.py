@@ -11,7 +11,6 @@ of the short one).
 from __future__ import annotations
 
 import argparse
-import resource
 import subprocess
 import sys
 import tempfile
