@@ -22,7 +22,7 @@ import numpy as np
 
 from .errors import ScenarioError
 from .master import Master
-from .metrics import column, interaction_deviation, interaction_deviation_rms
+from .metrics import column, interaction_deviation_rms
 from .plotting import read_results
 from .scenario import load_scenario
 from .stability_check import check_scenario

@@ -23,6 +23,33 @@ from .errors import EstimatorError, require_finite, require_nonnegative, require
 from .maccepa import InputFriction, MaccepaGeometry
 
 
+class ScalarSigmaPoints(MerweScaledSigmaPoints):
+    """filterpy's Merwe scaled sigma points for a one-dimensional state, without array overhead.
+
+    The filter's ``points`` object is filterpy's hook for the sigma-point
+    scheme. For ``n = 1`` this computes what :class:`MerweScaledSigmaPoints`
+    computes -- ``x``, ``x + U``, ``x - U`` with ``U = sqrt((lambda + n) P)``
+    (Cholesky of a 1x1 matrix is its square root) and the same weights -- in the
+    same floating-point operations, so the filter's results are bit-identical,
+    in ~1 us instead of ~10 us (argument checks, ``scipy.linalg.cholesky``).
+    """
+
+    def __init__(self, alpha: float, beta: float, kappa: float) -> None:
+        super().__init__(1, alpha=alpha, beta=beta, kappa=kappa)
+        self._scale = self.alpha**2 * (1 + self.kappa) - 1 + 1  # lambda + n, as filterpy forms it
+
+    def sigma_points(self, x, P):
+        x0 = x[0]
+        v = self._scale * P[0, 0]
+        u = math.sqrt(v) if v >= 0.0 else math.nan  # a negative variance is reported by PretensionUKF.step
+        return np.array([[x0], [x0 + u], [x0 - u]])
+
+
+def _inv_1x1(a):
+    """Inverse of a 1x1 innovation covariance: ``1 / a`` (filterpy's default ``np.linalg.inv`` costs ~3 us)."""
+    return 1.0 / a
+
+
 def measured_elastic_torque(friction: InputFriction, tau_i_meas: float, dphi_i: float) -> float:
     """Elastic torque from the strain-gauge torque, Eq. (40) (viscous term fixed) [N m]."""
     return tau_i_meas - friction.torque(dphi_i)  # Eq. (40)
@@ -57,18 +84,16 @@ class PretensionUKF:
     ) -> None:
         self.geometry = geometry
         self.friction = friction
-        points = MerweScaledSigmaPoints(
-            1, alpha=require_positive("UKF alpha", alpha), beta=require_finite("UKF beta", beta),
-            kappa=require_finite("UKF kappa", kappa),
-        )
+        points = ScalarSigmaPoints(require_positive("UKF alpha", alpha), require_finite("UKF beta", beta),
+                                   require_finite("UKF kappa", kappa))
         self.filter = UnscentedKalmanFilter(
-            dim_x=1, dim_z=1, dt=require_positive("dt", dt, "s"), hx=self._hx, fx=self._fx, points=points
+            dim_x=1, dim_z=1, dt=require_positive("dt", dt, "s"), hx=self._hx, fx=self._fx, points=points,
         )
+        self.filter.inv = _inv_1x1
         self.filter.x = np.array([require_finite("initial pretension estimate", initial_estimate)])
         self.filter.P = np.array([[require_positive("initial estimate variance", initial_variance, "m^2")]])
         self.filter.Q = np.array([[require_nonnegative("process noise Q", process_noise, "m^2")]])
         self.filter.R = np.array([[require_positive("measurement noise R", measurement_noise, "N^2 m^2")]])
-        self._z = np.zeros(1)
         self.p_hat = float(initial_estimate)
         self.p_std = math.sqrt(initial_variance)
         self.k_s_hat = geometry.stiffness(0.0, self.p_hat)
@@ -78,7 +103,8 @@ class PretensionUKF:
         return x  # Eq. (41): F(x, u) = x
 
     def _hx(self, x, deflection):
-        return np.array([self.geometry.elastic_torque(deflection, x[0])])  # Eq. (42)
+        # Eq. (42); a 1-tuple: filterpy stacks the three sigma points' outputs with np.atleast_2d anyway
+        return (self.geometry.elastic_torque(deflection, x[0]),)
 
     def step(self, deflection: float, dphi_i: float, tau_i_meas: float) -> float:
         """One predict/update with the measurements of this sample; returns P-hat [m].
@@ -89,8 +115,8 @@ class PretensionUKF:
         """
         f = self.filter
         f.predict()
-        self._z[0] = measured_elastic_torque(self.friction, tau_i_meas, dphi_i)
-        f.update(self._z, deflection=deflection)
+        z = measured_elastic_torque(self.friction, tau_i_meas, dphi_i)
+        f.update(z, deflection=deflection)  # a float: filterpy deep-copies z, which is cheap for a float
         p_hat = float(f.x[0])
         var = float(f.P[0, 0])
         if not (math.isfinite(p_hat) and math.isfinite(var) and var > 0.0):

@@ -66,6 +66,12 @@ class BlockSlave(Fmi2Slave):
         self._initial_outputs_stale = True
         for port in self.block.ports:
             self._register(port)
+        # value reference -> block attribute per type, for the batched get/set below
+        kinds = (("Real", Real), ("Integer", Integer), ("Boolean", Boolean))
+        self._names = {kind: {vr: v.name for vr, v in self.vars.items() if isinstance(v, cls)} for kind, cls in kinds}
+        self._names.update({"set " + kind: {vr: v.name for vr, v in self.vars.items()
+                                            if isinstance(v, cls) and v.setter is not None} for kind, cls in kinds})
+        self._batches = {}
 
     def _register(self, port) -> None:
         name = port.name
@@ -167,6 +173,52 @@ class BlockSlave(Fmi2Slave):
     @staticmethod
     def _fmu_state_from_bytes(state: bytes):
         return pickle.loads(state)
+
+    # Batched value transfer ----------------------------------------------------
+    # pythonfmu's get_real/set_real look every reference up and call a getter or
+    # setter closure per variable; the master asks for the same reference lists
+    # every step, so each list is resolved once to the block's attribute names.
+    def _batch(self, kind: str, vrs) -> tuple:
+        key = (kind, tuple(vrs))
+        names = self._batches.get(key)
+        if names is None:
+            known = self._names[kind]
+            bad = [vr for vr in key[1] if vr not in known]
+            if bad:
+                raise TypeError(f"Variable with valueReference={bad[0]} is not of type {kind}!")
+            names = self._batches[key] = tuple(known[vr] for vr in key[1])
+        return names
+
+    def _get(self, kind: str, cast, vrs) -> list:
+        names = self._batch(kind, vrs)
+        if self._in_initialization and self._initial_outputs_stale:
+            self._compute_initial_outputs()
+        block = self.block  # looked up per call: fmi2SetFMUstate replaces it
+        return [cast(getattr(block, name)) for name in names]
+
+    def _set(self, kind: str, vrs, values) -> None:
+        block = self.block
+        for name, value in zip(self._batch("set " + kind, vrs), values):
+            setattr(block, name, value)
+        self._initial_outputs_stale = True
+
+    def get_real(self, vrs):
+        return self._get("Real", float, vrs)
+
+    def get_integer(self, vrs):
+        return self._get("Integer", int, vrs)
+
+    def get_boolean(self, vrs):
+        return self._get("Boolean", bool, vrs)
+
+    def set_real(self, vrs, values):
+        self._set("Real", vrs, values)
+
+    def set_integer(self, vrs, values):
+        self._set("Integer", vrs, values)
+
+    def set_boolean(self, vrs, values):
+        self._set("Boolean", vrs, values)
 
     # Model description ---------------------------------------------------------
     def to_xml(self, model_options=None):
