@@ -17,6 +17,10 @@ from pathlib import Path
 from .errors import FmuError, FmuStepError
 
 _STATUS = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal", 5: "pending"}
+_MEANING = {2: ": the FMU could not complete the step", 3: ": the FMU instance failed",
+            4: ": the FMU is corrupted and was not called again"}
+_FIX = {None: "check the FMU's inputs and parameters at that time (the results file holds every step before)",
+        4: "the FMU's own code failed: see its message above, fix the FMU or its parameters and rerun"}
 
 
 def load_model_description(path: Path, component: str):
@@ -89,6 +93,8 @@ class FmuInstance:
         self.log = collections.deque(maxlen=50)
         self._logger = None
         self.time = 0.0
+        #: worst FMI status a call returned (0 ok ... 4 fatal); decides what :meth:`close` may still call
+        self.worst_status = 0
 
     # --- loading ----------------------------------------------------------------
     def instantiate(self) -> None:
@@ -136,9 +142,13 @@ class FmuInstance:
     def _fail(self, what: str, exc: Exception, time: float | None, signal: str | None = None, cls=FmuStepError):
         when = f" at t = {time:.6g} s" if time is not None else ""
         status = getattr(exc, "status", None)
-        st = f" ({_STATUS.get(status, status)})" if status is not None else ""
-        raise cls(f"component {self.component!r} ({self.path.name}): {what} failed{when}{st}{self.last_log()}",
-                  time=time, component=self.component, signal=signal) from None
+        if isinstance(status, int):
+            self.worst_status = max(self.worst_status, status)
+        else:
+            self.worst_status = max(self.worst_status, 3)  # not an FMI status: treat the instance as failed
+        st = f" ({_STATUS.get(status, status)}{_MEANING.get(status, '')})" if status is not None else f" ({exc})"
+        raise cls(f"component {self.component!r} ({self.path.name}): {what} failed{when}{st}{self.last_log()}; "
+                  f"{_FIX.get(status, _FIX[None])}", time=time, component=self.component, signal=signal) from None
 
     # --- FMI calling sequence ------------------------------------------------------
     def setup(self, start_time: float, stop_time: float) -> None:
@@ -213,17 +223,24 @@ class FmuInstance:
             self._fail(f"fmi2DoStep from t = {time:.6g} s over {step:.6g} s", exc, time)
 
     def close(self) -> None:
-        """Terminate and free the instance, remove the extracted files; never raises."""
+        """Terminate and free the instance, remove the extracted files; never raises.
+
+        FMI 2.0 forbids ``fmi2Terminate`` after ``fmi2Error`` and every call after
+        ``fmi2Fatal`` (pythonfmu crashes the process on either), so an instance that
+        failed that way is only freed (error) or left alone (fatal).
+        """
         fmu, self.fmu = self.fmu, None
         if fmu is not None:
-            try:
-                fmu.terminate()
-            except Exception:
-                pass
-            try:
-                fmu.freeInstance()
-            except Exception:
-                pass
+            if self.worst_status < 3:
+                try:
+                    fmu.terminate()
+                except Exception:
+                    pass
+            if self.worst_status < 4:
+                try:
+                    fmu.freeInstance()
+                except Exception:
+                    pass
         if self.unzip_dir is not None:
             shutil.rmtree(self.unzip_dir, ignore_errors=True)
             self.unzip_dir = None

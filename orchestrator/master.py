@@ -23,10 +23,11 @@ from pathlib import Path
 
 from .errors import DivergenceError, Interrupted, OutputError, ScenarioError, SimulationError
 from .fmu import FmuInstance, load_model_description
+from .interrupt import InterruptGuard
 from .recorder import CsvRecorder, write_summary
 from .schedule import gauss_seidel_order, has_feedthrough
 from .ssd import read_system
-from .wiring import check_connections, check_parameters, recorded_outputs
+from .wiring import check_connections, check_inputs_driven, check_parameters, recorded_outputs
 
 SIGNAL_TYPES = ("Real", "Integer", "Boolean")
 
@@ -72,6 +73,7 @@ class Master:
         self.links = check_connections(self.system, self.fmus)
         connected = {(l.dst, l.dst_var.name) for l in self.links}
         self.parameters = check_parameters(scenario, self.system, self.fmus, connected)
+        check_inputs_driven(scenario, self.system, self.fmus, connected)
         self.recorded = recorded_outputs(scenario, self.fmus)
         self.feedthrough = {c: has_feedthrough(self.fmus[c].md) for c in self.components}
         self.samplers, self.others = gauss_seidel_order(self.components, self.links, self.feedthrough, self.system.path)
@@ -175,8 +177,9 @@ class Master:
         bad = [by_vr[vr] for vr, x in zip(batch.vrs, vals) if not math.isfinite(x)]
         raise DivergenceError(
             f"divergence at t = {t:.6g} s: {inst.component}.{bad[0]} is {vals[batch.vrs.index(inst.variables[bad[0]].valueReference)]!r}"
-            f"{' (also ' + ', '.join(bad[1:]) + ')' if len(bad) > 1 else ''}; the closed loop is unstable or an "
-            "input was invalid", time=t, component=inst.component, signal=bad[0])
+            f"{' (also ' + ', '.join(bad[1:]) + ')' if len(bad) > 1 else ''}, an output of {inst.path.name}; the closed "
+            "loop is unstable or an input or parameter of that FMU was invalid (the results file holds every step "
+            "before)", time=t, component=inst.component, signal=bad[0])
 
     # ------------------------------------------------------------------------------
     def run(self, out_dir, progress: bool = True, flush_every: int = 1) -> RunResult:
@@ -210,6 +213,8 @@ class Master:
         set_inputs = self._set_inputs
         get_outputs = self._get_outputs
         bar = None
+        guard = InterruptGuard()
+        guard.install()
         wall0 = _time.perf_counter()
         k = 0
         t = t0
@@ -246,6 +251,11 @@ class Master:
             t = t0 + n_steps * h
             summary["status"] = "completed"
         except SimulationError as exc:
+            if guard.requested:  # Ctrl-C raised inside an FMU, which reported it as its own failure
+                summary.update(status="interrupted", error="interrupted by the user (Ctrl-C)")
+                err = Interrupted(f"interrupted at t = {t:.6g} s; results up to then are in {results}", time=t)
+                err.results = results
+                raise err from None
             exc.results = results
             summary.update(status="failed", error=str(exc), error_type=type(exc).__name__,
                            component=exc.component, signal=exc.signal, failure_time=exc.time)
@@ -256,13 +266,15 @@ class Master:
             err.results = results
             raise err from None
         except OSError as exc:
-            summary.update(status="failed", error=f"writing results failed: {exc}", error_type="OutputError")
-            raise OutputError(f"writing {results} failed at t = {t:.6g} s: {exc.strerror or exc}; the rows written "
-                              "so far are kept; free space or choose another folder with --out") from None
+            msg = (f"writing {results} failed at t = {t:.6g} s: {exc.strerror or exc}; the {recorder.rows} rows "
+                   "written before are kept (no partial row); free space or choose another folder with --out")
+            summary.update(status="failed", error=msg, error_type="OutputError", failure_time=t)
+            raise OutputError(msg) from None
         except Exception as exc:
             summary.update(status="failed", error=str(exc), error_type=type(exc).__name__)
             raise
         finally:
+            guard.restore()
             wall = _time.perf_counter() - wall0
             if bar is not None:
                 bar.close()

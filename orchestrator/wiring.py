@@ -162,6 +162,23 @@ def check_parameters(scenario, system, fmus: dict, connected_inputs: set) -> dic
     return out
 
 
+def check_inputs_driven(scenario, system, fmus: dict, connected_inputs: set) -> None:
+    """Every input of every component must be connected or given a value in the scenario.
+
+    FMI inputs carry start values, so an unconnected input would silently run
+    at its start value; a forgotten or misspelt connection is caught here instead.
+    """
+    for component, fmu in fmus.items():
+        given = scenario.parameters.get(component, {})
+        for v in fmu.md.modelVariables:
+            if v.causality != "input" or (component, v.name) in connected_inputs or v.name in given:
+                continue
+            raise WiringError(
+                f"{system.path}: input {component}.{v.name} ({fmu.path.name}) is not connected and the scenario "
+                f"{scenario.path.name} gives it no value; connect it in the .ssd (<ssd:Connection ... "
+                f'endElement="{component}" endConnector="{v.name}"/>) or set it in [parameters.{component}]')
+
+
 def recorded_outputs(scenario, fmus: dict) -> list:
     """``[(component, variable), ...]`` to record: every Real/Integer/Boolean output by default."""
     if scenario.record == "all":
