@@ -112,7 +112,12 @@ class StiffnessEKF:
         f = self.filter
         self._z[0] = phi_o
         self._z[1] = phi_j
-        f.update(self._z, _h_jacobian, _hx)
+        try:
+            f.update(self._z, _h_jacobian, _hx)
+        except (np.linalg.LinAlgError, ValueError, FloatingPointError) as exc:
+            raise EstimatorError(
+                f"stiffness EKF lost its covariance ({exc}) with I_j = {current!r} A, phi_o = {phi_o!r} rad, "
+                f"phi_j = {phi_j!r} rad; check that the measurements are finite and that Q and R are positive") from None
         k_hat = float(f.x[3])
         var = float(f.P[3, 3])
         if not (math.isfinite(k_hat) and math.isfinite(var) and var > 0.0 and np.all(np.isfinite(f.P))):

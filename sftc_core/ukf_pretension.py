@@ -88,9 +88,15 @@ class PretensionUKF:
         the estimate becomes non-finite.
         """
         f = self.filter
-        f.predict()
-        self._z[0] = measured_elastic_torque(self.friction, tau_i_meas, dphi_i)
-        f.update(self._z, deflection=deflection)
+        try:
+            f.predict()  # sigma points from a Cholesky factor: fails once the covariance is not positive definite
+            self._z[0] = measured_elastic_torque(self.friction, tau_i_meas, dphi_i)
+            f.update(self._z, deflection=deflection)
+        except (np.linalg.LinAlgError, ValueError, FloatingPointError) as exc:
+            raise EstimatorError(
+                f"pretension UKF lost its covariance ({exc}; variance was {float(f.P[0, 0])!r} m^2) with "
+                f"deflection = {deflection!r} rad, dphi_i = {dphi_i!r} rad/s, tau_i_meas = {tau_i_meas!r} N m; "
+                "check that the measurements are finite and that Q and R are positive") from None
         p_hat = float(f.x[0])
         var = float(f.P[0, 0])
         if not (math.isfinite(p_hat) and math.isfinite(var) and var > 0.0):
