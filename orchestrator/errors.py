@@ -25,7 +25,17 @@ class WiringError(OrchestratorError):
 
 
 class FmuError(OrchestratorError):
-    """An FMU is missing, corrupt, or failed to load or initialise."""
+    """An FMU is missing, corrupt, or failed to load or initialise.
+
+    ``time``, ``component`` and ``signal`` as for :class:`SimulationError` (None when unknown).
+    """
+
+    def __init__(self, message: str, time: float | None = None, component: str | None = None,
+                 signal: str | None = None) -> None:
+        super().__init__(message)
+        self.time = time
+        self.component = component
+        self.signal = signal
 
 
 class OutputError(OrchestratorError):

@@ -134,10 +134,9 @@ class FmuInstance:
 
     def last_log(self) -> str:
         """The FMU's most recent error/warning log message, formatted for an error message ('' if none)."""
-        for status, text in reversed(self.log):
-            if status >= 1:
-                return f"; the FMU reports: {text.strip()}"
-        return ""
+        # the last two: pythonfmu follows the FMU's own message with a generic "Fatal py exception ..."
+        recent = [text.strip() for status, text in self.log if status >= 1][-2:]
+        return f"; the FMU reports: {' | '.join(recent)}" if recent else ""
 
     def _fail(self, what: str, exc: Exception, time: float | None, signal: str | None = None, cls=FmuStepError):
         when = f" at t = {time:.6g} s" if time is not None else ""

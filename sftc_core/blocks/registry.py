@@ -13,6 +13,7 @@ from .observer_maccepa import PretensionObserverBlock
 from .observer_spea import StiffnessObserverBlock
 from .plant_maccepa import MaccepaPlantBlock
 from .plant_spea import SpeaPlantBlock, nominal_stiffness
+from ..spea import unit_count
 from .scenario import MACCEPA_FAULTS, FaultChannel, ScenarioBlock
 
 DEFAULT_Q = 3
@@ -69,7 +70,8 @@ BLOCK_FACTORIES = {
 
 
 def fmu_specs(q: int = DEFAULT_Q) -> tuple:
-    """Every FMU ``build_fmus.py`` builds; ``q`` sets the +SPEA's number of units."""
+    """Every FMU ``build_fmus.py`` builds; ``q`` sets the +SPEA's number of units (ParameterError unless q >= 2)."""
+    q = unit_count(q)
     return (
         FmuSpec("plant_maccepa", "fmus/plant_maccepa/sftc_plant_maccepa.py"),
         FmuSpec("observer_maccepa", "fmus/observer_maccepa/sftc_observer_maccepa.py"),

@@ -1,0 +1,262 @@
+"""More bad input: wiring, FMU files, parameters out of physics. Each message names file, component, port and fix."""
+import math
+import zipfile
+
+import pandas as pd
+import pytest
+
+from orchestrator.errors import FmuError, FmuStepError, ScenarioError, WiringError
+from orchestrator.master import Master
+from orchestrator.scenario import load_scenario, parse_override
+from sftc_core.errors import ConvergenceError, EstimatorError, ParameterError, SftcError
+from test_scenario_errors import _scenario, _ssd
+
+
+def test_input_to_input_connection(built_fmus, root, tmp_path):
+    ssd = _ssd(root, 'startElement="plant" startConnector="phi_o" endElement="observer" endConnector="phi_o"',
+               'startElement="plant" startConnector="tau_i" endElement="observer" endConnector="phi_o"')
+    path = _scenario(tmp_path, root, "", ssd)
+    with pytest.raises(WiringError, match=r"system\.ssd: line \d+: connection plant\.tau_i -> observer\.phi_o: the start "
+                                          r"plant\.tau_i is 'input', not an output; a connection runs from an output to an input"):
+        Master(load_scenario(path))
+
+
+def test_type_mismatch_on_a_connection(built_fmus, root, tmp_path):
+    ssd = _ssd(root, 'startElement="scenario" startConnector="tau_int" endElement="plant" endConnector="tau_int"',
+               'startElement="controller" startConnector="nr_converged" endElement="plant" endConnector="tau_int"')
+    path = _scenario(tmp_path, root, "", ssd)
+    with pytest.raises(WiringError, match=r"connection controller\.nr_converged -> plant\.tau_int: type mismatch, "
+                                          r"Boolean -> Real; connect ports of the same type"):
+        Master(load_scenario(path))
+
+
+def test_input_driven_twice(built_fmus, root, tmp_path):
+    ssd = _ssd(root, 'startElement="scenario" startConnector="tau_int" endElement="plant" endConnector="tau_int"',
+               'startElement="controller" startConnector="tau_i" endElement="plant" endConnector="tau_i"')
+    path = _scenario(tmp_path, root, "", ssd)
+    with pytest.raises(WiringError, match=r"input plant\.tau_i is already driven by controller\.tau_i; an input takes "
+                                          r"exactly one connection"):
+        Master(load_scenario(path))
+
+
+def test_unconnected_input(built_fmus, root, tmp_path):
+    text = (root / "systems" / "maccepa.ssd").read_text()
+    line = next(l for l in text.splitlines() if 'endElement="plant" endConnector="tau_int"' in l)
+    path = _scenario(tmp_path, root, "", text.replace(line + "\n", ""))
+    with pytest.raises(WiringError, match=r"system\.ssd: input plant\.tau_int \(plant_maccepa\.fmu\) is not connected and "
+                                          r"the scenario scenario\.toml gives it no value; connect it in the \.ssd .* or "
+                                          r"set it in \[parameters\.plant\]"):
+        Master(load_scenario(path))
+    # the same input given a value in the scenario is accepted
+    path = _scenario(tmp_path, root, "[parameters.plant]\ntau_int = 0.0\n", text.replace(line + "\n", ""))
+    assert Master(load_scenario(path)).parameters["plant"]["tau_int"] == 0.0
+
+
+def _swap_plant(tmp_path, root, fmu_path):
+    path = _scenario(tmp_path, root, f'[fmus]\nplant = "{fmu_path}"\n')
+    return load_scenario(path)
+
+
+def test_fmu_file_that_is_not_a_zip(root, tmp_path):
+    bad = tmp_path / "plant.fmu"
+    bad.write_bytes(b"\x7fELF not a zip archive" * 10)
+    with pytest.raises(FmuError, match=r"component 'plant': .*plant\.fmu is not an FMU \(not a ZIP archive\); rebuild "
+                                       r"or replace it"):
+        Master(_swap_plant(tmp_path, root, bad))
+
+
+def test_truncated_fmu_file(built_fmus, root, tmp_path):
+    bad = tmp_path / "plant.fmu"
+    bad.write_bytes(built_fmus["plant_maccepa"].read_bytes()[:20000])
+    with pytest.raises(FmuError, match=r"component 'plant': .*plant\.fmu is not an FMU \(not a ZIP archive\)"):
+        Master(_swap_plant(tmp_path, root, bad))
+
+
+def test_fmu_without_a_model_description(root, tmp_path):
+    bad = tmp_path / "plant.fmu"
+    with zipfile.ZipFile(bad, "w") as zf:
+        zf.writestr("resources/readme.txt", "no modelDescription.xml here")
+    with pytest.raises(FmuError, match=r"component 'plant': .*plant\.fmu has no valid modelDescription\.xml"):
+        Master(_swap_plant(tmp_path, root, bad))
+
+
+@pytest.mark.parametrize("entry", ["../../sftc_escaped_{tag}.txt", "/tmp/sftc_escaped_{tag}.txt"])
+def test_fmu_with_a_path_traversal_entry_is_refused_before_extraction(built_fmus, root, tmp_path, entry):
+    import tempfile
+
+    tag = tmp_path.name
+    entry = entry.format(tag=tag)
+    evil = tmp_path / "plant.fmu"
+    with zipfile.ZipFile(built_fmus["plant_maccepa"]) as src, zipfile.ZipFile(evil, "w") as dst:
+        for info in src.infolist():
+            dst.writestr(info, src.read(info))
+        dst.writestr(zipfile.ZipInfo(entry), "escaped")
+    master = Master(_swap_plant(tmp_path, root, evil))
+    before = set(__import__("os").listdir(tempfile.gettempdir()))
+    with pytest.raises(FmuError, match=rf"component 'plant': .*plant\.fmu contains the entry '{entry}', which points "
+                                       r"outside the extraction folder; refusing to extract this FMU"):
+        master.run(tmp_path / "out", progress=False)
+    after = set(__import__("os").listdir(tempfile.gettempdir()))
+    assert not (after - before), "an extraction folder was left behind"
+    assert not list(root.parent.glob(f"**/sftc_escaped_{tag}.txt")) and not (tmp_path.parent / f"sftc_escaped_{tag}.txt").exists()
+    assert not __import__("os").path.exists(f"/tmp/sftc_escaped_{tag}.txt")
+
+
+@pytest.mark.parametrize("value, shown", [("nan", "nan"), ("inf", "inf"), ("-inf", "-inf")])
+def test_non_finite_parameter(built_fmus, root, tmp_path, value, shown):
+    path = _scenario(tmp_path, root, f"[parameters.controller]\nd_c = {value}\n")
+    with pytest.raises(WiringError, match=rf"scenario\.toml: \[parameters\.controller\] d_c: controller\.d_c = {shown} is "
+                                          r"not finite; give a finite number"):
+        Master(load_scenario(path))
+
+
+def test_non_finite_parameter_from_the_command_line(built_fmus, root, tmp_path):
+    path = _scenario(tmp_path, root, "")
+    with pytest.raises(WiringError, match=r"--set plant\.J_i=nan: plant\.J_i = nan is not finite"):
+        Master(load_scenario(path, ["plant.J_i=nan"]))
+
+
+@pytest.mark.parametrize("name, value", [("J_i", -1.9e-4), ("k", -118.3e3), ("m", -7.0)])
+def test_negative_physical_parameter(built_fmus, root, tmp_path, name, value):
+    path = _scenario(tmp_path, root, f"[parameters.plant]\n{name} = {value}\n")
+    with pytest.raises(WiringError, match=rf"\[parameters\.plant\] {name}: plant\.{name} = {value!r} \S+ is outside its "
+                                          r"range \[0\.0, inf\]"):
+        Master(load_scenario(path))
+
+
+def test_zero_inertia_is_refused_at_initialisation(built_fmus, root, tmp_path):
+    path = _scenario(tmp_path, root, "[parameters.plant]\nJ_i = 0.0\n")
+    with pytest.raises(FmuError, match=r"component 'plant' \(plant_maccepa\.fmu\): fmi2ExitInitializationMode \(parameter "
+                                       r"check and initialisation\) failed .*plant_maccepa: initialisation failed: input "
+                                       r"inertia J_i = 0\.0 kg m\^2 must be > 0"):
+        Master(load_scenario(path)).run(tmp_path / "out", progress=False)
+
+
+@pytest.mark.parametrize("P", [0.0, -1e-3])
+def test_pretension_not_positive(built_fmus, root, tmp_path, P):
+    path = _scenario(tmp_path, root, f"[parameters.scenario]\nP_initial = {P}\n")
+    with pytest.raises(FmuStepError, match=rf"component 'plant' \(plant_maccepa\.fmu\): fmi2DoStep from t = 0 s .*the FMU "
+                                           rf"reports: plant_maccepa: doStep at t = 0 s failed: plant_maccepa input P = "
+                                           rf"{P!r} m at t = 0 s: the spring pretension must be > 0 \(Eq\. 18\); check "
+                                           r"the scenario's P_initial and P_step_values"):
+        Master(load_scenario(path)).run(tmp_path / "out", progress=False)
+
+
+def test_interaction_stiffness_not_positive(built_fmus, root, tmp_path):
+    """Eq. (12), lower side: k_int,d must be > 0 (refused, the message names k_int_d)."""
+    path = _scenario(tmp_path, root, "[parameters.controller]\nk_int_d = 0.0\n")
+    with pytest.raises(SftcError, match=r"k_int_d"):
+        Master(load_scenario(path)).run(tmp_path / "out", progress=False)
+
+
+def test_interaction_stiffness_above_the_spring_stiffness(built_fmus, root, tmp_path):
+    """Eq. (12), upper side: k_int,d above k_s (~190 N m/rad at 3.8 mm).
+
+    The controller saturates (README, 'Choices the paper leaves open'): k_s is held at 1.25 k_int,d and
+    ``adaptation_saturated`` is true at every step. A version that refuses the value instead must name k_int_d.
+    """
+    path = _scenario(tmp_path, root, "[parameters.controller]\nk_int_d = 500.0\n")
+    try:
+        Master(load_scenario(path)).run(tmp_path / "out", progress=False)
+    except SftcError as exc:
+        assert "k_int_d" in str(exc)
+        return
+    df = pd.read_csv(tmp_path / "out" / "results.csv")
+    assert df["controller.adaptation_saturated"].eq(1).all()
+    assert df["controller.k_s_used"].iloc[1:].eq(1.25 * 500.0).all()
+    assert df["controller.k_c"].iloc[1:].eq(500.0 * 625.0 / 125.0).all() or df["controller.k_c"].map(math.isfinite).all()
+
+
+@pytest.mark.parametrize("q", [1, 0, -3, 2.5])
+def test_spea_with_fewer_than_two_units(q):
+    from sftc_core.blocks.plant_spea import SpeaPlantBlock
+    from sftc_core.blocks.registry import fmu_specs
+
+    with pytest.raises(ParameterError, match=rf"q = {q!r}: the \+SPEA needs q >= 2 units \(one rigid, at least one elastic\)"):
+        SpeaPlantBlock(q)
+    with pytest.raises(ParameterError, match=r"needs q >= 2"):
+        [s.make_block() for s in fmu_specs(q)]
+
+
+def test_newton_raphson_that_does_not_converge_is_flagged():
+    """Eq. (33) with a target beyond the bracket: the bracket end is returned with converged = False.
+
+    The controller carries on with that best iterate and publishes ``nr_converged = false`` for the sample.
+    """
+    from sftc_core.newton import solve_increasing
+
+    res = solve_increasing(math.sin, math.cos, 2.0, 0.0, -1.4, 1.4, 1e-9, 30)
+    assert (res.root, res.converged) == (1.4, False)
+    assert res.residual == pytest.approx(math.sin(1.4) - 2.0)
+
+
+def test_controller_reports_a_newton_raphson_that_hit_its_iteration_cap():
+    from sftc_core.blocks.controller_maccepa import MaccepaControllerBlock
+
+    ctrl = MaccepaControllerBlock()
+    ctrl.nr_max_iter = 1
+    ctrl.nr_tol = 1e-12
+    ctrl.initialize(0.0)
+    ctrl.phi_o_d = 0.5  # holding 0.5 rad needs ~0.07 rad of deflection: one Newton step from 0 does not get there
+    ctrl.do_step(0.0, 1e-3)
+    assert (ctrl.nr_converged, ctrl.nr_iterations) == (False, 1)
+    assert math.isfinite(ctrl.tau_i)
+
+
+def test_filter_covariance_that_is_not_positive_definite():
+    from sftc_core.maccepa import InputFriction, MaccepaGeometry
+    from sftc_core.ukf_pretension import PretensionUKF
+
+    ukf = PretensionUKF(MaccepaGeometry(), InputFriction())
+    ukf.filter.P[0, 0] = -1e-6  # what round-off does to a collapsing covariance
+    with pytest.raises(EstimatorError, match=r"pretension UKF lost its covariance \(.*not positive definite; variance was "
+                                             r"-1e-06 m\^2\) with deflection = 0\.1 rad.*check that the measurements are "
+                                             r"finite and that Q and R are positive"):
+        ukf.step(0.1, 0.0, 1.0)
+
+
+def test_stiffness_filter_overflow_is_an_estimator_error():
+    from sftc_core.ekf_stiffness import StiffnessEKF
+    from sftc_core.spea import SpeaParams
+
+    ekf = StiffnessEKF(SpeaParams(), 7.4)
+    with pytest.raises(EstimatorError, match=r"stiffness EKF lost its covariance .*phi_j = 1e\+300 rad"):
+        with pytest.warns(RuntimeWarning):
+            for _ in range(3):
+                ekf.step(0.0, 0.0, 1e300)
+
+
+def test_unknown_recorded_signal(built_fmus, root, tmp_path):
+    path = _scenario(tmp_path, root, "").read_text().replace("[experiment]\n", '[experiment]\nrecord = ["plant.phi_x"]\n')
+    (tmp_path / "rec.toml").write_text(path)
+    with pytest.raises(WiringError, match=r"rec\.toml: \[experiment\] record entry 'plant\.phi_x': plant has no output "
+                                          r"'phi_x'; did you mean 'phi_o' or 'phi_i'"):
+        Master(load_scenario(tmp_path / "rec.toml"))
+
+
+def test_parameter_of_the_wrong_type(built_fmus, root, tmp_path):
+    path = _scenario(tmp_path, root, '[parameters.controller]\nd_c = "two"\n')
+    with pytest.raises(WiringError, match=r"\[parameters\.controller\] d_c: controller\.d_c is Real \[N\.m\.s/rad\]; give "
+                                          r"a number, not 'two'"):
+        Master(load_scenario(path))
+
+
+def test_missing_scenario_file(tmp_path):
+    with pytest.raises(ScenarioError, match=r"nothere\.toml: scenario file not found; give the path of a \.toml scenario"):
+        load_scenario(tmp_path / "nothere.toml")
+
+
+def test_malformed_set_option():
+    with pytest.raises(ScenarioError, match=r"--set d_c: write --set component\.parameter=value"):
+        parse_override("d_c")
+
+
+def test_convergence_error_is_an_arithmetic_error_of_the_project():
+    """The hierarchy: every deliberate error is an SftcError; the numeric ones are also ArithmeticError."""
+    from orchestrator.errors import DivergenceError, Interrupted, OrchestratorError, SimulationError
+
+    assert issubclass(ConvergenceError, ArithmeticError) and issubclass(EstimatorError, ArithmeticError)
+    assert issubclass(ParameterError, ValueError)
+    for cls in (ScenarioError, WiringError, FmuError, FmuStepError, DivergenceError, Interrupted):
+        assert issubclass(cls, OrchestratorError) and issubclass(cls, SftcError)
+    assert issubclass(DivergenceError, SimulationError) and issubclass(Interrupted, SimulationError)
