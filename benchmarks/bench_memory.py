@@ -1,0 +1,105 @@
+"""Benchmark: memory of a long run stays flat (resident set size against simulated time).
+
+    python benchmarks/bench_memory.py [--stop-time 3600] [--every 5]
+
+Runs the Fig. 5 system (noise, UKF, two faults) for ``--stop-time`` simulated
+seconds at 1 ms through ``python -m orchestrator run`` in a child process,
+recording two signals only (a 1-hour run of every port would be a 1.4 GB CSV).
+Every ``--every`` wall seconds it samples the child's RSS (/proc/PID/statm)
+and the simulated time of the last complete CSV row. It prints the samples,
+the RSS at 10 min and at the end, their ratio, and writes
+benchmarks/latest_memory.txt.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def rss_mib(pid: int) -> float:
+    """Resident set size of process ``pid`` [MiB]."""
+    with open(f"/proc/{pid}/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2 ** 20
+
+
+def last_time(csv: Path) -> float:
+    """Simulated time [s] of the last complete row of a growing results.csv (0 before the first row)."""
+    try:
+        with open(csv, "rb") as f:
+            f.seek(0, os.SEEK_END)
+            size = f.tell()
+            f.seek(max(0, size - 400))
+            lines = f.read().split(b"\n")
+    except OSError:
+        return 0.0
+    for line in reversed(lines[:-1]):  # lines[-1] is after the last newline: empty or partial
+        try:
+            return float(line.split(b",", 1)[0])
+        except ValueError:
+            continue
+    return 0.0
+
+
+def measure(stop_time: float, every: float, out_dir: Path) -> list:
+    """Run and sample; return ``[(wall s, simulated s, RSS MiB), ...]``."""
+    scenario = (ROOT / "scenarios" / "maccepa_fig5.toml").read_text()
+    scenario = scenario.replace('system = "../systems/maccepa.ssd"', f'system = "{ROOT / "systems" / "maccepa.ssd"}"')
+    scenario = scenario.replace('record = "all"', 'record = ["plant.phi_o", "observer.P_hat"]')
+    path = out_dir / "long.toml"
+    path.write_text(scenario)
+    csv = out_dir / "run" / "results.csv"
+    proc = subprocess.Popen([sys.executable, "-m", "orchestrator", "run", str(path), "--out", str(out_dir / "run"),
+                             "--stop-time", repr(stop_time), "--quiet"], cwd=ROOT, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+    samples = []
+    t0 = time.monotonic()
+    while proc.poll() is None:
+        try:
+            samples.append((time.monotonic() - t0, last_time(csv), rss_mib(proc.pid)))
+        except OSError:
+            break
+        time.sleep(every)
+    _, err = proc.communicate()
+    if proc.returncode != 0:
+        raise RuntimeError(f"the run failed: {err}")
+    return samples
+
+
+def at(samples: list, t_sim: float) -> float:
+    """RSS [MiB] of the first sample at or after simulated time ``t_sim``."""
+    return next(r for _, t, r in samples if t >= t_sim)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--stop-time", type=float, default=3600.0, help="simulated time [s]")
+    ap.add_argument("--every", type=float, default=5.0, help="sampling period [wall s]")
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        samples = measure(args.stop_time, args.every, Path(tmp))
+    early = at(samples, min(600.0, 0.1 * args.stop_time))
+    late = samples[-1][2]
+    lines = [f"machine: {platform.machine()}, Python {platform.python_version()}, Linux {platform.release()}",
+             f"Fig. 5 system, {args.stop_time:g} s simulated at 1 ms, RSS sampled every {args.every:g} s",
+             "wall [s]   simulated [s]   RSS [MiB]"]
+    step = max(1, len(samples) // 12)
+    lines += [f"{w:8.0f}   {t:13.1f}   {r:9.1f}" for w, t, r in samples[::step]]
+    lines += [f"RSS at {min(600.0, 0.1 * args.stop_time):g} s: {early:.1f} MiB, at the end "
+              f"({samples[-1][1]:.0f} s): {late:.1f} MiB, ratio {late / early:.4f}"]
+    text = "\n".join(lines)
+    print(text)
+    if args.stop_time >= 3600.0:
+        (ROOT / "benchmarks" / "latest_memory.txt").write_text(text + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,69 @@
+"""Long and repeated use: many instantiate/free cycles of every FMU in one process, and a long run's memory.
+
+Memory per cycle. pythonfmu re-executes an FMU's slave module at every
+``fmi2Instantiate`` and keeps a reference to it after ``fmi2FreeInstance``, so
+each cycle leaves the thin wrapper class and its module namespace behind:
+11 gc-tracked objects (class, its ABC data, weakref, frozenset of abstract
+methods, one function, one dict, three lists, two tuples), measured 4.5 to
+8.5 KiB of RSS per cycle over 900 cycles. Everything of ours is freed: the
+tests require that no instance of a project or filterpy class and no numpy
+array survives, at most ``MAX_OBJECTS`` = 11 objects per cycle, and (1,000
+cycles, where RSS noise averages out) at most ``MAX_GROWTH_KIB`` = 12 KiB per
+cycle; leaking a block (a UKF or the +SPEA plant: tens of KiB) or a library
+(MiB) fails that.
+
+    python -m pytest -m long tests/test_endurance.py     # 1,000 cycles of each FMU, 1 hour simulated
+"""
+import json
+import subprocess
+import sys
+
+import pytest
+
+from conftest import FMU_NAMES
+
+MAX_GROWTH_KIB = 12.0
+MAX_OBJECTS = 11
+
+
+def _cycles(root, built_fmus, n, mark):
+    proc = subprocess.run([sys.executable, str(root / "tests" / "fixtures" / "cycle_fmus.py"), str(n), str(mark),
+                           *(str(built_fmus[name]) for name in FMU_NAMES)], capture_output=True, text=True, timeout=3600)
+    assert proc.returncode == 0, f"cycling crashed (exit {proc.returncode}): {proc.stderr[-2000:]}"
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert sorted(out) == sorted(FMU_NAMES)
+    return out
+
+
+def _check_objects(out, n, mark):
+    print("per cycle: RSS [KiB]", {k: round((r["rss_end"] - r["rss_mark"]) / (n - mark), 2) for k, r in out.items()},
+          "objects", {k: r["objects"] / (n - mark) for k, r in out.items()},
+          "wall [s]", {k: round(r["wall"], 2) for k, r in out.items()})
+    for name, r in out.items():
+        assert (r["project_instances"], r["ndarrays"]) == (0, 0), name
+        assert r["objects"] <= MAX_OBJECTS * (n - mark) + 5, name  # + the census's own few objects
+
+
+def test_60_instantiate_free_cycles_of_every_fmu(root, built_fmus):
+    _check_objects(_cycles(root, built_fmus, 60, 20), 60, 20)
+
+
+@pytest.mark.long
+def test_1000_instantiate_free_cycles_of_every_fmu(root, built_fmus):
+    out = _cycles(root, built_fmus, 1000, 100)
+    _check_objects(out, 1000, 100)
+    growth = {name: (r["rss_end"] - r["rss_mark"]) / 900 for name, r in out.items()}
+    assert max(growth.values()) <= MAX_GROWTH_KIB, growth
+
+
+@pytest.mark.long
+def test_one_hour_simulated_keeps_memory_flat(root, built_fmus, tmp_path):
+    """RSS at 10 min and at 60 min simulated (Fig. 5 system, 1 ms) within 10 %."""
+    sys.path.insert(0, str(root / "benchmarks"))
+    from bench_memory import at, measure
+
+    samples = measure(3600.0, 10.0, tmp_path)
+    early, late = at(samples, 600.0), samples[-1][2]
+    assert samples[-1][1] >= 3590.0
+    print(f"RSS at 600 s: {early:.1f} MiB, at {samples[-1][1]:.0f} s: {late:.1f} MiB")
+    assert abs(late - early) <= 0.10 * early
