@@ -35,6 +35,7 @@ def run_in_process(master) -> tuple:
         for name, value in values.items():
             setattr(blocks[c], name, value)
     for b in blocks.values():
+        b.check_parameters()
         b.initialize(sc.start_time)
     inputs = {c: [(l.dst_var.name, blocks[l.src], l.src_var.name) for l in master.links if l.dst == c]
               for c in master.components}

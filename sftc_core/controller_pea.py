@@ -66,12 +66,20 @@ def allocate(method: str, stiffness, phi_o_d: float, torque: float) -> list:
     """Elastic-unit equilibria ``Phi_d`` [rad] that make ``sum k_j (phi_o,d - phi_d,j) = -torque``.
 
     ``torque`` [N m] is the compensation torque T of Eq. (3).
+    Raises :class:`ParameterError` where the allocation is undefined: every
+    ``k_j = 0`` (least-squares) or some ``k_j <= 0`` (equal shares).
     """
     n = len(stiffness)
     if method == "least-squares":
         kk = sum(k * k for k in stiffness)
+        if not kk > 0.0:
+            raise ParameterError(f"allocation 'least-squares' (Eq. 34) needs a spring with k_j != 0, got {list(stiffness)} "
+                                 "N m/rad; the stiffness estimates (or k_nominal_j) have collapsed: check the observers")
         return [phi_o_d + k * torque / kk for k in stiffness]  # Eq. (34), k^+ = k^T / (k k^T), plus sign
     if method == "equal":
+        if not all(k > 0.0 for k in stiffness):
+            raise ParameterError(f"allocation 'equal' needs every k_j > 0, got {list(stiffness)} N m/rad; the stiffness "
+                                 "estimates (or k_nominal_j) are not physical: check the observers")
         return [phi_o_d + torque / (n * k) for k in stiffness]
     return [phi_o_d] * n
 

@@ -43,6 +43,10 @@ class GravityLoad:
         require_positive("load mass m", self.mass, "kg")
         require_positive("load length l", self.length, "m")
         require_nonnegative("gravity g", self.gravity, "m/s^2")
+        if not self.mass * self.length * self.length > 0.0:
+            raise ParameterError(f"load inertia m l^2 = {self.mass * self.length * self.length!r} kg m^2 (m = "
+                                 f"{self.mass!r} kg, l = {self.length!r} m) is not > 0 in floating point; give a "
+                                 "physical mass and length")
 
     @property
     def inertia(self) -> float:

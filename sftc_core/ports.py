@@ -87,6 +87,29 @@ class Block:
     def do_step(self, t: float, h: float) -> None:  # pragma: no cover - abstract
         raise NotImplementedError
 
+    def check_parameters(self) -> None:
+        """Raise :class:`ParameterError` unless every Real parameter is finite and inside its declared range.
+
+        The FMU wrapper calls this before :meth:`initialize`, so the FMUs refuse
+        bad values in any importer, not only behind the project's master.
+        """
+        import math
+
+        from .errors import ParameterError
+
+        for p in self.ports:
+            if p.causality != "parameter" or p.type != "Real":
+                continue
+            v = getattr(self, p.name)
+            unit = f" {p.unit}" if p.unit else ""
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ParameterError(f"parameter {p.name} = {v!r}{unit} is not finite; give a finite value ({p.description})")
+            if (p.min is not None and v < p.min) or (p.max is not None and v > p.max):
+                lo = "-inf" if p.min is None else repr(p.min)
+                hi = "inf" if p.max is None else repr(p.max)
+                raise ParameterError(f"parameter {p.name} = {v!r}{unit} is outside its range [{lo}, {hi}]{unit} "
+                                     f"({p.description})")
+
     def port(self, name: str) -> Port:
         for p in self.ports:
             if p.name == name:

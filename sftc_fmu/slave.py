@@ -89,6 +89,7 @@ class BlockSlave(Fmi2Slave):
 
     def exit_initialization_mode(self):
         try:
+            self.block.check_parameters()
             self.block.initialize(self._start_time)
         except Exception as exc:  # reported to the importer as fmi2Error with the reason
             self.log(f"{self.modelName}: initialisation failed: {exc}", Fmi2Status.error)
