@@ -7,8 +7,11 @@ reference loop sets and reads the very same attributes without FMI.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
+
+from .errors import ParameterError
 
 CAUSALITIES = ("parameter", "input", "output")
 TYPES = ("Real", "Integer", "Boolean", "String")
@@ -93,10 +96,6 @@ class Block:
         The FMU wrapper calls this before :meth:`initialize`, so the FMUs refuse
         bad values in any importer, not only behind the project's master.
         """
-        import math
-
-        from .errors import ParameterError
-
         for p in self.ports:
             if p.causality != "parameter" or p.type != "Real":
                 continue

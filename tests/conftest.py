@@ -35,16 +35,44 @@ def fault_fmu(tmp_path_factory):
     return build_fmus.build_one(FmuSpec("rel_fault", "tests/fixtures/fault_fmu.py"), tmp_path_factory.mktemp("fixture_fmus"))
 
 
-@pytest.fixture
-def fault_system(built_fmus, fault_fmu, root, tmp_path):
-    """``make(mode, body="")``: a MACCEPA system whose interaction torque comes from ``rel_fault``; returns the scenario path."""
+@pytest.fixture(scope="session")
+def error_fmu(tmp_path_factory):
+    """The test-only C FMU ``rel_error`` (tests/fixtures/error_fmu.c), compiled once per session; skip without gcc."""
+    import shutil
+    import subprocess
+    import zipfile
+
+    import fmpy
+
+    gcc = shutil.which("gcc") or shutil.which("cc")
+    if gcc is None:
+        pytest.skip("no C compiler to build the fmi2Error test FMU")
+    out = tmp_path_factory.mktemp("error_fmu")
+    lib = out / "rel_error.so"
+    headers = Path(fmpy.__file__).parent / "c-code"
+    subprocess.run([gcc, "-shared", "-fPIC", "-O1", f"-I{headers}", "-o", str(lib),
+                    str(ROOT / "tests" / "fixtures" / "error_fmu.c")], check=True, capture_output=True)
+    fmu = out / "rel_error.fmu"
+    with zipfile.ZipFile(fmu, "w") as zf:
+        zf.write(ROOT / "tests" / "fixtures" / "error_fmu.xml", "modelDescription.xml")
+        zf.write(lib, "binaries/linux64/rel_error.so")
+    return fmu
+
+
+def _fault_system(built_fmus, fmu, tmp_path):
     from orchestrator.ssd_writer import write_ssd
     from orchestrator.systems import MACCEPA_COMPONENTS, MACCEPA_CONNECTIONS
 
     components = {c: built_fmus[m] for c, m in MACCEPA_COMPONENTS.items()}
-    components["fault"] = fault_fmu
+    components["fault"] = fmu
     connections = [c for c in MACCEPA_CONNECTIONS if c != ("scenario", "tau_int", "plant", "tau_int")]
     write_ssd(tmp_path / "fault.ssd", "fault", components, [*connections, ("fault", "y", "plant", "tau_int")])
+
+
+@pytest.fixture
+def fault_system(built_fmus, fault_fmu, root, tmp_path):
+    """``make(mode, body="")``: a MACCEPA system whose interaction torque comes from ``rel_fault``; returns the scenario path."""
+    _fault_system(built_fmus, fault_fmu, tmp_path)
 
     def make(mode: str, body: str = "", stop_time: float = 0.02) -> Path:
         path = tmp_path / f"fault_{mode}.toml"
@@ -53,3 +81,12 @@ def fault_system(built_fmus, fault_fmu, root, tmp_path):
         return path
 
     return make
+
+
+@pytest.fixture
+def error_system(built_fmus, error_fmu, tmp_path):
+    """A MACCEPA system whose interaction torque comes from the C FMU ``rel_error``; returns the scenario path."""
+    _fault_system(built_fmus, error_fmu, tmp_path)
+    path = tmp_path / "error.toml"
+    path.write_text('system = "fault.ssd"\n[experiment]\nstop_time = 0.02\n')
+    return path

@@ -64,6 +64,17 @@ def test_python_exception_in_an_fmu_step_is_reported_and_the_process_survives(fa
     check_results_complete(tmp_path / "again", expected_rows=20)
 
 
+def test_fmu_returning_error_stops_the_run(error_system, tmp_path):
+    """fmi2Error from a C FMU: reported with its log message; fmi2Terminate is skipped (FMI 2.0 forbids it there)."""
+    with pytest.raises(FmuStepError, match=r"component 'fault' \(rel_error\.fmu\): fmi2DoStep from t = 0\.005 s over "
+                                           r"0\.001 s failed at t = 0\.005 s \(error: the FMU instance failed\); the FMU "
+                                           r"reports: rel_error: doStep failed on purpose at t = 0\.005 s; check the "
+                                           r"FMU's inputs and parameters at that time"):
+        _run(error_system, tmp_path / "out")
+    _, summary = check_results_complete(tmp_path / "out", expected_rows=6)
+    assert (summary["status"], summary["error_type"], summary["component"]) == ("failed", "FmuStepError", "fault")
+
+
 @pytest.mark.parametrize("mode, shown", [("nan", "nan"), ("inf", "inf")])
 def test_non_finite_value_on_a_connection_stops_the_run(fault_system, tmp_path, mode, shown):
     """The fault's output at t_5 + h = 6 ms is non-finite: the master stops before it reaches plant.tau_int."""
