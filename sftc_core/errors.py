@@ -22,6 +22,20 @@ class EstimatorError(SftcError, ArithmeticError):
     """A Kalman filter lost a positive-definite covariance or produced a non-finite estimate."""
 
 
+class IntegrationError(SftcError, ArithmeticError):
+    """A plant's fixed-step integrator left float range (parameters that make the model too stiff)."""
+
+
+def require_invertible(name: str, value: float, unit: str = "") -> float:
+    """Return ``value`` unless it or its inverse is not a finite non-zero float (a product of parameters that
+    underflowed, e.g. ``J_m r^2`` from absurdly small factors); then :class:`ParameterError`."""
+    v = float(value)
+    if not (v != 0.0 and abs(v) < float("inf") and abs(1.0 / v) < float("inf")):
+        u = f" {unit}" if unit else ""
+        raise ParameterError(f"{name} = {v!r}{u} is not usable (zero or its inverse overflows); give physical values")
+    return v
+
+
 def require_finite(name: str, value: float) -> float:
     """Return ``value`` as float, or raise :class:`ParameterError` if it is not finite."""
     import math

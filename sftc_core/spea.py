@@ -22,13 +22,13 @@ import math
 import random
 from dataclasses import dataclass, field
 
-from .errors import ParameterError, require_finite, require_nonnegative, require_positive
+from .errors import IntegrationError, ParameterError, require_finite, require_invertible, require_nonnegative, require_positive
 from .loads import GravityLoad
 
 
 def unit_count(q) -> int:
     """``q`` as an int, or :class:`ParameterError` unless q >= 2 (one rigid unit and at least one elastic)."""
-    if isinstance(q, bool) or int(q) != q or int(q) < 2:
+    if isinstance(q, bool) or not isinstance(q, (int, float)) or not math.isfinite(q) or int(q) != q or int(q) < 2:
         raise ParameterError(f"q = {q!r}: the +SPEA needs q >= 2 units (one rigid, at least one elastic)")
     return int(q)
 
@@ -61,6 +61,10 @@ class SpeaParams:
         require_positive("transmission ratio r", self.ratio)
         if not 0.0 < require_finite("efficiency eta", self.efficiency) <= 1.0:
             raise ParameterError(f"efficiency eta = {self.efficiency!r} must lie in (0, 1]")
+        j, k, r = self.motor_inertia, self.torque_constant, self.ratio
+        require_invertible("J_m r (Eq. 30)", j * r, "kg m^2")
+        require_invertible("J_m r^2 (Eq. 24)", j * r * r * self.efficiency, "kg m^2")
+        require_invertible("K_M r (Eq. 27)", k * r * self.efficiency, "N m/A")
 
     def efficiency_factor(self, torque: float, speed: float) -> float:
         """``c_eta`` of Eqs. (28)/(32): eta if ``torque * speed >= 0`` (power to the load), else 1/eta."""

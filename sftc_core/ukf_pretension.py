@@ -19,7 +19,7 @@ import math
 import numpy as np
 from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
 
-from .errors import EstimatorError, require_finite, require_nonnegative, require_positive
+from .errors import EstimatorError, require_finite, require_invertible, require_nonnegative, require_positive
 from .maccepa import InputFriction, MaccepaGeometry
 
 
@@ -57,6 +57,8 @@ class PretensionUKF:
     ) -> None:
         self.geometry = geometry
         self.friction = friction
+        lam = require_positive("UKF alpha", alpha) ** 2 * (1.0 + require_finite("UKF kappa", kappa)) - 1.0
+        require_invertible("UKF n + lambda = alpha^2 (n + kappa) (sigma-point weights)", 1.0 + lam)
         points = MerweScaledSigmaPoints(
             1, alpha=require_positive("UKF alpha", alpha), beta=require_finite("UKF beta", beta),
             kappa=require_finite("UKF kappa", kappa),

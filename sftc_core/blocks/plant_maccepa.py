@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import math
 
-from ..errors import ParameterError
+from ..errors import IntegrationError, ParameterError
 from ..maccepa import MaccepaParams, MaccepaPlant
 from ..ports import Block, parameter, real
 from .common import input_friction_ports, load_ports, maccepa_geometry_ports, maccepa_params_from
@@ -63,5 +63,13 @@ class MaccepaPlantBlock(Block):
         if self.P <= 0.0:
             raise ParameterError(f"plant_maccepa input P = {self.P!r} m at t = {t:.6g} s: the spring pretension must "
                                  "be > 0 (Eq. 18); check the scenario's P_initial and P_step_values")
-        self.plant.step(h, self.tau_i, self.tau_int, self.P)
+        try:
+            state = self.plant.step(h, self.tau_i, self.tau_int, self.P)
+        except (ArithmeticError, ValueError) as exc:  # overflow, or cos/sin of an infinite angle
+            state = (exc,)
+        if not all(isinstance(x, float) and math.isfinite(x) for x in state):
+            raise IntegrationError(
+                f"plant_maccepa: the RK4 integrator left float range in the step from t = {t:.6g} s ({state!r}): the "
+                f"parameters make the model too stiff for substeps = {self.substeps} per step; increase substeps or "
+                "check J_i, mu_v, mu_c, S and k")
         self._publish()

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import math
 
-from ..errors import ParameterError
+from ..errors import IntegrationError, ParameterError
 from ..ports import Block, parameter, real
 from ..spea import PositionLoop, SpeaPlant, unit_count
 from .spea_common import spea_load_ports, spea_motor_ports, spea_params_from
@@ -81,5 +81,15 @@ class SpeaPlantBlock(Block):
             names = ["I_q", "tau_int"] + [f"phi_d_{j}" for j in range(1, self.q)] + [f"k_{j}" for j in range(1, self.q)]
             bad = [n for n in names if not math.isfinite(getattr(self, n))]
             raise ParameterError(f"plant_spea input {', '.join(bad)} is not finite at t = {t:.6g} s")
-        self.plant.step(h, self.I_q, phi_d, self.tau_int, k)
+        pl = self.plant
+        try:
+            pl.step(h, self.I_q, phi_d, self.tau_int, k)
+            state = (pl.phi_o, pl.dphi_o, *pl.phi, *pl.dphi, pl.tau_o, pl.meas_dphi_o)
+        except (ArithmeticError, ValueError) as exc:  # overflow, or sin of an infinite angle
+            state = (exc,)
+        if not all(isinstance(x, float) and math.isfinite(x) for x in state):
+            raise IntegrationError(
+                f"plant_spea: the RK4 integrator left float range in the step from t = {t:.6g} s ({state!r}): the "
+                f"parameters make the model too stiff for substeps = {self.substeps} per step; increase substeps or "
+                "check kp, kd, J_m, B_m, r and the stiffnesses")
         self._publish()
