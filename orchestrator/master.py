@@ -45,6 +45,14 @@ class RunResult:
         return self.summary["real_time_factor"]
 
 
+def _interrupted(summary: dict, t: float, results: Path) -> Interrupted:
+    """Mark the summary interrupted; the :class:`Interrupted` error to raise (time ``t`` [s] reached)."""
+    summary.update(status="interrupted", error="interrupted by the user (Ctrl-C)")
+    err = Interrupted(f"interrupted at t = {t:.6g} s; results up to then are in {results}", time=t)
+    err.results = results
+    return err
+
+
 class _Port:
     """Transfer plan of one component: output batches into the signal buffer, input batches from it."""
 
@@ -252,25 +260,21 @@ class Master:
             summary["status"] = "completed"
         except SimulationError as exc:
             if guard.requested:  # Ctrl-C raised inside an FMU, which reported it as its own failure
-                summary.update(status="interrupted", error="interrupted by the user (Ctrl-C)")
-                err = Interrupted(f"interrupted at t = {t:.6g} s; results up to then are in {results}", time=t)
-                err.results = results
-                raise err from None
+                raise _interrupted(summary, t, results) from None
             exc.results = results
             summary.update(status="failed", error=str(exc), error_type=type(exc).__name__,
                            component=exc.component, signal=exc.signal, failure_time=exc.time)
             raise
         except KeyboardInterrupt:
-            summary.update(status="interrupted", error="interrupted by the user (Ctrl-C)")
-            err = Interrupted(f"interrupted at t = {t:.6g} s; results up to then are in {results}", time=t)
-            err.results = results
-            raise err from None
+            raise _interrupted(summary, t, results) from None
         except OSError as exc:
             msg = (f"writing {results} failed at t = {t:.6g} s: {exc.strerror or exc}; the {recorder.rows} rows "
                    "written before are kept (no partial row); free space or choose another folder with --out")
             summary.update(status="failed", error=msg, error_type="OutputError", failure_time=t)
             raise OutputError(msg) from None
         except Exception as exc:
+            if guard.requested:  # Ctrl-C inside an FMU while it was being set up
+                raise _interrupted(summary, t, results) from None
             summary.update(status="failed", error=str(exc), error_type=type(exc).__name__)
             raise
         finally:

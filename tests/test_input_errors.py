@@ -1,6 +1,8 @@
 """More bad input: wiring, FMU files, parameters out of physics. Each message names file, component, port and fix."""
 import math
+import os
 import zipfile
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -81,7 +83,7 @@ def test_fmu_without_a_model_description(root, tmp_path):
 
 
 @pytest.mark.parametrize("entry", ["../../sftc_escaped_{tag}.txt", "/tmp/sftc_escaped_{tag}.txt"])
-def test_fmu_with_a_path_traversal_entry_is_refused_before_extraction(built_fmus, root, tmp_path, entry):
+def test_fmu_with_a_path_traversal_entry_is_refused_before_extraction(built_fmus, root, tmp_path, monkeypatch, entry):
     import tempfile
 
     tag = tmp_path.name
@@ -92,14 +94,16 @@ def test_fmu_with_a_path_traversal_entry_is_refused_before_extraction(built_fmus
             dst.writestr(info, src.read(info))
         dst.writestr(zipfile.ZipInfo(entry), "escaped")
     master = Master(_swap_plant(tmp_path, root, evil))
-    before = set(__import__("os").listdir(tempfile.gettempdir()))
+    extract_root = tmp_path / "a" / "b"  # extraction folders go here; '../../x' would land in tmp_path
+    extract_root.mkdir(parents=True)
+    monkeypatch.setattr(tempfile, "tempdir", str(extract_root))
     with pytest.raises(FmuError, match=rf"component 'plant': .*plant\.fmu contains the entry '{entry}', which points "
                                        r"outside the extraction folder; refusing to extract this FMU"):
         master.run(tmp_path / "out", progress=False)
-    after = set(__import__("os").listdir(tempfile.gettempdir()))
-    assert not (after - before), "an extraction folder was left behind"
-    assert not list(root.parent.glob(f"**/sftc_escaped_{tag}.txt")) and not (tmp_path.parent / f"sftc_escaped_{tag}.txt").exists()
-    assert not __import__("os").path.exists(f"/tmp/sftc_escaped_{tag}.txt")
+    assert os.listdir(extract_root) == [], "an extraction folder was left behind"
+    name = f"sftc_escaped_{tag}.txt"
+    for place in (tmp_path, tmp_path / "a", extract_root, Path("/"), Path("/tmp")):
+        assert not (place / name).exists(), f"{place / name} was written"
 
 
 @pytest.mark.parametrize("value, shown", [("nan", "nan"), ("inf", "inf"), ("-inf", "-inf")])
