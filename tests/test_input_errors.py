@@ -167,8 +167,9 @@ def test_interaction_stiffness_above_the_spring_stiffness(built_fmus, root, tmp_
         return
     df = pd.read_csv(tmp_path / "out" / "results.csv")
     assert df["controller.adaptation_saturated"].eq(1).all()
-    assert df["controller.k_s_used"].iloc[1:].eq(1.25 * 500.0).all()
-    assert df["controller.k_c"].iloc[1:].eq(500.0 * 625.0 / 125.0).all() or df["controller.k_c"].map(math.isfinite).all()
+    # Eq. (17) at the floor k_s = 1.25 k_int,d = 625: k_c = 625 * 500 / (625 - 500) = 2500 N m/rad = 5 k_int,d
+    assert df["controller.k_s_used"].eq(625.0).all()
+    assert df["controller.k_c"].eq(2500.0).all()
 
 
 @pytest.mark.parametrize("q", [1, 0, -3, 2.5])
