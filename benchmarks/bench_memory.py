@@ -85,14 +85,15 @@ def main() -> int:
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         samples = measure(args.stop_time, args.every, Path(tmp))
-    early = at(samples, min(600.0, 0.1 * args.stop_time))
+    mark = min(600.0, args.stop_time / 6.0)  # 10 min simulated of a 1-hour run
+    early = at(samples, mark)
     late = samples[-1][2]
     lines = [f"machine: {platform.machine()}, Python {platform.python_version()}, Linux {platform.release()}",
              f"Fig. 5 system, {args.stop_time:g} s simulated at 1 ms, RSS sampled every {args.every:g} s",
              "wall [s]   simulated [s]   RSS [MiB]"]
     step = max(1, len(samples) // 12)
     lines += [f"{w:8.0f}   {t:13.1f}   {r:9.1f}" for w, t, r in samples[::step]]
-    lines += [f"RSS at {min(600.0, 0.1 * args.stop_time):g} s: {early:.1f} MiB, at the end "
+    lines += [f"RSS at {mark:g} s: {early:.1f} MiB, at the end "
               f"({samples[-1][1]:.0f} s): {late:.1f} MiB, ratio {late / early:.4f}"]
     text = "\n".join(lines)
     print(text)

@@ -64,6 +64,6 @@ def test_one_hour_simulated_keeps_memory_flat(root, built_fmus, tmp_path):
 
     samples = measure(3600.0, 10.0, tmp_path)
     early, late = at(samples, 600.0), samples[-1][2]
-    assert samples[-1][1] >= 3590.0
+    assert samples[-1][1] >= 3500.0  # the last sample, taken every 10 s wall, falls in the run's last minutes
     print(f"RSS at 600 s: {early:.1f} MiB, at {samples[-1][1]:.0f} s: {late:.1f} MiB")
     assert abs(late - early) <= 0.10 * early
