@@ -24,11 +24,12 @@ from pathlib import Path
 
 from .errors import DivergenceError, Interrupted, OutputError, ScenarioError, SimulationError
 from .fmu import FmuInstance, load_model_description
+from .interrupt import InterruptGuard
 from .profiling import StepProfile
 from .recorder import RESULT_FILES, make_recorder, write_summary
 from .schedule import gauss_seidel_order, has_feedthrough
 from .ssd import read_system
-from .wiring import check_connections, check_parameters, recorded_outputs
+from .wiring import check_connections, check_inputs_driven, check_parameters, recorded_outputs
 
 SIGNAL_TYPES = ("Real", "Integer", "Boolean")
 
@@ -44,6 +45,14 @@ class RunResult:
     @property
     def real_time_factor(self) -> float:
         return self.summary["real_time_factor"]
+
+
+def _interrupted(summary: dict, t: float, results: Path) -> Interrupted:
+    """Mark the summary interrupted; the :class:`Interrupted` error to raise (time ``t`` [s] reached)."""
+    summary.update(status="interrupted", error="interrupted by the user (Ctrl-C)")
+    err = Interrupted(f"interrupted at t = {t:.6g} s; results up to then are in {results}", time=t)
+    err.results = results
+    return err
 
 
 class _Port:
@@ -74,6 +83,7 @@ class Master:
         self.links = check_connections(self.system, self.fmus)
         connected = {(l.dst, l.dst_var.name) for l in self.links}
         self.parameters = check_parameters(scenario, self.system, self.fmus, connected)
+        check_inputs_driven(scenario, self.system, self.fmus, connected)
         self.recorded = recorded_outputs(scenario, self.fmus)
         self.feedthrough = {c: has_feedthrough(self.fmus[c].md) for c in self.components}
         self.samplers, self.others = gauss_seidel_order(self.components, self.links, self.feedthrough, self.system.path)
@@ -177,8 +187,9 @@ class Master:
         bad = [by_vr[vr] for vr, x in zip(batch.vrs, vals) if not math.isfinite(x)]
         raise DivergenceError(
             f"divergence at t = {t:.6g} s: {inst.component}.{bad[0]} is {vals[batch.vrs.index(inst.variables[bad[0]].valueReference)]!r}"
-            f"{' (also ' + ', '.join(bad[1:]) + ')' if len(bad) > 1 else ''}; the closed loop is unstable or an "
-            "input was invalid", time=t, component=inst.component, signal=bad[0])
+            f"{' (also ' + ', '.join(bad[1:]) + ')' if len(bad) > 1 else ''}, an output of {inst.path.name}; the closed "
+            "loop is unstable or an input or parameter of that FMU was invalid (the results file holds every step "
+            "before)", time=t, component=inst.component, signal=bad[0])
 
     # ------------------------------------------------------------------------------
     def run(self, out_dir, progress: bool = True, flush_every: int = 1, profile: bool = False) -> RunResult:
@@ -225,6 +236,8 @@ class Master:
         every = [calls[c] for c in self.components]
         jacobi = sc.algorithm == "jacobi"
         bar = None
+        guard = InterruptGuard()
+        guard.install()
         wall0 = loop0 = _time.perf_counter()
         k = 0
         t = t0
@@ -266,23 +279,26 @@ class Master:
             t = t0 + n_steps * h
             summary["status"] = "completed"
         except SimulationError as exc:
+            if guard.requested:  # Ctrl-C raised inside an FMU, which reported it as its own failure
+                raise _interrupted(summary, t, results) from None
             exc.results = results
             summary.update(status="failed", error=str(exc), error_type=type(exc).__name__,
                            component=exc.component, signal=exc.signal, failure_time=exc.time)
             raise
         except KeyboardInterrupt:
-            summary.update(status="interrupted", error="interrupted by the user (Ctrl-C)")
-            err = Interrupted(f"interrupted at t = {t:.6g} s; results up to then are in {results}", time=t)
-            err.results = results
-            raise err from None
+            raise _interrupted(summary, t, results) from None
         except OSError as exc:
-            summary.update(status="failed", error=f"writing results failed: {exc}", error_type="OutputError")
-            raise OutputError(f"writing {results} failed at t = {t:.6g} s: {exc.strerror or exc}; the rows written "
-                              "so far are kept; free space or choose another folder with --out") from None
+            msg = (f"writing {results} failed at t = {t:.6g} s: {exc.strerror or exc}; the {recorder.rows} rows "
+                   "written before are kept (no partial row); free space or choose another folder with --out")
+            summary.update(status="failed", error=msg, error_type="OutputError", failure_time=t)
+            raise OutputError(msg) from None
         except Exception as exc:
+            if guard.requested:  # Ctrl-C inside an FMU while it was being set up
+                raise _interrupted(summary, t, results) from None
             summary.update(status="failed", error=str(exc), error_type=type(exc).__name__)
             raise
         finally:
+            guard.restore()
             wall_end = _time.perf_counter()
             wall = wall_end - wall0
             summary["loop_time"] = wall_end - loop0  # the stepping alone (wall_time includes instantiation)

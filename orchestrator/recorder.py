@@ -3,10 +3,17 @@
 ``results.csv`` columns: ``time`` [s], then ``<component>.<port>`` in the
 port's unit. Row ``k`` holds, at ``t_k = k h``, the plant and scenario
 outputs at ``t_k`` and the observer and controller outputs they produced from
-them, i.e. the values applied over ``[t_k, t_k + h)``. Every row reaches the
-operating system in one ``os.write`` before the next step starts, so a crash
-or a kill loses no completed step. ``summary.json`` records status, time
-reached and error.
+them, i.e. the values applied over ``[t_k, t_k + h)``. ``summary.json``
+records status, time reached and error.
+
+What survives a failure: every row reaches the operating system in one
+``write(2)`` of whole rows before the next step starts (``flush_every = 1``),
+so a crash, Ctrl-C or SIGKILL of the process loses no completed step and
+leaves no partial row (a kill cannot split a single write to a regular file).
+If a write fails (disk full, I/O error), the file is truncated back to the
+last complete row before the error is raised, so a partial row can never be
+mistaken for data. Only a power loss can cut the last row; :func:`read_results`
+drops a partial last row.
 
 Formatting a row of 25 floats with ``repr`` (exact round trip) costs about as
 much as the MACCEPA plant's step, so two cheaper options exist:
@@ -31,46 +38,85 @@ RESULT_FILES = {"csv": "results.csv", "binary": "results.bin"}
 
 
 class _Recorder:
-    """Open ``path``, write the header bytes once; subclasses encode rows."""
+    """Open ``path``, write the header bytes once; subclasses encode rows.
+
+    ``flush_every`` rows go out per OS write (1 = every row); ``rows`` counts the
+    data rows that reached the file, ``committed`` its bytes of complete rows.
+    """
 
     def __init__(self, path: Path, header_bytes: bytes, flush_every: int = 1) -> None:
         self.path = Path(path)
+        self._fd = None
+        self.committed = 0
+        self.rows = 0
+        self._pending = []
+        self.flush_every = max(1, int(flush_every))
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
-            os.write(self._fd, header_bytes)
+            self._write_all(header_bytes, 0)
         except OSError as exc:
+            self.close()
             raise OutputError(f"cannot write results to {self.path}: {exc.strerror or exc}; choose a writable "
-                              "folder with --out") from None
-        self.flush_every = max(1, int(flush_every))
-        self._pending = []
-        self.rows = 0
+                              "folder with --out (and free space)") from None
 
     def _write(self, data: bytes) -> None:
         if self.flush_every == 1:
-            os.write(self._fd, data)
+            self._write_all(data, 1)
         else:
             self._pending.append(data)
             if len(self._pending) >= self.flush_every:
-                os.write(self._fd, b"".join(self._pending))
-                self._pending.clear()
-        self.rows += 1
+                self.flush()
+
+    def flush(self) -> None:
+        """Write the pending rows in one ``os.write`` (looping only on a short write)."""
+        pending = self._pending
+        if pending:
+            n = len(pending)
+            data = b"".join(pending)
+            pending.clear()
+            self._write_all(data, n)
+
+    def _write_all(self, data: bytes, n_rows: int) -> None:
+        fd = self._fd
+        written = os.write(fd, data)  # one system call per row in the normal case
+        try:
+            if written < len(data):
+                view = memoryview(data)[written:]
+                while view:
+                    view = view[os.write(fd, view):]
+        except OSError:
+            self._roll_back()
+            raise
+        self.committed += len(data)
+        self.rows += n_rows
+
+    def _roll_back(self) -> None:
+        """Drop a partial row so the file ends with the last complete one."""
+        try:
+            os.ftruncate(self._fd, self.committed)
+            os.lseek(self._fd, self.committed, os.SEEK_SET)
+        except OSError:
+            pass
 
     def close(self) -> None:
+        """Write what is pending (errors ignored: the file keeps its complete rows), sync and close."""
+        if self._fd is None:
+            return
+        try:
+            self.flush()
+        except OSError:
+            pass
         fd, self._fd = self._fd, None
-        if fd is not None:
-            try:
-                if self._pending:
-                    os.write(fd, b"".join(self._pending))
-                    self._pending.clear()
-                os.fsync(fd)
-            except OSError:
-                pass
-            os.close(fd)
+        try:
+            os.fsync(fd)
+        except OSError:
+            pass
+        os.close(fd)
 
 
 class CsvRecorder(_Recorder):
-    """Write ``header`` once, then :meth:`row` per step; ``flush_every`` rows per OS write (1 = every row)."""
+    """Write ``header`` once, then :meth:`row` per step as comma-separated ``repr`` values."""
 
     def __init__(self, path: Path, header, flush_every: int = 1) -> None:
         super().__init__(path, (",".join(header) + "\n").encode("ascii"), flush_every)
@@ -111,17 +157,29 @@ def read_results(path) -> tuple:
             n = len(raw) // (8 * len(columns))
             data = np.frombuffer(raw[:n * 8 * len(columns)], dtype="<f8").reshape(n, len(columns))
             return columns, data.copy()
+        body = f.read()
     columns = first.decode("ascii").strip().split(",")
-    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    if body and not body.endswith(b"\n"):
+        body = body[:body.rfind(b"\n") + 1]
+    data = np.loadtxt(body.decode("ascii").splitlines(), delimiter=",", ndmin=2) if body else np.empty((0, len(columns)))
     return columns, data
 
 
 def write_summary(path: Path, summary: dict) -> None:
-    """Write ``summary.json`` atomically (a temporary file renamed over the old one)."""
+    """Write ``summary.json`` atomically (a temporary file renamed over the old one).
+
+    On a full disk the temporary file cannot be created; then the old summary is
+    overwritten in place (truncating it frees its blocks first). Never raises.
+    """
     path = Path(path)
     tmp = path.with_suffix(".json.tmp")
+    text = json.dumps(summary, indent=2, sort_keys=True) + "\n"
     try:
-        tmp.write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+        tmp.write_text(text, encoding="utf-8")
         os.replace(tmp, path)
     except OSError:
-        pass
+        try:
+            tmp.unlink(missing_ok=True)
+            path.write_text(text, encoding="utf-8")
+        except OSError:
+            pass

@@ -19,7 +19,7 @@ import math
 import numpy as np
 from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
 
-from .errors import EstimatorError, require_finite, require_nonnegative, require_positive
+from .errors import EstimatorError, require_finite, require_invertible, require_nonnegative, require_positive
 from .maccepa import InputFriction, MaccepaGeometry
 
 
@@ -84,6 +84,8 @@ class PretensionUKF:
     ) -> None:
         self.geometry = geometry
         self.friction = friction
+        lam = require_positive("UKF alpha", alpha) ** 2 * (1.0 + require_finite("UKF kappa", kappa)) - 1.0
+        require_invertible("UKF n + lambda = alpha^2 (n + kappa) (sigma-point weights)", 1.0 + lam)
         points = ScalarSigmaPoints(require_positive("UKF alpha", alpha), require_finite("UKF beta", beta),
                                    require_finite("UKF kappa", kappa))
         self.filter = UnscentedKalmanFilter(
@@ -114,9 +116,15 @@ class PretensionUKF:
         the estimate becomes non-finite.
         """
         f = self.filter
-        f.predict()
-        z = measured_elastic_torque(self.friction, tau_i_meas, dphi_i)
-        f.update(z, deflection=deflection)  # a float: filterpy deep-copies z, which is cheap for a float
+        try:
+            f.predict()  # sigma points from the square root of the variance: fails once it is not positive
+            z = measured_elastic_torque(self.friction, tau_i_meas, dphi_i)
+            f.update(z, deflection=deflection)  # a float: filterpy deep-copies z, which is cheap for a float
+        except (np.linalg.LinAlgError, ValueError, FloatingPointError, ZeroDivisionError) as exc:
+            raise EstimatorError(
+                f"pretension UKF lost its covariance ({exc}; variance was {float(f.P[0, 0])!r} m^2) with "
+                f"deflection = {deflection!r} rad, dphi_i = {dphi_i!r} rad/s, tau_i_meas = {tau_i_meas!r} N m; "
+                "check that the measurements are finite and that Q and R are positive") from None
         p_hat = float(f.x[0])
         var = float(f.P[0, 0])
         if not (math.isfinite(p_hat) and math.isfinite(var) and var > 0.0):
