@@ -2,7 +2,9 @@
 
 Commands
 --------
-run SCENARIO --out DIR     co-simulate a scenario, write DIR/results.csv and DIR/summary.json
+run SCENARIO --out DIR     co-simulate a scenario, write DIR/results.csv, DIR/summary.json, DIR/metrics.json
+sweep SWEEP.toml           Monte-Carlo / grid campaign of co-simulations on Dask, one table row per run
+report OUT                 run every paper scenario, write OUT/report.md: figures, metrics, paper's claims
 plot DIR                   figures in the style of the paper from DIR/results.csv
 demo [--out DIR]           build the FMUs, run the default MACCEPA fault experiment (Fig. 5), plot it
 build [--out DIR]          build the FMUs (same as python build_fmus.py)
@@ -35,6 +37,10 @@ def _run(args) -> int:
     s = result.summary
     print(f"done: {s['time_reached'] - s['start_time']:g} s simulated in {s['wall_time']:.1f} s wall, "
           f"real-time factor {s['real_time_factor']:.3f}; results in {result.results}")
+    from .run_metrics import summary_line, write_metrics
+
+    metrics_path = write_metrics(args.out)
+    print(f"metrics: {summary_line(metrics_path)}; {metrics_path}")
     if args.plot:
         from .plotting import plot_run
 

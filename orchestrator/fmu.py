@@ -19,11 +19,39 @@ from .errors import FmuError, FmuStepError
 _STATUS = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal", 5: "pending"}
 
 
+# Reuse across runs in one process (campaign workers, :func:`reuse_across_runs`): the parsed model
+# description per FMU file and the extracted folder per (FMU file, component). Instances are never
+# reused: every run instantiates fresh ones, so no state leaks from one run into the next.
+_REUSE = {"on": False, "md": {}, "dirs": {}}
+
+
+def reuse_across_runs(enabled: bool = True) -> None:
+    """Keep model descriptions and extracted FMU folders for later runs in this process (campaign workers)."""
+    _REUSE["on"] = bool(enabled)
+
+
+def release_reused() -> None:
+    """Forget the kept model descriptions and remove the kept extracted folders."""
+    for folder in _REUSE["dirs"].values():
+        shutil.rmtree(folder, ignore_errors=True)
+    _REUSE["dirs"].clear()
+    _REUSE["md"].clear()
+
+
 def load_model_description(path: Path, component: str):
     """fmpy's model description of ``path``, or :class:`FmuError` naming the component and the fix."""
+    path = Path(path)
+    if _REUSE["on"] and path.is_file():
+        key = (str(path.resolve()), path.stat().st_mtime_ns)
+        if key not in _REUSE["md"]:
+            _REUSE["md"][key] = _read_model_description(path, component)
+        return _REUSE["md"][key]
+    return _read_model_description(path, component)
+
+
+def _read_model_description(path: Path, component: str):
     from fmpy import read_model_description
 
-    path = Path(path)
     if not path.is_file():
         hint = " (build the project's FMUs with `python build_fmus.py`)" if "build" in path.parts else ""
         raise FmuError(f"component {component!r}: FMU file {path} not found{hint}")
@@ -102,7 +130,7 @@ class FmuInstance:
         )
         import fmpy.fmi2 as fmi2
 
-        self.unzip_dir = safe_extract(self.path, self.component)
+        self.unzip_dir = self._extracted()
         log = self.log
 
         def logger(env, instance, status, category, message):
@@ -125,6 +153,15 @@ class FmuInstance:
             self.fmu.instantiate(callbacks=callbacks, loggingOn=True)
         except Exception as exc:
             raise FmuError(f"component {self.component!r}: could not instantiate {self.path}: {exc}{self.last_log()}") from None
+
+    def _extracted(self) -> Path:
+        if not _REUSE["on"]:
+            return safe_extract(self.path, self.component)
+        key = (str(self.path.resolve()), self.path.stat().st_mtime_ns, self.component)
+        folder = _REUSE["dirs"].get(key)
+        if folder is None or not folder.is_dir():
+            folder = _REUSE["dirs"][key] = safe_extract(self.path, self.component)
+        return folder
 
     def last_log(self) -> str:
         """The FMU's most recent error/warning log message, formatted for an error message ('' if none)."""
@@ -225,5 +262,6 @@ class FmuInstance:
             except Exception:
                 pass
         if self.unzip_dir is not None:
-            shutil.rmtree(self.unzip_dir, ignore_errors=True)
+            if self.unzip_dir not in _REUSE["dirs"].values():
+                shutil.rmtree(self.unzip_dir, ignore_errors=True)
             self.unzip_dir = None

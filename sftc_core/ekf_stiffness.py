@@ -19,6 +19,7 @@ import math
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 
+from .detection import normalised_update
 from .errors import EstimatorError, require_finite, require_nonnegative, require_positive
 from .spea import SpeaParams
 
@@ -79,6 +80,7 @@ class StiffnessEKF:
         self._u = np.zeros(1)
         self.k_hat = float(initial_stiffness)
         self.k_std = math.sqrt(f.P[3, 3])
+        self.z_update = 0.0  # normalised update of k-hat, Eq. (D1) of sftc_core.detection
 
     def _c_eta(self, x) -> float:
         tau_j = x[3] * (x[1] - x[0])
@@ -121,6 +123,7 @@ class StiffnessEKF:
                 "check that the measurements are finite and that Q and R are positive")
         self.k_hat = k_hat
         self.k_std = math.sqrt(var)
+        self.z_update = normalised_update(f.K[3], f.y, f.S)  # innovation projected on the k_j correction
         self._u[0] = current
         f.F = self.jacobian(f.x)
         f.predict(self._u)

@@ -19,6 +19,7 @@ import math
 import numpy as np
 from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
 
+from .detection import normalised_update
 from .errors import EstimatorError, require_finite, require_nonnegative, require_positive
 from .maccepa import InputFriction, MaccepaGeometry
 
@@ -72,6 +73,7 @@ class PretensionUKF:
         self.p_hat = float(initial_estimate)
         self.p_std = math.sqrt(initial_variance)
         self.k_s_hat = geometry.stiffness(0.0, self.p_hat)
+        self.z_update = 0.0  # normalised update of P-hat, Eq. (D1) of sftc_core.detection
 
     @staticmethod
     def _fx(x, dt):
@@ -100,5 +102,6 @@ class PretensionUKF:
             )
         self.p_hat = p_hat
         self.p_std = math.sqrt(var)
+        self.z_update = normalised_update(f.K[0], f.y, f.S)  # = nu / sqrt(S) signed by dtau_s/dP
         self.k_s_hat = self.geometry.stiffness(deflection, p_hat)  # Eq. (44)
         return p_hat

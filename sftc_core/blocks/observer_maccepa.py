@@ -6,6 +6,7 @@ import math
 from ..errors import ParameterError
 from ..ports import Block, parameter, real
 from ..ukf_pretension import PretensionUKF
+from .fault_ports import detector_from, fault_detector_ports, publish_detector
 from .common import friction_from, geometry_from, input_friction_ports, maccepa_geometry_ports
 
 
@@ -30,6 +31,7 @@ class PretensionObserverBlock(Block):
         real("P_hat", "output", 0.0, "m", "estimated pretension P-hat, Eq. (43)"),
         real("P_hat_std", "output", 0.0, "m", "standard deviation of P-hat (square root of the filter covariance)"),
         real("k_s_hat", "output", 0.0, "N.m/rad", "estimated instantaneous stiffness k_s-hat at the measured deflection, Eq. (44)"),
+        *fault_detector_ports("P", "m"),
     )
 
     def initialize(self, start_time: float) -> None:
@@ -37,7 +39,9 @@ class PretensionObserverBlock(Block):
             geometry_from(self), friction_from(self), self.P_hat_0, self.P_var_0, self.Q, self.R,
             self.ukf_alpha, self.ukf_beta, self.ukf_kappa,
         )
+        self.detector = detector_from(self, "P", start_time)
         self._publish(self.phi_i - self.phi_o)
+        publish_detector(self, self.detector)
 
     def _publish(self, deflection: float) -> None:
         u = self.ukf
@@ -50,5 +54,8 @@ class PretensionObserverBlock(Block):
             bad = [n for n in ("phi_o", "phi_i", "dphi_i", "tau_i_meas") if not math.isfinite(getattr(self, n))]
             raise ParameterError(f"observer_maccepa input {', '.join(bad)} is not finite at t = {t:.6g} s")
         deflection = self.phi_i - self.phi_o
-        self.ukf.step(deflection, self.dphi_i, self.tau_i_meas)
+        u = self.ukf
+        u.step(deflection, self.dphi_i, self.tau_i_meas)
         self._publish(deflection)
+        self.detector.update(t, u.p_hat, u.p_std, u.z_update)
+        publish_detector(self, self.detector)

@@ -9,9 +9,11 @@ from __future__ import annotations
 
 import math
 
+from ..detection import STIFFNESS_TUNING
 from ..ekf_stiffness import PAPER_Q, PAPER_R, StiffnessEKF
 from ..errors import ParameterError
 from ..ports import Block, parameter, real
+from .fault_ports import detector_from, fault_detector_ports, publish_detector
 from .spea_common import spea_motor_ports, spea_params_from
 
 
@@ -38,6 +40,7 @@ class StiffnessObserverBlock(Block):
         parameter("R_phi_j", PAPER_R[1], "rad2", "measurement noise of phi_j (paper: 1e-6)", min=0.0),
         real("k_hat", "output", 7.4, "N.m/rad", "estimated spring stiffness k-hat_j"),
         real("k_hat_std", "output", 0.0, "N.m/rad", "standard deviation of k-hat_j"),
+        *fault_detector_ports("k", "N.m/rad", STIFFNESS_TUNING),
     )
 
     def initialize(self, start_time: float) -> None:
@@ -48,11 +51,16 @@ class StiffnessObserverBlock(Block):
         )
         self.k_hat = self.ekf.k_hat
         self.k_hat_std = self.ekf.k_std
+        self.detector = detector_from(self, "k", start_time)
+        publish_detector(self, self.detector)
 
     def do_step(self, t: float, h: float) -> None:
         if not math.isfinite(self.phi_o + self.phi_j + self.I_j):
             bad = [n for n in ("phi_o", "phi_j", "I_j") if not math.isfinite(getattr(self, n))]
             raise ParameterError(f"observer_spea_unit input {', '.join(bad)} is not finite at t = {t:.6g} s")
         self.ekf.dt = h
-        self.k_hat = self.ekf.step(self.I_j, self.phi_o, self.phi_j)
-        self.k_hat_std = self.ekf.k_std
+        e = self.ekf
+        self.k_hat = e.step(self.I_j, self.phi_o, self.phi_j)
+        self.k_hat_std = e.k_std
+        self.detector.update(t, e.k_hat, e.k_std, e.z_update)
+        publish_detector(self, self.detector)
