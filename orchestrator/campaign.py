@@ -66,14 +66,14 @@ class Campaign:
     runs: list = field(default_factory=list)
 
 
-def _toml(value) -> str:
+def toml_value(value) -> str:
     """A value in the TOML syntax ``--set`` parses."""
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, str):
         return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
     if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_toml(v) for v in value) + "]"
+        return "[" + ", ".join(toml_value(v) for v in value) + "]"
     return repr(float(value)) if isinstance(value, float) else str(value)
 
 
@@ -170,7 +170,7 @@ def load_campaign(path, runs_override: int | None = None, stop_time: float | Non
 def run_overrides(campaign: Campaign, run: dict, base: dict) -> list:
     """The ``--set`` strings of one run; ``base`` holds the scenario's resolved values (see :func:`base_values`)."""
     values = {**campaign.fixed, **run}
-    sets = [f"{k}={_toml(v)}" for k, v in values.items() if k not in KNOBS]
+    sets = [f"{k}={toml_value(v)}" for k, v in values.items() if k not in KNOBS]
     if any(k.startswith("fault.") for k in values):
         size = float(values.get("fault.size", DEFAULT_FAULT_SIZE))
         when = float(values.get("fault.time", base["fault_time"]))
@@ -188,7 +188,7 @@ def run_overrides(campaign: Campaign, run: dict, base: dict) -> list:
                                     f"{', '.join(map(str, units))}")
             for j in units:
                 times, vals = ([when], [base[f"k_{j}_initial"] * (1 - size)]) if j == unit else ([], [])
-                sets += [f"scenario.k_{j}_step_times={_toml(times)}", f"scenario.k_{j}_step_values={_toml(vals)}"]
+                sets += [f"scenario.k_{j}_step_times={toml_value(times)}", f"scenario.k_{j}_step_values={toml_value(vals)}"]
     if "mismatch.percent" in values:
         factor = 1.0 + float(values["mismatch.percent"]) / 100.0
         for name in campaign.mismatch_parameters:

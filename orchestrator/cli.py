@@ -113,6 +113,30 @@ def _docs(args) -> int:
     return 0
 
 
+def _sweep(args) -> int:
+    from .sweep import run_sweep
+
+    out = args.out or Path("runs") / f"sweep_{Path(args.campaign).stem}"
+    res = run_sweep(args.campaign, out, scheduler=args.scheduler, workers=args.workers, runs=args.runs,
+                    stop_time=args.stop_time, progress=not args.quiet, keep_results=args.keep_results)
+    rows = res["rows"]
+    failed = [r for r in rows if r["status"] != "completed"]
+    print(f"{len(rows)} runs in {res['wall_time']:.1f} s wall ({len(failed)} failed); table: {res['table']}"
+          + (f"; figure: {res['figure']}" if res["figure"] else ""))
+    for r in failed[:5]:
+        print(f"  run {r['run']} failed: {r['error']}", file=sys.stderr)
+    return 0
+
+
+def _report(args) -> int:
+    from .report import build_report
+
+    path = build_report(args.out, quick=args.quick, campaign=args.campaign, workers=args.workers,
+                        scenarios=args.scenario or None, progress=not args.quiet)
+    print(f"report: {path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m orchestrator", description=__doc__.split("\n\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -132,6 +156,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--plot", action="store_true", help="also write DIR/figure.png")
     p.set_defaults(func=_run)
+
+    p = sub.add_parser("sweep", help="run a campaign (grid or random sample) of co-simulations on Dask")
+    p.add_argument("campaign", type=Path, help="campaign file (see campaigns/fault_size.toml)")
+    p.add_argument("--out", type=Path, help="output folder (default runs/sweep_<campaign>)")
+    p.add_argument("--scheduler", help="address of a running Dask scheduler (tcp://HOST:PORT); default: a LocalCluster")
+    p.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes (default 2)")
+    p.add_argument("--runs", type=int, help="random: number of runs; grid: only the first N")
+    p.add_argument("--stop-time", type=float, help="override every run's stop time [s]")
+    p.add_argument("--keep-results", action="store_true", help="keep each run's results.csv")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_sweep)
+
+    p = sub.add_parser("report", help="run the paper's scenarios and write a report against the paper's claims")
+    p.add_argument("out", type=Path, help="report folder (OUT/report.md and its figures)")
+    p.add_argument("--quick", action="store_true", help="short stop times (CI): checks the pipeline, not the claims")
+    p.add_argument("--campaign", action="store_true", help="also run the standard fault-size campaign")
+    p.add_argument("--workers", type=int, default=2, help="Dask workers for the scenarios and the campaign")
+    p.add_argument("--scenario", action="append", help="only this scenario file (repeatable)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_report)
 
     p = sub.add_parser("plot", help="plot a run's results")
     p.add_argument("dir", type=Path)

@@ -1,0 +1,185 @@
+"""``python -m orchestrator report OUT``: every paper scenario, its figure and metrics, the paper's claims beside ours.
+
+Runs every ``scenarios/*.toml`` (in parallel on a Dask LocalCluster, one process per run) through
+the fmpy master, plots each, evaluates the claims of :mod:`orchestrator.claims`, and writes
+``OUT/report.md`` with ``OUT/<scenario>/figure.png`` next to it (plus each run's ``results.csv``,
+``summary.json``, ``metrics.json``). ``--campaign`` adds the standard fault-size campaign
+(``campaigns/fault_size.toml``) and its conclusions. ``--quick`` stops every run at
+``QUICK_STOP`` s (the campaign at ``QUICK_CAMPAIGN_STOP``): it checks the whole pipeline in CI,
+and marks the claims that need a longer run "not evaluated".
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import math
+import platform
+import time as _time
+from pathlib import Path
+
+from .claims import Run, claims_for
+from .errors import OutputError
+
+ROOT = Path(__file__).resolve().parent.parent
+QUICK_STOP = 10.0           # s per scenario with --quick (the tracking claims need 10 s)
+QUICK_CAMPAIGN_STOP = 13.0  # s per campaign run with --quick (the fault is at 10 s)
+TRACKING_BOUND = 0.5        # deg
+
+
+def _run_scenarios(paths, out: Path, quick: bool, workers: int, progress: bool) -> dict:
+    from distributed import Client, LocalCluster, as_completed
+    from tqdm import tqdm
+
+    from .scenario import load_scenario
+    from .sweep import simulate
+
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                           silence_logs=40)
+    client = Client(cluster)
+    rows = {}
+    try:
+        futures = {}
+        for p in paths:
+            stop = min(load_scenario(p).stop_time, QUICK_STOP) if quick else None
+            futures[client.submit(simulate, 0, str(p), [], stop, str(out / p.stem), True, True, pure=False)] = p
+        bar = tqdm(total=len(futures), unit="scenario", desc="report", disable=not progress)
+        for fut in as_completed(futures):
+            rows[futures[fut].stem] = fut.result()
+            bar.update(1)
+        bar.close()
+    finally:
+        client.close()
+        cluster.close()
+    return rows
+
+
+def _evaluate(stem: str, run_dir: Path, row: dict) -> tuple:
+    """(figure path or None, metrics dict, [(claim, text, met or None)])."""
+    from .plotting import plot_run, read_results
+
+    if row.get("status") != "completed":
+        return None, {}, [(c, f"run failed: {row.get('error')}", False) for c in claims_for(stem)]
+    figure = plot_run(run_dir)
+    metrics = json.loads((run_dir / "metrics.json").read_text(encoding="utf-8"))
+    columns, data = read_results(run_dir / "results.csv")
+    run = Run(columns, data, metrics)
+    results = []
+    for c in claims_for(stem):
+        if run.end + 1e-6 < c.needs:
+            results.append((c, f"not evaluated: needs {c.needs:g} s, the run stopped at {run.end:.0f} s", None))
+            continue
+        try:
+            text, met = c.evaluate(run)
+        except (KeyError, ValueError, IndexError) as exc:
+            text, met = f"could not evaluate: {exc}", False
+        results.append((c, text, bool(met)))
+    return figure, metrics, results
+
+
+def _mark(met) -> str:
+    return "n/a" if met is None else ("**met**" if met else "**not met**")
+
+
+def _fmt(x, unit="", digits=3) -> str:
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "-"
+    return f"{x:.{digits}g}{(' ' + unit) if unit else ''}"
+
+
+def _metrics_lines(m: dict) -> list:
+    lines = [f"- tracking RMS (from 5 s): {_fmt(m.get('tracking_rms_deg'), 'deg')}"]
+    for est, windows in m.get("estimate_rms", {}).items():
+        ws = ", ".join(f"[{w['start']:g}, {w['end']:g}) s: {_fmt(100 * w['relative_rms'] if w['relative_rms'] is not None else None, '%')}"
+                       for w in windows)
+        lines.append(f"- relative estimate RMS of `{est}`: {ws}")
+    for f in m.get("faults", []):
+        d = "missed" if f["detection_delay"] is None else f"{1e3 * f['detection_delay']:.0f} ms"
+        lines.append(f"- fault of `{f['signal']}` at {f['time']:g} s ({f['before']:.4g} -> {f['after']:.4g}, "
+                     f"true loss {_fmt(100 * f['true_severity'] if f['true_severity'] is not None else None, '%')}): "
+                     f"detected by `{f['component']}` after {d}; estimated loss at the window's end "
+                     f"{_fmt(100 * f['estimated_severity_at_end'] if f['estimated_severity_at_end'] is not None else None, '%')}")
+    lines.append(f"- false alarms: {m.get('false_alarms', 0)}")
+    lines.append(f"- peak motor torque |tau_i|: {_fmt(m.get('peak_motor_torque'), 'N m')}"
+                 + (f"; peak elastic-unit current {_fmt(m.get('peak_elastic_current'), 'A')}" if 'peak_elastic_current' in m else ""))
+    if m.get("adaptation_saturated_fraction") is not None:
+        lines.append(f"- Eq. (12) floor active: {_fmt(100 * m['adaptation_saturated_fraction'], '%')} of the time")
+    lines.append(f"- static interaction stiffness: {_fmt(m.get('static_interaction_stiffness'), 'N m/rad')}")
+    return lines
+
+
+def _campaign_section(out: Path, quick: bool, workers: int, progress: bool) -> list:
+    from .sweep import run_sweep
+
+    path = ROOT / "campaigns" / "fault_size.toml"
+    res = run_sweep(path, out / "campaign", workers=workers, stop_time=QUICK_CAMPAIGN_STOP if quick else None,
+                    progress=progress)
+    rows = res["rows"]
+    lines = ["## Campaign: fault size (`campaigns/fault_size.toml`)", "", res["campaign"].description.strip(), "",
+             f"{len(rows)} runs in {res['wall_time']:.0f} s wall; table `campaign/{res['table'].name}`.", "",
+             "| loss | k_int,d [N m/rad] | tracking RMS after the fault [deg] | within 0.5 deg | Eq. (12) floor active | "
+             "detection delay | status |", "|---|---|---|---|---|---|---|"]
+    by_k: dict = {}
+    for r in sorted(rows, key=lambda r: (r.get("controller.k_int_d", 0), r.get("fault.size", 0))):
+        after = r.get("tracking_rms_deg_after_fault")
+        ok = after is not None and after <= TRACKING_BOUND
+        sat = r.get("adaptation_saturated_fraction")
+        by_k.setdefault(r.get("controller.k_int_d"), []).append((r.get("fault.size"), ok, sat, r["status"]))
+        lines.append(f"| {100 * r.get('fault.size', math.nan):.0f} % | {_fmt(r.get('controller.k_int_d'))} | "
+                     f"{_fmt(after)} | {'yes' if ok else 'no'} | {_fmt(100 * sat if sat is not None else None, '%')} | "
+                     f"{r.get('detection_delays', '-')} | {r['status']}{(': ' + r['error'][:80]) if r.get('error') else ''} |")
+    lines += ["", "Where fault tolerance ends:", ""]
+    for k, items in by_k.items():
+        within = [s for s, ok, _, _ in items if ok]
+        floor = [s for s, _, sat, _ in items if sat]
+        lines.append(f"- k_int,d = {_fmt(k)} N m/rad: tracking within 0.5 deg for losses "
+                     f"{', '.join(f'{100 * s:.0f} %' for s in within) or 'none'}; the Eq. (12) floor "
+                     f"(k_s >= 1.25 k_int,d = {_fmt(1.25 * k if k else None)} N m/rad) is reached "
+                     + (f"from {100 * min(floor):.0f} % loss on" if floor else "at none of these losses"))
+    if res["figure"]:
+        lines += ["", f"![campaign](campaign/{res['figure'].name})"]
+    return lines + [""]
+
+
+def build_report(out, quick: bool = False, campaign: bool = False, workers: int = 2, scenarios=None,
+                 progress: bool = True) -> Path:
+    """Run the scenarios (and the campaign), write ``out/report.md``; return its path."""
+    out = Path(out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"cannot create {out}: {exc.strerror or exc}; choose a writable folder") from None
+    paths = [Path(p).resolve() for p in scenarios] if scenarios else sorted((ROOT / "scenarios").glob("*.toml"))
+    if not paths:
+        raise OutputError(f"no scenarios found in {ROOT / 'scenarios'}")
+    wall0 = _time.perf_counter()
+    rows = _run_scenarios(paths, out, quick, workers, progress)
+    sections, summary = [], []
+    for p in paths:
+        stem = p.stem
+        figure, metrics, results = _evaluate(stem, out / stem, rows[stem])
+        from .scenario import load_scenario
+
+        desc = " ".join(load_scenario(p).description.split())
+        sec = [f"## {stem}", "", desc, "", f"`python -m orchestrator run scenarios/{p.name} --out runs/{stem} --plot`", ""]
+        if figure:
+            sec += [f"![{stem}]({stem}/{figure.name})", ""]
+        sec += _metrics_lines(metrics) if metrics else [f"- run failed: {rows[stem].get('error')}"]
+        if results:
+            sec += ["", "| claim | paper | ours | |", "|---|---|---|---|"]
+            for c, text, met in results:
+                sec.append(f"| {c.what} | {c.paper} | {text} | {_mark(met)} |")
+                summary.append(f"| {stem} | {c.what} | {c.paper} | {text} | {_mark(met)} |")
+        sections.append("\n".join(sec) + "\n")
+    camp = _campaign_section(out, quick, workers, progress) if campaign else []
+    wall = _time.perf_counter() - wall0
+    counted = [s for s in summary if not s.endswith("| n/a |")]
+    met = sum(1 for s in counted if s.endswith("| **met** |"))
+    head = ["# sftc-cosim report against the paper", "",
+            f"{_dt.datetime.now(_dt.timezone.utc):%Y-%m-%d %H:%M} UTC, {platform.machine()}, Python "
+            f"{platform.python_version()}; mode: {'quick (' + format(QUICK_STOP, 'g') + ' s per scenario: pipeline check, most claims not evaluated)' if quick else 'full'}; "
+            f"{len(paths)} scenarios{' and the fault-size campaign' if campaign else ''} in {wall:.0f} s wall.", "",
+            f"Claims met: {met} of {len(counted)} evaluated ({len(summary) - len(counted)} not evaluated).", "",
+            "| experiment | claim | paper | ours | |", "|---|---|---|---|---|", *summary, ""]
+    path = out / "report.md"
+    path.write_text("\n".join(head) + "\n" + "\n".join(sections) + "\n".join(camp), encoding="utf-8")
+    return path

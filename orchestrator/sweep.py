@@ -1,0 +1,241 @@
+"""``python -m orchestrator sweep SWEEP.toml``: a campaign of co-simulations on Dask distributed.
+
+Each run is one task: a full co-simulation through the fmpy :class:`~orchestrator.master.Master`
+in a worker process, followed by its ``metrics.json``. The client builds nothing: the FMUs must be
+built (``python build_fmus.py``) where every worker can read them (same machine or a shared disk).
+
+* Cluster: an embedded ``LocalCluster`` (``--workers N`` processes, one thread each: the
+  pythonfmu FMUs share their process's interpreter and GIL, so threads would not run in parallel),
+  or an existing scheduler with ``--scheduler ADDRESS`` (its workers need this project importable).
+* Reuse: a worker keeps the parsed model descriptions and the extracted FMU folders for its later
+  runs (:func:`orchestrator.fmu.reuse_across_runs`); FMU *instances* are fresh in every run, so no
+  filter, integrator or noise-generator state can leak from one run into another.
+* A run that fails (divergence, bad parameter, crash) is a row with ``status = "failed"`` and its
+  error; the campaign goes on.
+* Output in ``OUT/``: ``table.csv`` (or ``table.parquet``), one row per run with the swept values and
+  the metrics; ``sweep.png``, every metric against every swept parameter; ``runs/run_NNNN/`` with each
+  run's ``metrics.json`` and ``summary.json`` (``results.csv`` only with ``--keep-results``).
+"""
+from __future__ import annotations
+
+import json
+import math
+import time as _time
+from pathlib import Path
+
+from .campaign import KNOBS, base_values, load_campaign, run_overrides, toml_value
+from .errors import OutputError, ScenarioError
+
+# What a sweep run records (enough for metrics.json); other outputs are not written.
+RECORD_NAMES = ("scenario.phi_o_d", "scenario.dphi_o_d", "scenario.tau_int", "scenario.P", "plant.phi_o",
+                "plant.phi_o_true", "plant.dphi_o", "controller.tau_i", "controller.adaptation_saturated",
+                "observer.P_hat", "observer.fault_alarm", "observer.fault_severity")
+RECORD_PATTERNS = ("scenario.k_{j}", "plant.I_{j}", "observer_{j}.k_hat", "observer_{j}.fault_alarm",
+                   "observer_{j}.fault_severity")
+METRIC_COLUMNS = ("tracking_rms_deg", "max_detection_delay", "missed_faults", "false_alarms", "peak_motor_torque",
+                  "peak_elastic_current", "estimate_rms_final", "true_severity", "estimated_severity",
+                  "adaptation_saturated_fraction", "static_interaction_stiffness")
+PLOTTED = ("tracking_rms_deg", "max_detection_delay", "false_alarms", "peak_motor_torque", "estimate_rms_final",
+           "adaptation_saturated_fraction")
+
+
+def _record_list(master) -> list:
+    names = list(RECORD_NAMES)
+    for j in range(1, 64):
+        names += [p.format(j=j) for p in RECORD_PATTERNS]
+    out = []
+    for name in names:
+        comp, var = name.split(".", 1)
+        v = master.fmus.get(comp).variables.get(var) if comp in master.fmus else None
+        if v is not None and v.causality == "output":
+            out.append(name)
+    return out
+
+
+def metrics_row(metrics: dict) -> dict:
+    """The table columns of one run's metrics (see :mod:`orchestrator.run_metrics` for the definitions)."""
+    row = {k: metrics.get(k) for k in METRIC_COLUMNS if k in metrics}
+    finals = [w[-1]["relative_rms"] for w in metrics.get("estimate_rms", {}).values() if w and w[-1]["relative_rms"] is not None]
+    row["estimate_rms_final"] = max(finals) if finals else None
+    faults = metrics.get("faults", [])
+    windows = metrics.get("tracking_rms_deg_windows") or []
+    row["tracking_rms_deg_after_fault"] = windows[-1]["rms_deg"] if faults and windows else None
+    row["faults"] = len(faults)
+    if faults:
+        row["true_severity"] = faults[0]["true_severity"]
+        row["estimated_severity"] = faults[0]["estimated_severity_at_end"]
+        row["detection_delays"] = " ".join("missed" if f["detection_delay"] is None else f"{f['detection_delay']:.4f}"
+                                           for f in faults)
+    return row
+
+
+def simulate(index: int, scenario_path: str, overrides: list, stop_time, run_dir: str, keep_results: bool,
+             record_all: bool = False) -> dict:
+    """One campaign run (executed in a worker): co-simulate, write metrics.json, return the table row.
+
+    Records only what the metrics need unless ``record_all``; removes ``results.csv`` unless ``keep_results``.
+    """
+    from . import fmu
+    from .master import Master
+    from .run_metrics import write_metrics
+    from .scenario import load_scenario
+    from .wiring import recorded_outputs
+
+    fmu.reuse_across_runs(True)
+    row = {"run": index, "status": "failed", "error": "", "wall_time": math.nan}
+    wall0 = _time.perf_counter()
+    out = Path(run_dir)
+    try:
+        sc = load_scenario(scenario_path, overrides, stop_time)
+        master = Master(sc)
+        if not record_all:
+            sc.record = _record_list(master)
+            master.recorded = recorded_outputs(sc, master.fmus)
+        result = master.run(out, progress=False)
+        metrics = json.loads(write_metrics(out).read_text(encoding="utf-8"))
+        row.update(metrics_row(metrics), status="completed", time_reached=result.summary["time_reached"])
+    except Exception as exc:  # a failed run is a row, not the end of the campaign
+        row.update(error=f"{type(exc).__name__}: {exc}", time_reached=getattr(exc, "time", None))
+    finally:
+        row["wall_time"] = _time.perf_counter() - wall0
+        if not keep_results and (out / "results.csv").is_file():
+            (out / "results.csv").unlink()
+    return row
+
+
+class _ReleasePlugin:
+    """Worker plugin: remove the kept FMU extractions when the worker closes."""
+
+    name = "sftc-release-fmus"
+
+    def setup(self, worker):
+        pass
+
+    def teardown(self, worker):
+        from .fmu import release_reused
+
+        release_reused()
+
+
+def _client(scheduler, workers: int):
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise ScenarioError("the sweep needs Dask distributed: pip install 'dask[distributed]' "
+                            "(or the project's extra: pip install -e '.[campaign]')") from None
+    if scheduler:
+        try:
+            return Client(scheduler, timeout="20s"), None
+        except OSError as exc:
+            raise ScenarioError(f"--scheduler {scheduler}: cannot connect ({exc}); start one with "
+                                "`dask scheduler` and give the address it prints (tcp://HOST:PORT)") from None
+    if workers < 1:
+        raise ScenarioError(f"--workers {workers}: give at least one worker")
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                           silence_logs=40)
+    return Client(cluster), cluster
+
+
+def run_sweep(campaign_path, out_dir, scheduler=None, workers: int = 2, runs: int | None = None,
+              stop_time: float | None = None, progress: bool = True, keep_results: bool = False,
+              plot: bool = True) -> dict:
+    """Run a campaign; return ``{"table": path, "figure": path or None, "rows": [...], "wall_time": s}``."""
+    from .master import Master
+    from .scenario import load_scenario
+
+    campaign = load_campaign(campaign_path, runs, stop_time)
+    out = Path(out_dir)
+    try:
+        (out / "runs").mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"cannot create {out}: {exc.strerror or exc}; choose a writable folder with --out") from None
+    fixed_sets = [f"{k}={toml_value(v)}" for k, v in campaign.fixed.items() if k not in KNOBS]
+    base = base_values(Master(load_scenario(campaign.scenario, fixed_sets)))
+    tasks = []
+    for i, run in enumerate(campaign.runs):
+        tasks.append((i, run, run_overrides(campaign, run, base)))
+    client, cluster = _client(scheduler, workers)
+    wall0 = _time.perf_counter()
+    rows = []
+    try:
+        try:
+            client.register_plugin(_ReleasePlugin())
+        except Exception:  # older distributed: the extractions stay in the temporary folder
+            pass
+        futures = {client.submit(simulate, i, str(campaign.scenario), sets, campaign.stop_time,
+                                 str(out / "runs" / f"run_{i:04d}"), keep_results, pure=False): (i, run)
+                   for i, run, sets in tasks}
+        from distributed import as_completed
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(futures), unit="run", desc=campaign.path.stem, disable=not progress)
+        for fut in as_completed(futures):
+            i, run = futures[fut]
+            try:
+                row = fut.result()
+            except Exception as exc:  # the worker itself died
+                row = {"run": i, "status": "failed", "error": f"{type(exc).__name__}: {exc}"}
+            rows.append({"run": i, **run, **{k: v for k, v in row.items() if k != "run"}})
+            bar.update(1)
+            bar.set_postfix(failed=sum(r["status"] != "completed" for r in rows))
+        bar.close()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    wall = _time.perf_counter() - wall0
+    rows.sort(key=lambda r: r["run"])
+    table = write_table(rows, out, campaign.table)
+    figure = plot_sweep(rows, campaign.swept, out / "sweep.png") if plot else None
+    return {"table": table, "figure": figure, "rows": rows, "wall_time": wall, "campaign": campaign}
+
+
+def write_table(rows: list, out: Path, kind: str = "csv") -> Path:
+    """``out/table.csv`` or ``out/table.parquet`` from the rows (pandas)."""
+    import pandas as pd
+
+    df = pd.DataFrame(rows)
+    if kind == "parquet":
+        path = out / "table.parquet"
+        try:
+            df.to_parquet(path)
+        except ImportError:
+            raise OutputError("table = \"parquet\" needs pyarrow: pip install pyarrow, or use table = \"csv\"") from None
+    else:
+        path = out / "table.csv"
+        df.to_csv(path, index=False)
+    return path
+
+
+def plot_sweep(rows: list, swept, path: Path):
+    """Every plotted metric against every numeric swept parameter (failed runs as red crosses at the bottom)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    numeric = [p for p in swept if all(isinstance(r.get(p), (int, float)) and not isinstance(r.get(p), bool) for r in rows)]
+    metrics = [m for m in PLOTTED if any(isinstance(r.get(m), (int, float)) for r in rows)]
+    if not numeric or not metrics:
+        return None
+    fig, axes = plt.subplots(len(metrics), len(numeric), figsize=(3.6 * len(numeric), 2.2 * len(metrics)),
+                             squeeze=False, sharex="col")
+    for ci, p in enumerate(numeric):
+        for mi, m in enumerate(metrics):
+            ax = axes[mi][ci]
+            ok = [(r[p], r[m]) for r in rows if r["status"] == "completed" and isinstance(r.get(m), (int, float))]
+            bad = [r[p] for r in rows if r["status"] != "completed"]
+            if ok:
+                ax.plot(*zip(*ok), "o", ms=4)
+            if bad:
+                ax.plot(bad, [0.0] * len(bad), "rx", ms=6, label="failed")
+            if ci == 0:
+                ax.set_ylabel(m.replace("_", " "), fontsize=8)
+            if mi == len(metrics) - 1:
+                ax.set_xlabel(p)
+            ax.grid(alpha=0.3)
+            ax.tick_params(labelsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
