@@ -45,12 +45,14 @@ import math
 from .errors import require_finite, require_nonnegative, require_positive
 
 # Tuning (h, delta, clip), chosen on the paper's scenarios (docs/sections/detection.md has the measurements).
-# The UKF's z is white N(0, 1) in fault-free runs (Fig. 5: std 0.99, lag-1 autocorrelation -0.01), so
-# delta = 1, h = 12 gives a mean time between false alarms of the order of exp(2 delta (h + 1.17)) / 2
-# = 1e11 samples. The EKF's z carries bursts twice per oscillation period (model mismatch near the
-# output's zero crossing, |z| up to 20, CUSUM peak 10 with delta = 2 over 40 s of Fig. 8), hence its
-# larger drift and threshold; after a 25 % loss its z settles at -4 to -12.
-PRETENSION_TUNING = (12.0, 1.0, 3.0)
+# The UKF's z is white N(0, 1) in fault-free runs (Fig. 5: std 0.99, lag-1 autocorrelation -0.01).
+# A fault met near zero deflection (Fig. 5's second fault moved to 10 s) is absorbed by the UKF over
+# about 40 samples of z close to -1: that is only ~20 in log-likelihood, so the threshold trades false
+# alarms against it: delta = 0.5, h = 14 gives one false alarm per exp(2 delta (h + 1.17)) / (2 delta^2)
+# = 8e6 samples (2 h at 1 kHz; add 2.3 to h per tenfold) and still detects that fault (CUSUM peak 17).
+# z is not clipped in practice (z_max = 10): where the UKF's variance has grown, it absorbs a step in
+# a few samples of |z| up to 10.
+PRETENSION_TUNING = (14.0, 0.5, 10.0)
 STIFFNESS_TUNING = (20.0, 2.0, 3.0)
 DEFAULT_THRESHOLD, DEFAULT_DRIFT, DEFAULT_CLIP = PRETENSION_TUNING
 DEFAULT_ARM_TIME = 5.0        # s after the start
