@@ -35,6 +35,7 @@ RECORD_PATTERNS = ("scenario.k_{j}", "plant.I_{j}", "observer_{j}.k_hat", "obser
 METRIC_COLUMNS = ("tracking_rms_deg", "max_detection_delay", "missed_faults", "false_alarms", "peak_motor_torque",
                   "peak_elastic_current", "estimate_rms_final", "true_severity", "estimated_severity",
                   "adaptation_saturated_fraction", "static_interaction_stiffness")
+CONNECT_TIMEOUT = "20s"  # to reach an existing scheduler
 PLOTTED = ("tracking_rms_deg", "max_detection_delay", "false_alarms", "peak_motor_torque", "estimate_rms_final",
            "adaptation_saturated_fraction")
 
@@ -125,7 +126,7 @@ def _client(scheduler, workers: int):
                             "(or the project's extra: pip install -e '.[campaign]')") from None
     if scheduler:
         try:
-            return Client(scheduler, timeout="20s"), None
+            return Client(scheduler, timeout=CONNECT_TIMEOUT), None
         except OSError as exc:
             raise ScenarioError(f"--scheduler {scheduler}: cannot connect ({exc}); start one with "
                                 "`dask scheduler` and give the address it prints (tcp://HOST:PORT)") from None

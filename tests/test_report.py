@@ -1,0 +1,86 @@
+"""metrics.json after `run`, the claims table, and the report builder."""
+import json
+
+import numpy as np
+import pytest
+
+from orchestrator.claims import CLAIMS, Run, claims_for
+from orchestrator.run_metrics import compute_metrics
+
+pytest.importorskip("distributed")
+
+
+def _synthetic():
+    """10 s at 1 ms: P steps 3.8 -> 2.8 mm at 4 s, the alarm rises at 4.2 s and once more (false) at 2 s."""
+    t = np.arange(10_000) * 1e-3
+    P = np.where(t < 4.0, 3.8e-3, 2.8e-3)
+    P_hat = P * 1.01
+    alarm = ((t >= 4.2) & (t < 6.0)) | ((t >= 2.0) & (t < 2.1))
+    ref = 0.5 * np.sin(2 * np.pi * 0.2 * t)
+    phi = ref - np.radians(0.2)  # a constant 0.2 deg tracking error
+    tau = 10 * np.sin(t)
+    cols = ["time", "scenario.phi_o_d", "plant.phi_o", "scenario.P", "observer.P_hat", "observer.fault_alarm",
+            "observer.fault_severity", "controller.tau_i"]
+    return cols, np.column_stack([t, ref, phi, P, P_hat, alarm, 1 - P_hat / 3.838e-3, tau])
+
+
+def test_metrics_of_a_known_run():
+    cols, data = _synthetic()
+    m = compute_metrics(cols, data)
+    assert m["tracking_rms_deg"] == pytest.approx(0.2, rel=1e-9)
+    assert m["estimate_rms"]["observer.P_hat"][0]["relative_rms"] == pytest.approx(0.01, rel=1e-9)
+    (f,) = m["faults"]
+    assert f["time"] == pytest.approx(4.0) and f["true_severity"] == pytest.approx(1 - 2.8 / 3.8)
+    assert f["detection_delay"] == pytest.approx(0.2, abs=1e-9)
+    # the alarm at 2 s precedes the fault: a false alarm; the one at 4.2 s is the detection
+    assert m["false_alarms"] == 1 and m["false_alarm_times"][0]["time"] == pytest.approx(2.0)
+    assert m["peak_motor_torque"] == pytest.approx(10 * np.max(np.abs(np.sin(data[:, 0]))))
+    assert m["static_interaction_stiffness"] is None
+
+
+def test_claims_are_evaluated_on_a_run_and_every_claim_names_a_scenario_file(root):
+    cols, data = _synthetic()
+    run = Run(cols, data, compute_metrics(cols, data))
+    (detect,) = [c for c in claims_for("maccepa_fig5") if c.what == "fault detection delay"]
+    text, met = detect.evaluate(run)
+    assert text == "200 ms after the faults at 4 s" and met is True
+    (false,) = [c for c in claims_for("maccepa_fig5") if c.what == "false alarms"]
+    assert false.evaluate(run) == ("1 false alarm(s) (observer at 2.00 s)", False)
+    stems = {p.stem for p in (root / "scenarios").glob("*.toml")}
+    assert {c.scenario for c in CLAIMS} <= stems
+
+
+def test_run_writes_metrics_json(root, built_fmus, tmp_path, capsys):
+    from orchestrator.cli import main
+
+    assert main(["run", str(root / "scenarios" / "maccepa_fig5.toml"), "--out", str(tmp_path), "--stop-time", "2",
+                 "--quiet"]) == 0
+    m = json.loads((tmp_path / "metrics.json").read_text())
+    assert m["end_time"] == pytest.approx(1.999) and m["faults"] == [] and m["false_alarms"] == 0
+    assert m["tracking_rms_deg"] > 0 and m["peak_motor_torque"] > 0
+    assert "metrics: tracking RMS" in capsys.readouterr().out
+
+
+def test_quick_report_of_one_scenario_per_actuator(root, built_fmus, tmp_path):
+    from orchestrator.report import build_report
+
+    path = build_report(tmp_path, quick=True, workers=2, progress=False,
+                        scenarios=[root / "scenarios" / "maccepa_fig5.toml", root / "scenarios" / "spea_fig8.toml"])
+    text = path.read_text()
+    for stem in ("maccepa_fig5", "spea_fig8"):
+        assert f"## {stem}" in text and f"![{stem}]({stem}/figure.png)" in text
+        assert (tmp_path / stem / "figure.png").stat().st_size > 10_000
+    # 10 s runs: the tracking claims are evaluated (met or not), those that need the faults are not
+    rows = [line for line in text.splitlines() if line.startswith("| maccepa_fig5 | tracking")]
+    assert len(rows) == 1 and ("**met**" in rows[0] or "**not met**" in rows[0])
+    assert "| maccepa_fig5 | fault detection delay |" in text and "not evaluated: needs 70 s" in text
+
+
+@pytest.mark.long
+def test_quick_report_of_every_scenario_and_the_campaign(root, built_fmus, tmp_path):
+    from orchestrator.cli import main
+
+    assert main(["report", str(tmp_path), "--quick", "--campaign", "--quiet"]) == 0
+    text = (tmp_path / "report.md").read_text()
+    assert all(f"## {p.stem}" in text for p in (root / "scenarios").glob("*.toml"))
+    assert "## Campaign: fault size" in text and "Where fault tolerance ends" in text
