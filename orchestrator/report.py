@@ -96,8 +96,9 @@ def _metrics_lines(m: dict) -> list:
     for f in m.get("faults", []):
         d = "missed" if f["detection_delay"] is None else f"{1e3 * f['detection_delay']:.0f} ms"
         lines.append(f"- fault of `{f['signal']}` at {f['time']:g} s ({f['before']:.4g} -> {f['after']:.4g}, "
-                     f"true loss {_fmt(100 * f['true_severity'] if f['true_severity'] is not None else None, '%')}): "
-                     f"detected by `{f['component']}` after {d}; estimated loss at the window's end "
+                     f"step {_fmt(100 * f['true_severity'] if f['true_severity'] is not None else None, '%')}, "
+                     f"loss from the start {_fmt(100 * f['true_loss'] if f.get('true_loss') is not None else None, '%')}): "
+                     f"`{f['component']}.fault_alarm` after {d}; its estimated loss at the window's end "
                      f"{_fmt(100 * f['estimated_severity_at_end'] if f['estimated_severity_at_end'] is not None else None, '%')}")
     lines.append(f"- false alarms: {m.get('false_alarms', 0)}")
     lines.append(f"- peak motor torque |tau_i|: {_fmt(m.get('peak_motor_torque'), 'N m')}"

@@ -14,9 +14,11 @@ Definitions (times in s, angles in deg, relative errors as fractions):
   over each window between faults, starting 2 s after the window's fault
   (the README's Fig. 5 windows [2, 33), [35, 68), [70, 100) s).
 * ``faults``: one entry per step of a true parameter: time, component, values
-  before/after, true relative loss, the detector's first alarm in
-  ``[t_f, next step of that parameter)``, ``detection_delay`` (None: missed) and
-  the estimated severity at the end of the window.
+  before/after, ``true_severity`` (this step's relative loss ``1 - after/before``),
+  ``true_loss`` (loss from the run's initial value, what the detector's severity
+  estimates), the detector's first alarm in ``[t_f, next step of that parameter)``,
+  ``detection_delay`` (None: missed; a fault while the previous alarm is still
+  on is missed) and the estimated severity at the end of the window.
 * ``false_alarms``: rising edges of any ``fault_alarm`` that are not within
   ``ATTRIBUTION_WINDOW`` after a fault of the component that observer watches
   (an alarm before the first fault, or the wrong unit's observer, is false).
@@ -111,6 +113,7 @@ def compute_metrics(columns, data) -> dict:
             m["faults"].append({
                 "component": observer, "signal": truth, "time": ts, "before": before, "after": after,
                 "true_severity": 1.0 - after / before if before else None,
+                "true_loss": 1.0 - after / float(x[0]) if x[0] else None,
                 "detected": bool(hits) if alarm is not None else None,
                 "detection_time": hits[0] if hits else None,
                 "detection_delay": hits[0] - ts if hits else None,

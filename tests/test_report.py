@@ -30,7 +30,7 @@ def test_metrics_of_a_known_run():
     assert m["tracking_rms_deg"] == pytest.approx(0.2, rel=1e-9)
     assert m["estimate_rms"]["observer.P_hat"][0]["relative_rms"] == pytest.approx(0.01, rel=1e-9)
     (f,) = m["faults"]
-    assert f["time"] == pytest.approx(4.0) and f["true_severity"] == pytest.approx(1 - 2.8 / 3.8)
+    assert f["time"] == pytest.approx(4.0) and f["true_severity"] == pytest.approx(1 - 2.8 / 3.8) == pytest.approx(f["true_loss"])
     assert f["detection_delay"] == pytest.approx(0.2, abs=1e-9)
     # the alarm at 2 s precedes the fault: a false alarm; the one at 4.2 s is the detection
     assert m["false_alarms"] == 1 and m["false_alarm_times"][0]["time"] == pytest.approx(2.0)
