@@ -19,6 +19,7 @@ from pathlib import Path
 
 from .claims import Run, claims_for
 from .errors import OutputError
+from .scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 QUICK_STOP = 10.0           # s per scenario with --quick (the tracking claims need 10 s)
@@ -30,10 +31,9 @@ def _run_scenarios(paths, out: Path, quick: bool, workers: int, progress: bool) 
     from distributed import Client, LocalCluster, as_completed
     from tqdm import tqdm
 
-    from .scenario import load_scenario
     from .sweep import simulate
 
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
                            silence_logs=40)
     client = Client(cluster)
     rows = {}
@@ -159,8 +159,6 @@ def build_report(out, quick: bool = False, campaign: bool = False, workers: int 
     for p in paths:
         stem = p.stem
         figure, metrics, results = _evaluate(stem, out / stem, rows[stem])
-        from .scenario import load_scenario
-
         desc = " ".join(load_scenario(p).description.split())
         sec = [f"## {stem}", "", desc, "", f"`python -m orchestrator run scenarios/{p.name} --out runs/{stem} --plot`", ""]
         if figure:

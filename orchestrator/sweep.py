@@ -104,7 +104,13 @@ def simulate(index: int, scenario_path: str, overrides: list, stop_time, run_dir
     return row
 
 
-class _ReleasePlugin:
+try:
+    from distributed.diagnostics.plugin import WorkerPlugin as _WorkerPlugin
+except ImportError:  # without Dask, run_sweep reports the missing package
+    _WorkerPlugin = object
+
+
+class _ReleasePlugin(_WorkerPlugin):
     """Worker plugin: remove the kept FMU extractions when the worker closes."""
 
     name = "sftc-release-fmus"
@@ -132,7 +138,7 @@ def _client(scheduler, workers: int):
                                 "`dask scheduler` and give the address it prints (tcp://HOST:PORT)") from None
     if workers < 1:
         raise ScenarioError(f"--workers {workers}: give at least one worker")
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
                            silence_logs=40)
     return Client(cluster), cluster
 
@@ -159,10 +165,7 @@ def run_sweep(campaign_path, out_dir, scheduler=None, workers: int = 2, runs: in
     wall0 = _time.perf_counter()
     rows = []
     try:
-        try:
-            client.register_plugin(_ReleasePlugin())
-        except Exception:  # older distributed: the extractions stay in the temporary folder
-            pass
+        client.register_plugin(_ReleasePlugin())
         futures = {client.submit(simulate, i, str(campaign.scenario), sets, campaign.stop_time,
                                  str(out / "runs" / f"run_{i:04d}"), keep_results, pure=False): (i, run)
                    for i, run, sets in tasks}
