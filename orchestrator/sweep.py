@@ -218,7 +218,8 @@ def plot_sweep(rows: list, swept, path: Path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    numeric = [p for p in swept if all(isinstance(r.get(p), (int, float)) and not isinstance(r.get(p), bool) for r in rows)]
+    numeric = [p for p in swept if all(isinstance(r.get(p), (int, float)) and not isinstance(r.get(p), bool) for r in rows)
+               and len({r.get(p) for r in rows}) > 1]
     metrics = [m for m in PLOTTED if any(isinstance(r.get(m), (int, float)) for r in rows)]
     if not numeric or not metrics:
         return None
