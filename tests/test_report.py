@@ -1,5 +1,6 @@
 """metrics.json after `run`, the claims table, and the report builder."""
 import json
+import re
 
 import numpy as np
 import pytest
@@ -61,13 +62,12 @@ def test_run_writes_metrics_json(root, built_fmus, tmp_path, capsys):
     assert "metrics: tracking RMS" in capsys.readouterr().out
 
 
-def test_quick_report_of_one_scenario_per_actuator(root, built_fmus, tmp_path):
-    from orchestrator.report import build_report
+def test_report_quick_runs_every_scenario(root, built_fmus, tmp_path):
+    from orchestrator.cli import main
 
-    path = build_report(tmp_path, quick=True, workers=2, progress=False,
-                        scenarios=[root / "scenarios" / "maccepa_fig5.toml", root / "scenarios" / "spea_fig8.toml"])
-    text = path.read_text()
-    for stem in ("maccepa_fig5", "spea_fig8"):
+    assert main(["report", str(tmp_path), "--quick", "--quiet"]) == 0
+    text = (tmp_path / "report.md").read_text()
+    for stem in (p.stem for p in (root / "scenarios").glob("*.toml")):
         assert f"## {stem}" in text and f"![{stem}]({stem}/figure.png)" in text
         assert (tmp_path / stem / "figure.png").stat().st_size > 10_000
     # 10 s runs: the tracking claims are evaluated (met or not), those that need the faults are not
@@ -77,10 +77,11 @@ def test_quick_report_of_one_scenario_per_actuator(root, built_fmus, tmp_path):
 
 
 @pytest.mark.long
-def test_quick_report_of_every_scenario_and_the_campaign(root, built_fmus, tmp_path):
-    from orchestrator.cli import main
+def test_quick_report_with_the_campaign(root, built_fmus, tmp_path):
+    from orchestrator.report import build_report
 
-    assert main(["report", str(tmp_path), "--quick", "--campaign", "--quiet"]) == 0
-    text = (tmp_path / "report.md").read_text()
-    assert all(f"## {p.stem}" in text for p in (root / "scenarios").glob("*.toml"))
+    text = build_report(tmp_path, quick=True, campaign=True, progress=False,
+                        scenarios=[root / "scenarios" / "maccepa_fig5.toml"]).read_text()
     assert "## Campaign: fault size" in text and "Where fault tolerance ends" in text
+    # 10 runs (5 losses x 2 k_int,d), each a row of the campaign table
+    assert len(re.findall(r"^\| \d+ % \| (50|100) \| ", text, flags=re.M)) == 10
