@@ -53,6 +53,17 @@ def _tracking(run, bound=0.5):
     return f"{v:.3f} deg RMS over [5 s, {run.end:.0f} s]", v <= bound
 
 
+def _tracking_free(run, bound=0.5, after_push=3.0):
+    """Tracking RMS from 5 s over the samples without interaction (and not within ``after_push`` s of a push's end)."""
+    out = "plant.phi_o_true" if "plant.phi_o_true" in run.columns else "plant.phi_o"
+    free = np.abs(run.col("scenario.tau_int")) <= 0.05
+    last_push = np.maximum.accumulate(np.where(~free, run.t, -np.inf))
+    m = (run.t >= 5.0) & free & (run.t - last_push > after_push)
+    err = run.col("scenario.phi_o_d")[m] - run.col(out)[m]
+    v = math.degrees(float(np.sqrt(np.mean(err * err))))
+    return f"{v:.3f} deg RMS without interaction (from 5 s, {after_push:g} s after each push)", v <= bound
+
+
 def _p_windows(run):
     windows, bounds = ((2, 33), (35, 68), (70, 100)), (0.03, 0.03, 0.04)
     vals = [relative_estimate_rms(run.columns, run.data, a, b, "scenario.P", "observer.P_hat") for a, b in windows]
@@ -116,6 +127,7 @@ def _fast_estimate(run):
 
 
 _TRACK = '"accurately tracked" (our bound: 0.5 deg RMS)'
+_TRACK_FREE = '"accurately tracked when no interaction was present" (our bound: 0.5 deg RMS)'
 _DETECT = "faults detected (Section 1; our bound: within 0.5 s)"
 _FALSE = "no false alarms (our acceptance)"
 _PROMPT = f'"promptly corrected" once the interaction is removed (our reading: settled within {PROMPT_S:g} s)'
@@ -125,7 +137,7 @@ CLAIMS = (
     Claim("maccepa_fig5", "pretension estimate", '"accurately estimated" (bounds 3 %, 3 %, 4 %)', 100.0, _p_windows),
     Claim("maccepa_fig5", "fault detection delay", _DETECT, 70.0, _detection),
     Claim("maccepa_fig5", "false alarms", _FALSE, 33.0, _false_alarms),
-    Claim("maccepa_fig6", "tracking", _TRACK, 10.0, _tracking),
+    Claim("maccepa_fig6", "tracking", _TRACK_FREE, 10.0, _tracking_free),
     Claim("maccepa_fig6", "recovery after pushes", _PROMPT, 100.0, _settling),
     Claim("maccepa_fig6", "fault detection delay", _DETECT, 47.0, _detection),
     Claim("maccepa_fig6", "false alarms", _FALSE, 46.0, _false_alarms),
@@ -140,7 +152,7 @@ CLAIMS = (
     Claim("spea_fig8", "false alarms", _FALSE, 45.0, _false_alarms),
     Claim("spea_fig8_fast", "k-hat_1 after the fault", "estimate coincides with the expected value (our bound: 3 % RMS)",
           120.0, _fast_estimate),
-    Claim("spea_fig9", "tracking", _TRACK, 10.0, _tracking),
+    Claim("spea_fig9", "tracking", _TRACK_FREE, 10.0, _tracking_free),
     Claim("spea_fig9", "recovery after pushes", _PROMPT, 130.0, _spea_settling),
     Claim("spea_fig9", "fault detection delay", _DETECT, 74.0, _detection),
     Claim("spea_fig9", "false alarms", _FALSE, 73.0, _false_alarms),

@@ -118,14 +118,16 @@ def _campaign_section(out: Path, quick: bool, workers: int, progress: bool) -> l
     rows = res["rows"]
     lines = ["## Campaign: fault size (`campaigns/fault_size.toml`)", "", res["campaign"].description.strip(), "",
              f"{len(rows)} runs in {res['wall_time']:.0f} s wall; table `campaign/{res['table'].name}`.", "",
-             "| loss | k_int,d [N m/rad] | tracking RMS after the fault [deg] | within 0.5 deg | Eq. (12) floor active | "
+             "| loss | k_int,d [N m/rad] | tracking RMS after the fault [deg] | within 0.5 deg | Eq. (12) floor active after the fault | "
              "detection delay | status |", "|---|---|---|---|---|---|---|"]
     by_k: dict = {}
     for r in sorted(rows, key=lambda r: (r.get("controller.k_int_d", 0), r.get("fault.size", 0))):
         after = r.get("tracking_rms_deg_after_fault")
         ok = after is not None and after <= TRACKING_BOUND
-        sat = r.get("adaptation_saturated_fraction")
-        by_k.setdefault(r.get("controller.k_int_d"), []).append((r.get("fault.size"), ok, sat, r["status"]))
+        sat = r.get("adaptation_saturated_fraction_after_fault")
+        detected = r.get("max_detection_delay") is not None and not (isinstance(r.get("max_detection_delay"), float)
+                                                                      and math.isnan(r["max_detection_delay"]))
+        by_k.setdefault(r.get("controller.k_int_d"), []).append((r.get("fault.size"), ok, sat, detected))
         lines.append(f"| {100 * r.get('fault.size', math.nan):.0f} % | {_fmt(r.get('controller.k_int_d'))} | "
                      f"{_fmt(after)} | {'yes' if ok else 'no'} | {_fmt(100 * sat if sat is not None else None, '%')} | "
                      f"{r.get('detection_delays', '-')} | {r['status']}{(': ' + r['error'][:80]) if r.get('error') else ''} |")
@@ -133,10 +135,12 @@ def _campaign_section(out: Path, quick: bool, workers: int, progress: bool) -> l
     for k, items in by_k.items():
         within = [s for s, ok, _, _ in items if ok]
         floor = [s for s, _, sat, _ in items if sat]
+        found = [s for s, _, _, d in items if d]
         lines.append(f"- k_int,d = {_fmt(k)} N m/rad: tracking within 0.5 deg for losses "
                      f"{', '.join(f'{100 * s:.0f} %' for s in within) or 'none'}; the Eq. (12) floor "
                      f"(k_s >= 1.25 k_int,d = {_fmt(1.25 * k if k else None)} N m/rad) is reached "
-                     + (f"from {100 * min(floor):.0f} % loss on" if floor else "at none of these losses"))
+                     + (f"from {100 * min(floor):.0f} % loss on" if floor else "at none of these losses")
+                     + f"; the fault is detected for losses {', '.join(f'{100 * s:.0f} %' for s in found) or 'none'}")
     if res["figure"]:
         lines += ["", f"![campaign](campaign/{res['figure'].name})"]
     return lines + [""]

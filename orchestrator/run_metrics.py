@@ -27,7 +27,8 @@ Definitions (times in s, angles in deg, relative errors as fractions):
 * ``static_interaction_stiffness``: median of ``tau_int / (phi_o,d - phi_o)``
   [N m/rad] over samples at rest under a load (``|tau_int| > 0.5 N m``,
   ``|dphi_o|, |dphi_o,d| < 0.01 rad/s``); None when the run has none.
-* ``adaptation_saturated_fraction`` and ``..._first_time``: the Eq. (12) floor.
+* ``adaptation_saturated_fraction``, ``..._first_time`` and ``..._fraction_after_fault``
+  (from the first fault on): the Eq. (12) floor.
 """
 from __future__ import annotations
 
@@ -143,6 +144,8 @@ def compute_metrics(columns, data) -> dict:
         on = sat > 0.5
         m["adaptation_saturated_fraction"] = float(np.mean(on))
         m["adaptation_saturated_first_time"] = float(t[np.argmax(on)]) if on.any() else None
+        after = t >= fault_times[0] if fault_times else None
+        m["adaptation_saturated_fraction_after_fault"] = float(np.mean(on[after])) if after is not None and after.any() else None
     return m
 
 

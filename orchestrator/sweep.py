@@ -34,7 +34,8 @@ RECORD_PATTERNS = ("scenario.k_{j}", "plant.I_{j}", "observer_{j}.k_hat", "obser
                    "observer_{j}.fault_severity")
 METRIC_COLUMNS = ("tracking_rms_deg", "max_detection_delay", "missed_faults", "false_alarms", "peak_motor_torque",
                   "peak_elastic_current", "estimate_rms_final", "true_severity", "estimated_severity",
-                  "adaptation_saturated_fraction", "static_interaction_stiffness")
+                  "adaptation_saturated_fraction", "adaptation_saturated_fraction_after_fault",
+                  "static_interaction_stiffness")
 CONNECT_TIMEOUT = "20s"  # to reach an existing scheduler
 PLOTTED = ("tracking_rms_deg", "max_detection_delay", "false_alarms", "peak_motor_torque", "estimate_rms_final",
            "adaptation_saturated_fraction")

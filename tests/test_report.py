@@ -83,5 +83,5 @@ def test_quick_report_with_the_campaign(root, built_fmus, tmp_path):
     text = build_report(tmp_path, quick=True, campaign=True, progress=False,
                         scenarios=[root / "scenarios" / "maccepa_fig5.toml"]).read_text()
     assert "## Campaign: fault size" in text and "Where fault tolerance ends" in text
-    # 10 runs (5 losses x 2 k_int,d), each a row of the campaign table
-    assert len(re.findall(r"^\| \d+ % \| (50|100) \| ", text, flags=re.M)) == 10
+    # 15 runs (5 losses x 3 k_int,d), each a row of the campaign table
+    assert len(re.findall(r"^\| \d+ % \| (50|100|150) \| ", text, flags=re.M)) == 15
