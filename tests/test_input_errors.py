@@ -138,12 +138,28 @@ def test_zero_inertia_is_refused_at_initialisation(built_fmus, root, tmp_path):
 
 @pytest.mark.parametrize("P", [0.0, -1e-3])
 def test_pretension_not_positive(built_fmus, root, tmp_path, P):
+    """P <= 0 in the fault schedule is refused before the first step (the scenario FMU's initialisation)."""
     path = _scenario(tmp_path, root, f"[parameters.scenario]\nP_initial = {P}\n")
-    with pytest.raises(FmuStepError, match=rf"component 'plant' \(plant_maccepa\.fmu\): fmi2DoStep from t = 0 s .*the FMU "
-                                           rf"reports: plant_maccepa: doStep at t = 0 s failed: plant_maccepa input P = "
-                                           rf"{P!r} m at t = 0 s: the spring pretension must be > 0 \(Eq\. 18\); check "
-                                           r"the scenario's P_initial and P_step_values"):
+    with pytest.raises(FmuError, match=rf"component 'scenario' \(scenario_maccepa\.fmu\): fmi2ExitInitializationMode .*"
+                                       rf"scenario_maccepa: P_initial = {P!r} m, P_step_values = \[\] m: "
+                                       r"every pretension of the fault schedule must be > 0 \(Eq\. 18\); check the "
+                                       r"scenario's P_initial and P_step_values"):
         Master(load_scenario(path)).run(tmp_path / "out", progress=False)
+
+
+def test_negative_pretension_on_the_plant_input_is_refused_at_the_step():
+    """The plant itself accepts P = 0 (a slack spring: importers such as fmpy.ssp start connections at 0) but not P < 0."""
+    from sftc_core.blocks.plant_maccepa import MaccepaPlantBlock
+    from sftc_core.errors import ParameterError
+
+    block = MaccepaPlantBlock()
+    block.initialize(0.0)
+    block.P = 0.0
+    block.do_step(0.0, 1e-3)
+    block.P = -1e-4
+    with pytest.raises(ParameterError, match=r"plant_maccepa input P = -0\.0001 m at t = 0\.001 s: the spring pretension "
+                                             r"must be >= 0 \(Eq\. 18\)"):
+        block.do_step(1e-3, 1e-3)
 
 
 def test_interaction_stiffness_not_positive(built_fmus, root, tmp_path):

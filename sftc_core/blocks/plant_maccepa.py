@@ -78,9 +78,9 @@ class MaccepaPlantBlock(Block):
         if not math.isfinite(self.tau_i + self.tau_int + self.P):
             bad = [n for n in ("tau_i", "tau_int", "P") if not math.isfinite(getattr(self, n))]
             raise ParameterError(f"plant_maccepa input {', '.join(bad)} is not finite at t = {t:.6g} s")
-        if self.P <= 0.0:
+        if self.P < 0.0:  # P = 0 (a slack spring) is allowed: importers that start connections at 0 send it
             raise ParameterError(f"plant_maccepa input P = {self.P!r} m at t = {t:.6g} s: the spring pretension must "
-                                 "be > 0 (Eq. 18); check the scenario's P_initial and P_step_values")
+                                 "be >= 0 (Eq. 18); check what drives the plant's P input")
         try:
             state = self.plant.step(h, self.tau_i, self.tau_int, self.P)
         except (ArithmeticError, ValueError) as exc:  # overflow, or cos/sin of an infinite angle

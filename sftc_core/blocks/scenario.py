@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..errors import ParameterError
 from ..ports import Block, parameter, real
 from ..stimuli import Interaction, Reference, StepSchedule, parse_numbers
 
@@ -114,6 +115,12 @@ class ScenarioBlock(Block):
             ))
             for f in self.faults
         )
+        for name, schedule in self.schedules:
+            if name == "P" and not all(v > 0.0 for v in (schedule.initial, *schedule.values)):
+                raise ParameterError(
+                    f"scenario_maccepa: P_initial = {schedule.initial!r} m, P_step_values = {list(schedule.values)!r} m: "
+                    "every pretension of the fault schedule must be > 0 (Eq. 18); check the scenario's P_initial and "
+                    "P_step_values")
         self._publish(start_time)
 
     def _publish(self, t: float) -> None:
