@@ -45,15 +45,16 @@ def fmpy_ssp_wall(ssp, steps: int, step: float) -> float:
     ``simulate_ssp`` extracts and instantiates inside the call, so the setup is
     removed by also running ``steps // 10`` steps and scaling the difference.
     """
+    sys.path.insert(0, str(ROOT))
     try:
-        from fmpy.ssp.simulation import simulate_ssp
+        from orchestrator.fmpy_ssp import simulate  # fmpy.ssp.simulate_ssp with the archive's typed parameters
     except ImportError:
         raise Unavailable("fmpy.ssp is not available") from None
     short = max(steps // 10, 1)
     walls = []
     for n in (short, steps):
         t0 = time.perf_counter()
-        simulate_ssp(str(ssp), stop_time=n * step, step_size=step)
+        simulate(ssp, 0.0, n, step)
         walls.append(time.perf_counter() - t0)
     return (walls[1] - walls[0]) * steps / (steps - short)
 
@@ -61,10 +62,9 @@ def fmpy_ssp_wall(ssp, steps: int, step: float) -> float:
 def export_ssp(scenario: Path, dest: Path) -> Path:
     """HOOK: the scenario as a self-contained ``.ssp`` via ``python -m orchestrator export-ssp``.
 
-    That command (FMUs, system structure and the scenario's parameters in one
-    archive) is being added separately; until it exists this raises
-    :class:`Unavailable` and the libcosim / fmpy.ssp rows of the real systems
-    say "needs `orchestrator export-ssp`".
+    The archive holds the FMUs, the system structure and the scenario's
+    parameters; if the command fails this raises :class:`Unavailable` and the
+    libcosim / fmpy.ssp rows of the real systems say why.
     """
     sys.path.insert(0, str(ROOT))
     from orchestrator.cli import build_parser

@@ -42,7 +42,9 @@ class ScalarSigmaPoints(MerweScaledSigmaPoints):
     def sigma_points(self, x, P):
         x0 = x[0]
         v = self._scale * P[0, 0]
-        u = math.sqrt(v) if v >= 0.0 else math.nan  # a negative variance is reported by PretensionUKF.step
+        if not v >= 0.0:  # negative or NaN: what filterpy's Cholesky factor refuses; PretensionUKF.step reports it
+            raise np.linalg.LinAlgError("Matrix is not positive definite")
+        u = math.sqrt(v)
         return np.array([[x0], [x0 + u], [x0 - u]])
 
 

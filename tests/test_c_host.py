@@ -4,7 +4,7 @@ The host is compiled here with the system C compiler against the FMI 2.0
 headers fmpy ships. pythonfmu's binary expects the Python C API to be present
 in the process (it does not link libpython), so a C host runs our Python FMUs
 with ``LD_PRELOAD="<libpython3.X.so> libsftc_python_preload.so"``
-(docs/sections/native.md; the second library, hosts/python_preload.c, starts
+(README.md, "Use our FMUs in your tool"; the second library, hosts/python_preload.c, starts
 the interpreter first so pythonfmu does not finalise it at exit, which crashes
 once scipy is loaded). Without any preload ``dlopen`` fails with
 ``undefined symbol: _Py_NoneStruct``, which the first test checks; libpython

@@ -136,8 +136,8 @@ def test_slave_class_state_round_trips_in_process(root, name, tmp_path):
             setter([variables[pname].value_reference], [value])
         slave.enter_initialization_mode()
         slave.exit_initialization_mode()
-        inputs = [(v.value_reference, float(v.start or 0.0)) for v in slave.vars.values()
-                  if v.causality.name == "input" and type(v).__name__ == "Real"]
+        inputs = [(v.value_reference, float(getattr(slave.block, v.name))) for v in slave.vars.values()
+                  if v.causality.name == "input" and type(v).__name__ == "Real"]  # the block's start values
         outputs = [v.value_reference for v in slave.vars.values()
                    if v.causality.name == "output" and type(v).__name__ == "Real"]
         return slave, inputs, outputs
