@@ -56,6 +56,11 @@ fmu.terminate()
 fmu.freeInstance()
 d = md.packages_distributions()
 print(json.dumps(sorted({dist.lower() for m in direct for dist in d.get(m, [])})))
+sys.stdout.flush()
+# skip interpreter teardown: after an observer FMU (scipy loaded through pythonfmu) is freed, the
+# teardown of the unloaded FMU library can abort intermittently ("corrupted double-linked list"),
+# after everything this probe checks has been printed (README, "Use our FMUs in your tool")
+os._exit(0)
 """
 
 
