@@ -70,6 +70,16 @@ def normalised_update(gain_row, innovation, innovation_cov) -> float:
     return delta / math.sqrt(var) if var > 0.0 else 0.0
 
 
+def normalised_update_scalar(gain: float, innovation: float, innovation_cov: float) -> float:
+    """Eq. (D1) for a scalar state and measurement: ``K nu / sqrt(K S K)`` in Python floats.
+
+    The same products in the same order as :func:`normalised_update` on 1-element
+    arrays, so the same bits, without four array operations.
+    """
+    var = gain * innovation_cov * gain
+    return gain * innovation / math.sqrt(var) if var > 0.0 else 0.0
+
+
 class CusumDetector:
     """Two-sided CUSUM fault detector on the normalised parameter update, Eqs. (D1)-(D2).
 

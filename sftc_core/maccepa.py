@@ -72,6 +72,18 @@ class MaccepaGeometry:
         l_cd = math.sqrt(lc * lc + ld * ld - 2.0 * lc * ld * math.cos(deflection))
         return self.spring_stiffness * lc * ld * math.sin(deflection) * (1.0 + (pretension - self.offset) / l_cd)
 
+    def elastic_torque_factors(self, deflection: float) -> tuple:
+        """``(k L_C L_D sin alpha, L_CD(alpha), |L_D - L_C|)`` of Eq. (18) at ``deflection`` [rad].
+
+        Eq. (18) is ``a * (1 + (P - offset) / l_cd)`` with these factors: an
+        observer that evaluates it at several pretensions for one deflection (the
+        UKF's sigma points) forms them once. The products are those of
+        :meth:`elastic_torque`, in the same order, so the torque is bit-identical.
+        """
+        lc, ld = self.lever_arm, self.output_link
+        l_cd = math.sqrt(lc * lc + ld * ld - 2.0 * lc * ld * math.cos(deflection))
+        return self.spring_stiffness * lc * ld * math.sin(deflection), l_cd, abs(ld - lc)
+
     def torque_per_pretension(self, deflection: float) -> float:
         """``d f_s / d P`` [N m/m]: Eq. (18) is linear in P with this slope."""
         lc, ld = self.lever_arm, self.output_link

@@ -19,7 +19,7 @@ import math
 import numpy as np
 from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
 
-from .detection import normalised_update
+from .detection import normalised_update_scalar
 from .errors import EstimatorError, require_finite, require_invertible, require_nonnegative, require_positive
 from .maccepa import InputFriction, MaccepaGeometry
 
@@ -46,6 +46,51 @@ class ScalarSigmaPoints(MerweScaledSigmaPoints):
             raise np.linalg.LinAlgError("Matrix is not positive definite")
         u = math.sqrt(v)
         return np.array([[x0], [x0 + u], [x0 - u]])
+
+
+class ScalarUnscentedTransform:
+    """filterpy's ``unscented_transform`` for one-dimensional sigma points, with fewer array operations.
+
+    ``predict`` and ``update`` take the transform as their ``UT`` argument
+    (filterpy's hook). filterpy forms ``x = Wm . sigmas``, ``y = sigmas - x`` and
+    ``P = y^T (diag(Wc) y) + noise``; this keeps the two ``np.dot`` calls on the
+    same shapes (numpy's fused multiply-add order, which Python floats cannot
+    reproduce) and replaces ``diag(Wc) y`` -- a 3x3 product whose off-diagonal
+    terms are exact zeros -- by the element-wise ``Wc * y``, which rounds the
+    same products. The result is bit-identical (``tests/test_fast_paths.py``).
+    """
+
+    def __init__(self, wc) -> None:
+        self._wc_column = np.array(wc, dtype=float).reshape(-1, 1)
+
+    def __call__(self, sigmas, Wm, Wc, noise_cov=None, mean_fn=None, residual_fn=None):
+        x = np.dot(Wm, sigmas)
+        y = sigmas - x
+        P = np.dot(y.T, self._wc_column * y)
+        if noise_cov is not None:
+            P += noise_cov
+        return x, P
+
+
+def _scalar_cross_variance(wc):
+    """filterpy's ``cross_variance`` for a 1-D state and measurement, in Python floats.
+
+    ``Pxz = sum_i Wc_i (sigma_f,i - x)(sigma_h,i - z)``, accumulated from 0 in
+    filterpy's order (``Wc_i * outer(dx, dz)`` added row by row): each product
+    and sum is one IEEE operation either way, so the result is bit-identical.
+    Installed as the filter's ``cross_variance`` attribute.
+    """
+    weights = [float(w) for w in wc]
+
+    def cross_variance(x, z, sigmas_f, sigmas_h):
+        x0 = x.item()
+        z0 = z.item()
+        pxz = 0.0
+        for w, f, h in zip(weights, sigmas_f.ravel().tolist(), sigmas_h.ravel().tolist()):
+            pxz += w * ((f - x0) * (h - z0))
+        return np.array([[pxz]])
+
+    return cross_variance
 
 
 def _inv_1x1(a):
@@ -95,6 +140,9 @@ class PretensionUKF:
             dim_x=1, dim_z=1, dt=require_positive("dt", dt, "s"), hx=self._hx, fx=self._fx, points=points,
         )
         self.filter.inv = _inv_1x1
+        self.filter.cross_variance = _scalar_cross_variance(points.Wc)
+        self._ut = ScalarUnscentedTransform(points.Wc)
+        self._torque_factors = (0.0, 1.0, 0.0)  # Eq. (18) at this step's deflection, set by step()
         self.filter.x = np.array([require_finite("initial pretension estimate", initial_estimate)])
         self.filter.P = np.array([[require_positive("initial estimate variance", initial_variance, "m^2")]])
         self.filter.Q = np.array([[require_nonnegative("process noise Q", process_noise, "m^2")]])
@@ -109,8 +157,10 @@ class PretensionUKF:
         return x  # Eq. (41): F(x, u) = x
 
     def _hx(self, x, deflection):
-        # Eq. (42); a 1-tuple: filterpy stacks the three sigma points' outputs with np.atleast_2d anyway
-        return (self.geometry.elastic_torque(deflection, x[0]),)
+        # Eq. (42) = Eq. (18) from the factors of this step's deflection (step() forms them once for the
+        # three sigma points); a 1-tuple: filterpy stacks the outputs with np.atleast_2d anyway
+        a, l_cd, offset = self._torque_factors
+        return (a * (1.0 + (x.item() - offset) / l_cd),)
 
     def step(self, deflection: float, dphi_i: float, tau_i_meas: float) -> float:
         """One predict/update with the measurements of this sample; returns P-hat [m].
@@ -121,9 +171,10 @@ class PretensionUKF:
         """
         f = self.filter
         try:
-            f.predict()  # sigma points from the square root of the variance: fails once it is not positive
+            f.predict(UT=self._ut)  # sigma points from the square root of the variance: fails once it is not positive
             z = measured_elastic_torque(self.friction, tau_i_meas, dphi_i)
-            f.update(z, deflection=deflection)  # a float: filterpy deep-copies z, which is cheap for a float
+            self._torque_factors = self.geometry.elastic_torque_factors(deflection)
+            f.update(z, UT=self._ut, deflection=deflection)  # a float: filterpy deep-copies z, cheap for a float
         except (np.linalg.LinAlgError, ValueError, FloatingPointError, ZeroDivisionError) as exc:
             raise EstimatorError(
                 f"pretension UKF lost its covariance ({exc}; variance was {float(f.P[0, 0])!r} m^2) with "
@@ -138,6 +189,6 @@ class PretensionUKF:
             )
         self.p_hat = p_hat
         self.p_std = math.sqrt(var)
-        self.z_update = normalised_update(f.K[0], f.y, f.S)  # = nu / sqrt(S) signed by dtau_s/dP
+        self.z_update = normalised_update_scalar(f.K.item(), f.y.item(), f.S.item())  # = nu / sqrt(S) signed by dtau_s/dP
         self.k_s_hat = self.geometry.stiffness(deflection, p_hat)  # Eq. (44)
         return p_hat

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from filterpy.kalman import MerweScaledSigmaPoints
 
+from sftc_core.detection import normalised_update
 from sftc_core.ekf_stiffness import StiffnessEKF
 from sftc_core.loads import GravityLoad
 from sftc_core.maccepa import InputFriction, MaccepaGeometry, MaccepaParams, MaccepaPlant
@@ -105,12 +106,19 @@ def test_scalar_sigma_points_equal_filterpys():
 
 
 def test_pretension_ukf_equals_filterpy_defaults():
-    """2000 noisy samples: P-hat and its variance equal a filter with filterpy's default Cholesky, inverse, array z."""
+    """2000 noisy samples: P-hat, its variance and z of Eq. (D1) equal a filter with filterpy's defaults.
+
+    The plain filter has filterpy's Cholesky sigma points, ``np.linalg.inv``,
+    ``unscented_transform``, ``cross_variance``, an array ``z`` and ``hx`` through
+    ``MaccepaGeometry.elastic_torque`` per sigma point; the fast one its hooks.
+    """
     geo, fric = MaccepaGeometry(), InputFriction()
     fast = PretensionUKF(geo, fric)
     plain = PretensionUKF(geo, fric)
     plain.filter.points_fn = MerweScaledSigmaPoints(1, 1e-3, 2.0, 0.0)
     plain.filter.inv = np.linalg.inv
+    del plain.filter.cross_variance  # back to filterpy's method
+    plain.filter.hx = lambda x, deflection: np.array([geo.elastic_torque(deflection, x[0])])
     rng = random.Random(2)
     for k in range(2000):
         alpha, dphi = 0.05 * math.sin(1e-3 * k), 0.3 * math.cos(1e-3 * k)
@@ -121,6 +129,7 @@ def test_pretension_ukf_equals_filterpy_defaults():
         f.update(np.array([tau - fric.torque(dphi)]), deflection=alpha)
         assert float(f.x[0]) == fast.p_hat
         assert math.sqrt(float(f.P[0, 0])) == fast.p_std
+        assert normalised_update(f.K[0], f.y, f.S) == fast.z_update
 
 
 def test_stiffness_ekf_jacobian_matches_its_definition():
