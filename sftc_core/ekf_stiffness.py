@@ -78,6 +78,7 @@ class StiffnessEKF:
         self.filter = f
         self._jac = np.eye(4)
         self._u = np.zeros(1)
+        self._z = np.zeros(2)
         self.k_hat = float(initial_stiffness)
         self.k_std = math.sqrt(f.P[3, 3])
         self.z_update = 0.0  # normalised update of k-hat, Eq. (D1) of sftc_core.detection
@@ -87,11 +88,16 @@ class StiffnessEKF:
         return self.params.efficiency_factor(tau_j, x[2])  # Eq. (32)
 
     def _predict(self, x, u):
-        """Eq. (48) with Eq. (50): ``x + dt * dx``."""
-        c = self._c_eta(x)
-        ddphi = self._a_i * u[0] - self._a_v * x[2] - self._a_k * x[3] * (x[1] - x[0]) / c
+        """Eq. (48) with Eq. (50): ``x + dt * dx``.
+
+        In Python floats (``x.tolist()``): the same IEEE operations as on numpy
+        scalars, so the same bits, at a third of the cost.
+        """
+        x0, x1, x2, x3 = x.tolist()
+        c = self.params.efficiency_factor(x3 * (x1 - x0), x2)  # Eq. (32), as _c_eta
+        ddphi = self._a_i * u[0] - self._a_v * x2 - self._a_k * x3 * (x1 - x0) / c
         dt = self.dt
-        return np.array([x[0], x[1] + dt * x[2], x[2] + dt * ddphi, x[3]])
+        return np.array([x0, x1 + dt * x2, x2 + dt * ddphi, x3])
 
     def jacobian(self, x) -> np.ndarray:
         """``dF/dx`` of Eq. (48) at ``x`` (``c_eta,j`` held).
@@ -100,15 +106,16 @@ class StiffnessEKF:
         building a new 4x4 array from nested lists each step cost more than the
         arithmetic. The returned array is overwritten by the next call.
         """
-        c = self._c_eta(x)
+        x0, x1, x2, x3 = x.tolist()  # floats: the same bits as numpy scalars, cheaper
+        c = self.params.efficiency_factor(x3 * (x1 - x0), x2)  # Eq. (32), as _c_eta
         dt = self.dt
         ak = self._a_k / c
         jac = self._jac
         jac[1, 2] = dt
-        jac[2, 0] = dt * ak * x[3]
-        jac[2, 1] = -dt * ak * x[3]
+        jac[2, 0] = dt * ak * x3
+        jac[2, 1] = -dt * ak * x3
         jac[2, 2] = 1.0 - dt * self._a_v
-        jac[2, 3] = -dt * ak * (x[1] - x[0])
+        jac[2, 3] = -dt * ak * (x1 - x0)
         return jac
 
     def step(self, current: float, phi_o: float, phi_j: float) -> float:
@@ -119,14 +126,17 @@ class StiffnessEKF:
         """
         f = self.filter
         try:
-            f.update((phi_o, phi_j), _h_jacobian, _hx)  # a tuple: filterpy deep-copies z, cheap for a tuple
+            z = self._z  # reused: filterpy keeps a deep copy, and an array copies and subtracts faster than a tuple
+            z[0] = phi_o
+            z[1] = phi_j
+            f.update(z, _h_jacobian, _hx)
         except (np.linalg.LinAlgError, ValueError, FloatingPointError) as exc:
             raise EstimatorError(
                 f"stiffness EKF lost its covariance ({exc}) with I_j = {current!r} A, phi_o = {phi_o!r} rad, "
                 f"phi_j = {phi_j!r} rad; check that the measurements are finite and that Q and R are positive") from None
         k_hat = float(f.x[3])
         var = float(f.P[3, 3])
-        if not (math.isfinite(k_hat) and math.isfinite(var) and var > 0.0 and np.all(np.isfinite(f.P))):
+        if not (math.isfinite(k_hat) and math.isfinite(var) and var > 0.0 and np.isfinite(f.P).all()):
             raise EstimatorError(
                 f"stiffness EKF lost its covariance (k-hat = {k_hat!r} N m/rad, variance = {var!r}); "
                 "check that the measurements are finite and that Q and R are positive")
