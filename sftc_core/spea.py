@@ -308,6 +308,7 @@ class SpeaPlant:
 
         Same equations, same order of every product and sum (so the same bits:
         test ``test_two_unit_integrator_is_bit_identical``); about twice as fast.
+        The four RK4 stages are written out (a call per stage cost ~0.3 us, 40 per step).
         """
         p = self.params
         r = p.ratio
@@ -329,24 +330,6 @@ class SpeaPlant:
         w1, w2 = vref
         d1, d2 = phi_d
 
-        def stage(po, vo, p1, v1, p2, v2, ref1, ref2):
-            f_s = k1 * (po - p1) + k2 * (po - p2)  # Eq. (22)
-            tau_1 = k1 * (p1 - po)  # Eq. (31)
-            tau_2 = k2 * (p2 - po)
-            i_1 = kp * (ref1 - p1) + kd * (w1 - v1)  # drive position loops
-            i_1 = lim if i_1 > lim else (-lim if i_1 < -lim else i_1)
-            i_2 = kp * (ref2 - p2) + kd * (w2 - v2)
-            i_2 = lim if i_2 > lim else (-lim if i_2 < -lim else i_2)
-            tau_g = mgl * trig(po)
-            if (tau_g + f_s + tau_int) * vo >= 0.0:  # Eq. (28) on tau_o of Eq. (29)
-                c_o, j_i = eta, j_i_eta
-            else:
-                c_o, j_i = eta_inv, j_i_inv
-            return ((tau_i_base * c_o - b_m * vo * r * r * c_o - tau_g - tau_int - f_s) / j_i,  # Eqs. (8), (25)
-                    (k_m * i_1 - b_mr * v1 - tau_1 / (r_eta if tau_1 * v1 >= 0.0 else r_eta_inv)) / j_mr,  # Eq. (30)
-                    (k_m * i_2 - b_mr * v2 - tau_2 / (r_eta if tau_2 * v2 >= 0.0 else r_eta_inv)) / j_mr,
-                    i_1, i_2)
-
         n = self.substeps
         dt = h / n
         hd = 0.5 * dt
@@ -361,28 +344,92 @@ class SpeaPlant:
             t_end = t0 + dt
             ref1_h = d1 + w1 * t_half
             ref2_h = d2 + w2 * t_half
-            a1, e1, f1, c1, g1 = stage(po, vo, p1, v1, p2, v2, d1 + w1 * t0, d2 + w2 * t0)
+            ref1_0 = d1 + w1 * t0
+            ref2_0 = d2 + w2 * t0
+            # stage 1: Eqs. (22), (31), drive loops, (28)-(29), (8), (25), (30)
+            f_s = k1 * (po - p1) + k2 * (po - p2)
+            tau_1 = k1 * (p1 - po)
+            tau_2 = k2 * (p2 - po)
+            c1 = kp * (ref1_0 - p1) + kd * (w1 - v1)
+            c1 = lim if c1 > lim else (-lim if c1 < -lim else c1)
+            g1 = kp * (ref2_0 - p2) + kd * (w2 - v2)
+            g1 = lim if g1 > lim else (-lim if g1 < -lim else g1)
+            tau_g = mgl * trig(po)
+            if (tau_g + f_s + tau_int) * vo >= 0.0:
+                c_o, j_i = eta, j_i_eta
+            else:
+                c_o, j_i = eta_inv, j_i_inv
+            a1 = (tau_i_base * c_o - b_m * vo * r * r * c_o - tau_g - tau_int - f_s) / j_i
+            e1 = (k_m * c1 - b_mr * v1 - tau_1 / (r_eta if tau_1 * v1 >= 0.0 else r_eta_inv)) / j_mr
+            f1 = (k_m * g1 - b_mr * v2 - tau_2 / (r_eta if tau_2 * v2 >= 0.0 else r_eta_inv)) / j_mr
             po2 = po + hd * vo
             vo2 = vo + hd * a1
             p12 = p1 + hd * v1
             v12 = v1 + hd * e1
             p22 = p2 + hd * v2
             v22 = v2 + hd * f1
-            a2, e2, f2, c2, g2 = stage(po2, vo2, p12, v12, p22, v22, ref1_h, ref2_h)
+            # stage 2: Eqs. (22), (31), drive loops, (28)-(29), (8), (25), (30)
+            f_s = k1 * (po2 - p12) + k2 * (po2 - p22)
+            tau_1 = k1 * (p12 - po2)
+            tau_2 = k2 * (p22 - po2)
+            c2 = kp * (ref1_h - p12) + kd * (w1 - v12)
+            c2 = lim if c2 > lim else (-lim if c2 < -lim else c2)
+            g2 = kp * (ref2_h - p22) + kd * (w2 - v22)
+            g2 = lim if g2 > lim else (-lim if g2 < -lim else g2)
+            tau_g = mgl * trig(po2)
+            if (tau_g + f_s + tau_int) * vo2 >= 0.0:
+                c_o, j_i = eta, j_i_eta
+            else:
+                c_o, j_i = eta_inv, j_i_inv
+            a2 = (tau_i_base * c_o - b_m * vo2 * r * r * c_o - tau_g - tau_int - f_s) / j_i
+            e2 = (k_m * c2 - b_mr * v12 - tau_1 / (r_eta if tau_1 * v12 >= 0.0 else r_eta_inv)) / j_mr
+            f2 = (k_m * g2 - b_mr * v22 - tau_2 / (r_eta if tau_2 * v22 >= 0.0 else r_eta_inv)) / j_mr
             po3 = po + hd * vo2
             vo3 = vo + hd * a2
             p13 = p1 + hd * v12
             v13 = v1 + hd * e2
             p23 = p2 + hd * v22
             v23 = v2 + hd * f2
-            a3, e3, f3, c3, g3 = stage(po3, vo3, p13, v13, p23, v23, ref1_h, ref2_h)
+            # stage 3: Eqs. (22), (31), drive loops, (28)-(29), (8), (25), (30)
+            f_s = k1 * (po3 - p13) + k2 * (po3 - p23)
+            tau_1 = k1 * (p13 - po3)
+            tau_2 = k2 * (p23 - po3)
+            c3 = kp * (ref1_h - p13) + kd * (w1 - v13)
+            c3 = lim if c3 > lim else (-lim if c3 < -lim else c3)
+            g3 = kp * (ref2_h - p23) + kd * (w2 - v23)
+            g3 = lim if g3 > lim else (-lim if g3 < -lim else g3)
+            tau_g = mgl * trig(po3)
+            if (tau_g + f_s + tau_int) * vo3 >= 0.0:
+                c_o, j_i = eta, j_i_eta
+            else:
+                c_o, j_i = eta_inv, j_i_inv
+            a3 = (tau_i_base * c_o - b_m * vo3 * r * r * c_o - tau_g - tau_int - f_s) / j_i
+            e3 = (k_m * c3 - b_mr * v13 - tau_1 / (r_eta if tau_1 * v13 >= 0.0 else r_eta_inv)) / j_mr
+            f3 = (k_m * g3 - b_mr * v23 - tau_2 / (r_eta if tau_2 * v23 >= 0.0 else r_eta_inv)) / j_mr
             po4 = po + dt * vo3
             vo4 = vo + dt * a3
             p14 = p1 + dt * v13
             v14 = v1 + dt * e3
             p24 = p2 + dt * v23
             v24 = v2 + dt * f3
-            a4, e4, f4, c4, g4 = stage(po4, vo4, p14, v14, p24, v24, d1 + w1 * t_end, d2 + w2 * t_end)
+            ref1_e = d1 + w1 * t_end
+            ref2_e = d2 + w2 * t_end
+            # stage 4: Eqs. (22), (31), drive loops, (28)-(29), (8), (25), (30)
+            f_s = k1 * (po4 - p14) + k2 * (po4 - p24)
+            tau_1 = k1 * (p14 - po4)
+            tau_2 = k2 * (p24 - po4)
+            c4 = kp * (ref1_e - p14) + kd * (w1 - v14)
+            c4 = lim if c4 > lim else (-lim if c4 < -lim else c4)
+            g4 = kp * (ref2_e - p24) + kd * (w2 - v24)
+            g4 = lim if g4 > lim else (-lim if g4 < -lim else g4)
+            tau_g = mgl * trig(po4)
+            if (tau_g + f_s + tau_int) * vo4 >= 0.0:
+                c_o, j_i = eta, j_i_eta
+            else:
+                c_o, j_i = eta_inv, j_i_inv
+            a4 = (tau_i_base * c_o - b_m * vo4 * r * r * c_o - tau_g - tau_int - f_s) / j_i
+            e4 = (k_m * c4 - b_mr * v14 - tau_1 / (r_eta if tau_1 * v14 >= 0.0 else r_eta_inv)) / j_mr
+            f4 = (k_m * g4 - b_mr * v24 - tau_2 / (r_eta if tau_2 * v24 >= 0.0 else r_eta_inv)) / j_mr
             po = po + s * (vo + 2 * vo2 + 2 * vo3 + vo4)
             vo = vo + s * (a1 + 2 * a2 + 2 * a3 + a4)
             p1 = p1 + s * (v1 + 2 * v12 + 2 * v13 + v14)
