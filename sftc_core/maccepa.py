@@ -70,7 +70,7 @@ class MaccepaGeometry:
         """
         lc, ld = self.lever_arm, self.output_link
         l_cd = math.sqrt(lc * lc + ld * ld - 2.0 * lc * ld * math.cos(deflection))
-        return self.spring_stiffness * lc * ld * math.sin(deflection) * (1.0 + (pretension - self.offset) / l_cd)
+        return self.spring_stiffness * lc * ld * math.sin(deflection) * (1.0 + (pretension - abs(ld - lc)) / l_cd)
 
     def elastic_torque_factors(self, deflection: float) -> tuple:
         """``(k L_C L_D sin alpha, L_CD(alpha), |L_D - L_C|)`` of Eq. (18) at ``deflection`` [rad].
@@ -96,7 +96,7 @@ class MaccepaGeometry:
         lc, ld, k = self.lever_arm, self.output_link, self.spring_stiffness
         s, c = math.sin(deflection), math.cos(deflection)
         l_cd = math.sqrt(lc * lc + ld * ld - 2.0 * lc * ld * c)
-        p = pretension - self.offset
+        p = pretension - abs(ld - lc)  # the offset, without the property call
         return k * lc * ld * c * (1.0 + p / l_cd) - k * lc * lc * ld * ld * s * s * (p / (l_cd * l_cd * l_cd))
 
     def stiffness_slope(self, deflection: float, pretension: float) -> float:
@@ -110,7 +110,7 @@ class MaccepaGeometry:
         l_cd = math.sqrt(lc * lc + ld * ld - 2.0 * lc * ld * c)
         a = k * lc * ld
         b = lc * ld
-        p = pretension - self.offset
+        p = pretension - abs(ld - lc)  # the offset, without the property call
         l3 = l_cd * l_cd * l_cd
         return -a * s * (1.0 + p / l_cd) - 3.0 * a * b * p * s * c / l3 + 3.0 * a * b * b * p * s * s * s / (l3 * l_cd * l_cd)
 
