@@ -72,25 +72,26 @@ class ScalarUnscentedTransform:
         return x, P
 
 
-def _scalar_cross_variance(wc):
+class ScalarCrossVariance:
     """filterpy's ``cross_variance`` for a 1-D state and measurement, in Python floats.
 
     ``Pxz = sum_i Wc_i (sigma_f,i - x)(sigma_h,i - z)``, accumulated from 0 in
     filterpy's order (``Wc_i * outer(dx, dz)`` added row by row): each product
     and sum is one IEEE operation either way, so the result is bit-identical.
-    Installed as the filter's ``cross_variance`` attribute.
+    Installed as the filter's ``cross_variance`` attribute (a class, not a
+    closure, so the filter still pickles for the FMU state).
     """
-    weights = [float(w) for w in wc]
 
-    def cross_variance(x, z, sigmas_f, sigmas_h):
+    def __init__(self, wc) -> None:
+        self._weights = [float(w) for w in wc]
+
+    def __call__(self, x, z, sigmas_f, sigmas_h):
         x0 = x.item()
         z0 = z.item()
         pxz = 0.0
-        for w, f, h in zip(weights, sigmas_f.ravel().tolist(), sigmas_h.ravel().tolist()):
+        for w, f, h in zip(self._weights, sigmas_f.ravel().tolist(), sigmas_h.ravel().tolist()):
             pxz += w * ((f - x0) * (h - z0))
         return np.array([[pxz]])
-
-    return cross_variance
 
 
 def _inv_1x1(a):
@@ -140,7 +141,7 @@ class PretensionUKF:
             dim_x=1, dim_z=1, dt=require_positive("dt", dt, "s"), hx=self._hx, fx=self._fx, points=points,
         )
         self.filter.inv = _inv_1x1
-        self.filter.cross_variance = _scalar_cross_variance(points.Wc)
+        self.filter.cross_variance = ScalarCrossVariance(points.Wc)
         self._ut = ScalarUnscentedTransform(points.Wc)
         self._torque_factors = (0.0, 1.0, 0.0)  # Eq. (18) at this step's deflection, set by step()
         self.filter.x = np.array([require_finite("initial pretension estimate", initial_estimate)])
