@@ -49,6 +49,7 @@ class _Recorder:
         self._fd = None
         self.committed = 0
         self.rows = 0
+        self._inflight = None
         self._pending = []
         self.flush_every = max(1, int(flush_every))
         try:
@@ -79,6 +80,8 @@ class _Recorder:
 
     def _write_all(self, data: bytes, n_rows: int) -> None:
         fd = self._fd
+        # a Ctrl-C can land between the write and the bookkeeping below: close() settles it from the file size
+        self._inflight = (self.committed + len(data), self.rows + n_rows)  # (bytes, rows) once written
         written = os.write(fd, data)  # one system call per row in the normal case
         try:
             if written < len(data):
@@ -86,10 +89,26 @@ class _Recorder:
                 while view:
                     view = view[os.write(fd, view):]
         except OSError:
+            self._inflight = None
             self._roll_back()
             raise
         self.committed += len(data)
         self.rows += n_rows
+        self._inflight = None
+
+    def _settle_inflight(self) -> None:
+        """Count a write that reached the file but not the bookkeeping; drop a partial one."""
+        inflight, self._inflight = self._inflight, None
+        if inflight is None:
+            return
+        try:
+            size = os.fstat(self._fd).st_size
+        except OSError:
+            return
+        if size == inflight[0]:
+            self.committed, self.rows = inflight
+        elif size != self.committed:
+            self._roll_back()
 
     def _roll_back(self) -> None:
         """Drop a partial row so the file ends with the last complete one."""
@@ -103,6 +122,7 @@ class _Recorder:
         """Write what is pending (errors ignored: the file keeps its complete rows), sync and close."""
         if self._fd is None:
             return
+        self._settle_inflight()
         try:
             self.flush()
         except OSError:

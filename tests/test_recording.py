@@ -68,3 +68,30 @@ def test_scenario_file_sets_the_recording(root, tmp_path):
     path.write_text(text)
     sc = load_scenario(path)
     assert (sc.record_every, sc.record_format) == (5, "binary")
+
+
+def test_ctrl_c_between_a_row_write_and_its_bookkeeping_still_counts_the_row(tmp_path, monkeypatch):
+    """A KeyboardInterrupt raised right after ``os.write`` returned (the signal handler runs at the next
+    bytecode) leaves the row in the file; close() counts it from the file size, so ``rows`` (what
+    summary.json reports) equals the rows on disk: 3 here, the third written just before the interrupt."""
+    import os
+
+    from orchestrator import recorder as rec
+
+    r = rec.CsvRecorder(tmp_path / "results.csv", ["time", "x"])
+    r.row((0.0, 1.0))
+    r.row((0.001, 2.0))
+    real_write = os.write
+
+    def write_then_interrupt(fd, data):
+        real_write(fd, data)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(rec.os, "write", write_then_interrupt)
+    with pytest.raises(KeyboardInterrupt):
+        r.row((0.002, 3.0))
+    monkeypatch.setattr(rec.os, "write", real_write)
+    r.close()
+    columns, data = read_results(tmp_path / "results.csv")
+    assert columns == ["time", "x"]
+    assert data.shape == (3, 2) and r.rows == 3
