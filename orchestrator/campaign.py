@@ -38,11 +38,11 @@ from __future__ import annotations
 import itertools
 import math
 import random
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from .errors import ScenarioError
+from .scenario import read_toml
 
 TOP_KEYS = ("description", "scenario", "stop_time", "sampling", "runs", "seed", "table", "mismatch_parameters",
             "fixed", "parameters")
@@ -118,12 +118,7 @@ def _random(path: Path, params: dict, n: int, seed: int) -> list:
 def load_campaign(path, runs_override: int | None = None, stop_time: float | None = None) -> Campaign:
     """Read and check a campaign file."""
     path = Path(path)
-    if not path.is_file():
-        raise ScenarioError(f"{path}: campaign file not found; give the path of a SWEEP.toml (see campaigns/)")
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML: {exc}; fix the syntax at that line") from None
+    data = read_toml(path, "campaign", "a SWEEP.toml (see campaigns/)")
     unknown = sorted(set(data) - set(TOP_KEYS))
     if unknown:
         raise ScenarioError(f"{path}: unknown key(s) {', '.join(unknown)}; allowed: {', '.join(TOP_KEYS)}")

@@ -24,11 +24,8 @@ class WiringError(OrchestratorError):
     """A connection or parameter does not match the FMUs' model descriptions."""
 
 
-class FmuError(OrchestratorError):
-    """An FMU is missing, corrupt, or failed to load or initialise.
-
-    ``time``, ``component`` and ``signal`` as for :class:`SimulationError` (None when unknown).
-    """
+class _Located(OrchestratorError):
+    """An error that can say where it happened: ``time`` [s], ``component`` and ``signal`` (None when unknown)."""
 
     def __init__(self, message: str, time: float | None = None, component: str | None = None,
                  signal: str | None = None) -> None:
@@ -38,11 +35,18 @@ class FmuError(OrchestratorError):
         self.signal = signal
 
 
+class FmuError(_Located):
+    """An FMU is missing, corrupt, or failed to load or initialise.
+
+    ``time``, ``component`` and ``signal`` as for :class:`SimulationError` (None when unknown).
+    """
+
+
 class OutputError(OrchestratorError):
     """The results folder cannot be written."""
 
 
-class SimulationError(OrchestratorError):
+class SimulationError(_Located):
     """A failure during the run.
 
     Attributes: ``time`` [s] of the failure, ``component`` and ``signal``
@@ -52,10 +56,7 @@ class SimulationError(OrchestratorError):
 
     def __init__(self, message: str, time: float | None = None, component: str | None = None,
                  signal: str | None = None) -> None:
-        super().__init__(message)
-        self.time = time
-        self.component = component
-        self.signal = signal
+        super().__init__(message, time, component, signal)
         self.results = None
 
 

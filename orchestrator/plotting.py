@@ -15,12 +15,11 @@ from pathlib import Path
 import numpy as np
 
 from .errors import OutputError
+from .recorder import read_results as _read, results_in
 
 
 def read_results(path) -> tuple:
     """``(columns, array)`` of a ``results.csv`` or ``results.bin``."""
-    from .recorder import read_results as _read
-
     return _read(path)
 
 
@@ -48,12 +47,7 @@ def plot_run(run_dir, out_file=None) -> Path:
     import matplotlib.pyplot as plt
 
     run_dir = Path(run_dir)
-    results = run_dir / "results.csv"
-    if not results.is_file() and (run_dir / "results.bin").is_file():
-        results = run_dir / "results.bin"  # record_format = "binary"
-    columns, data = read_results(results)
-    if data.shape[0] < 2:
-        raise OutputError(f"{results}: fewer than two rows; nothing to plot")
+    _, columns, data = results_in(run_dir, purpose="nothing to plot")
     t = data[:, 0]
     deg = np.degrees
     faults = [c for c in columns if c.startswith("scenario.") and c.split(".", 1)[1] in ("P",) or c.startswith("scenario.k_")]

@@ -162,6 +162,19 @@ def make_recorder(out_dir: Path, record_format: str, header, flush_every: int = 
     return cls(Path(out_dir) / RESULT_FILES[record_format], header, flush_every)
 
 
+def results_in(run_dir, min_rows: int = 2, purpose: str = "no metrics") -> tuple:
+    """``(path, columns, array)`` of a run folder's ``results.csv``, or its ``results.bin`` when the run
+    recorded binary; :class:`OutputError` (ending with ``purpose``) if it holds fewer than ``min_rows`` rows."""
+    run_dir = Path(run_dir)
+    path = run_dir / RESULT_FILES["csv"]
+    if not path.is_file() and (run_dir / RESULT_FILES["binary"]).is_file():
+        path = run_dir / RESULT_FILES["binary"]
+    columns, data = read_results(path)
+    if data.shape[0] < min_rows:
+        raise OutputError(f"{path}: fewer than {'two' if min_rows == 2 else min_rows} rows; {purpose}")
+    return path, columns, data
+
+
 def read_results(path) -> tuple:
     """``(columns, array)`` of a ``results.csv`` or ``results.bin`` (a partial last row of a killed run is dropped)."""
     import numpy as np

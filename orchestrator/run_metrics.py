@@ -40,7 +40,8 @@ import numpy as np
 
 from .errors import OutputError
 from .metrics import relative_estimate_rms, tracking_rms_deg
-from .plotting import event_times, read_results
+from .plotting import event_times
+from .recorder import results_in
 
 ATTRIBUTION_WINDOW = 20.0  # s after a fault in which a (re-)alarm of its observer is not false
 ESTIMATE_SKIP = 2.0        # s after a fault before its estimate window starts
@@ -163,12 +164,7 @@ def _static_stiffness(columns, data):
 def write_metrics(out_dir) -> Path:
     """Compute the metrics of the run in ``out_dir`` and write ``out_dir/metrics.json``; return its path."""
     out_dir = Path(out_dir)
-    results = out_dir / "results.csv"
-    if not results.is_file() and (out_dir / "results.bin").is_file():
-        results = out_dir / "results.bin"  # record_format = "binary"
-    columns, data = read_results(results)
-    if data.shape[0] < 2:
-        raise OutputError(f"{results}: fewer than two rows; no metrics")
+    _, columns, data = results_in(out_dir, purpose="no metrics")
     metrics = compute_metrics(columns, data)
     path = out_dir / "metrics.json"
     try:

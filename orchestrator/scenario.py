@@ -93,6 +93,21 @@ def _parameter(path: Path, component: str, name: str, raw) -> ParameterValue:
     return ParameterValue(raw, "", origin)
 
 
+def read_toml(path: Path, kind: str, what: str) -> dict:
+    """The table of the TOML file ``path``; :class:`ScenarioError` naming the file if it is missing or not TOML.
+
+    ``kind`` ("scenario", "campaign") and ``what`` (the file to give instead) word the message.
+    """
+    if not path.is_file():
+        raise ScenarioError(f"{path}: {kind} file not found; give the path of {what}")
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML: {exc}; fix the syntax at that line") from None
+    except UnicodeDecodeError:
+        raise ScenarioError(f"{path}: not a UTF-8 text file; a {kind} is a TOML text file") from None
+
+
 def load_scenario(path, overrides=(), stop_time=None, step=None, algorithm=None, fmus=()) -> Scenario:
     """Read and check a scenario file.
 
@@ -101,14 +116,7 @@ def load_scenario(path, overrides=(), stop_time=None, step=None, algorithm=None,
     folder) that replace a component's FMU, after the file's ``[fmus]`` table.
     """
     path = Path(path)
-    if not path.is_file():
-        raise ScenarioError(f"{path}: scenario file not found; give the path of a .toml scenario (see scenarios/)")
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML: {exc}; fix the syntax at that line") from None
-    except UnicodeDecodeError:
-        raise ScenarioError(f"{path}: not a UTF-8 text file; a scenario is a TOML text file") from None
+    data = read_toml(path, "scenario", "a .toml scenario (see scenarios/)")
     unknown = sorted(set(data) - set(TOP_KEYS))
     if unknown:
         raise ScenarioError(f"{path}: unknown top-level key(s) {', '.join(unknown)}; allowed: {', '.join(TOP_KEYS)}")

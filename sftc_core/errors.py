@@ -4,6 +4,7 @@ Every error the project raises on purpose derives from :class:`SftcError`, so a
 caller can catch the project's errors without catching programming mistakes.
 Messages say what was wrong and what to do about it.
 """
+import math
 
 
 class SftcError(Exception):
@@ -65,3 +66,16 @@ def require_nonnegative(name: str, value: float, unit: str = "") -> float:
         u = f" {unit}" if unit else ""
         raise ParameterError(f"{name} = {v!r}{u} must be >= 0")
     return v
+
+
+def require_integrated(model: str, t: float, state: tuple, substeps: int, check: str) -> None:
+    """:class:`IntegrationError` unless every entry of a plant's new ``state`` is a finite float.
+
+    ``state`` may hold the exception the step raised instead (overflow, a trig function of an
+    infinite angle); ``check`` names the parameters to look at.
+    """
+    if not all(isinstance(x, float) and math.isfinite(x) for x in state):
+        raise IntegrationError(
+            f"{model}: the RK4 integrator left float range in the step from t = {t:.6g} s ({state!r}): the "
+            f"parameters make the model too stiff for substeps = {substeps} per step; increase substeps or "
+            f"check {check}")

@@ -4,7 +4,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from ..errors import IntegrationError, ParameterError
+from ..errors import ParameterError, require_integrated
 from ..friction import StribeckFriction
 from ..maccepa import MaccepaParams, MaccepaPlant
 from ..ports import Block, parameter, real
@@ -85,9 +85,5 @@ class MaccepaPlantBlock(Block):
             state = self.plant.step(h, self.tau_i, self.tau_int, self.P)
         except (ArithmeticError, ValueError) as exc:  # overflow, or cos/sin of an infinite angle
             state = (exc,)
-        if not all(isinstance(x, float) and math.isfinite(x) for x in state):
-            raise IntegrationError(
-                f"plant_maccepa: the RK4 integrator left float range in the step from t = {t:.6g} s ({state!r}): the "
-                f"parameters make the model too stiff for substeps = {self.substeps} per step; increase substeps or "
-                "check J_i, mu_v, mu_c, S and k")
+        require_integrated("plant_maccepa", t, state, self.substeps, "J_i, mu_v, mu_c, S and k")
         self._publish()

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import math
 
-from ..errors import IntegrationError, ParameterError
+from ..errors import ParameterError, require_integrated
 from ..ports import Block, parameter, real
 from ..spea import PositionLoop, SpeaPlant, unit_count
 from .spea_common import spea_load_ports, spea_motor_ports, spea_params_from
@@ -90,9 +90,5 @@ class SpeaPlantBlock(Block):
             state = (pl.phi_o, pl.dphi_o, *pl.phi, *pl.dphi, pl.tau_o, pl.meas_dphi_o)
         except (ArithmeticError, ValueError) as exc:  # overflow, or sin of an infinite angle
             state = (exc,)
-        if not all(isinstance(x, float) and math.isfinite(x) for x in state):
-            raise IntegrationError(
-                f"plant_spea: the RK4 integrator left float range in the step from t = {t:.6g} s ({state!r}): the "
-                f"parameters make the model too stiff for substeps = {self.substeps} per step; increase substeps or "
-                "check kp, kd, J_m, B_m, r and the stiffnesses")
+        require_integrated("plant_spea", t, state, self.substeps, "kp, kd, J_m, B_m, r and the stiffnesses")
         self._publish()
