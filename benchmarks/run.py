@@ -1,7 +1,7 @@
 """Benchmark suite: our master against the in-process loop, libcosim and fmpy.ssp, side by side.
 
     python3 -m benchmarks                       # 10 s per system, 3 alternating repeats
-    python3 -m benchmarks --seconds 120 --repeats 1   # the full-length target runs
+    python3 -m benchmarks --target-seconds 0    # without the 120 s target runs
     python3 benchmarks/run.py --no-others       # skip libcosim / fmpy.ssp
 
 Prints a Markdown table and writes it to ``benchmarks/latest.md``. Every
@@ -9,9 +9,12 @@ comparison runs in the same process invocation with the contenders alternating
 (A, B, C, A, B, C, ...) so that machine noise hits all alike; the median of the
 repeats is reported and the ratios are of medians. Rows:
 
+0. The full-length targets: 120 s of Fig. 5 and Fig. 8, wall time including
+   instantiation, CSV and binary results, with the Python plant and (when it
+   was built) the compiled plant FMU.
 1. Fig. 5 MACCEPA and Fig. 8 +SPEA at 1 ms (Gauss-Seidel): the in-process
    loop of the same blocks (the floor for Python code), our master writing
-   CSV, and writing binary: wall time, real-time factor, us per macro step;
+   CSV, writing binary, and writing binary with the compiled plant FMU: wall time, real-time factor, us per macro step;
    then one profiled run with the split per FMU (doStep, get/set) and the master.
 2. The same systems in Jacobi against libcosim and fmpy.ssp on the exported
    ``.ssp`` (needs ``orchestrator export-ssp``; skipped with that reason until
@@ -37,6 +40,15 @@ if str(ROOT) not in sys.path:
 from benchmarks.others import Unavailable, export_ssp, fmpy_ssp_wall, libcosim_wall  # noqa: E402
 
 SYSTEMS = (("Fig. 5 MACCEPA", "maccepa", "maccepa_fig5.toml"), ("Fig. 8 +SPEA", "spea", "spea_fig8.toml"))
+#: the compiled plant FMU of each system that build_fmus.py makes when a C compiler is present
+NATIVE_PLANTS = {"maccepa": "plant_maccepa_c.fmu", "spea": "plant_spea_c.fmu"}
+TARGET_RTF = 0.10  # issue 7: 120 s of either experiment in under 12 s of wall time
+
+
+def native_plant(system: str):
+    """``["plant=<path>"]`` for the system's compiled plant FMU if it was built, else None."""
+    path = ROOT / "build" / "fmus" / NATIVE_PLANTS[system]
+    return [f"plant={path}"] if path.is_file() else None
 
 
 def machine() -> str:
@@ -52,11 +64,11 @@ def machine() -> str:
 
 
 def _master_run(scenario: Path, seconds: float, algorithm=None, record_format="csv", record_every=None,
-                profile=False) -> dict:
+                profile=False, fmus=()) -> dict:
     from orchestrator.master import Master
     from orchestrator.scenario import load_scenario, set_recording
 
-    sc = load_scenario(scenario, stop_time=seconds, algorithm=algorithm)
+    sc = load_scenario(scenario, stop_time=seconds, algorithm=algorithm, fmus=fmus or ())
     set_recording(sc, record_every or 1, record_format, "benchmark")
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
@@ -113,15 +125,20 @@ def real_systems(seconds: float, repeats: int, others: bool) -> list:
 
     lines = []
     steps = int(round(seconds / 1e-3))
-    for title, _, scen in SYSTEMS:
+    for title, system, scen in SYSTEMS:
         scenario = ROOT / "scenarios" / scen
         csv = _timed(lambda: _master_run(scenario, seconds), "loop_time")
         binary = _timed(lambda: _master_run(scenario, seconds, record_format="binary"), "loop_time")
-        med = alternate({
+        contenders = {
             "in-process loop (same blocks, no FMI)": lambda: _inprocess_wall(scenario, seconds),
             "our master, results.csv": csv,
             "our master, results.bin": binary,
-        }, repeats)
+        }
+        native = native_plant(system)
+        if native:
+            contenders["our master, results.bin, compiled plant FMU"] = _timed(
+                lambda: _master_run(scenario, seconds, record_format="binary", fmus=native), "loop_time")
+        med = alternate(contenders, repeats)
         ref = med["in-process loop (same blocks, no FMI)"][0]
         lines += [f"### {title}, {seconds:g} s simulated at 1 ms, Gauss-Seidel", "",
                   "Stepping loop only; the master's wall time with instantiation (FMU extraction, "
@@ -136,6 +153,25 @@ def real_systems(seconds: float, repeats: int, others: bool) -> list:
         if others:
             lines += jacobi_against_others(title, scenario, seconds, repeats)
     return lines
+
+
+def target_runs(seconds: float) -> list:
+    """The issue's targets: each experiment over ``seconds`` (120 s), wall time including instantiation."""
+    lines = [f"### Full-length runs: {seconds:g} s simulated, wall time including instantiation", "",
+             f"Target: RTF <= {TARGET_RTF:.2f} ({TARGET_RTF * seconds:.0f} s wall). One run each, in a row.", "",
+             "| experiment | results | plant | wall [s] | RTF | target |", "|---|---|---|---|---|---|"]
+    for title, system, scen in SYSTEMS:
+        scenario = ROOT / "scenarios" / scen
+        variants = [("results.csv", "Python", "csv", ()), ("results.bin", "Python", "binary", ())]
+        native = native_plant(system)
+        if native:
+            variants += [("results.csv", "compiled", "csv", native), ("results.bin", "compiled", "binary", native)]
+        for results, plant, fmt, fmus in variants:
+            wall = _master_run(scenario, seconds, record_format=fmt, fmus=fmus)["total_wall"]
+            rtf = wall / seconds
+            lines.append(f"| {title} | {results} | {plant} | {wall:.2f} | {rtf:.3f} | "
+                         f"{'met' if rtf <= TARGET_RTF else 'not met'} |")
+    return lines + [""]
 
 
 def jacobi_against_others(title: str, scenario: Path, seconds: float, repeats: int) -> list:
@@ -205,6 +241,8 @@ def main(argv=None) -> int:
     ap.add_argument("--trivial-seconds", type=float, default=2.0, help="simulated time per trivial-system run [s]")
     ap.add_argument("--repeats", type=int, default=3, help="alternating repeats per comparison (median)")
     ap.add_argument("--no-others", action="store_true", help="skip libcosim and fmpy.ssp")
+    ap.add_argument("--target-seconds", type=float, default=120.0,
+                    help="simulated time of the full-length target runs [s]; 0 skips them")
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "latest.md")
     args = ap.parse_args(argv)
 
@@ -215,6 +253,8 @@ def main(argv=None) -> int:
     lines = ["## Latest benchmark", "", f"{started}; {machine()}.", "",
              "RTF = wall time / simulated time. Absolute times depend on the machine and its load; "
              "the ratios are measured side by side.", ""]
+    if args.target_seconds > 0:
+        lines += target_runs(args.target_seconds)
     lines += real_systems(args.seconds, args.repeats, not args.no_others)
     lines += trivial_systems(args.trivial_seconds, args.repeats, not args.no_others)
     load = " ".join(f"{x:.2f}" for x in os.getloadavg()) if hasattr(os, "getloadavg") else "?"

@@ -9,6 +9,8 @@ the simulated time and the FMU's own log message.
 from __future__ import annotations
 
 import collections
+import ctypes
+import functools
 import shutil
 import tempfile
 import zipfile
@@ -95,7 +97,7 @@ def safe_extract(path: Path, component: str) -> Path:
 class Batch:
     """Pre-resolved value references of one type and a reusable ctypes value array."""
 
-    __slots__ = ("vrs", "n", "vr_array", "values", "type")
+    __slots__ = ("vrs", "n", "vr_array", "values", "type", "get_call", "set_call")
 
     def __init__(self, type_: str, vrs) -> None:
         from fmpy.fmi2 import fmi2Boolean, fmi2Integer, fmi2Real, fmi2ValueReference
@@ -106,6 +108,8 @@ class Batch:
         self.n = len(self.vrs)
         self.vr_array = (fmi2ValueReference * self.n)(*self.vrs)
         self.values = (ctype * self.n)()
+        # bound by FmuInstance once instantiated: the fmi2Get/fmi2Set call with every argument fixed
+        self.get_call = self.set_call = None
 
 
 class FmuInstance:
@@ -123,6 +127,8 @@ class FmuInstance:
         self.time = 0.0
         #: worst FMI status a call returned (0 ok ... 4 fatal); decides what :meth:`close` may still call
         self.worst_status = 0
+        self._batches = []
+        self._do_step = None
 
     # --- loading ----------------------------------------------------------------
     def instantiate(self) -> None:
@@ -167,6 +173,10 @@ class FmuInstance:
         fmpy keeps the loaded functions (argument types set) in ``_functions``;
         with no FMI call logger its wrapper only adds the status check done in
         :meth:`_check`. Older fmpy without that dict: its methods are used.
+        The get/set functions of every :class:`Batch` are then bound with their
+        arguments already converted (instance pointer, value-reference array,
+        count, value array): ctypes' per-call conversion of the two array
+        pointers through fmpy's argument types costs more than the call.
         """
         fmu = self.fmu
         raw = getattr(fmu, "_functions", None) or {}
@@ -174,11 +184,22 @@ class FmuInstance:
                  "fmi2SetBoolean", "fmi2DoStep")
         direct = getattr(fmu, "fmiCallLogger", None) is None and all(n in raw for n in names)
         self._calls = {n: raw[n] if direct else getattr(fmu, n) for n in names}
-        self._get_calls = {"Real": self._calls["fmi2GetReal"], "Integer": self._calls["fmi2GetInteger"],
-                           "Boolean": self._calls["fmi2GetBoolean"]}
-        self._set_calls = {"Real": self._calls["fmi2SetReal"], "Integer": self._calls["fmi2SetInteger"],
-                           "Boolean": self._calls["fmi2SetBoolean"]}
-        self._do_step = self._calls["fmi2DoStep"]
+        self._do_step = functools.partial(self._calls["fmi2DoStep"], fmu.component)
+        if direct:  # the same entry points, called with ready ctypes arguments (fmi2Status is an int)
+            untyped = ctypes.CFUNCTYPE(ctypes.c_int)
+            self._calls.update({n: untyped(ctypes.cast(raw[n], ctypes.c_void_p).value) for n in names[:6]})
+            self._component_arg = ctypes.c_void_p(fmu.component)
+        else:
+            self._component_arg = fmu.component
+        for batch in self._batches:
+            self._bind(batch)
+
+    def _bind(self, batch: Batch) -> None:
+        if batch.n and self.fmu is not None:
+            count = ctypes.c_size_t(batch.n) if isinstance(self._component_arg, ctypes.c_void_p) else batch.n
+            args = (self._component_arg, batch.vr_array, count, batch.values)
+            batch.get_call = functools.partial(self._calls["fmi2Get" + batch.type], *args)
+            batch.set_call = functools.partial(self._calls["fmi2Set" + batch.type], *args)
 
     @staticmethod
     def _check(function: str, status: int) -> None:
@@ -248,13 +269,18 @@ class FmuInstance:
             self._fail(f"setting parameter {name} = {value!r}", exc, None, signal=name, cls=FmuError)
 
     def batch(self, type_: str, names) -> Batch:
-        return Batch(type_, [self.variables[n].valueReference for n in names])
+        """A :class:`Batch` of the named variables (all of ``type_``), bound to this instance once instantiated."""
+        batch = Batch(type_, [self.variables[n].valueReference for n in names])
+        self._batches.append(batch)
+        if self.fmu is not None:
+            self._bind(batch)
+        return batch
 
     def get(self, batch: Batch, time: float):
         """Read the batch into ``batch.values`` (returned)."""
         if batch.n:
             try:
-                status = self._get_calls[batch.type](self.fmu.component, batch.vr_array, batch.n, batch.values)
+                status = batch.get_call()
                 if status > 1:
                     self._check("fmi2Get" + batch.type, status)
             except Exception as exc:
@@ -265,7 +291,7 @@ class FmuInstance:
         """Write ``batch.values`` to the FMU."""
         if batch.n:
             try:
-                status = self._set_calls[batch.type](self.fmu.component, batch.vr_array, batch.n, batch.values)
+                status = batch.set_call()
                 if status > 1:
                     self._check("fmi2Set" + batch.type, status)
             except Exception as exc:
@@ -273,7 +299,7 @@ class FmuInstance:
 
     def do_step(self, time: float, step: float) -> None:
         try:
-            status = self._do_step(self.fmu.component, time, step, 1)
+            status = self._do_step(time, step, 1)
             if status > 1:
                 self._check("fmi2DoStep", status)
         except Exception as exc:
@@ -287,6 +313,9 @@ class FmuInstance:
         failed that way is only freed (error) or left alone (fatal).
         """
         fmu, self.fmu = self.fmu, None
+        self._do_step = None  # a call after this fails as "not callable", never into freed memory
+        for batch in self._batches:
+            batch.get_call = batch.set_call = None
         if fmu is not None:
             if self.worst_status < 3:
                 try:

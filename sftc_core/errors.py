@@ -74,6 +74,11 @@ def require_integrated(model: str, t: float, state: tuple, substeps: int, check:
     ``state`` may hold the exception the step raised instead (overflow, a trig function of an
     infinite angle); ``check`` names the parameters to look at.
     """
+    try:  # every step: one sum is the fast path (a NaN or inf entry makes it non-finite)
+        if math.isfinite(sum(state)):
+            return
+    except TypeError:  # the exception the step raised
+        pass
     if not all(isinstance(x, float) and math.isfinite(x) for x in state):
         raise IntegrationError(
             f"{model}: the RK4 integrator left float range in the step from t = {t:.6g} s ({state!r}): the "

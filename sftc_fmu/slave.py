@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import copy
 import json
+import operator
 import os
 import pickle
 import traceback
@@ -178,48 +179,74 @@ class BlockSlave(Fmi2Slave):
     # Batched value transfer ----------------------------------------------------
     # pythonfmu's get_real/set_real look every reference up and call a getter or
     # setter closure per variable; the master asks for the same reference lists
-    # every step, so each list is resolved once to the block's attribute names.
-    def _batch(self, kind: str, vrs) -> tuple:
-        key = (kind, tuple(vrs))
-        names = self._batches.get(key)
-        if names is None:
-            known = self._names[kind]
-            bad = [vr for vr in key[1] if vr not in known]
-            if bad:
-                raise TypeError(f"Variable with valueReference={bad[0]} is not of type {kind}!")
-            names = self._batches[key] = tuple(known[vr] for vr in key[1])
-        return names
+    # every step, so each list is resolved once, per type, to a function that
+    # moves the values between the block's attributes and a list in one go.
+    def _resolve(self, kind: str, vrs) -> tuple:
+        known = self._names[kind]
+        bad = [vr for vr in vrs if vr not in known]
+        if bad:
+            raise TypeError(f"Variable with valueReference={bad[0]} is not of type {kind.split()[-1]}!")
+        return tuple(known[vr] for vr in vrs)
 
-    def _get(self, kind: str, cast, vrs) -> list:
-        names = self._batch(kind, vrs)
+    def _getter(self, kind: str, vrs):
+        key = tuple(vrs)
+        fn = self._batches.get((kind, key))
+        if fn is None:
+            names = self._resolve(kind, key)
+            values = operator.attrgetter(*names) if names else (lambda block: ())
+            if kind == "Real":  # pythonfmu's wrapper reads each item with PyFloat_AsDouble (any real number)
+                fn = (lambda block: [values(block)]) if len(names) == 1 else (lambda block: list(values(block)))
+            else:
+                cast = int if kind == "Integer" else bool
+                fn = (lambda block: [cast(values(block))]) if len(names) == 1 else (
+                    lambda block: [cast(v) for v in values(block)])
+            self._batches[(kind, key)] = fn
+        return fn
+
+    def _setter(self, kind: str, vrs):
+        """``kind`` is "set Real", "set Integer" or "set Boolean"."""
+        key = tuple(vrs)
+        fn = self._batches.get((kind, key))
+        if fn is None:
+            names = self._resolve(kind, key)
+            cls = type(self.block)
+            if any(hasattr(getattr(cls, n, None), "__set__") for n in names):  # a property: go through setattr
+                def fn(block, values, _names=names):
+                    for name, value in zip(_names, values):
+                        setattr(block, name, value)
+            else:  # plain instance attributes (every Block port): one dict update
+                def fn(block, values, _names=names):
+                    block.__dict__.update(zip(_names, values))
+            self._batches[(kind, key)] = fn
+        return fn
+
+    def _get(self, kind: str, vrs) -> list:
+        fn = self._batches.get((kind, tuple(vrs))) or self._getter(kind, vrs)
         if self._in_initialization and self._initial_outputs_stale:
             self._compute_initial_outputs()
-        block = self.block  # looked up per call: fmi2SetFMUstate replaces it
-        return [cast(getattr(block, name)) for name in names]
+        return fn(self.block)  # self.block looked up per call: fmi2SetFMUstate replaces it
 
     def _set(self, kind: str, vrs, values) -> None:
-        block = self.block
-        for name, value in zip(self._batch("set " + kind, vrs), values):
-            setattr(block, name, value)
+        (self._batches.get((kind, tuple(vrs))) or self._setter(kind, vrs))(self.block, values)
         self._initial_outputs_stale = True
 
     def get_real(self, vrs):
-        return self._get("Real", float, vrs)
+        return self._get("Real", vrs)
 
     def get_integer(self, vrs):
-        return self._get("Integer", int, vrs)
+        return self._get("Integer", vrs)
 
     def get_boolean(self, vrs):
-        return self._get("Boolean", bool, vrs)
+        return self._get("Boolean", vrs)
 
     def set_real(self, vrs, values):
-        self._set("Real", vrs, values)
+        self._set("set Real", vrs, values)
 
     def set_integer(self, vrs, values):
-        self._set("Integer", vrs, values)
+        self._set("set Integer", vrs, values)
 
     def set_boolean(self, vrs, values):
-        self._set("Boolean", vrs, values)
+        self._set("set Boolean", vrs, values)
 
     # Model description ---------------------------------------------------------
     def to_xml(self, model_options=None):
