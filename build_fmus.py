@@ -20,8 +20,8 @@ Each FMU is staged in a temporary folder that holds
   them); a check inserted at the top of the script reports a missing or
   too-old one as an ``fmi2Error`` at instantiation (:mod:`sftc_fmu.requirements`).
 
-The native FMUs (``fmus/plant_maccepa_c/``, C against the FMI 2.0 headers) are
-compiled by :mod:`build_native` when a C compiler is present.
+The native FMUs (``fmus/plant_maccepa_c/``, ``fmus/plant_spea_c/``, C against the
+FMI 2.0 headers) are compiled by :mod:`build_native` when a C compiler is present.
 
 The script's ``import sftc_core`` / ``import sftc_fmu`` lines are rewritten to
 the bundled names; the packages use relative imports internally.
@@ -160,7 +160,7 @@ def build(out_dir: Path = DEFAULT_OUT, only=None, quiet: bool = False, q: int = 
             print(f"built {path}")
         paths.append(path)
     try:
-        paths += build_native(Path(out_dir), only, quiet)
+        paths += build_native(Path(out_dir), only, quiet, int(q))
     except NativeBuildError as exc:
         raise BuildError(str(exc)) from None
     return paths

@@ -1,12 +1,15 @@
 """Build the project's native-code FMUs (C against the FMI 2.0 headers fmpy ships).
 
 ``build_fmus.py`` calls :func:`build_native` after the Python FMUs. Each native
-FMU lives in ``fmus/<name>/`` as ``<name>.c`` plus a ``modelDescription.xml``
-template whose ``{GUID}`` is replaced by a hash of both files (the same GUID is
-compiled into the binary, which checks it in ``fmi2Instantiate``). The system C
+FMU lives in ``fmus/<name>/`` as ``<name>.c`` (plus any ``*.h`` it includes from
+its folder) and a ``modelDescription.xml`` template whose ``{GUID}`` is replaced
+by a hash of these files (the same GUID is compiled into the binary, which
+checks it in ``fmi2Instantiate``). ``plant_spea_c`` is the +SPEA with q = 3
+units, as the Python ``plant_spea`` is by default: a build for another q
+(``build_fmus.py --q 4``) skips it with a message. The system C
 compiler (``$CC``, else ``cc``, ``gcc`` or ``clang``) builds
 ``binaries/<platform>/<name>.<so|dylib|dll>``; the FMU also carries the C
-source, the FMI headers and ``model_guid.h`` in ``sources/`` so it can be
+source, its headers, the FMI headers and ``model_guid.h`` in ``sources/`` so it can be
 recompiled on another platform: ``cc -shared -fPIC -O2 -std=c99 -Isources
 sources/<name>.c -o binaries/<platform>/<name>.so -lm`` in the unzipped FMU. Without a compiler the native FMUs are skipped with a message.
 """
@@ -22,7 +25,8 @@ import zipfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent
-NATIVE_FMUS = ("plant_maccepa_c",)
+NATIVE_FMUS = ("plant_maccepa_c", "plant_spea_c")
+NATIVE_SPEA_UNITS = {"plant_spea_c": 3}  # native +SPEA plants and the q their ports are written for
 FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 
 
@@ -67,9 +71,9 @@ def _platform():
 
 
 def compile_binary(name: str, source: Path, guid: str, out: Path, compiler: str) -> None:
-    """Compile ``source`` into the shared library ``out`` with ``MODEL_GUID`` defined."""
+    """Compile ``source`` into the shared library ``out`` with ``MODEL_GUID`` defined (headers from its folder)."""
     cmd = [compiler, "-shared", "-fPIC", "-O2", "-std=c99", "-Wall", "-Wextra", "-fvisibility=hidden",
-           f"-DMODEL_GUID=\"{guid}\"", f"-I{fmi2_header_dir()}", str(source), "-o", str(out), "-lm"]
+           f"-DMODEL_GUID=\"{guid}\"", f"-I{source.parent}", f"-I{fmi2_header_dir()}", str(source), "-o", str(out), "-lm"]
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     except OSError as exc:
@@ -87,7 +91,8 @@ def build_one_native(name: str, out_dir: Path, compiler: str) -> Path:
             raise NativeBuildError(f"{name}: {f} is missing")
     source = source_file.read_text(encoding="utf-8")
     template = template_file.read_text(encoding="utf-8")
-    guid = model_guid(source, template)
+    own_headers = sorted(folder.glob("*.h"))
+    guid = model_guid("\0".join([source, *(h.read_text(encoding="utf-8") for h in own_headers)]), template)
     platform, ext = _platform()
     headers = fmi2_header_dir()
     out_dir = Path(out_dir)
@@ -101,6 +106,8 @@ def build_one_native(name: str, out_dir: Path, compiler: str) -> Path:
             zf.writestr("modelDescription.xml", template.replace("{GUID}", guid))
             zf.write(binary, f"binaries/{platform}/{name}{ext}")
             zf.writestr(f"sources/{name}.c", source)
+            for h in own_headers:
+                zf.write(h, f"sources/{h.name}")
             zf.writestr("sources/model_guid.h", f'#define MODEL_GUID "{guid}"\n')
             for h in FMI2_HEADERS:
                 zf.write(headers / h, f"sources/{h}")
@@ -108,9 +115,22 @@ def build_one_native(name: str, out_dir: Path, compiler: str) -> Path:
     return target
 
 
-def build_native(out_dir: Path, only=None, quiet: bool = False) -> list:
-    """Build every native FMU (or those in ``only``) into ``out_dir``; [] with a message if there is no compiler."""
+def build_native(out_dir: Path, only=None, quiet: bool = False, q: int = 3) -> list:
+    """Build every native FMU (or those in ``only``) into ``out_dir``; [] with a message if there is no compiler.
+
+    ``q`` is the +SPEA's unit count of the build: a native +SPEA plant written for another q is skipped
+    with a message, or refused with :class:`NativeBuildError` if ``only`` names it.
+    """
     names = [n for n in NATIVE_FMUS if only is None or n in only]
+    for name, units in NATIVE_SPEA_UNITS.items():
+        if name in names and int(q) != units:
+            fix = (f"{name} is the +SPEA with q = {units} units (its ports phi_d_1..phi_d_{units - 1}); build it "
+                   f"with --q {units}, or run q = {int(q)} with the Python plant_spea")
+            if only is not None:
+                raise NativeBuildError(f"--q {int(q)}: {fix}")
+            if not quiet:
+                print(f"skipped {name} for --q {int(q)}: {fix}")
+            names.remove(name)
     if not names:
         return []
     compiler = find_compiler()

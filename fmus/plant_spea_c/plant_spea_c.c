@@ -1,0 +1,617 @@
+/*
+ * plant_spea_c: the +SPEA (q = 3: one rigid unit, two elastic units) on its
+ * pendulum as a native FMI 2.0 co-simulation FMU, written in C against the
+ * FMI 2.0 headers. It needs no Python at run time.
+ *
+ * The native counterpart of the project's Python plant `plant_spea`
+ * (sftc_core/spea.py, SpeaPlant): same model name, port names, value
+ * references, units, causalities, ranges and start values (docs/contract.md),
+ * and the same operations in the same floating-point order as
+ * SpeaPlant._integrate_two_units, so that an open loop at equal sub-steps is
+ * bit-identical to the Python plant (tests/test_native_spea.py). Even the
+ * encoder noise is Python's: the Mersenne Twister MT19937 seeded as CPython's
+ * random.Random(seed) seeds it, and random.gauss's Box-Muller pairs.
+ *
+ * Model (Velasco-Guillen et al., Sections 3.2, 4.2, Table 2), SI units, angles output-side:
+ *   f_s    = sum_j k_j (phi_o - phi_j)                          spring torque on the output, Eq. (22)
+ *   tau_j  = k_j (phi_j - phi_o)                                spring torque on unit j, Eq. (31)
+ *   tau_o  = tau_g + f_s + tau_int,  tau_g = m g l sin(phi_o)   transducer torque, Eqs. (26), (29)
+ *   c_o    = eta if tau_o dphi_o >= 0 else 1/eta                rigid-unit efficiency, Eq. (28)
+ *   c_j    = eta if tau_j dphi_j >= 0 else 1/eta                elastic-unit efficiency, Eq. (32)
+ *   J_i    = J_m r^2 c_o + m l^2                                Eq. (24)
+ *   tau_i  = K_M I_q r c_o                                      rigid unit's torque, Eq. (27)
+ *   tau_fr = B_m dphi_o r^2 c_o                                 Eq. (25)
+ *   J_i ddphi_o = tau_i - tau_fr - tau_g - tau_int - f_s        Eq. (8)
+ *   J_m r ddphi_j = K_M I_j - B_m r dphi_j - tau_j / (r c_j)    Eq. (30)
+ *   I_j    = clip(kp (phi_ref_j - phi_j) + kd (dphi_ref_j - dphi_j), +-I_max)
+ *            the elastic unit's drive (EPOS 4) position loop; dphi_ref_j is the
+ *            difference of the last two setpoints phi_d_j over the step and
+ *            phi_ref_j = phi_d_j + dphi_ref_j (t - t_k) moves with it.
+ *
+ * Inputs are held over each communication step (zero-order hold); the state is
+ * integrated with `substeps` classical Runge-Kutta (RK4) steps per step.
+ * Outputs after fmi2DoStep(t, h) belong to t + h (no direct feedthrough):
+ * encoder angles (plus Gaussian noise of variance encoder_noise_variance),
+ * speeds by first-order low-pass filtered (speed_filter_hz) differentiation of
+ * the encoder angles, the elastic currents averaged over the step (Simpson
+ * weights per sub-step), the transducer torque Eq. (29) and the true phi_o.
+ *
+ * q is fixed when the FMU is built, as for plant_spea: this file is the q = 3
+ * plant (N_ELASTIC = 2 elastic units); build_native.py refuses other q.
+ * Bit-identity needs IEEE double arithmetic without contraction to FMA or
+ * excess precision: -std=c99 (no -ffast-math) on x86-64 or aarch64.
+ */
+#include <math.h>
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi2Functions.h"
+#include "python_random.h"
+
+#ifndef MODEL_GUID
+#include "model_guid.h" /* the FMU's sources/ hold it; build_fmus.py passes -DMODEL_GUID instead */
+#endif
+
+#define N_ELASTIC 2     /* q - 1 elastic units; q = 3 */
+#define PI 3.141592653589793   /* Python's math.pi */
+
+/* Value references, as in plant_spea's modelDescription.xml. Real except seed and substeps (Integer). */
+enum {
+    VR_I_Q = 0, VR_PHI_D_1 = 1, VR_PHI_D_2 = 2, VR_TAU_INT = 3, VR_K_1 = 4, VR_K_2 = 5,
+    VR_J_M = 6, VR_B_M = 7, VR_K_M = 8, VR_R = 9, VR_ETA = 10, VR_M = 11, VR_L = 12, VR_G = 13,
+    VR_KP = 14, VR_KD = 15, VR_I_MAX = 16, VR_NOISE_VARIANCE = 17, VR_SPEED_FILTER_HZ = 18,
+    VR_SEED = 19, VR_SUBSTEPS = 20,     /* Integer */
+    VR_PHI_O_0 = 21, VR_PHI_1_0 = 22, VR_PHI_2_0 = 23,
+    VR_PHI_O = 24, VR_PHI_1 = 25, VR_PHI_2 = 26, VR_DPHI_O = 27, VR_DPHI_1 = 28, VR_DPHI_2 = 29,
+    VR_I_1 = 30, VR_I_2 = 31, VR_TAU_O = 32, VR_PHI_O_TRUE = 33,
+    N_VR = 34
+};
+
+enum { MODE_INSTANTIATED, MODE_INITIALIZATION, MODE_STEPPING, MODE_TERMINATED, MODE_ERROR };
+
+typedef struct {
+    fmi2CallbackFunctions cb;
+    char *instance_name;
+    int logging_on;
+    int mode;
+    int initial_outputs_stale;  /* in initialization mode: outputs not yet computed from the parameters */
+    fmi2Real r[N_VR];           /* Real variables by value reference */
+    fmi2Integer seed, substeps;
+    /* constants derived at initialisation */
+    double noise_std;
+    /* state of SpeaPlant */
+    double phi_o, dphi_o, phi[N_ELASTIC], dphi[N_ELASTIC];
+    double currents[N_ELASTIC], tau_o;
+    double meas_phi_o, meas_dphi_o, meas_phi[N_ELASTIC], meas_dphi[N_ELASTIC];
+    double last_phi_d[N_ELASTIC];
+    int has_last_phi_d;
+    Rng rng;
+} Plant;
+
+/* Start values (sftc_core/blocks/plant_spea.py, spea_common.py: Table 2 and the drive model). */
+static const double DEFAULTS[N_VR] = {
+    [VR_K_1] = 7.4, [VR_K_2] = 7.8,
+    [VR_J_M] = 3.37e-6, [VR_B_M] = 6.66e-6, [VR_K_M] = 0.0136, [VR_R] = 353.0, [VR_ETA] = 0.64,
+    [VR_M] = 6.0, [VR_L] = 0.26, [VR_G] = 9.81,
+    [VR_KP] = 3000.0, [VR_KD] = 26.0, [VR_I_MAX] = 15.0,
+    [VR_NOISE_VARIANCE] = 0.0, [VR_SPEED_FILTER_HZ] = 50.0,
+};
+
+static void logf_(Plant *p, fmi2Status status, const char *category, const char *fmt, ...) {
+    char msg[1024];
+    char escaped[2 * sizeof msg];
+    va_list ap;
+    size_t i, j;
+    if (p == NULL || p->cb.logger == NULL) return;
+    if (status == fmi2OK && !p->logging_on) return;
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    /* the message is passed as the format string (hosts written in Python cannot read varargs): escape '%' */
+    for (i = 0, j = 0; msg[i] != '\0' && j + 2 < sizeof escaped; ++i) {
+        if (msg[i] == '%') escaped[j++] = '%';
+        escaped[j++] = msg[i];
+    }
+    escaped[j] = '\0';
+    p->cb.logger(p->cb.componentEnvironment, p->instance_name, status, category, escaped);
+}
+
+#define FAIL(p, ...) (logf_((p), fmi2Error, "logStatusError", "plant_spea_c: " __VA_ARGS__), fmi2Error)
+
+/* The encoder: the angle plus Gaussian noise (SpeaPlant._encoder). */
+static double encoder(Plant *p, double angle) {
+    return p->noise_std > 0.0 ? angle + rng_gauss(&p->rng, p->noise_std) : angle;
+}
+
+/* ---- the model ------------------------------------------------------------------------- */
+typedef struct {   /* constants of one step (SpeaPlant._integrate_two_units binds them once per step) */
+    double r, b_m, k_m, eta, eta_inv, mgl, j_mr, b_mr, r_eta, r_eta_inv, j_i_eta, j_i_inv, tau_i_base;
+    double kp, kd, lim, tau_int;
+    double k[N_ELASTIC], w[N_ELASTIC], d[N_ELASTIC];
+} StepConstants;
+
+static double clip(double i, double lim) { return i > lim ? lim : (i < -lim ? -lim : i); }
+
+/* One RK4 stage: Eqs. (22), (31), the drive loops, (28)-(29), (8), (25), (30) at the state (po, vo, ph, vh)
+ * and the references ref; returns ddphi_o, and ddphi_j and the currents in acc[], cur[]. */
+static double stage(const StepConstants *c, double po, double vo, const double *ph, const double *vh,
+                     const double *ref, double *acc, double *cur) {
+    double f_s, tau[N_ELASTIC], tau_g, c_o, j_i;
+    int j;
+    f_s = c->k[0] * (po - ph[0]);                                   /* Eq. (22) */
+    for (j = 1; j < N_ELASTIC; ++j) f_s = f_s + c->k[j] * (po - ph[j]);
+    for (j = 0; j < N_ELASTIC; ++j) {
+        tau[j] = c->k[j] * (ph[j] - po);                            /* Eq. (31) */
+        cur[j] = clip(c->kp * (ref[j] - ph[j]) + c->kd * (c->w[j] - vh[j]), c->lim);   /* drive position loop */
+    }
+    tau_g = c->mgl * sin(po);                                       /* Eq. (26) */
+    if ((tau_g + f_s + c->tau_int) * vo >= 0.0) {                   /* Eq. (28) on tau_o of Eq. (29) */
+        c_o = c->eta; j_i = c->j_i_eta;
+    } else {
+        c_o = c->eta_inv; j_i = c->j_i_inv;
+    }
+    for (j = 0; j < N_ELASTIC; ++j)                                 /* Eq. (30) with c_eta,j of Eq. (32) */
+        acc[j] = (c->k_m * cur[j] - c->b_mr * vh[j] - tau[j] / (tau[j] * vh[j] >= 0.0 ? c->r_eta : c->r_eta_inv)) / c->j_mr;
+    /* Eq. (8) with Eqs. (24), (25), (27) */
+    return (c->tau_i_base * c_o - c->b_m * vo * c->r * c->r * c_o - tau_g - c->tau_int - f_s) / j_i;
+}
+
+/* SpeaPlant.step: RK4 over h with the inputs held, then the sensors (SpeaPlant._update_sensors). */
+static void plant_step(Plant *p, double h) {
+    StepConstants c;
+    const double *x = p->r;
+    const double m_load = x[VR_M], l_load = x[VR_L];
+    double po, vo, ph[N_ELASTIC], vh[N_ELASTIC], i_sum[N_ELASTIC];
+    double ref0[N_ELASTIC], refh[N_ELASTIC], refe[N_ELASTIC];
+    double a1, a2, a3, a4, e1[N_ELASTIC], e2[N_ELASTIC], e3[N_ELASTIC], e4[N_ELASTIC];
+    double c1[N_ELASTIC], c2[N_ELASTIC], c3[N_ELASTIC], c4[N_ELASTIC];
+    double po2, vo2, po3, vo3, po4, vo4, ph2[N_ELASTIC], vh2[N_ELASTIC], ph3[N_ELASTIC], vh3[N_ELASTIC];
+    double ph4[N_ELASTIC], vh4[N_ELASTIC];
+    double dt, hd, s, a, new_o, spring;
+    const int n = p->substeps;
+    int m, j;
+
+    /* constants of the step, each formed as in SpeaPlant._integrate_two_units */
+    c.r = x[VR_R];
+    c.b_m = x[VR_B_M];
+    c.k_m = x[VR_K_M];
+    c.eta = x[VR_ETA];
+    c.eta_inv = 1.0 / x[VR_ETA];
+    c.mgl = m_load * x[VR_G] * l_load;                              /* m g l */
+    c.j_mr = x[VR_J_M] * c.r;
+    c.b_mr = c.b_m * c.r;
+    c.r_eta = c.r * c.eta;
+    c.r_eta_inv = c.r * c.eta_inv;
+    c.j_i_eta = x[VR_J_M] * c.r * c.r * c.eta + m_load * l_load * l_load;      /* Eq. (24), c_eta,o = eta */
+    c.j_i_inv = x[VR_J_M] * c.r * c.r * c.eta_inv + m_load * l_load * l_load;  /* ... c_eta,o = 1/eta */
+    c.tau_i_base = c.k_m * x[VR_I_Q] * c.r;                          /* Eq. (27) before c_eta,o */
+    c.kp = x[VR_KP];
+    c.kd = x[VR_KD];
+    c.lim = x[VR_I_MAX];
+    c.tau_int = x[VR_TAU_INT];
+    for (j = 0; j < N_ELASTIC; ++j) {
+        const double d = x[VR_PHI_D_1 + j];
+        const double last = p->has_last_phi_d ? p->last_phi_d[j] : d;
+        c.k[j] = x[VR_K_1 + j];
+        c.d[j] = d;
+        c.w[j] = (d - last) / h;        /* setpoint speed: difference of the last two setpoints */
+        p->last_phi_d[j] = d;
+    }
+    p->has_last_phi_d = 1;
+
+    dt = h / (double)n;
+    hd = 0.5 * dt;
+    s = dt / 6.0;
+    po = p->phi_o;
+    vo = p->dphi_o;
+    for (j = 0; j < N_ELASTIC; ++j) {
+        ph[j] = p->phi[j];
+        vh[j] = p->dphi[j];
+        i_sum[j] = 0.0;
+    }
+    for (m = 0; m < n; ++m) {
+        const double t0 = (double)m * dt;
+        const double t_half = t0 + 0.5 * dt;
+        const double t_end = t0 + dt;
+        for (j = 0; j < N_ELASTIC; ++j) {
+            refh[j] = c.d[j] + c.w[j] * t_half;
+            ref0[j] = c.d[j] + c.w[j] * t0;
+            refe[j] = c.d[j] + c.w[j] * t_end;
+        }
+        a1 = stage(&c, po, vo, ph, vh, ref0, e1, c1);
+        po2 = po + hd * vo;
+        vo2 = vo + hd * a1;
+        for (j = 0; j < N_ELASTIC; ++j) { ph2[j] = ph[j] + hd * vh[j]; vh2[j] = vh[j] + hd * e1[j]; }
+        a2 = stage(&c, po2, vo2, ph2, vh2, refh, e2, c2);
+        po3 = po + hd * vo2;
+        vo3 = vo + hd * a2;
+        for (j = 0; j < N_ELASTIC; ++j) { ph3[j] = ph[j] + hd * vh2[j]; vh3[j] = vh[j] + hd * e2[j]; }
+        a3 = stage(&c, po3, vo3, ph3, vh3, refh, e3, c3);
+        po4 = po + dt * vo3;
+        vo4 = vo + dt * a3;
+        for (j = 0; j < N_ELASTIC; ++j) { ph4[j] = ph[j] + dt * vh3[j]; vh4[j] = vh[j] + dt * e3[j]; }
+        a4 = stage(&c, po4, vo4, ph4, vh4, refe, e4, c4);
+        po = po + s * (vo + 2.0 * vo2 + 2.0 * vo3 + vo4);
+        vo = vo + s * (a1 + 2.0 * a2 + 2.0 * a3 + a4);
+        for (j = 0; j < N_ELASTIC; ++j) {
+            ph[j] = ph[j] + s * (vh[j] + 2.0 * vh2[j] + 2.0 * vh3[j] + vh4[j]);
+            vh[j] = vh[j] + s * (e1[j] + 2.0 * e2[j] + 2.0 * e3[j] + e4[j]);
+            /* Simpson-weighted current over the sub-step, for the step average */
+            i_sum[j] = i_sum[j] + (c1[j] + 2.0 * c2[j] + 2.0 * c3[j] + c4[j]) / 6.0;
+        }
+    }
+    p->phi_o = po;
+    p->dphi_o = vo;
+    spring = 0.0;   /* Python's sum() of Eq. (22), from 0 */
+    for (j = 0; j < N_ELASTIC; ++j) {
+        p->phi[j] = ph[j];
+        p->dphi[j] = vh[j];
+        p->currents[j] = i_sum[j] / (double)n;
+        spring = spring + c.k[j] * (po - ph[j]);
+    }
+    p->tau_o = c.mgl * sin(po) + spring + c.tau_int;               /* Eq. (29) */
+
+    /* encoders, and speeds by first-order low-pass filtered differentiation */
+    a = 1.0 - exp(-2.0 * PI * x[VR_SPEED_FILTER_HZ] * h);
+    new_o = encoder(p, po);
+    p->meas_dphi_o = p->meas_dphi_o + a * ((new_o - p->meas_phi_o) / h - p->meas_dphi_o);
+    p->meas_phi_o = new_o;
+    for (j = 0; j < N_ELASTIC; ++j) {
+        const double nw = encoder(p, ph[j]);
+        p->meas_dphi[j] = p->meas_dphi[j] + a * ((nw - p->meas_phi[j]) / h - p->meas_dphi[j]);
+        p->meas_phi[j] = nw;
+    }
+}
+
+/* The outputs from the state (SpeaPlantBlock._publish). */
+static void publish(Plant *p) {
+    int j;
+    p->r[VR_PHI_O] = p->meas_phi_o;
+    p->r[VR_DPHI_O] = p->meas_dphi_o;
+    p->r[VR_TAU_O] = p->tau_o;
+    p->r[VR_PHI_O_TRUE] = p->phi_o;
+    for (j = 0; j < N_ELASTIC; ++j) {
+        p->r[VR_PHI_1 + j] = p->meas_phi[j];
+        p->r[VR_DPHI_1 + j] = p->meas_dphi[j];
+        p->r[VR_I_1 + j] = p->currents[j];
+    }
+}
+
+static void set_defaults(Plant *p) {
+    memcpy(p->r, DEFAULTS, sizeof p->r);
+    p->seed = 0;
+    p->substeps = 10;
+    p->initial_outputs_stale = 1;
+}
+
+/* Real parameters: name, unit, declared range (as in modelDescription.xml), and what must hold beyond it. */
+enum { ANY, POSITIVE };
+static const struct {
+    int vr; const char *name; const char *unit; double min, max; int rule; const char *what;
+} REAL_PARAMETERS[] = {
+    {VR_J_M, "J_m", "kg.m2", 0.0, INFINITY, POSITIVE, "motor + transmission inertia J_m (Table 2)"},
+    {VR_B_M, "B_m", "N.m.s/rad", 0.0, INFINITY, ANY, "motor viscous friction B_m (Table 2; mu_v,m of Eq. 25)"},
+    {VR_K_M, "K_M", "N.m/A", 0.0, INFINITY, POSITIVE, "motor torque constant K_M (Table 2)"},
+    {VR_R, "r", "", 0.0, INFINITY, POSITIVE, "transmission reduction ratio r (Table 2)"},
+    {VR_ETA, "eta", "", 0.0, 1.0, POSITIVE, "maximum transmission efficiency eta, Eqs. (28), (32) (Table 2)"},
+    {VR_M, "m", "kg", 0.0, INFINITY, POSITIVE, "pendulum mass m (Table 2)"},
+    {VR_L, "l", "m", 0.0, INFINITY, POSITIVE, "distance to the pendulum's centre of mass l (Table 2)"},
+    {VR_G, "g", "m/s2", 0.0, INFINITY, ANY, "gravitational acceleration g"},
+    {VR_KP, "kp", "A/rad", 0.0, INFINITY, ANY, "elastic units' position-loop proportional gain (drive model)"},
+    {VR_KD, "kd", "A.s/rad", 0.0, INFINITY, ANY, "elastic units' position-loop velocity gain (drive model)"},
+    {VR_I_MAX, "I_max", "A", 0.0, INFINITY, POSITIVE, "elastic units' current limit (EPOS 4 50/5 peak: 15 A)"},
+    {VR_NOISE_VARIANCE, "encoder_noise_variance", "rad2", 0.0, INFINITY, ANY, "variance of the Gaussian noise on every encoder angle"},
+    {VR_SPEED_FILTER_HZ, "speed_filter_hz", "Hz", 0.0, INFINITY, POSITIVE, "cut-off of the first-order filter on the differentiated encoder angles"},
+    {VR_PHI_O_0, "phi_o_0", "rad", -INFINITY, INFINITY, ANY, "initial output angle"},
+    {VR_PHI_1_0, "phi_1_0", "rad", -INFINITY, INFINITY, ANY, "initial angle of elastic unit 1"},
+    {VR_PHI_2_0, "phi_2_0", "rad", -INFINITY, INFINITY, ANY, "initial angle of elastic unit 2"},
+};
+#define N_REAL_PARAMETERS (sizeof REAL_PARAMETERS / sizeof REAL_PARAMETERS[0])
+
+static int usable(double v) { return v != 0.0 && fabs(v) < INFINITY && fabs(1.0 / v) < INFINITY; }
+
+/* Check the parameters and build the initial state (SpeaPlant.__init__); fmi2Error naming the parameter otherwise. */
+static fmi2Status initialise(Plant *p, int quiet) {
+    const double *x = p->r;
+    size_t i;
+    int j;
+#define REFUSE(...) (quiet ? fmi2Error : FAIL(p, __VA_ARGS__))
+    for (i = 0; i < N_REAL_PARAMETERS; ++i) {
+        const double v = x[REAL_PARAMETERS[i].vr];
+        const char *unit = REAL_PARAMETERS[i].unit, *sp = *unit ? " " : "";
+        if (!isfinite(v))
+            return REFUSE("parameter %s = %g%s%s is not finite; give a finite value (%s)",
+                          REAL_PARAMETERS[i].name, v, sp, unit, REAL_PARAMETERS[i].what);
+        if (v < REAL_PARAMETERS[i].min || v > REAL_PARAMETERS[i].max)
+            return REFUSE("parameter %s = %g%s%s is outside its range [%g, %g]%s%s (%s)", REAL_PARAMETERS[i].name, v, sp,
+                          unit, REAL_PARAMETERS[i].min, REAL_PARAMETERS[i].max, sp, unit, REAL_PARAMETERS[i].what);
+        if (REAL_PARAMETERS[i].rule == POSITIVE && !(v > 0.0))
+            return REFUSE("parameter %s = %g%s%s must be > 0 (%s)", REAL_PARAMETERS[i].name, v, sp, unit, REAL_PARAMETERS[i].what);
+    }
+    if (!usable(x[VR_J_M] * x[VR_R]))
+        return REFUSE("parameters J_m r (Eq. 30) = %g kg.m2 is not usable (zero or its inverse overflows); give physical values", x[VR_J_M] * x[VR_R]);
+    if (!usable(x[VR_J_M] * x[VR_R] * x[VR_R] * x[VR_ETA]))
+        return REFUSE("parameters J_m r^2 eta (Eq. 24) = %g kg.m2 is not usable (zero or its inverse overflows); give physical values",
+                      x[VR_J_M] * x[VR_R] * x[VR_R] * x[VR_ETA]);
+    if (!usable(x[VR_K_M] * x[VR_R] * x[VR_ETA]))
+        return REFUSE("parameters K_M r eta (Eq. 27) = %g N.m/A is not usable (zero or its inverse overflows); give physical values",
+                      x[VR_K_M] * x[VR_R] * x[VR_ETA]);
+    if (!(x[VR_M] * x[VR_L] * x[VR_L] > 0.0))
+        return REFUSE("load inertia m l^2 = %g kg.m2 (parameters m = %g kg, l = %g m) is not > 0 in floating point; "
+                      "give a physical mass and length", x[VR_M] * x[VR_L] * x[VR_L], x[VR_M], x[VR_L]);
+    if (p->substeps < 1)
+        return REFUSE("parameter substeps = %d must be an integer >= 1 (RK4 sub-steps per communication step)", (int)p->substeps);
+#undef REFUSE
+    p->phi_o = x[VR_PHI_O_0];
+    p->dphi_o = 0.0;
+    p->noise_std = sqrt(x[VR_NOISE_VARIANCE]);
+    rng_seed(&p->rng, p->seed);
+    for (j = 0; j < N_ELASTIC; ++j) {
+        p->phi[j] = x[VR_PHI_1_0 + j];
+        p->dphi[j] = 0.0;
+        p->currents[j] = 0.0;
+        p->meas_dphi[j] = 0.0;
+    }
+    p->has_last_phi_d = 0;
+    p->tau_o = 0.0;
+    p->meas_phi_o = encoder(p, p->phi_o);
+    for (j = 0; j < N_ELASTIC; ++j) p->meas_phi[j] = encoder(p, p->phi[j]);
+    p->meas_dphi_o = 0.0;
+    publish(p);
+    return fmi2OK;
+}
+
+/* In initialization mode the outputs are those at the start time for the parameters set so far (InitialUnknowns). */
+static void refresh_initial_outputs(Plant *p) {
+    Plant *trial;
+    if (p->mode != MODE_INITIALIZATION || !p->initial_outputs_stale) return;
+    trial = (Plant *)malloc(sizeof(Plant));
+    if (trial == NULL) return;
+    memcpy(trial, p, sizeof(Plant));
+    if (initialise(trial, 1) == fmi2OK) memcpy(p->r + VR_PHI_O, trial->r + VR_PHI_O, (N_VR - VR_PHI_O) * sizeof(double));
+    free(trial);
+    p->initial_outputs_stale = 0;
+}
+
+/* ---- variable access ------------------------------------------------------------------- */
+static int is_real_vr(fmi2ValueReference vr) { return vr < N_VR && vr != VR_SEED && vr != VR_SUBSTEPS; }
+static int is_input(fmi2ValueReference vr) { return vr <= VR_K_2; }
+
+static const char *variable_name(fmi2ValueReference vr) {
+    static const char *names[N_VR] = {
+        "I_q", "phi_d_1", "phi_d_2", "tau_int", "k_1", "k_2", "J_m", "B_m", "K_M", "r", "eta", "m", "l", "g",
+        "kp", "kd", "I_max", "encoder_noise_variance", "speed_filter_hz", "seed", "substeps",
+        "phi_o_0", "phi_1_0", "phi_2_0", "phi_o", "phi_1", "phi_2", "dphi_o", "dphi_1", "dphi_2",
+        "I_1", "I_2", "tau_o", "phi_o_true",
+    };
+    return vr < N_VR ? names[vr] : "(none)";
+}
+
+#define PLANT(c) ((Plant *)(c))
+
+/* ---- FMI 2.0 common functions ------------------------------------------------------------ */
+const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+const char *fmi2GetVersion(void) { return fmi2Version; }
+
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cats[]) {
+    (void)n; (void)cats;
+    PLANT(c)->logging_on = on ? 1 : 0;
+    return fmi2OK;
+}
+
+fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String resources,
+                              const fmi2CallbackFunctions *functions, fmi2Boolean visible, fmi2Boolean logging_on) {
+    Plant *p;
+    (void)resources; (void)visible;
+    if (functions == NULL || functions->logger == NULL) return NULL;
+    if (type != fmi2CoSimulation) {
+        functions->logger(functions->componentEnvironment, name, fmi2Error, "logStatusError",
+                          "plant_spea_c: only co-simulation is supported (fmi2CoSimulation)");
+        return NULL;
+    }
+    if (guid == NULL || strcmp(guid, MODEL_GUID) != 0) {
+        char msg[256];
+        snprintf(msg, sizeof msg, "plant_spea_c: GUID %.64s does not match the binary's " MODEL_GUID
+                 "; the modelDescription.xml belongs to another build", guid ? guid : "(null)");
+        functions->logger(functions->componentEnvironment, name, fmi2Error, "logStatusError", msg);
+        return NULL;
+    }
+    p = (Plant *)calloc(1, sizeof(Plant));
+    if (p == NULL) return NULL;
+    p->cb = *functions;
+    p->instance_name = (char *)malloc(strlen(name ? name : "") + 1);
+    if (p->instance_name == NULL) { free(p); return NULL; }
+    strcpy(p->instance_name, name ? name : "");
+    p->logging_on = logging_on ? 1 : 0;
+    p->mode = MODE_INSTANTIATED;
+    set_defaults(p);
+    return p;
+}
+
+void fmi2FreeInstance(fmi2Component c) {
+    Plant *p = PLANT(c);
+    if (p == NULL) return;
+    free(p->instance_name);
+    free(p);
+}
+
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tol_defined, fmi2Real tol, fmi2Real start,
+                               fmi2Boolean stop_defined, fmi2Real stop) {
+    (void)c; (void)tol_defined; (void)tol; (void)start; (void)stop_defined; (void)stop;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
+    PLANT(c)->mode = MODE_INITIALIZATION;
+    PLANT(c)->initial_outputs_stale = 1;
+    return fmi2OK;
+}
+
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
+    Plant *p = PLANT(c);
+    fmi2Status s = initialise(p, 0);
+    p->mode = s == fmi2OK ? MODE_STEPPING : MODE_ERROR;
+    return s;
+}
+
+fmi2Status fmi2Terminate(fmi2Component c) {
+    PLANT(c)->mode = MODE_TERMINATED;
+    return fmi2OK;
+}
+
+fmi2Status fmi2Reset(fmi2Component c) {
+    Plant *p = PLANT(c);
+    set_defaults(p);
+    memset(p->r + VR_PHI_O, 0, (N_VR - VR_PHI_O) * sizeof(double));
+    p->mode = MODE_INSTANTIATED;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real value[]) {
+    Plant *p = PLANT(c);
+    size_t i;
+    refresh_initial_outputs(p);
+    for (i = 0; i < n; ++i) {
+        if (!is_real_vr(vr[i])) return FAIL(p, "fmi2GetReal: value reference %u (%s) is not a Real variable", (unsigned)vr[i], variable_name(vr[i]));
+        value[i] = p->r[vr[i]];
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer value[]) {
+    Plant *p = PLANT(c);
+    size_t i;
+    for (i = 0; i < n; ++i) {
+        if (vr[i] == VR_SEED) value[i] = p->seed;
+        else if (vr[i] == VR_SUBSTEPS) value[i] = p->substeps;
+        else return FAIL(p, "fmi2GetInteger: value reference %u (%s) is not an Integer variable", (unsigned)vr[i], variable_name(vr[i]));
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean value[]) {
+    (void)value;
+    return n == 0 ? fmi2OK : FAIL(PLANT(c), "fmi2GetBoolean: value reference %u is not a Boolean variable (there are none)", (unsigned)vr[0]);
+}
+
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String value[]) {
+    (void)value;
+    return n == 0 ? fmi2OK : FAIL(PLANT(c), "fmi2GetString: value reference %u is not a String variable (there are none)", (unsigned)vr[0]);
+}
+
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real value[]) {
+    Plant *p = PLANT(c);
+    size_t i;
+    for (i = 0; i < n; ++i) {
+        if (!is_real_vr(vr[i]) || vr[i] >= VR_PHI_O)
+            return FAIL(p, "fmi2SetReal: value reference %u (%s) is not a Real input or parameter", (unsigned)vr[i], variable_name(vr[i]));
+        if (!is_input(vr[i]) && p->mode == MODE_STEPPING)
+            return FAIL(p, "fmi2SetReal: parameter %s is fixed; set it before fmi2ExitInitializationMode", variable_name(vr[i]));
+        p->r[vr[i]] = value[i];
+    }
+    p->initial_outputs_stale = 1;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer value[]) {
+    Plant *p = PLANT(c);
+    size_t i;
+    for (i = 0; i < n; ++i) {
+        if (vr[i] != VR_SEED && vr[i] != VR_SUBSTEPS)
+            return FAIL(p, "fmi2SetInteger: value reference %u (%s) is not an Integer variable", (unsigned)vr[i], variable_name(vr[i]));
+        if (p->mode == MODE_STEPPING)
+            return FAIL(p, "fmi2SetInteger: parameter %s is fixed; set it before fmi2ExitInitializationMode", variable_name(vr[i]));
+        if (vr[i] == VR_SEED) p->seed = value[i];
+        else p->substeps = value[i];
+    }
+    p->initial_outputs_stale = 1;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean value[]) {
+    (void)value;
+    return n == 0 ? fmi2OK : FAIL(PLANT(c), "fmi2SetBoolean: value reference %u is not a Boolean variable (there are none)", (unsigned)vr[0]);
+}
+
+fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String value[]) {
+    (void)value;
+    return n == 0 ? fmi2OK : FAIL(PLANT(c), "fmi2SetString: value reference %u is not a String variable (there are none)", (unsigned)vr[0]);
+}
+
+/* Not supported (canGetAndSetFMUstate, providesDirectionalDerivative = false). */
+static fmi2Status unsupported(fmi2Component c, const char *what) {
+    return FAIL(PLANT(c), "%s is not supported by this FMU", what);
+}
+
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) { (void)s; return unsupported(c, "fmi2GetFMUstate"); }
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) { (void)s; return unsupported(c, "fmi2SetFMUstate"); }
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s) { (void)s; return unsupported(c, "fmi2FreeFMUstate"); }
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *n) { (void)s; (void)n; return unsupported(c, "fmi2SerializedFMUstateSize"); }
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n) { (void)s; (void)b; (void)n; return unsupported(c, "fmi2SerializeFMUstate"); }
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n, fmi2FMUstate *s) { (void)b; (void)n; (void)s; return unsupported(c, "fmi2DeSerializeFMUstate"); }
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu, const fmi2ValueReference z[],
+                                        size_t nz, const fmi2Real dv[], fmi2Real dz[]) {
+    (void)u; (void)nu; (void)z; (void)nz; (void)dv; (void)dz;
+    return unsupported(c, "fmi2GetDirectionalDerivative");
+}
+
+/* ---- FMI 2.0 co-simulation functions --------------------------------------------------------- */
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer order[], const fmi2Real value[]) {
+    (void)vr; (void)n; (void)order; (void)value;
+    return unsupported(c, "fmi2SetRealInputDerivatives (canInterpolateInputs = false)");
+}
+
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer order[], fmi2Real value[]) {
+    (void)vr; (void)n; (void)order; (void)value;
+    return unsupported(c, "fmi2GetRealOutputDerivatives (maxOutputDerivativeOrder = 0)");
+}
+
+static int state_finite(const Plant *p) {
+    double sum = p->phi_o + p->dphi_o + p->tau_o + p->meas_dphi_o;
+    int j;
+    for (j = 0; j < N_ELASTIC; ++j) sum += p->phi[j] + p->dphi[j];
+    return isfinite(sum);
+}
+
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_prior) {
+    Plant *p = PLANT(c);
+    fmi2ValueReference vr;
+    (void)no_prior;
+    if (p->mode != MODE_STEPPING)
+        return FAIL(p, "fmi2DoStep at t = %g s before fmi2ExitInitializationMode succeeded", t);
+    if (!(h > 0.0) || !isfinite(h))
+        return FAIL(p, "fmi2DoStep at t = %g s: step size h = %g s must be a finite number > 0", t, h);
+    for (vr = VR_I_Q; vr <= VR_K_2; ++vr) {
+        if (!isfinite(p->r[vr])) {
+            char bad[160] = "";
+            fmi2ValueReference u;
+            for (u = vr; u <= VR_K_2; ++u) {
+                if (isfinite(p->r[u])) continue;
+                if (*bad) strncat(bad, ", ", sizeof bad - strlen(bad) - 1);
+                snprintf(bad + strlen(bad), sizeof bad - strlen(bad), "%s = %g", variable_name(u), p->r[u]);
+            }
+            return FAIL(p, "input %s is not finite at t = %.6g s", bad, t);
+        }
+    }
+    plant_step(p, h);
+    if (!state_finite(p)) {
+        p->mode = MODE_ERROR;
+        return FAIL(p, "the RK4 integrator left float range in the step from t = %.6g s (phi_o = %g rad, dphi_o = %g rad/s, "
+                    "phi_1 = %g rad, phi_2 = %g rad, tau_o = %g N.m): the parameters make the model too stiff for substeps = %d "
+                    "per step; increase substeps or check kp, kd, J_m, B_m, r and the stiffnesses",
+                    t, p->phi_o, p->dphi_o, p->phi[0], p->phi[1], p->tau_o, (int)p->substeps);
+    }
+    publish(p);
+    return fmi2OK;
+}
+
+fmi2Status fmi2CancelStep(fmi2Component c) { return unsupported(c, "fmi2CancelStep (fmi2DoStep never returns fmi2Pending)"); }
+
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind k, fmi2Status *v) { (void)k; (void)v; return unsupported(c, "fmi2GetStatus"); }
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real *v) { (void)k; (void)v; return unsupported(c, "fmi2GetRealStatus"); }
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind k, fmi2Integer *v) { (void)k; (void)v; return unsupported(c, "fmi2GetIntegerStatus"); }
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v) { (void)k; (void)v; return unsupported(c, "fmi2GetBooleanStatus"); }
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind k, fmi2String *v) { (void)k; (void)v; return unsupported(c, "fmi2GetStringStatus"); }
