@@ -42,6 +42,7 @@ CASES = {
     "controller_maccepa": ({"phi_o_d": DEG30}, 10, ("alpha_d", "tau_i"), lambda o: 0.06 < o["alpha_d"] < 0.09),
     # elastic unit 1 follows a 0.2 rad setpoint through its drive loop
     "plant_spea": ({"phi_d_1": 0.2}, 500, ("phi_1",), lambda o: abs(o["phi_1"] - 0.2) < 2e-3),
+    "plant_spea_c": ({"phi_d_1": 0.2}, 500, ("phi_1",), lambda o: abs(o["phi_1"] - 0.2) < 2e-3),
     # EKF without excitation keeps its start estimate 7.4 N m/rad
     "observer_spea_unit": ({}, 50, ("k_hat",), lambda o: abs(o["k_hat"] - 7.4) < 7.4e-3),
     # Eq. (17), PEA: k_c = k_int,d - (k_1 + k_2) = 100 - (7.4 + 7.8)
@@ -49,6 +50,8 @@ CASES = {
     # fault schedule with no step: k_2 stays at its initial 7.8 N m/rad
     "scenario_spea": ({}, 10, ("k_2",), lambda o: o["k_2"] == 7.8),
 }
+
+NATIVE = ("plant_maccepa_c", "plant_spea_c")
 
 
 def libpython():
@@ -137,11 +140,11 @@ def test_fmu_loads_and_steps_in_the_c_host(host, python_preload, built_fmus, tmp
 
     if name not in built_fmus:
         pytest.skip(f"{name} was not built (no C compiler)")
-    if name != "plant_maccepa_c" and libpython() is None:
+    if name not in NATIVE and libpython() is None:
         pytest.skip("this Python is linked statically (Py_ENABLE_SHARED = 0): there is no libpython to preload; "
                     "run the Python FMUs with a Python built with --enable-shared")
     start, steps, outputs, physical = CASES[name]
-    preload = [] if name == "plant_maccepa_c" else [libpython(), python_preload]  # the native FMU needs no Python
+    preload = [] if name in NATIVE else [libpython(), python_preload]  # the native FMUs need no Python
     proc, got = run_host(host, built_fmus[name], start, steps, outputs, tmp_path, preload)
     assert proc.returncode == 0, proc.stderr
     assert physical(got), got
