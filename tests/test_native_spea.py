@@ -289,3 +289,14 @@ def test_native_spea_recompiles_from_its_sources(plants, tmp_path):
     rebuilt.with_suffix(".zip").rename(rebuilt)
     noisy = {"encoder_noise_variance": 1e-6, "seed": 2}
     assert np.array_equal(fmu_open_loop(native, 2000, noisy), fmu_open_loop(rebuilt, 2000, noisy))
+
+
+@pytest.mark.long
+def test_full_fig8_with_the_native_plant_is_the_same_run(plants, root, tmp_path):
+    """The whole 120 s of Fig. 8, through the k_1 fault at 45 s: every recorded signal equal with either plant."""
+    _, native = plants
+    c1, d1 = _fig8(root, tmp_path / "python", stop_time=120.0)
+    c2, d2 = _fig8(root, tmp_path / "native", fmus=[f"plant={native}"], stop_time=120.0)
+    assert c1 == c2
+    assert tracking_rms_deg(c1, d1, 2.0) <= 0.5
+    assert np.array_equal(d1, d2)

@@ -36,6 +36,9 @@
  * the encoder angles, the elastic currents averaged over the step (Simpson
  * weights per sub-step), the transducer torque Eq. (29) and the true phi_o.
  *
+ * Files: spea_model.h (the equations, the RK4 step and the sensors), python_random.h
+ * (the noise generator), this file (FMI 2.0 interface and parameter checks).
+ *
  * q is fixed when the FMU is built, as for plant_spea: this file is the q = 3
  * plant (N_ELASTIC = 2 elastic units); build_native.py refuses other q.
  * Bit-identity needs IEEE double arithmetic without contraction to FMA or
@@ -49,26 +52,11 @@
 #include <string.h>
 
 #include "fmi2Functions.h"
-#include "python_random.h"
+#include "spea_model.h"
 
 #ifndef MODEL_GUID
 #include "model_guid.h" /* the FMU's sources/ hold it; build_fmus.py passes -DMODEL_GUID instead */
 #endif
-
-#define N_ELASTIC 2     /* q - 1 elastic units; q = 3 */
-#define PI 3.141592653589793   /* Python's math.pi */
-
-/* Value references, as in plant_spea's modelDescription.xml. Real except seed and substeps (Integer). */
-enum {
-    VR_I_Q = 0, VR_PHI_D_1 = 1, VR_PHI_D_2 = 2, VR_TAU_INT = 3, VR_K_1 = 4, VR_K_2 = 5,
-    VR_J_M = 6, VR_B_M = 7, VR_K_M = 8, VR_R = 9, VR_ETA = 10, VR_M = 11, VR_L = 12, VR_G = 13,
-    VR_KP = 14, VR_KD = 15, VR_I_MAX = 16, VR_NOISE_VARIANCE = 17, VR_SPEED_FILTER_HZ = 18,
-    VR_SEED = 19, VR_SUBSTEPS = 20,     /* Integer */
-    VR_PHI_O_0 = 21, VR_PHI_1_0 = 22, VR_PHI_2_0 = 23,
-    VR_PHI_O = 24, VR_PHI_1 = 25, VR_PHI_2 = 26, VR_DPHI_O = 27, VR_DPHI_1 = 28, VR_DPHI_2 = 29,
-    VR_I_1 = 30, VR_I_2 = 31, VR_TAU_O = 32, VR_PHI_O_TRUE = 33,
-    N_VR = 34
-};
 
 enum { MODE_INSTANTIATED, MODE_INITIALIZATION, MODE_STEPPING, MODE_TERMINATED, MODE_ERROR };
 
@@ -80,15 +68,7 @@ typedef struct {
     int initial_outputs_stale;  /* in initialization mode: outputs not yet computed from the parameters */
     fmi2Real r[N_VR];           /* Real variables by value reference */
     fmi2Integer seed, substeps;
-    /* constants derived at initialisation */
-    double noise_std;
-    /* state of SpeaPlant */
-    double phi_o, dphi_o, phi[N_ELASTIC], dphi[N_ELASTIC];
-    double currents[N_ELASTIC], tau_o;
-    double meas_phi_o, meas_dphi_o, meas_phi[N_ELASTIC], meas_dphi[N_ELASTIC];
-    double last_phi_d[N_ELASTIC];
-    int has_last_phi_d;
-    Rng rng;
+    SpeaState s;                /* the plant's state, spea_model.h */
 } Plant;
 
 /* Start values (sftc_core/blocks/plant_spea.py, spea_common.py: Table 2 and the drive model). */
@@ -120,165 +100,6 @@ static void logf_(Plant *p, fmi2Status status, const char *category, const char 
 }
 
 #define FAIL(p, ...) (logf_((p), fmi2Error, "logStatusError", "plant_spea_c: " __VA_ARGS__), fmi2Error)
-
-/* The encoder: the angle plus Gaussian noise (SpeaPlant._encoder). */
-static double encoder(Plant *p, double angle) {
-    return p->noise_std > 0.0 ? angle + rng_gauss(&p->rng, p->noise_std) : angle;
-}
-
-/* ---- the model ------------------------------------------------------------------------- */
-typedef struct {   /* constants of one step (SpeaPlant._integrate_two_units binds them once per step) */
-    double r, b_m, k_m, eta, eta_inv, mgl, j_mr, b_mr, r_eta, r_eta_inv, j_i_eta, j_i_inv, tau_i_base;
-    double kp, kd, lim, tau_int;
-    double k[N_ELASTIC], w[N_ELASTIC], d[N_ELASTIC];
-} StepConstants;
-
-static double clip(double i, double lim) { return i > lim ? lim : (i < -lim ? -lim : i); }
-
-/* One RK4 stage: Eqs. (22), (31), the drive loops, (28)-(29), (8), (25), (30) at the state (po, vo, ph, vh)
- * and the references ref; returns ddphi_o, and ddphi_j and the currents in acc[], cur[]. */
-static double stage(const StepConstants *c, double po, double vo, const double *ph, const double *vh,
-                     const double *ref, double *acc, double *cur) {
-    double f_s, tau[N_ELASTIC], tau_g, c_o, j_i;
-    int j;
-    f_s = c->k[0] * (po - ph[0]);                                   /* Eq. (22) */
-    for (j = 1; j < N_ELASTIC; ++j) f_s = f_s + c->k[j] * (po - ph[j]);
-    for (j = 0; j < N_ELASTIC; ++j) {
-        tau[j] = c->k[j] * (ph[j] - po);                            /* Eq. (31) */
-        cur[j] = clip(c->kp * (ref[j] - ph[j]) + c->kd * (c->w[j] - vh[j]), c->lim);   /* drive position loop */
-    }
-    tau_g = c->mgl * sin(po);                                       /* Eq. (26) */
-    if ((tau_g + f_s + c->tau_int) * vo >= 0.0) {                   /* Eq. (28) on tau_o of Eq. (29) */
-        c_o = c->eta; j_i = c->j_i_eta;
-    } else {
-        c_o = c->eta_inv; j_i = c->j_i_inv;
-    }
-    for (j = 0; j < N_ELASTIC; ++j)                                 /* Eq. (30) with c_eta,j of Eq. (32) */
-        acc[j] = (c->k_m * cur[j] - c->b_mr * vh[j] - tau[j] / (tau[j] * vh[j] >= 0.0 ? c->r_eta : c->r_eta_inv)) / c->j_mr;
-    /* Eq. (8) with Eqs. (24), (25), (27) */
-    return (c->tau_i_base * c_o - c->b_m * vo * c->r * c->r * c_o - tau_g - c->tau_int - f_s) / j_i;
-}
-
-/* SpeaPlant.step: RK4 over h with the inputs held, then the sensors (SpeaPlant._update_sensors). */
-static void plant_step(Plant *p, double h) {
-    StepConstants c;
-    const double *x = p->r;
-    const double m_load = x[VR_M], l_load = x[VR_L];
-    double po, vo, ph[N_ELASTIC], vh[N_ELASTIC], i_sum[N_ELASTIC];
-    double ref0[N_ELASTIC], refh[N_ELASTIC], refe[N_ELASTIC];
-    double a1, a2, a3, a4, e1[N_ELASTIC], e2[N_ELASTIC], e3[N_ELASTIC], e4[N_ELASTIC];
-    double c1[N_ELASTIC], c2[N_ELASTIC], c3[N_ELASTIC], c4[N_ELASTIC];
-    double po2, vo2, po3, vo3, po4, vo4, ph2[N_ELASTIC], vh2[N_ELASTIC], ph3[N_ELASTIC], vh3[N_ELASTIC];
-    double ph4[N_ELASTIC], vh4[N_ELASTIC];
-    double dt, hd, s, a, new_o, spring;
-    const int n = p->substeps;
-    int m, j;
-
-    /* constants of the step, each formed as in SpeaPlant._integrate_two_units */
-    c.r = x[VR_R];
-    c.b_m = x[VR_B_M];
-    c.k_m = x[VR_K_M];
-    c.eta = x[VR_ETA];
-    c.eta_inv = 1.0 / x[VR_ETA];
-    c.mgl = m_load * x[VR_G] * l_load;                              /* m g l */
-    c.j_mr = x[VR_J_M] * c.r;
-    c.b_mr = c.b_m * c.r;
-    c.r_eta = c.r * c.eta;
-    c.r_eta_inv = c.r * c.eta_inv;
-    c.j_i_eta = x[VR_J_M] * c.r * c.r * c.eta + m_load * l_load * l_load;      /* Eq. (24), c_eta,o = eta */
-    c.j_i_inv = x[VR_J_M] * c.r * c.r * c.eta_inv + m_load * l_load * l_load;  /* ... c_eta,o = 1/eta */
-    c.tau_i_base = c.k_m * x[VR_I_Q] * c.r;                          /* Eq. (27) before c_eta,o */
-    c.kp = x[VR_KP];
-    c.kd = x[VR_KD];
-    c.lim = x[VR_I_MAX];
-    c.tau_int = x[VR_TAU_INT];
-    for (j = 0; j < N_ELASTIC; ++j) {
-        const double d = x[VR_PHI_D_1 + j];
-        const double last = p->has_last_phi_d ? p->last_phi_d[j] : d;
-        c.k[j] = x[VR_K_1 + j];
-        c.d[j] = d;
-        c.w[j] = (d - last) / h;        /* setpoint speed: difference of the last two setpoints */
-        p->last_phi_d[j] = d;
-    }
-    p->has_last_phi_d = 1;
-
-    dt = h / (double)n;
-    hd = 0.5 * dt;
-    s = dt / 6.0;
-    po = p->phi_o;
-    vo = p->dphi_o;
-    for (j = 0; j < N_ELASTIC; ++j) {
-        ph[j] = p->phi[j];
-        vh[j] = p->dphi[j];
-        i_sum[j] = 0.0;
-    }
-    for (m = 0; m < n; ++m) {
-        const double t0 = (double)m * dt;
-        const double t_half = t0 + 0.5 * dt;
-        const double t_end = t0 + dt;
-        for (j = 0; j < N_ELASTIC; ++j) {
-            refh[j] = c.d[j] + c.w[j] * t_half;
-            ref0[j] = c.d[j] + c.w[j] * t0;
-            refe[j] = c.d[j] + c.w[j] * t_end;
-        }
-        a1 = stage(&c, po, vo, ph, vh, ref0, e1, c1);
-        po2 = po + hd * vo;
-        vo2 = vo + hd * a1;
-        for (j = 0; j < N_ELASTIC; ++j) { ph2[j] = ph[j] + hd * vh[j]; vh2[j] = vh[j] + hd * e1[j]; }
-        a2 = stage(&c, po2, vo2, ph2, vh2, refh, e2, c2);
-        po3 = po + hd * vo2;
-        vo3 = vo + hd * a2;
-        for (j = 0; j < N_ELASTIC; ++j) { ph3[j] = ph[j] + hd * vh2[j]; vh3[j] = vh[j] + hd * e2[j]; }
-        a3 = stage(&c, po3, vo3, ph3, vh3, refh, e3, c3);
-        po4 = po + dt * vo3;
-        vo4 = vo + dt * a3;
-        for (j = 0; j < N_ELASTIC; ++j) { ph4[j] = ph[j] + dt * vh3[j]; vh4[j] = vh[j] + dt * e3[j]; }
-        a4 = stage(&c, po4, vo4, ph4, vh4, refe, e4, c4);
-        po = po + s * (vo + 2.0 * vo2 + 2.0 * vo3 + vo4);
-        vo = vo + s * (a1 + 2.0 * a2 + 2.0 * a3 + a4);
-        for (j = 0; j < N_ELASTIC; ++j) {
-            ph[j] = ph[j] + s * (vh[j] + 2.0 * vh2[j] + 2.0 * vh3[j] + vh4[j]);
-            vh[j] = vh[j] + s * (e1[j] + 2.0 * e2[j] + 2.0 * e3[j] + e4[j]);
-            /* Simpson-weighted current over the sub-step, for the step average */
-            i_sum[j] = i_sum[j] + (c1[j] + 2.0 * c2[j] + 2.0 * c3[j] + c4[j]) / 6.0;
-        }
-    }
-    p->phi_o = po;
-    p->dphi_o = vo;
-    spring = 0.0;   /* Python's sum() of Eq. (22), from 0 */
-    for (j = 0; j < N_ELASTIC; ++j) {
-        p->phi[j] = ph[j];
-        p->dphi[j] = vh[j];
-        p->currents[j] = i_sum[j] / (double)n;
-        spring = spring + c.k[j] * (po - ph[j]);
-    }
-    p->tau_o = c.mgl * sin(po) + spring + c.tau_int;               /* Eq. (29) */
-
-    /* encoders, and speeds by first-order low-pass filtered differentiation */
-    a = 1.0 - exp(-2.0 * PI * x[VR_SPEED_FILTER_HZ] * h);
-    new_o = encoder(p, po);
-    p->meas_dphi_o = p->meas_dphi_o + a * ((new_o - p->meas_phi_o) / h - p->meas_dphi_o);
-    p->meas_phi_o = new_o;
-    for (j = 0; j < N_ELASTIC; ++j) {
-        const double nw = encoder(p, ph[j]);
-        p->meas_dphi[j] = p->meas_dphi[j] + a * ((nw - p->meas_phi[j]) / h - p->meas_dphi[j]);
-        p->meas_phi[j] = nw;
-    }
-}
-
-/* The outputs from the state (SpeaPlantBlock._publish). */
-static void publish(Plant *p) {
-    int j;
-    p->r[VR_PHI_O] = p->meas_phi_o;
-    p->r[VR_DPHI_O] = p->meas_dphi_o;
-    p->r[VR_TAU_O] = p->tau_o;
-    p->r[VR_PHI_O_TRUE] = p->phi_o;
-    for (j = 0; j < N_ELASTIC; ++j) {
-        p->r[VR_PHI_1 + j] = p->meas_phi[j];
-        p->r[VR_DPHI_1 + j] = p->meas_dphi[j];
-        p->r[VR_I_1 + j] = p->currents[j];
-    }
-}
 
 static void set_defaults(Plant *p) {
     memcpy(p->r, DEFAULTS, sizeof p->r);
@@ -317,7 +138,6 @@ static int usable(double v) { return v != 0.0 && fabs(v) < INFINITY && fabs(1.0 
 static fmi2Status initialise(Plant *p, int quiet) {
     const double *x = p->r;
     size_t i;
-    int j;
 #define REFUSE(...) (quiet ? fmi2Error : FAIL(p, __VA_ARGS__))
     for (i = 0; i < N_REAL_PARAMETERS; ++i) {
         const double v = x[REAL_PARAMETERS[i].vr];
@@ -332,12 +152,12 @@ static fmi2Status initialise(Plant *p, int quiet) {
             return REFUSE("parameter %s = %g%s%s must be > 0 (%s)", REAL_PARAMETERS[i].name, v, sp, unit, REAL_PARAMETERS[i].what);
     }
     if (!usable(x[VR_J_M] * x[VR_R]))
-        return REFUSE("parameters J_m r (Eq. 30) = %g kg.m2 is not usable (zero or its inverse overflows); give physical values", x[VR_J_M] * x[VR_R]);
+        return REFUSE("J_m r (Eq. 30, parameters J_m and r) = %g kg.m2 is not usable (zero or its inverse overflows); give physical values", x[VR_J_M] * x[VR_R]);
     if (!usable(x[VR_J_M] * x[VR_R] * x[VR_R] * x[VR_ETA]))
-        return REFUSE("parameters J_m r^2 eta (Eq. 24) = %g kg.m2 is not usable (zero or its inverse overflows); give physical values",
+        return REFUSE("J_m r^2 eta (Eq. 24, parameters J_m, r and eta) = %g kg.m2 is not usable (zero or its inverse overflows); give physical values",
                       x[VR_J_M] * x[VR_R] * x[VR_R] * x[VR_ETA]);
     if (!usable(x[VR_K_M] * x[VR_R] * x[VR_ETA]))
-        return REFUSE("parameters K_M r eta (Eq. 27) = %g N.m/A is not usable (zero or its inverse overflows); give physical values",
+        return REFUSE("K_M r eta (Eq. 27, parameters K_M, r and eta) = %g N.m/A is not usable (zero or its inverse overflows); give physical values",
                       x[VR_K_M] * x[VR_R] * x[VR_ETA]);
     if (!(x[VR_M] * x[VR_L] * x[VR_L] > 0.0))
         return REFUSE("load inertia m l^2 = %g kg.m2 (parameters m = %g kg, l = %g m) is not > 0 in floating point; "
@@ -345,22 +165,8 @@ static fmi2Status initialise(Plant *p, int quiet) {
     if (p->substeps < 1)
         return REFUSE("parameter substeps = %d must be an integer >= 1 (RK4 sub-steps per communication step)", (int)p->substeps);
 #undef REFUSE
-    p->phi_o = x[VR_PHI_O_0];
-    p->dphi_o = 0.0;
-    p->noise_std = sqrt(x[VR_NOISE_VARIANCE]);
-    rng_seed(&p->rng, p->seed);
-    for (j = 0; j < N_ELASTIC; ++j) {
-        p->phi[j] = x[VR_PHI_1_0 + j];
-        p->dphi[j] = 0.0;
-        p->currents[j] = 0.0;
-        p->meas_dphi[j] = 0.0;
-    }
-    p->has_last_phi_d = 0;
-    p->tau_o = 0.0;
-    p->meas_phi_o = encoder(p, p->phi_o);
-    for (j = 0; j < N_ELASTIC; ++j) p->meas_phi[j] = encoder(p, p->phi[j]);
-    p->meas_dphi_o = 0.0;
-    publish(p);
+    spea_start(&p->s, x, p->seed);
+    spea_publish(&p->s, p->r);
     return fmi2OK;
 }
 
@@ -569,13 +375,6 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
     return unsupported(c, "fmi2GetRealOutputDerivatives (maxOutputDerivativeOrder = 0)");
 }
 
-static int state_finite(const Plant *p) {
-    double sum = p->phi_o + p->dphi_o + p->tau_o + p->meas_dphi_o;
-    int j;
-    for (j = 0; j < N_ELASTIC; ++j) sum += p->phi[j] + p->dphi[j];
-    return isfinite(sum);
-}
-
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_prior) {
     Plant *p = PLANT(c);
     fmi2ValueReference vr;
@@ -596,15 +395,15 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
             return FAIL(p, "input %s is not finite at t = %.6g s", bad, t);
         }
     }
-    plant_step(p, h);
-    if (!state_finite(p)) {
+    spea_step(&p->s, p->r, (int)p->substeps, h);
+    if (!spea_state_finite(&p->s)) {
         p->mode = MODE_ERROR;
         return FAIL(p, "the RK4 integrator left float range in the step from t = %.6g s (phi_o = %g rad, dphi_o = %g rad/s, "
                     "phi_1 = %g rad, phi_2 = %g rad, tau_o = %g N.m): the parameters make the model too stiff for substeps = %d "
                     "per step; increase substeps or check kp, kd, J_m, B_m, r and the stiffnesses",
-                    t, p->phi_o, p->dphi_o, p->phi[0], p->phi[1], p->tau_o, (int)p->substeps);
+                    t, p->s.phi_o, p->s.dphi_o, p->s.phi[0], p->s.phi[1], p->s.tau_o, (int)p->substeps);
     }
-    publish(p);
+    spea_publish(&p->s, p->r);
     return fmi2OK;
 }
 
