@@ -41,6 +41,21 @@ class ContractReport:
         return "\n".join(lines)
 
 
+#: model names of the project's compiled plants and the contract each implements (plant_spea_c keeps
+#: the model name plant_spea itself)
+NATIVE_MODELS = {"plant_maccepa_c": "plant_maccepa"}
+
+
+def components_by_contract(master) -> dict:
+    """``{contract name: component}`` of a prepared master: each component under its FMU's model name,
+    a compiled plant under the contract it implements (so its parameters are the plant's)."""
+    by = {}
+    for c in master.components:
+        model = master.fmus[c].md.modelName
+        by[NATIVE_MODELS.get(model, model)] = c
+    return by
+
+
 def contract_names() -> list:
     """Names of the FMUs that define a contract (the project's Python FMUs)."""
     return [s.name for s in fmu_specs()]

@@ -41,6 +41,8 @@ from sftc_core.stability import sweep, worst
 from sftc_core.stability_pea import sweep as sweep_pea
 from sftc_core.stimuli import StepSchedule, parse_numbers
 
+from .contract import components_by_contract
+
 
 def _fmt_eigs(values) -> str:
     vals = sorted(np.asarray(values), key=lambda z: (z.real, abs(z.imag)))
@@ -143,8 +145,7 @@ def _unit_count(master, component: str) -> int:
 def check_scenario(master, n_angles: int = 9) -> StabilityReport | None:
     """Stability report for a prepared :class:`~orchestrator.master.Master`; None if the loop is neither
     the project's MACCEPA nor its +SPEA controller."""
-    models = {c: master.fmus[c].md.modelName for c in master.components}
-    by_model = {m: c for c, m in models.items()}
+    by_model = components_by_contract(master)
     params = master.parameters
     delay = 1 if master.scenario.algorithm == "jacobi" else 0
     step = master.scenario.step

@@ -42,6 +42,7 @@ from sftc_core.stability import OperatingPoint, analyse
 from sftc_core.stability_pea import PeaOperatingPoint
 from sftc_core.stability_pea import analyse as analyse_pea
 
+from .contract import components_by_contract
 from .inprocess import run_in_process
 from .master import Master
 from .metrics import column
@@ -173,8 +174,7 @@ class StiffnessTable:
 
 
 def _components(master):
-    by_model = {master.fmus[c].md.modelName: c for c in master.components}
-    return by_model
+    return components_by_contract(master)
 
 
 def _sea_static_points(master, k_int_d, torques, pretensions):

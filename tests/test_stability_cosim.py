@@ -88,3 +88,21 @@ def test_overdamped_spea_is_called_unstable_and_diverges(built_fmus, root, tmp_p
     assert np.max(report.worst.paper.real) < 0.0  # Eq. (9) is stable for any d_c > 0
     with pytest.raises(DivergenceError, match=r"divergence at t = [0-9.e-]+ s: plant\.\w+ .*left its physical range"):
         master.run(tmp_path, progress=False)
+
+
+def test_check_reads_the_plant_parameters_of_a_swapped_compiled_plant(built_fmus, root):
+    """With plant_maccepa_c in the plant's place, the check uses the scenario's plant parameters, not defaults.
+
+    The paper configuration (radius 5.48) with the plant's J_i doubled to 3.8e-4 kg m^2 has another
+    radius; the swapped plant must give exactly the Python plant's report for the same overrides.
+    """
+    if "plant_maccepa_c" not in built_fmus:
+        pytest.skip("no C compiler: build_fmus.py skipped the native plant")
+    sets = PAPER + ["plant.J_i=3.8e-4"]
+    scen = root / "scenarios" / "maccepa_fig5.toml"
+    ours = check_scenario(Master(load_scenario(scen, sets, stop_time=1.0)))
+    swapped = check_scenario(Master(load_scenario(scen, sets, stop_time=1.0,
+                                                  fmus=[f"plant={built_fmus['plant_maccepa_c']}"])))
+    default_j = check_scenario(Master(load_scenario(scen, PAPER, stop_time=1.0)))
+    assert swapped.worst.spectral_radius == ours.worst.spectral_radius
+    assert abs(ours.worst.spectral_radius - default_j.worst.spectral_radius) > 0.1  # J_i changes the verdict's number
