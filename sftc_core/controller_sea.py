@@ -108,11 +108,14 @@ class MaccepaController:
         self._geometry = params.geometry
         self._torque = self._elastic_torque
         self._slope = self._stiffness
+        self._last_torque = (math.nan, math.nan)  # (alpha, f_s(alpha)) of the last evaluation of h
         self.out = SeaControlOutput()
 
     def _elastic_torque(self, alpha: float) -> float:
-        """h(alpha) of Eq. (33) at the sample's pretension [N.m]."""
-        return self._geometry.elastic_torque(alpha, self._pretension)
+        """h(alpha) of Eq. (33) at the sample's pretension [N.m]; remembers the last evaluation."""
+        tau = self._geometry.elastic_torque(alpha, self._pretension)
+        self._last_torque = (alpha, tau)
+        return tau
 
     def _stiffness(self, alpha: float) -> float:
         """dh/dalpha, the stiffness at the sample's pretension [N.m/rad]."""
@@ -169,18 +172,21 @@ class MaccepaController:
         k_s_d = geo.stiffness(alpha_d, pretension)
         if k_s_d < floor:
             k_s_d = floor
-        dtau = j_o * d3phi_o_d + load.torque_slope(phi_o_d) * dphi_o_d
+        slope_o = load.torque_slope(phi_o_d)
+        dtau = j_o * d3phi_o_d + slope_o * dphi_o_d
         ddtau = (
             j_o * d4phi_o_d
             + load.torque_curvature(phi_o_d) * dphi_o_d * dphi_o_d
-            + load.torque_slope(phi_o_d) * ddphi_o_d
+            + slope_o * ddphi_o_d
         )
         dalpha_d = dtau / k_s_d
         ddalpha_d = (ddtau - geo.stiffness_slope(alpha_d, pretension) * dalpha_d * dalpha_d) / k_s_d
         phi_i_d = phi_o_d + alpha_d
         dphi_i_d = dphi_o_d + dalpha_d
         ddphi_i_d = ddphi_o_d + ddalpha_d
-        tau_s_d = geo.elastic_torque(alpha_d, pretension)
+        last_alpha, tau_s_d = self._last_torque  # Eq. (18) at alpha_d: Newton's last evaluation when it converged
+        if last_alpha != alpha_d:
+            tau_s_d = geo.elastic_torque(alpha_d, pretension)
 
         # Stiffness adaptation, Eq. (17).
         adaptation = adapt_sea(k_s, s.interaction_stiffness, s.min_stiffness_ratio)

@@ -9,17 +9,25 @@ Eq. (50) with its misprint fixed (``J_m r^2 c_eta,j``, not ``J_m^2 c_eta,j``):
 ``ddphi_j = K_M I_j / (r J_m) - (B_m / J_m) dphi_j - k_j (phi_j - phi_o) / (J_m r^2 c_eta,j)``.
 
 ``c_eta,j`` (Eq. 32) is evaluated at the current estimate and held constant in
-the Jacobian. Filter: filterpy's ``ExtendedKalmanFilter``; the paper's tuning
-``Q = diag(1e-9, 1e-9, 1e-9, 5e-11)``, ``R = diag(1e-6, 1e-6)``.
+the Jacobian. The paper's tuning ``Q = diag(1e-9, 1e-9, 1e-9, 5e-11)``,
+``R = diag(1e-6, 1e-6)``.
+
+Filter: filterpy. The measurement model Eq. (49) is linear (``H = [I 0]``), so
+the EKF's update is the linear Kalman update: filterpy's ``KalmanFilter.update``
+(the same operations as ``ExtendedKalmanFilter.update`` with a constant ``H``),
+with its ``inv`` hook set to the closed-form inverse of the 2x2 innovation
+covariance. The prediction is ``ExtendedKalmanFilter.predict``'s: Eq. (48) for
+the state, ``F P F^T + Q`` with the Jacobian ``F`` for the covariance.
+``tests/test_fast_paths.py`` pins this against filterpy's stock EKF.
 """
 from __future__ import annotations
 
 import math
 
 import numpy as np
-from filterpy.kalman import ExtendedKalmanFilter
+from filterpy.kalman import KalmanFilter
 
-from .detection import normalised_update
+from .detection import normalised_update_2
 from .errors import EstimatorError, require_finite, require_nonnegative, require_positive
 from .spea import SpeaParams
 
@@ -28,23 +36,41 @@ PAPER_R = (1e-6, 1e-6)
 _H = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0]])
 
 
-def _hx(x):
-    return x[:2]  # Eq. (49): H x with H = [I 0], i.e. (phi_o, phi_j), without the matrix product
+def inv_2x2(S):
+    """Inverse of a 2x2 matrix in closed form, ``[[d, -b], [-c, a]] / (a d - b c)``.
+
+    filterpy's ``inv`` hook for the innovation covariance ``S = H P H^T + R``
+    (symmetric positive definite, conditioned by ``R``): ~1 us against ~5.5 us for
+    ``scipy.linalg.inv`` (LAPACK LU, argument checks); it agrees with it to
+    rounding (``tests/test_fast_paths.py``). A singular ``S`` raises
+    ``ZeroDivisionError``.
+    """
+    (a, b), (c, d) = S.tolist()
+    det = a * d - b * c
+    return np.array([[d / det, -b / det], [-c / det, a / det]])
 
 
-def _h_jacobian(x):
-    return _H
+class _EulerEKF(KalmanFilter):
+    """filterpy's Kalman filter with the EKF prediction of Eq. (48).
 
-
-class _EulerEKF(ExtendedKalmanFilter):
-    """filterpy's EKF with the nonlinear prediction of Eq. (48) instead of ``F x + B u``."""
+    ``update`` is filterpy's linear ``KalmanFilter.update`` with ``H = [I 0]``
+    (Eq. 49) and :func:`inv_2x2` as its ``inv`` hook. ``predict`` does what
+    filterpy's ``ExtendedKalmanFilter.predict`` does with ``predict_x``
+    overridden: ``x = F(x, u)`` of Eq. (48) (not ``F x + B u``), then
+    ``P = F P F^T + Q`` with ``F`` the Jacobian set by the caller.
+    """
 
     def __init__(self, model) -> None:
         super().__init__(dim_x=4, dim_z=2, dim_u=1)
         self._model = model
+        self.H = _H
+        self.inv = inv_2x2
 
-    def predict_x(self, u=0):
-        self.x = self._model(self.x, u)
+    def predict(self, u=0):
+        self.x = self._model(self.x, u)  # Eq. (48)
+        self.P = np.dot(self.F, self.P).dot(self.F.T) + self.Q  # as ExtendedKalmanFilter.predict
+        self.x_prior = self.x.copy()
+        self.P_prior = self.P.copy()
 
 
 class StiffnessEKF:
@@ -129,20 +155,22 @@ class StiffnessEKF:
             z = self._z  # reused: filterpy keeps a deep copy, and an array copies and subtracts faster than a tuple
             z[0] = phi_o
             z[1] = phi_j
-            f.update(z, _h_jacobian, _hx)
-        except (np.linalg.LinAlgError, ValueError, FloatingPointError) as exc:
+            f.update(z, H=_H)  # Eq. (49); H given, so filterpy takes z as the (2,) vector it is, no reshape
+        except (np.linalg.LinAlgError, ValueError, FloatingPointError, ZeroDivisionError) as exc:
             raise EstimatorError(
                 f"stiffness EKF lost its covariance ({exc}) with I_j = {current!r} A, phi_o = {phi_o!r} rad, "
                 f"phi_j = {phi_j!r} rad; check that the measurements are finite and that Q and R are positive") from None
         k_hat = float(f.x[3])
-        var = float(f.P[3, 3])
-        if not (math.isfinite(k_hat) and math.isfinite(var) and var > 0.0 and np.isfinite(f.P).all()):
+        p = f.P.ravel().tolist()
+        var = p[15]
+        # a finite sum means every entry is finite (an inf or NaN propagates; the entries are far below overflow)
+        if not (math.isfinite(k_hat) and var > 0.0 and math.isfinite(sum(p))):
             raise EstimatorError(
                 f"stiffness EKF lost its covariance (k-hat = {k_hat!r} N m/rad, variance = {var!r}); "
                 "check that the measurements are finite and that Q and R are positive")
         self.k_hat = k_hat
         self.k_std = math.sqrt(var)
-        self.z_update = normalised_update(f.K[3], f.y, f.S)  # innovation projected on the k_j correction
+        self.z_update = normalised_update_2(f.K[3].tolist(), f.y.tolist(), f.S.tolist())  # nu projected on the k_j correction
         self._u[0] = current
         f.F = self.jacobian(f.x)
         f.predict(self._u)

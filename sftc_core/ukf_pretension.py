@@ -40,12 +40,12 @@ class ScalarSigmaPoints(MerweScaledSigmaPoints):
         self._scale = self.alpha**2 * (1 + self.kappa) - 1 + 1  # lambda + n, as filterpy forms it
 
     def sigma_points(self, x, P):
-        x0 = x[0]
-        v = self._scale * P[0, 0]
+        x0 = x.item()
+        v = self._scale * P.item()
         if not v >= 0.0:  # negative or NaN: what filterpy's Cholesky factor refuses; PretensionUKF.step reports it
             raise np.linalg.LinAlgError("Matrix is not positive definite")
         u = math.sqrt(v)
-        return np.array([[x0], [x0 + u], [x0 - u]])
+        return np.array((x0, x0 + u, x0 - u)).reshape(3, 1)  # the 3x1 array filterpy builds, from a flat tuple (cheaper)
 
 
 class ScalarUnscentedTransform:
@@ -94,6 +94,20 @@ class ScalarCrossVariance:
         return np.array([[pxz]])
 
 
+class RandomWalkUKF(UnscentedKalmanFilter):
+    """filterpy's UKF for a random-walk state, Eq. (41): ``F(x, u) = x``.
+
+    filterpy's ``compute_process_sigmas`` draws the sigma points and passes each
+    row through ``fx`` into ``sigmas_f``; with the identity of Eq. (41) that
+    copies every row unchanged, so this takes the sigma points as ``sigmas_f``
+    directly (the same values, ~1.5 us less per step). ``predict`` and
+    ``update`` are filterpy's.
+    """
+
+    def compute_process_sigmas(self, dt, fx=None, **fx_args):
+        self.sigmas_f = self.points_fn.sigma_points(self.x, self.P)  # Eq. (41): fx(s) = s for every sigma point
+
+
 def _inv_1x1(a):
     """Inverse of a 1x1 innovation covariance: ``1 / a`` (filterpy's default ``np.linalg.inv`` costs ~3 us)."""
     return 1.0 / a
@@ -137,7 +151,7 @@ class PretensionUKF:
         require_invertible("UKF n + lambda = alpha^2 (n + kappa) (sigma-point weights)", 1.0 + lam)
         points = ScalarSigmaPoints(require_positive("UKF alpha", alpha), require_finite("UKF beta", beta),
                                    require_finite("UKF kappa", kappa))
-        self.filter = UnscentedKalmanFilter(
+        self.filter = RandomWalkUKF(
             dim_x=1, dim_z=1, dt=require_positive("dt", dt, "s"), hx=self._hx, fx=self._fx, points=points,
         )
         self.filter.inv = _inv_1x1
@@ -157,9 +171,10 @@ class PretensionUKF:
     def _fx(x, dt):
         return x  # Eq. (41): F(x, u) = x
 
-    def _hx(self, x, deflection):
+    def _hx(self, x, deflection=None):
         # Eq. (42) = Eq. (18) from the factors of this step's deflection (step() forms them once for the
-        # three sigma points); a 1-tuple: filterpy stacks the outputs with np.atleast_2d anyway
+        # three sigma points, so it passes no hx_args); a 1-tuple: filterpy stacks the outputs with
+        # np.atleast_2d anyway
         a, l_cd, offset = self._torque_factors
         return (a * (1.0 + (x.item() - offset) / l_cd),)
 
@@ -175,7 +190,7 @@ class PretensionUKF:
             f.predict(UT=self._ut)  # sigma points from the square root of the variance: fails once it is not positive
             z = measured_elastic_torque(self.friction, tau_i_meas, dphi_i)
             self._torque_factors = self.geometry.elastic_torque_factors(deflection)
-            f.update(z, UT=self._ut, deflection=deflection)  # a float: filterpy deep-copies z, cheap for a float
+            f.update(z, UT=self._ut)  # a float: filterpy deep-copies z, cheap for a float; hx reads _torque_factors
         except (np.linalg.LinAlgError, ValueError, FloatingPointError, ZeroDivisionError) as exc:
             raise EstimatorError(
                 f"pretension UKF lost its covariance ({exc}; variance was {float(f.P[0, 0])!r} m^2) with "
