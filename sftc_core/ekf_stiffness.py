@@ -166,7 +166,8 @@ class StiffnessEKF:
         # a finite sum means every entry is finite (an inf or NaN propagates; the entries are far below overflow)
         if not (math.isfinite(k_hat) and var > 0.0 and math.isfinite(sum(p))):
             raise EstimatorError(
-                f"stiffness EKF lost its covariance (k-hat = {k_hat!r} N m/rad, variance = {var!r}); "
+                f"stiffness EKF lost its covariance (k-hat = {k_hat!r} N m/rad, variance = {var!r}) with "
+                f"I_j = {current!r} A, phi_o = {phi_o!r} rad, phi_j = {phi_j!r} rad; "
                 "check that the measurements are finite and that Q and R are positive")
         self.k_hat = k_hat
         self.k_std = math.sqrt(var)
