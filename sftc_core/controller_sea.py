@@ -109,6 +109,10 @@ class MaccepaController:
         self._torque = self._elastic_torque
         self._slope = self._stiffness
         self._last_torque = (math.nan, math.nan)  # (alpha, f_s(alpha)) of the last evaluation of h
+        # per-sample constants of the (frozen) parameters and settings, looked up once
+        self._bracket = (-settings.max_deflection, settings.max_deflection, settings.newton_tolerance,
+                         settings.newton_max_iterations)
+        self._floor = settings.min_stiffness_ratio * settings.interaction_stiffness  # k_s floor of Eq. (17)
         self.out = SeaControlOutput()
 
     def _elastic_torque(self, alpha: float) -> float:
@@ -156,19 +160,10 @@ class MaccepaController:
         # Trajectory generation, Eq. (3) solved by Eq. (33).
         target = j_o * ddphi_o_d + load.torque(phi_o_d)  # tau_fric,o = 0
         self._pretension = pretension
-        res = solve_increasing(
-            self._torque,
-            self._slope,
-            target,
-            self._alpha_guess,
-            -s.max_deflection,
-            s.max_deflection,
-            s.newton_tolerance,
-            s.newton_max_iterations,
-        )
+        res = solve_increasing(self._torque, self._slope, target, self._alpha_guess, *self._bracket)
         alpha_d = res.root
         self._alpha_guess = alpha_d
-        floor = s.min_stiffness_ratio * s.interaction_stiffness
+        floor = self._floor
         k_s_d = geo.stiffness(alpha_d, pretension)
         if k_s_d < floor:
             k_s_d = floor
