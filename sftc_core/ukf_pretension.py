@@ -100,8 +100,10 @@ class RandomWalkUKF(UnscentedKalmanFilter):
     filterpy's ``compute_process_sigmas`` draws the sigma points and passes each
     row through ``fx`` into ``sigmas_f``; with the identity of Eq. (41) that
     copies every row unchanged, so this takes the sigma points as ``sigmas_f``
-    directly (the same values, ~1.5 us less per step). ``predict`` and
-    ``update`` are filterpy's.
+    directly (the same values, ~1.5 us less per step; an ``fx`` passed to
+    ``predict`` is not used: the model is Eq. (41)). ``predict`` and ``update``
+    are filterpy's; ``tests/test_fast_paths.py`` compares the filter with the
+    stock ``UnscentedKalmanFilter`` bit for bit.
     """
 
     def compute_process_sigmas(self, dt, fx=None, **fx_args):
