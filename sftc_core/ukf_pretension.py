@@ -83,15 +83,16 @@ class ScalarCrossVariance:
     """
 
     def __init__(self, wc) -> None:
-        self._weights = [float(w) for w in wc]
+        self._weights = tuple(float(w) for w in wc)  # three: x, x + U, x - U (ScalarSigmaPoints)
 
     def __call__(self, x, z, sigmas_f, sigmas_h):
         x0 = x.item()
         z0 = z.item()
-        pxz = 0.0
-        for w, f, h in zip(self._weights, sigmas_f.ravel().tolist(), sigmas_h.ravel().tolist()):
-            pxz += w * ((f - x0) * (h - z0))
-        return np.array([[pxz]])
+        w0, w1, w2 = self._weights
+        f0, f1, f2 = sigmas_f.ravel().tolist()
+        h0, h1, h2 = sigmas_h.ravel().tolist()
+        # the three terms added to 0.0 in filterpy's order, written out (no loop)
+        return np.array([[0.0 + w0 * ((f0 - x0) * (h0 - z0)) + w1 * ((f1 - x0) * (h1 - z0)) + w2 * ((f2 - x0) * (h2 - z0))]])
 
 
 class RandomWalkUKF(UnscentedKalmanFilter):
