@@ -109,11 +109,14 @@ def test_scalar_sigma_points_equal_filterpys():
 
 
 def test_pretension_ukf_equals_filterpy_defaults():
-    """2000 noisy samples: P-hat, its variance and z of Eq. (D1) equal a filter with filterpy's defaults.
+    """2000 noisy samples: P-hat, its variance and z of Eq. (D1) equal a filter with filterpy's default hooks.
 
-    The plain filter has filterpy's Cholesky sigma points, ``np.linalg.inv``,
-    ``unscented_transform``, ``cross_variance``, an array ``z`` and ``hx`` through
+    The plain filter (still the project's ``RandomWalkUKF`` subclass) has filterpy's
+    Cholesky sigma points, ``np.linalg.inv``, ``unscented_transform``,
+    ``cross_variance``, an array ``z`` and ``hx`` through
     ``MaccepaGeometry.elastic_torque`` per sigma point; the fast one its hooks.
+    The stock ``UnscentedKalmanFilter`` itself is compared in
+    ``test_pretension_ukf_equals_stock_filterpy_ukf`` below.
     """
     geo, fric = MaccepaGeometry(), InputFriction()
     fast = PretensionUKF(geo, fric)
