@@ -147,6 +147,9 @@ def real_systems(seconds: float, repeats: int, others: bool) -> list:
                   f"RTF {statistics.median(csv.totals) / seconds:.3f} and {statistics.median(binary.totals) / seconds:.3f}.", "",
                   "| loop | stepping [s] | RTF | us/step | / in-process |", "|---|---|---|---|---|"]
         lines += [_row(name, w, seconds, steps, ref, why) for name, (w, why) in med.items()]
+        if native:
+            lines += ["", "The compiled-plant row's ratio is against the same in-process loop, which runs the "
+                      "Python plant: it shows what the compiled plant buys, not what FMI costs."]
         prof = _master_run(scenario, seconds, record_format="csv", profile=True)["profile"]
         lines += ["", "Split per macro step (one profiled run, results.csv; the timers add ~0.2 us per call):", "",
                   "```", format_profile(prof), "```", ""]
