@@ -115,6 +115,37 @@ def build_one_native(name: str, out_dir: Path, compiler: str) -> Path:
     return target
 
 
+def rebuild_from_sources(fmu: Path, out: Path, compiler: str | None = None) -> Path:
+    """Recompile a built native FMU from its own ``sources/`` alone (the module docstring's command) into ``out``.
+
+    What a user on another platform does with the FMU: unzip, compile
+    ``sources/<name>.c`` with ``-Isources``, zip again. Raises
+    :class:`NativeBuildError` naming the compiler's message if it fails.
+    """
+    fmu, out = Path(fmu), Path(out)
+    name = fmu.stem
+    compiler = compiler or find_compiler()
+    if compiler is None:
+        raise NativeBuildError(f"{name}: no C compiler found; set CC")
+    platform, ext = _platform()
+    with tempfile.TemporaryDirectory(prefix=f"sftc_{name}_rebuild_") as tmp:
+        unzip = Path(tmp) / "fmu"
+        with zipfile.ZipFile(fmu) as zf:
+            zf.extractall(unzip)
+        library = unzip / "binaries" / platform / f"{name}{ext}"
+        library.unlink(missing_ok=True)
+        cmd = [compiler, "-shared", "-fPIC", "-O2", "-std=c99", f"-I{unzip / 'sources'}",
+               str(unzip / "sources" / f"{name}.c"), "-o", str(library), "-lm"]
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+        if proc.returncode != 0:
+            raise NativeBuildError(f"{name}: recompiling from {fmu}'s sources failed ({' '.join(cmd)}):\n"
+                                   f"{proc.stderr.strip()}")
+        out.parent.mkdir(parents=True, exist_ok=True)
+        archive = shutil.make_archive(str(Path(tmp) / name), "zip", unzip)
+        shutil.move(archive, out)
+    return out
+
+
 def build_native(out_dir: Path, only=None, quiet: bool = False, q: int = 3) -> list:
     """Build every native FMU (or those in ``only``) into ``out_dir``; [] with a message if there is no compiler.
 

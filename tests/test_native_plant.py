@@ -25,11 +25,12 @@ import pytest
 
 from orchestrator.contract import check_fmu
 from orchestrator.errors import FmuError
-from orchestrator.fmu import FmuInstance
 from orchestrator.master import Master
 from orchestrator.metrics import tracking_rms_deg
 from orchestrator.plotting import read_results
 from orchestrator.scenario import load_scenario
+
+from fmu_drive import open_loop as drive_fmu
 
 H = 1e-3
 STATES = ("phi_o", "phi_i", "dphi_o", "dphi_i", "alpha", "tau_i_meas")
@@ -44,26 +45,7 @@ def plants(built_fmus):
 
 def open_loop(path, n_steps, inputs, parameters=None):
     """Drive one plant FMU through ``n_steps`` steps of 1 ms; ``inputs(t) -> (tau_i, tau_int, P)``; return states."""
-    inst = FmuInstance("plant", path)
-    inst.instantiate()
-    try:
-        for name, value in (parameters or {}).items():
-            inst.set_start_value(name, value)
-        inst.setup(0.0, n_steps * H)
-        inst.enter_initialization()
-        inst.exit_initialization()
-        u, y = inst.batch("Real", ("tau_i", "tau_int", "P")), inst.batch("Real", STATES)
-        out = np.empty((n_steps + 1, len(STATES)))
-        out[0] = inst.get(y, 0.0)[:]
-        for k in range(n_steps):
-            t = k * H
-            u.values[:] = inputs(t)
-            inst.set(u, t)
-            inst.do_step(t, H)
-            out[k + 1] = inst.get(y, t + H)[:]
-        return out
-    finally:
-        inst.close()
+    return drive_fmu(path, n_steps, ("tau_i", "tau_int", "P"), STATES, inputs, parameters)
 
 
 def pendulum_inputs(t):
@@ -249,27 +231,10 @@ def test_closed_loop_without_noise_is_the_same_loop(plants, root, tmp_path):
 
 def test_native_fmu_recompiles_from_its_sources(plants, tmp_path):
     """sources/ alone (C file, FMI headers, model_guid.h) rebuild a binary that computes the same response."""
-    import shutil
-    import subprocess
-    import zipfile
-
-    from fmpy import platform, sharedLibraryExtension
-
-    from build_native import find_compiler
+    from build_native import rebuild_from_sources
 
     _, native = plants
-    unzip = tmp_path / "fmu"
-    with zipfile.ZipFile(native) as zf:
-        zf.extractall(unzip)
-    library = unzip / "binaries" / platform / f"plant_maccepa_c{sharedLibraryExtension}"
-    library.unlink()
-    proc = subprocess.run([find_compiler(), "-shared", "-fPIC", "-O2", "-std=c99", f"-I{unzip / 'sources'}",
-                           str(unzip / "sources" / "plant_maccepa_c.c"), "-o", str(library), "-lm"],
-                          capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stderr
-    rebuilt = tmp_path / "plant_maccepa_c.fmu"
-    shutil.make_archive(str(rebuilt.with_suffix("")), "zip", unzip)
-    rebuilt.with_suffix(".zip").rename(rebuilt)
+    rebuilt = rebuild_from_sources(native, tmp_path / "plant_maccepa_c.fmu")
     a = open_loop(native, 2000, pendulum_inputs)
     b = open_loop(rebuilt, 2000, pendulum_inputs)
     assert np.array_equal(a, b)

@@ -27,13 +27,15 @@ import pytest
 
 from orchestrator.contract import check_fmu
 from orchestrator.errors import FmuError, FmuStepError
-from orchestrator.fmu import FmuInstance, load_model_description
+from orchestrator.fmu import load_model_description
 from orchestrator.master import Master
 from orchestrator.metrics import tracking_rms_deg
 from orchestrator.plotting import read_results
 from orchestrator.scenario import load_scenario
 from sftc_core.spea import PositionLoop, SpeaParams, SpeaPlant
 from sftc_core.loads import GravityLoad
+
+from fmu_drive import open_loop
 
 H = 1e-3
 INPUTS = ("I_q", "phi_d_1", "phi_d_2", "tau_int", "k_1", "k_2")
@@ -61,26 +63,7 @@ def drive(t):
 
 def fmu_open_loop(path, n_steps, parameters=None, inputs=drive):
     """Drive one plant FMU through ``n_steps`` steps of 1 ms; return the outputs (row 0: after initialisation)."""
-    inst = FmuInstance("plant", path)
-    inst.instantiate()
-    try:
-        for name, value in (parameters or {}).items():
-            inst.set_start_value(name, value)
-        inst.setup(0.0, n_steps * H)
-        inst.enter_initialization()
-        inst.exit_initialization()
-        u, y = inst.batch("Real", INPUTS), inst.batch("Real", OUTPUTS)
-        out = np.empty((n_steps + 1, len(OUTPUTS)))
-        out[0] = inst.get(y, 0.0)[:]
-        for k in range(n_steps):
-            t = k * H
-            u.values[:] = inputs(t)
-            inst.set(u, t)
-            inst.do_step(t, H)
-            out[k + 1] = inst.get(y, t + H)[:]
-        return out
-    finally:
-        inst.close()
+    return open_loop(path, n_steps, INPUTS, OUTPUTS, inputs, parameters)
 
 
 def core_open_loop(n_steps, substeps=10, noise=0.0, seed=0, eta=0.64, phi_0=(0.0, 0.0, 0.0)):
@@ -266,27 +249,10 @@ def test_other_unit_counts_are_refused_at_build_time(plants, tmp_path, capsys):
 
 def test_native_spea_recompiles_from_its_sources(plants, tmp_path):
     """sources/ alone (C file, python_random.h, FMI headers, model_guid.h) rebuild a binary with the same response."""
-    import shutil
-    import subprocess
-    import zipfile
-
-    from fmpy import platform, sharedLibraryExtension
-
-    from build_native import find_compiler
+    from build_native import rebuild_from_sources
 
     _, native = plants
-    unzip = tmp_path / "fmu"
-    with zipfile.ZipFile(native) as zf:
-        zf.extractall(unzip)
-    library = unzip / "binaries" / platform / f"plant_spea_c{sharedLibraryExtension}"
-    library.unlink()
-    proc = subprocess.run([find_compiler(), "-shared", "-fPIC", "-O2", "-std=c99", f"-I{unzip / 'sources'}",
-                           str(unzip / "sources" / "plant_spea_c.c"), "-o", str(library), "-lm"],
-                          capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stderr
-    rebuilt = tmp_path / "plant_spea_c.fmu"
-    shutil.make_archive(str(rebuilt.with_suffix("")), "zip", unzip)
-    rebuilt.with_suffix(".zip").rename(rebuilt)
+    rebuilt = rebuild_from_sources(native, tmp_path / "plant_spea_c.fmu")
     noisy = {"encoder_noise_variance": 1e-6, "seed": 2}
     assert np.array_equal(fmu_open_loop(native, 2000, noisy), fmu_open_loop(rebuilt, 2000, noisy))
 
