@@ -185,9 +185,16 @@ class FmuInstance:
         direct = getattr(fmu, "fmiCallLogger", None) is None and all(n in raw for n in names)
         self._calls = {n: raw[n] if direct else getattr(fmu, n) for n in names}
         self._do_step = functools.partial(self._calls["fmi2DoStep"], fmu.component)
-        if direct:  # the same entry points, called with ready ctypes arguments (fmi2Status is an int)
-            untyped = ctypes.CFUNCTYPE(ctypes.c_int)
+        if direct:
+            # the same entry points with ready ctypes arguments (fmi2Status is an int), called with the
+            # interpreter lock held (PYFUNCTYPE): a pythonfmu FMU takes the lock for every call anyway, so
+            # releasing it first only adds a hand-over; and a Python error an FMU leaves set surfaces at
+            # the call that caused it
+            untyped = ctypes.PYFUNCTYPE(ctypes.c_int)
             self._calls.update({n: untyped(ctypes.cast(raw[n], ctypes.c_void_p).value) for n in names[:6]})
+            step = ctypes.PYFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int)
+            self._do_step = functools.partial(step(ctypes.cast(raw["fmi2DoStep"], ctypes.c_void_p).value),
+                                              fmu.component)
             self._component_arg = ctypes.c_void_p(fmu.component)
         else:
             self._component_arg = fmu.component

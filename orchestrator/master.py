@@ -62,7 +62,8 @@ class _Port:
         self.inst = inst
         self.outputs = []  # (batch, first buffer index)
         self.inputs = []  # (batch, getter of source buffer values)
-        self.ranges = []  # (buffer index, lo, hi, variable name, unit)
+        self.ranges = []  # (buffer index, lo, hi) of each output with a declared range
+        self.range_names = {}  # buffer index -> (variable name, unit), for the error message
 
 
 class Master:
@@ -117,7 +118,8 @@ class Master:
                             lo = float(v.min) if v.min is not None else -math.inf
                             hi = float(v.max) if v.max is not None else math.inf
                             if math.isfinite(lo) or math.isfinite(hi):
-                                port.ranges.append((n, lo, hi, name, v.unit or ""))
+                                port.ranges.append((n, lo, hi))
+                                port.range_names[n] = (name, v.unit or "")
                         n += 1
             ports[c] = port
         for c in self.components:
@@ -171,14 +173,19 @@ class Master:
                 if s - s != 0.0:
                     self._report_nonfinite(port, batch, vals, t)
         if check:
-            for i, lo, hi, name, unit in port.ranges:
-                x = buf[i]
-                if not lo <= x <= hi:
-                    raise DivergenceError(
-                        f"divergence at t = {t:.6g} s: {inst.component}.{name} = {x:.6g} {unit} left its physical "
-                        f"range [{lo:.6g}, {hi:.6g}] {unit} declared by {inst.path.name}; the closed loop is "
-                        "unstable (see README, 'The 1 ms configuration') or a parameter is wrong",
-                        time=t, component=inst.component, signal=name)
+            for i, lo, hi in port.ranges:
+                if not lo <= buf[i] <= hi:
+                    self._report_range(port, i, lo, hi, buf[i], t)
+
+    @staticmethod
+    def _report_range(port, i, lo, hi, x, t):
+        inst = port.inst
+        name, unit = port.range_names[i]
+        raise DivergenceError(
+            f"divergence at t = {t:.6g} s: {inst.component}.{name} = {x:.6g} {unit} left its "
+            f"physical range [{lo:.6g}, {hi:.6g}] {unit} declared by {inst.path.name}; the closed loop is "
+            "unstable (see README, 'The 1 ms configuration') or a parameter is wrong",
+            time=t, component=inst.component, signal=name)
 
     def _report_nonfinite(self, port, batch, vals, t):
         inst = port.inst
