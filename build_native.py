@@ -9,7 +9,8 @@ units, as the Python ``plant_spea`` is by default: a build for another q
 (``build_fmus.py --q 4``) skips it with a message. The system C
 compiler (``$CC``, else ``cc``, ``gcc`` or ``clang``) builds
 ``binaries/<platform>/<name>.<so|dylib|dll>``; the FMU also carries the C
-source, its headers, the FMI headers and ``model_guid.h`` in ``sources/`` so it can be
+source, its headers, ``fmus/native_common/fmi2_plumbing.h`` (the model-independent FMI
+functions, included by every native FMU), the FMI headers and ``model_guid.h`` in ``sources/`` so it can be
 recompiled on another platform: ``cc -shared -fPIC -O2 -std=c99 -Isources
 sources/<name>.c -o binaries/<platform>/<name>.so -lm`` in the unzipped FMU. Without a compiler the native FMUs are skipped with a message.
 """
@@ -28,6 +29,8 @@ ROOT = Path(__file__).resolve().parent
 NATIVE_FMUS = ("plant_maccepa_c", "plant_spea_c")
 NATIVE_SPEA_UNITS = {"plant_spea_c": 3}  # native +SPEA plants and the q their ports are written for
 FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+#: model-independent FMI 2.0 code shared by the native FMUs (packed into each FMU's sources/ with its own headers)
+COMMON = ROOT / "fmus" / "native_common"
 
 
 class NativeBuildError(Exception):
@@ -73,7 +76,8 @@ def _platform():
 def compile_binary(name: str, source: Path, guid: str, out: Path, compiler: str) -> None:
     """Compile ``source`` into the shared library ``out`` with ``MODEL_GUID`` defined (headers from its folder)."""
     cmd = [compiler, "-shared", "-fPIC", "-O2", "-std=c99", "-Wall", "-Wextra", "-fvisibility=hidden",
-           f"-DMODEL_GUID=\"{guid}\"", f"-I{source.parent}", f"-I{fmi2_header_dir()}", str(source), "-o", str(out), "-lm"]
+           f"-DMODEL_GUID=\"{guid}\"", f"-I{source.parent}", f"-I{COMMON}", f"-I{fmi2_header_dir()}", str(source),
+           "-o", str(out), "-lm"]
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     except OSError as exc:
@@ -91,7 +95,7 @@ def build_one_native(name: str, out_dir: Path, compiler: str) -> Path:
             raise NativeBuildError(f"{name}: {f} is missing")
     source = source_file.read_text(encoding="utf-8")
     template = template_file.read_text(encoding="utf-8")
-    own_headers = sorted(folder.glob("*.h"))
+    own_headers = sorted(folder.glob("*.h")) + sorted(COMMON.glob("*.h"))
     guid = model_guid("\0".join([source, *(h.read_text(encoding="utf-8") for h in own_headers)]), template)
     platform, ext = _platform()
     headers = fmi2_header_dir()
