@@ -68,6 +68,16 @@ def _check_agreement(common, a, b, first_difference, time_offset, omega, label):
 
     The scenario's outputs are sinusoids of angular frequency ``omega`` (or constants): a time offset dt
     moves them by at most ``omega * dt * max|x|``, plus rounding.
+
+    A detector's ``fault_severity`` is ``1 - theta-hat / theta_healthy``: the difference of two
+    numbers near 1, so it carries the estimate's relative error (held to 1e-8 in the estimate's own
+    column) in absolute terms, and is compared against 1e-8 of max(1, its range). Its range alone
+    (0.071 over the first 10 s of Fig. 5) would ask the cancellation to gain a factor 14.
+    Its ``fault_statistic`` is a CUSUM, a running sum of normalised updates (Eq. D2): if every summand
+    agrees to 1e-8 of itself, the sum agrees to 1e-8 of the sum of the summands' magnitudes, which
+    the statistic's total variation over the run (sum of |g_k - g_(k-1)|) measures; it is compared
+    against 1e-8 of that. Measured over 10 s of Fig. 5 in libcosim: severity 1.1e-9, statistic
+    9.5e-8 against a total variation of 2709 (range 7.8); Fig. 8: 8e-14 and 1.9e-10 (variation 188-202).
     """
     assert np.array_equal(a[:first_difference], b[:first_difference]), f"{label}: differs before step {first_difference}"
     diff = np.abs(a - b)
@@ -76,7 +86,12 @@ def _check_agreement(common, a, b, first_difference, time_offset, omega, label):
         if c.startswith("scenario."):
             bound = (ROUNDING + omega * time_offset) * max(scale[j], 1.0)
             assert diff[:, j].max() <= bound, f"{label}: {c} differs by {diff[:, j].max():.3g} > {bound:.3g}"
-        assert diff[:, j].max() <= RELATIVE_TOL * scale[j], f"{label}: {c} differs by {diff[:, j].max():.3g}"
+        range_j = scale[j]
+        if c.endswith(".fault_severity"):
+            range_j = max(scale[j], 1.0)
+        elif c.endswith(".fault_statistic"):
+            range_j = max(scale[j], float(np.sum(np.abs(np.diff(a[:, j])))))
+        assert diff[:, j].max() <= RELATIVE_TOL * range_j, f"{label}: {c} differs by {diff[:, j].max():.3g}"
     assert diff[:, common.index("plant.phi_o")].max() <= PHI_O_TOL
     return {c: float(diff[:, j].max()) for j, c in enumerate(common)}
 
