@@ -73,6 +73,7 @@ class BlockSlave(Fmi2Slave):
         self._names.update({"set " + kind: {vr: v.name for vr, v in self.vars.items()
                                             if isinstance(v, cls) and v.setter is not None} for kind, cls in kinds})
         self._batches = {}
+        self._last = {k: [None, None] for k in ("Real", "Integer", "Boolean", "set Real", "set Integer", "set Boolean")}
 
     def _register(self, port) -> None:
         name = port.name
@@ -220,14 +221,21 @@ class BlockSlave(Fmi2Slave):
             self._batches[(kind, key)] = fn
         return fn
 
+    # the master sends the same reference list every step: the last list per type is compared first
+    # (a list comparison of a few ints), the dictionary of resolved lists serves the others
     def _get(self, kind: str, vrs) -> list:
-        fn = self._batches.get((kind, tuple(vrs))) or self._getter(kind, vrs)
+        last = self._last[kind]
+        if vrs != last[0]:
+            last[0], last[1] = list(vrs), self._getter(kind, vrs)
         if self._in_initialization and self._initial_outputs_stale:
             self._compute_initial_outputs()
-        return fn(self.block)  # self.block looked up per call: fmi2SetFMUstate replaces it
+        return last[1](self.block)  # self.block looked up per call: fmi2SetFMUstate replaces it
 
     def _set(self, kind: str, vrs, values) -> None:
-        (self._batches.get((kind, tuple(vrs))) or self._setter(kind, vrs))(self.block, values)
+        last = self._last[kind]
+        if vrs != last[0]:
+            last[0], last[1] = list(vrs), self._setter(kind, vrs)
+        last[1](self.block, values)
         self._initial_outputs_stale = True
 
     def get_real(self, vrs):
