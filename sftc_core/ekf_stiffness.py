@@ -67,7 +67,11 @@ class _EulerEKF(KalmanFilter):
         self.inv = inv_2x2
 
     def predict(self, u=0):
-        self.x = self._model(self.x, u)  # Eq. (48)
+        self.predict_to(self._model(self.x, u))  # Eq. (48)
+
+    def predict_to(self, x_next):
+        """The prediction with the predicted state ``x_next`` already formed (``F`` set by the caller)."""
+        self.x = x_next
         self.P = np.dot(self.F, self.P).dot(self.F.T) + self.Q  # as ExtendedKalmanFilter.predict
         self.x_prior = self.x.copy()
         self.P_prior = self.P.copy()
@@ -103,7 +107,6 @@ class StiffnessEKF:
         f.R = np.diag([require_positive("measurement noise R", v) for v in measurement_noise])
         self.filter = f
         self._jac = np.eye(4)
-        self._u = np.zeros(1)
         self._z = np.zeros(2)
         self.k_hat = float(initial_stiffness)
         self.k_std = math.sqrt(f.P[3, 3])
@@ -114,26 +117,32 @@ class StiffnessEKF:
         return self.params.efficiency_factor(tau_j, x[2])  # Eq. (32)
 
     def _predict(self, x, u):
-        """Eq. (48) with Eq. (50): ``x + dt * dx``.
+        """Eq. (48) with Eq. (50): ``x + dt * dx``."""
+        x0, x1, x2, x3 = x.tolist()
+        return self._predicted(x0, x1, x2, x3, self.params.efficiency_factor(x3 * (x1 - x0), x2), u[0])
+
+    def _predicted(self, x0, x1, x2, x3, c, current):
+        """Eq. (48) at the state ``(x0, x1, x2, x3)`` with ``c = c_eta,j`` of Eq. (32) and the current [A].
 
         In Python floats (``x.tolist()``): the same IEEE operations as on numpy
         scalars, so the same bits, at a third of the cost.
         """
-        x0, x1, x2, x3 = x.tolist()
-        c = self.params.efficiency_factor(x3 * (x1 - x0), x2)  # Eq. (32), as _c_eta
-        ddphi = self._a_i * u[0] - self._a_v * x2 - self._a_k * x3 * (x1 - x0) / c
+        ddphi = self._a_i * current - self._a_v * x2 - self._a_k * x3 * (x1 - x0) / c
         dt = self.dt
         return np.array([x0, x1 + dt * x2, x2 + dt * ddphi, x3])
 
     def jacobian(self, x) -> np.ndarray:
-        """``dF/dx`` of Eq. (48) at ``x`` (``c_eta,j`` held).
+        """``dF/dx`` of Eq. (48) at ``x`` (``c_eta,j`` held). The returned array is overwritten by the next call."""
+        x0, x1, x2, x3 = x.tolist()  # floats: the same bits as numpy scalars, cheaper
+        return self._jacobian_at(x0, x1, x2, x3, self.params.efficiency_factor(x3 * (x1 - x0), x2))
+
+    def _jacobian_at(self, x0, x1, x2, x3, c) -> np.ndarray:
+        """:meth:`jacobian` at the state ``(x0, x1, x2, x3)`` with ``c = c_eta,j`` of Eq. (32).
 
         Written into one preallocated array (only its third row depends on ``x``):
         building a new 4x4 array from nested lists each step cost more than the
-        arithmetic. The returned array is overwritten by the next call.
+        arithmetic.
         """
-        x0, x1, x2, x3 = x.tolist()  # floats: the same bits as numpy scalars, cheaper
-        c = self.params.efficiency_factor(x3 * (x1 - x0), x2)  # Eq. (32), as _c_eta
         dt = self.dt
         ak = self._a_k / c
         jac = self._jac
@@ -172,7 +181,8 @@ class StiffnessEKF:
         self.k_hat = k_hat
         self.k_std = math.sqrt(var)
         self.z_update = normalised_update_2(f.K[3].tolist(), f.y.tolist(), f.S.tolist())  # nu projected on the k_j correction
-        self._u[0] = current
-        f.F = self.jacobian(f.x)
-        f.predict(self._u)
+        x0, x1, x2, x3 = f.x.tolist()
+        c = self.params.efficiency_factor(x3 * (x1 - x0), x2)  # Eq. (32), once for Eq. (48) and its Jacobian
+        f.F = self._jacobian_at(x0, x1, x2, x3, c)
+        f.predict_to(self._predicted(x0, x1, x2, x3, c, current))
         return k_hat
