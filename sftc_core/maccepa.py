@@ -213,6 +213,15 @@ class MaccepaPlant:
         self._rng = random.Random(int(seed))
         self.tau_applied = 0.0
         self.tau_i_meas = self._measure(0.0)
+        geo, load, fric = params.geometry, params.load, params.friction
+        lc, ld = geo.lever_arm, geo.output_link
+        # the step's constants, from the frozen parameters once: Eq. (18) as a_s sin(alpha) (1 + (P - offset) /
+        # sqrt(c_sq - c_cos cos(alpha))), Eq. (20)/(51) as mgl trig(phi_o), Eq. (21), the inertias
+        self._constants = (
+            lc * lc + ld * ld, 2.0 * lc * ld, geo.spring_stiffness * lc * ld, geo.offset, load.mgl,
+            math.sin if load.kind == "pendulum" else math.cos, fric.coulomb, fric.viscous, fric.shape,
+            load.inertia, params.input_inertia,
+        )
 
     def _measure(self, tau: float) -> float:
         if self.noise_std > 0.0:
@@ -223,33 +232,21 @@ class MaccepaPlant:
         """Advance the state over ``h`` [s] with inputs held constant; return the new state.
 
         Eqs. (6), (18), (20)/(51) and (21) are written out inline with their
-        constants bound once (the hot loop of the whole co-simulation: 4 stages x
+        constants bound once, at construction (the hot loop of the whole co-simulation: 4 stages x
         ``substeps`` per step); every product and sum is evaluated in the same
         order as :meth:`MaccepaGeometry.elastic_torque`, :meth:`GravityLoad.torque`
         and :meth:`InputFriction.torque`, so the result is bit-identical to
         calling them.
         """
-        p = self.params
-        geo = p.geometry
-        fric = p.friction
-        load = p.load
-        j_o = load.inertia
-        j_i = p.input_inertia
+        if self.params.unmodelled_friction is not None:
+            return self._step_with_unmodelled_friction(h, tau_i, tau_int, pretension)
+        c_sq, c_cos, a_s, offset, mgl, trig, mu_c, mu_v, shape, j_o, j_i = self._constants
+        p_rel = pretension - offset
         n = self.substeps
         dt = h / n
         half = 0.5 * dt
         sixth = dt / 6.0
         x0, x1, x2, x3 = self.state
-        if p.unmodelled_friction is not None:
-            return self._step_with_unmodelled_friction(h, tau_i, tau_int, pretension)
-        lc, ld = geo.lever_arm, geo.output_link
-        c_sq = lc * lc + ld * ld  # Eq. (18): L_CD^2 = c_sq - c_cos cos(alpha)
-        c_cos = 2.0 * lc * ld
-        a_s = geo.spring_stiffness * lc * ld
-        p_rel = pretension - geo.offset
-        mgl = load.mgl
-        trig = math.sin if load.kind == "pendulum" else math.cos  # Eq. (20) / Eq. (51)
-        mu_c, mu_v, shape = fric.coulomb, fric.viscous, fric.shape
         sin, cos, sqrt, tanh = math.sin, math.cos, math.sqrt, math.tanh
         for _ in range(n):
             # RK4 stage 1
