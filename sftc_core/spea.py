@@ -172,6 +172,17 @@ class SpeaPlant:
         self.meas_phi = [self._encoder(p) for p in self.phi]
         self.meas_dphi_o = 0.0
         self.meas_dphi = [0.0] * n
+        # the constants of _integrate_two_units, from the frozen parameters once
+        r, eta, load = params.ratio, params.efficiency, params.load
+        eta_inv = 1.0 / eta
+        self._two_unit_constants = (
+            r, params.motor_damping, params.torque_constant, eta, eta_inv, load.mgl,
+            math.sin if load.kind == "pendulum" else math.cos, params.motor_inertia * r, params.motor_damping * r,
+            r * eta, r * eta_inv,
+            params.motor_inertia * r * r * eta + load.inertia,  # Eq. (24) with c_eta,o = eta
+            params.motor_inertia * r * r * eta_inv + load.inertia,  # and with 1/eta
+            loop.kp, loop.kd, loop.current_limit,
+        )
 
     def _encoder(self, angle: float) -> float:
         return angle + self._rng.gauss(0.0, self.noise_std) if self.noise_std > 0.0 else angle
@@ -310,22 +321,9 @@ class SpeaPlant:
         test ``test_two_unit_integrator_is_bit_identical``); about twice as fast.
         The four RK4 stages are written out (a call per stage cost ~0.3 us, 40 per step).
         """
-        p = self.params
-        r = p.ratio
-        b_m = p.motor_damping
-        k_m = p.torque_constant
-        eta = p.efficiency
-        eta_inv = 1.0 / p.efficiency
-        load = p.load
-        mgl = load.mgl
-        trig = math.sin if load.kind == "pendulum" else math.cos
-        j_mr = p.motor_inertia * r
-        b_mr = b_m * r
-        r_eta, r_eta_inv = r * eta, r * eta_inv
-        j_i_eta = p.motor_inertia * r * r * eta + load.inertia  # Eq. (24)
-        j_i_inv = p.motor_inertia * r * r * eta_inv + load.inertia
+        (r, b_m, k_m, eta, eta_inv, mgl, trig, j_mr, b_mr, r_eta, r_eta_inv, j_i_eta, j_i_inv,
+         kp, kd, lim) = self._two_unit_constants
         tau_i_base = k_m * current_q * r  # Eq. (27) before c_eta,o
-        kp, kd, lim = self.loop.kp, self.loop.kd, self.loop.current_limit
         k1, k2 = stiffness
         w1, w2 = vref
         d1, d2 = phi_d
@@ -441,7 +439,7 @@ class SpeaPlant:
             i2_sum = i2_sum + (g1 + 2 * g2 + 2 * g3 + g4) / 6.0
         self.phi_o, self.dphi_o, self.phi, self.dphi = po, vo, [p1, p2], [v1, v2]
         self.currents = [i1_sum / n, i2_sum / n]
-        self.tau_o = transducer_torque(p, po, stiffness, self.phi, tau_int)  # Eq. (29)
+        self.tau_o = transducer_torque(self.params, po, stiffness, self.phi, tau_int)  # Eq. (29)
 
     def _update_sensors(self, h: float) -> None:
         """Encoders, and speeds by first-order low-pass filtered differentiation."""
