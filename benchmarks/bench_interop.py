@@ -50,12 +50,12 @@ def main() -> int:
     from fmpy import simulate_fmu
 
     from conftest import results_table
-    from orchestrator.container import export_container
-    from orchestrator.cross_tools import ZeroStartMaster, run_fmpy_ssp, run_libcosim
-    from orchestrator.master import Master
-    from orchestrator.scenario import load_scenario
-    from orchestrator.ssp_archive import load_ssp
-    from orchestrator.ssp_export import export_ssp
+    from orchestrator.interop.container import export_container
+    from orchestrator.interop.cross_tools import ZeroStartMaster, run_fmpy_ssp, run_libcosim
+    from orchestrator.engine.master import Master
+    from orchestrator.system.scenario import load_scenario
+    from orchestrator.system.ssp_archive import load_ssp
+    from orchestrator.interop.ssp_export import export_ssp
 
     import numpy as np
 

@@ -44,7 +44,7 @@ def main() -> int:
     args = ap.parse_args()
 
     import build_fmus
-    from orchestrator.sweep import run_sweep
+    from orchestrator.campaigns.sweep import run_sweep
 
     build_fmus.build(build_fmus.DEFAULT_OUT, quiet=True)
     walls = {1: [], 2: []}

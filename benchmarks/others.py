@@ -47,7 +47,7 @@ def fmpy_ssp_wall(ssp, steps: int, step: float) -> float:
     """
     sys.path.insert(0, str(ROOT))
     try:
-        from orchestrator.fmpy_ssp import simulate  # fmpy.ssp.simulate_ssp with the archive's typed parameters
+        from orchestrator.interop.fmpy_ssp import simulate  # fmpy.ssp.simulate_ssp with the archive's typed parameters
     except ImportError:
         raise Unavailable("fmpy.ssp is not available") from None
     short = max(steps // 10, 1)

@@ -65,8 +65,8 @@ def machine() -> str:
 
 def _master_run(scenario: Path, seconds: float, algorithm=None, record_format="csv", record_every=None,
                 profile=False, fmus=()) -> dict:
-    from orchestrator.master import Master
-    from orchestrator.scenario import load_scenario, set_recording
+    from orchestrator.engine.master import Master
+    from orchestrator.system.scenario import load_scenario, set_recording
 
     sc = load_scenario(scenario, stop_time=seconds, algorithm=algorithm, fmus=fmus or ())
     set_recording(sc, record_every or 1, record_format, "benchmark")
@@ -78,9 +78,9 @@ def _master_run(scenario: Path, seconds: float, algorithm=None, record_format="c
 
 
 def _inprocess_wall(scenario: Path, seconds: float) -> float:
-    from orchestrator.inprocess import run_in_process
-    from orchestrator.master import Master
-    from orchestrator.scenario import load_scenario
+    from orchestrator.engine.inprocess import run_in_process
+    from orchestrator.engine.master import Master
+    from orchestrator.system.scenario import load_scenario
 
     master = Master(load_scenario(scenario, stop_time=seconds))
     t0 = time.perf_counter()
@@ -121,7 +121,7 @@ def _timed(fn, key):
 
 
 def real_systems(seconds: float, repeats: int, others: bool) -> list:
-    from orchestrator.profiling import format_profile
+    from orchestrator.engine.profiling import format_profile
 
     lines = []
     steps = int(round(seconds / 1e-3))

@@ -59,7 +59,7 @@ def _ports(fmu_path: Path):
     from fmpy import read_model_description
 
     sys.path.insert(0, str(ROOT))
-    from orchestrator.schedule import has_feedthrough
+    from orchestrator.engine.schedule import has_feedthrough
 
     md = read_model_description(str(fmu_path))
     inputs = [v.name for v in md.modelVariables if v.causality == "input"]
@@ -76,8 +76,8 @@ def build_trivial_system(system: str, fmu_dir: Path, out_dir: Path | None = None
     """
     from pythonfmu.builder import FmuBuilder
 
-    from orchestrator.ssd_writer import write_ssd
-    from orchestrator.systems import SYSTEMS
+    from orchestrator.system.ssd_writer import write_ssd
+    from orchestrator.system.systems import SYSTEMS
 
     components, connections = SYSTEMS[system]
     out = Path(out_dir or tempfile.mkdtemp(prefix=f"sftc_trivial_{system}_"))

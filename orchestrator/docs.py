@@ -53,7 +53,7 @@ def port_tables() -> str:
 
 def connection_tables() -> str:
     """Markdown: for each shipped system, which output feeds which input."""
-    from .systems import SYSTEMS
+    from .system.systems import SYSTEMS
 
     parts = []
     for name, (components, connections) in SYSTEMS.items():

@@ -17,7 +17,7 @@ is a scenario file rather than new code.
   ``level_values[i]`` over ``level_ramp`` seconds with the quintic smooth step
   ``10 x^3 - 15 x^4 + 6 x^5`` (zero slope and curvature at both ends, so a
   level change barely excites the lightly damped output mode) and stays there
-  (the static interaction-stiffness experiment, :mod:`orchestrator.stiffness`).
+  (the static interaction-stiffness experiment, :mod:`orchestrator.analyses.stiffness`).
 """
 from __future__ import annotations
 

@@ -43,10 +43,10 @@ def interop_runs(built_fmus, tmp_path_factory):
 
     ``interop_runs(name, stop_time)`` -> ``(master, ssp_path, (columns, array))``, computed once per session.
     """
-    from orchestrator.master import Master
-    from orchestrator.scenario import load_scenario
-    from orchestrator.ssp_archive import load_ssp
-    from orchestrator.ssp_export import export_ssp
+    from orchestrator.engine.master import Master
+    from orchestrator.system.scenario import load_scenario
+    from orchestrator.system.ssp_archive import load_ssp
+    from orchestrator.interop.ssp_export import export_ssp
 
     cache = {}
     base = tmp_path_factory.mktemp("interop")
@@ -97,8 +97,8 @@ def error_fmu(tmp_path_factory):
 
 
 def _fault_system(built_fmus, fmu, tmp_path):
-    from orchestrator.ssd_writer import write_ssd
-    from orchestrator.systems import MACCEPA_COMPONENTS, MACCEPA_CONNECTIONS
+    from orchestrator.system.ssd_writer import write_ssd
+    from orchestrator.system.systems import MACCEPA_COMPONENTS, MACCEPA_CONNECTIONS
 
     components = {c: built_fmus[m] for c, m in MACCEPA_COMPONENTS.items()}
     components["fault"] = fmu

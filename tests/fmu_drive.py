@@ -1,7 +1,7 @@
 """Test helper: drive one FMU open loop through the master's FmuInstance (the calls the master makes)."""
 import numpy as np
 
-from orchestrator.fmu import FmuInstance
+from orchestrator.engine.fmu import FmuInstance
 
 H = 1e-3
 

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from conftest import results_table
-from orchestrator.container import export_container
-from orchestrator.master import Master
-from orchestrator.scenario import load_scenario
+from orchestrator.interop.container import export_container
+from orchestrator.engine.master import Master
+from orchestrator.system.scenario import load_scenario
 
 
 def _container_run(master, path, stop_time):

@@ -16,11 +16,11 @@ import numpy as np
 import pytest
 
 from orchestrator.errors import DivergenceError
-from orchestrator.inprocess import run_in_process
-from orchestrator.master import Master
-from orchestrator.metrics import relative_estimate_rms, settling_time, tracking_rms_deg
-from orchestrator.plotting import plot_run, read_results
-from orchestrator.scenario import load_scenario
+from orchestrator.engine.inprocess import run_in_process
+from orchestrator.engine.master import Master
+from orchestrator.analyses.metrics import relative_estimate_rms, settling_time, tracking_rms_deg
+from orchestrator.analyses.plotting import plot_run, read_results
+from orchestrator.system.scenario import load_scenario
 
 
 def _run(root, tmp_path_factory, name, *overrides, **kw):
@@ -125,7 +125,7 @@ def test_same_configuration_is_stable_at_a_tenth_of_a_millisecond(built_fmus, ro
     output mode (slowest decay -0.15 1/s, see the stability check), so the
     error shrinks second by second rather than vanishing at once.
     """
-    from orchestrator.stability_check import check_scenario
+    from orchestrator.analyses.stability_check import check_scenario
 
     sc = load_scenario(root / "scenarios" / "maccepa_fig5.toml",
                        ["controller.J_i_d=1.9e-4", "observer.P_hat_0=3.8e-3", "plant.noise_variance=0.0"],

@@ -16,11 +16,11 @@ import math
 import numpy as np
 import pytest
 
-from orchestrator.inprocess import run_in_process
-from orchestrator.master import Master
-from orchestrator.metrics import column, rms, settling_time, tracking_rms_deg
-from orchestrator.plotting import plot_run, read_results
-from orchestrator.scenario import load_scenario
+from orchestrator.engine.inprocess import run_in_process
+from orchestrator.engine.master import Master
+from orchestrator.analyses.metrics import column, rms, settling_time, tracking_rms_deg
+from orchestrator.analyses.plotting import plot_run, read_results
+from orchestrator.system.scenario import load_scenario
 
 OUT = "plant.phi_o_true"
 
@@ -113,8 +113,8 @@ def test_other_unit_counts_build_validate_and_run(root, tmp_path, q):
     import build_fmus
     from fmpy.validation import validate_fmu
 
-    from orchestrator.ssd_writer import write_ssd
-    from orchestrator.systems import spea_components, spea_connections
+    from orchestrator.system.ssd_writer import write_ssd
+    from orchestrator.system.systems import spea_components, spea_connections
 
     fmu_dir = tmp_path / "fmus"
     names = ["plant_spea", "observer_spea_unit", "controller_spea", "scenario_spea"]

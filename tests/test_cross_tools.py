@@ -12,7 +12,7 @@ step, as our Jacobi mode does. What remains, and is asserted here:
 * fmpy.ssp starts every connector at 0.0 and does not read the FMUs' initial
   outputs, so its first step sees zero inputs (pretension, reference,
   estimates) where ours sees the initial values. Our master with the same
-  convention (:class:`~orchestrator.cross_tools.ZeroStartMaster`) matches it:
+  convention (:class:`~orchestrator.interop.cross_tools.ZeroStartMaster`) matches it:
   bit-identical until fmpy's accumulated time (``time += h``) first differs
   from ``t_0 + k h`` (k = 10), then within the same bounds as libcosim.
 
@@ -26,8 +26,8 @@ from conftest import FMU_NAMES, results_table
 
 pytest.importorskip("libcosimpy", reason="libcosimpy (pip install libcosimpy) has no wheel for this platform")
 
-from orchestrator.cross_tools import ZeroStartMaster, run_fmpy_ssp, run_libcosim  # noqa: E402
-from orchestrator.ssp_archive import load_ssp  # noqa: E402
+from orchestrator.interop.cross_tools import ZeroStartMaster, run_fmpy_ssp, run_libcosim  # noqa: E402
+from orchestrator.system.ssp_archive import load_ssp  # noqa: E402
 
 SYSTEMS = ("maccepa_fig5", "spea_fig8")
 PHI_O_TOL = 1e-9  # rad, as for the FMU co-simulation vs the in-process loop

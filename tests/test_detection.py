@@ -78,9 +78,9 @@ def test_bad_detector_parameters_are_refused_by_name(kwargs, match):
 
 
 def _run(root, built_fmus, tmp_path, scenario, sets, stop):
-    from orchestrator.master import Master
-    from orchestrator.run_metrics import write_metrics
-    from orchestrator.scenario import load_scenario
+    from orchestrator.engine.master import Master
+    from orchestrator.analyses.run_metrics import write_metrics
+    from orchestrator.system.scenario import load_scenario
 
     sc = load_scenario(root / "scenarios" / scenario, sets, stop)
     Master(sc).run(tmp_path, progress=False)

@@ -35,8 +35,8 @@ def test_rerun_with_the_same_seed_is_bit_identical(built_fmus, root, tmp_path, s
 
 
 def test_component_order_in_the_ssd_does_not_change_the_results(built_fmus, root, tmp_path):
-    from orchestrator.ssd_writer import write_ssd
-    from orchestrator.systems import MACCEPA_COMPONENTS, MACCEPA_CONNECTIONS
+    from orchestrator.system.ssd_writer import write_ssd
+    from orchestrator.system.systems import MACCEPA_COMPONENTS, MACCEPA_CONNECTIONS
 
     reversed_components = {c: built_fmus[m] for c, m in reversed(list(MACCEPA_COMPONENTS.items()))}
     write_ssd(tmp_path / "reversed.ssd", "maccepa", reversed_components, tuple(reversed(MACCEPA_CONNECTIONS)))

@@ -8,8 +8,8 @@ import pandas as pd
 import pytest
 
 from orchestrator.errors import FmuError, FmuStepError, ScenarioError, WiringError
-from orchestrator.master import Master
-from orchestrator.scenario import load_scenario, parse_override
+from orchestrator.engine.master import Master
+from orchestrator.system.scenario import load_scenario, parse_override
 from sftc_core.errors import ConvergenceError, EstimatorError, ParameterError, SftcError
 from test_scenario_errors import _scenario, _ssd
 

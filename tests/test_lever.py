@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 
 from orchestrator.errors import ScenarioError
-from orchestrator.lever import FIGURES, run_lever, run_one, scenario_path, windows
-from orchestrator.master import Master
-from orchestrator.metrics import interaction_deviation_rms
-from orchestrator.scenario import load_scenario
-from orchestrator.stability_check import check_scenario
+from orchestrator.analyses.lever import FIGURES, run_lever, run_one, scenario_path, windows
+from orchestrator.engine.master import Master
+from orchestrator.analyses.metrics import interaction_deviation_rms
+from orchestrator.system.scenario import load_scenario
+from orchestrator.analyses.stability_check import check_scenario
 from sftc_core.blocks.plant_maccepa import MaccepaPlantBlock, plant_params_from
 from sftc_core.friction import StribeckFriction
 from sftc_core.maccepa import MaccepaParams, derivatives
@@ -183,7 +183,7 @@ def test_lever_writes_figures_and_metrics(short_lever):
     table = (out / "metrics.md").read_text()
     assert table.count("\n") == 2 + 4  # header, rule, 2 figures x friction on/off
     # the metric is the RMS of tau_int - k_int,d (phi_o,d - phi_o): recompute one from the run's CSV
-    from orchestrator.plotting import read_results
+    from orchestrator.analyses.plotting import read_results
 
     r = runs[0]
     c, d = read_results(r.out_dir / "results.csv")

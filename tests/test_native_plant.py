@@ -23,12 +23,12 @@ import math
 import numpy as np
 import pytest
 
-from orchestrator.contract import check_fmu
+from orchestrator.system.contract import check_fmu
 from orchestrator.errors import FmuError
-from orchestrator.master import Master
-from orchestrator.metrics import tracking_rms_deg
-from orchestrator.plotting import read_results
-from orchestrator.scenario import load_scenario
+from orchestrator.engine.master import Master
+from orchestrator.analyses.metrics import tracking_rms_deg
+from orchestrator.analyses.plotting import read_results
+from orchestrator.system.scenario import load_scenario
 
 from fmu_drive import open_loop as drive_fmu
 

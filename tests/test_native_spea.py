@@ -25,13 +25,13 @@ import random
 import numpy as np
 import pytest
 
-from orchestrator.contract import check_fmu
+from orchestrator.system.contract import check_fmu
 from orchestrator.errors import FmuError, FmuStepError
-from orchestrator.fmu import load_model_description
-from orchestrator.master import Master
-from orchestrator.metrics import tracking_rms_deg
-from orchestrator.plotting import read_results
-from orchestrator.scenario import load_scenario
+from orchestrator.engine.fmu import load_model_description
+from orchestrator.engine.master import Master
+from orchestrator.analyses.metrics import tracking_rms_deg
+from orchestrator.analyses.plotting import read_results
+from orchestrator.system.scenario import load_scenario
 from sftc_core.spea import PositionLoop, SpeaParams, SpeaPlant
 from sftc_core.loads import GravityLoad
 

@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 from orchestrator.errors import ScenarioError
-from orchestrator.master import Master
-from orchestrator.recorder import BINARY_MAGIC, read_results
-from orchestrator.scenario import load_scenario, set_recording
+from orchestrator.engine.master import Master
+from orchestrator.engine.recorder import BINARY_MAGIC, read_results
+from orchestrator.system.scenario import load_scenario, set_recording
 
 
 def _run(root, out, record_format="csv", record_every=1, profile=False, stop=0.3):

@@ -5,8 +5,8 @@ import re
 import numpy as np
 import pytest
 
-from orchestrator.claims import CLAIMS, Run, claims_for
-from orchestrator.run_metrics import compute_metrics
+from orchestrator.analyses.claims import CLAIMS, Run, claims_for
+from orchestrator.analyses.run_metrics import compute_metrics
 
 pytest.importorskip("distributed")
 
@@ -78,7 +78,7 @@ def test_report_quick_runs_every_scenario(root, built_fmus, tmp_path):
 
 @pytest.mark.long
 def test_quick_report_with_the_campaign(root, built_fmus, tmp_path):
-    from orchestrator.report import build_report
+    from orchestrator.analyses.report import build_report
 
     text = build_report(tmp_path, quick=True, campaign=True, progress=False,
                         scenarios=[root / "scenarios" / "maccepa_fig5.toml"]).read_text()

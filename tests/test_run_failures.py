@@ -10,8 +10,8 @@ import pandas as pd
 import pytest
 
 from orchestrator.errors import DivergenceError, FmuStepError
-from orchestrator.master import Master
-from orchestrator.scenario import load_scenario
+from orchestrator.engine.master import Master
+from orchestrator.system.scenario import load_scenario
 
 H = 1e-3
 

@@ -20,11 +20,11 @@ import uuid
 import pandas as pd
 import pytest
 
-import orchestrator.recorder as recorder_module
+import orchestrator.engine.recorder as recorder_module
 from orchestrator.cli import main
 from orchestrator.errors import OutputError
-from orchestrator.master import Master
-from orchestrator.scenario import load_scenario
+from orchestrator.engine.master import Master
+from orchestrator.system.scenario import load_scenario
 from test_run_failures import H, check_results_complete
 
 

@@ -4,8 +4,8 @@ import re
 import pytest
 
 from orchestrator.errors import FmuError, ScenarioError, SystemStructureError, WiringError
-from orchestrator.master import Master
-from orchestrator.scenario import load_scenario
+from orchestrator.engine.master import Master
+from orchestrator.system.scenario import load_scenario
 
 
 def _scenario(tmp_path, root, body: str, ssd: str | None = None):

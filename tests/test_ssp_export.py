@@ -8,8 +8,8 @@ from lxml import etree
 from conftest import results_table
 from orchestrator.cli import main
 from orchestrator.errors import ScenarioError
-from orchestrator.ssd import NS, read_system
-from orchestrator.ssp_archive import load_ssp, parameter_bindings
+from orchestrator.system.ssd import NS, read_system
+from orchestrator.system.ssp_archive import load_ssp, parameter_bindings
 
 OSP = {"osp": "http://opensimulationplatform.com/SSP/OSPAnnotations"}
 

@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 
 from orchestrator.errors import DivergenceError
-from orchestrator.master import Master
-from orchestrator.metrics import tracking_rms_deg
-from orchestrator.plotting import read_results
-from orchestrator.scenario import load_scenario
-from orchestrator.stability_check import check_scenario
+from orchestrator.engine.master import Master
+from orchestrator.analyses.metrics import tracking_rms_deg
+from orchestrator.analyses.plotting import read_results
+from orchestrator.system.scenario import load_scenario
+from orchestrator.analyses.stability_check import check_scenario
 
 PAPER = ["controller.J_i_d=1.9e-4"]
 

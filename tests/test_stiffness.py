@@ -8,9 +8,9 @@ docs/interaction.md) -- a property of the nonlinear spring, not of the law.
 """
 import pytest
 
-from orchestrator.stiffness import SPEA_TIMELINE_ARGS, Timeline, check_bounds, measure
-from orchestrator.master import Master
-from orchestrator.scenario import load_scenario
+from orchestrator.analyses.stiffness import SPEA_TIMELINE_ARGS, Timeline, check_bounds, measure
+from orchestrator.engine.master import Master
+from orchestrator.system.scenario import load_scenario
 from sftc_core.errors import ParameterError
 
 SMALL = (2.0, -2.0)

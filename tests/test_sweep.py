@@ -6,7 +6,7 @@ import time
 
 import pytest
 
-from orchestrator.campaign import base_values, load_campaign, run_overrides
+from orchestrator.campaigns.campaign import base_values, load_campaign, run_overrides
 from orchestrator.errors import ScenarioError
 
 pytest.importorskip("distributed")
@@ -46,8 +46,8 @@ def test_grid_and_random_campaigns_expand_and_bad_files_are_refused(tmp_path, ro
 
 
 def test_knobs_become_fault_schedules_and_mismatched_controller_parameters(tmp_path, root, built_fmus):
-    from orchestrator.master import Master
-    from orchestrator.scenario import load_scenario
+    from orchestrator.engine.master import Master
+    from orchestrator.system.scenario import load_scenario
 
     c = load_campaign(_campaign(tmp_path, root, 'mismatch_parameters = ["m", "l"]\n[parameters]\n'
                                 '"fault.size" = [0.25]\n"fault.time" = [12.0]\n"mismatch.percent" = [10.0]\n'))
@@ -84,7 +84,7 @@ def _check_table(res, n=4):
 
 
 def test_four_run_sweep_on_a_local_cluster_with_two_workers(tmp_path, root, built_fmus):
-    from orchestrator.sweep import run_sweep
+    from orchestrator.campaigns.sweep import run_sweep
 
     res = run_sweep(_campaign(tmp_path, root, FOUR_RUNS), tmp_path / "out", workers=2, progress=False)
     _check_table(res)
@@ -94,7 +94,7 @@ def test_four_run_sweep_on_a_local_cluster_with_two_workers(tmp_path, root, buil
 
 
 def test_sweep_through_an_external_scheduler(tmp_path, root, built_fmus):
-    from orchestrator.sweep import run_sweep
+    from orchestrator.campaigns.sweep import run_sweep
 
     env = dict(os.environ, PYTHONPATH=str(root) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     sched_file = tmp_path / "scheduler.json"
@@ -129,8 +129,8 @@ def test_sweep_through_an_external_scheduler(tmp_path, root, built_fmus):
 
 
 def test_unreachable_scheduler_is_reported_with_the_fix(tmp_path, root, built_fmus, monkeypatch):
-    import orchestrator.sweep as sweep
-    from orchestrator.sweep import run_sweep
+    import orchestrator.campaigns.sweep as sweep
+    from orchestrator.campaigns.sweep import run_sweep
 
     monkeypatch.setattr(sweep, "CONNECT_TIMEOUT", "2s")
     with pytest.raises(ScenarioError, match="--scheduler tcp://127.0.0.1:9: cannot connect"):

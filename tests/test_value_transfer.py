@@ -1,4 +1,4 @@
-"""The master's value transfer (orchestrator/fmu.py): batches bound once to converted ctypes arguments.
+"""The master's value transfer (orchestrator/engine/fmu.py): batches bound once to converted ctypes arguments.
 
 Checks that the bound calls move the same values as fmpy's own typed API
 (``FMU2Slave.getReal/getBoolean/setReal``), for a batch made before and one
@@ -9,7 +9,7 @@ memory.
 import pytest
 
 from orchestrator.errors import FmuStepError
-from orchestrator.fmu import FmuInstance
+from orchestrator.engine.fmu import FmuInstance
 
 H = 1e-3
 

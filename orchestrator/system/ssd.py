@@ -13,7 +13,7 @@ from pathlib import Path
 
 from lxml import etree
 
-from .errors import SystemStructureError
+from ..errors import SystemStructureError
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",

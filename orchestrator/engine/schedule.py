@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from graphlib import CycleError, TopologicalSorter
 
-from .errors import WiringError
+from ..errors import WiringError
 
 
 def has_feedthrough(md) -> bool:

@@ -41,7 +41,7 @@ from sftc_core.stability import sweep, worst
 from sftc_core.stability_pea import sweep as sweep_pea
 from sftc_core.stimuli import StepSchedule, parse_numbers
 
-from .contract import components_by_contract
+from ..system.contract import components_by_contract
 
 
 def _fmt_eigs(values) -> str:
@@ -143,7 +143,7 @@ def _unit_count(master, component: str) -> int:
 
 
 def check_scenario(master, n_angles: int = 9) -> StabilityReport | None:
-    """Stability report for a prepared :class:`~orchestrator.master.Master`; None if the loop is neither
+    """Stability report for a prepared :class:`~orchestrator.engine.master.Master`; None if the loop is neither
     the project's MACCEPA nor its +SPEA controller."""
     by_model = components_by_contract(master)
     params = master.parameters

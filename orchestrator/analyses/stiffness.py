@@ -42,14 +42,14 @@ from sftc_core.stability import OperatingPoint, analyse
 from sftc_core.stability_pea import PeaOperatingPoint
 from sftc_core.stability_pea import analyse as analyse_pea
 
-from .contract import components_by_contract
-from .inprocess import run_in_process
-from .master import Master
+from ..system.contract import components_by_contract
+from ..engine.inprocess import run_in_process
+from ..engine.master import Master
 from .metrics import column
-from .scenario import load_scenario
+from ..system.scenario import load_scenario
 from .stability_check import _block_with, check_scenario
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 SCENARIOS = {"maccepa": ROOT / "scenarios" / "maccepa_stiffness.toml", "spea": ROOT / "scenarios" / "spea_stiffness.toml"}
 SPEA_TIMELINE_ARGS = dict(hold=5.0, ramp=2.0, settle=8.0)  # the EKF (fast tuning) needs ~8 s to re-converge
 FAULTS = {"maccepa": ("P", 1.7e-3), "spea": ("k_1", 5.55)}  # 3.8 -> 1.7 mm (Fig. 5's second fault); 7.4 -> 5.55 N m/rad (Fig. 8)
@@ -130,7 +130,7 @@ class StiffnessRow:
 @dataclass
 class StiffnessTable:
     """The measured rows; ``unstable`` holds the stability check's summary of every k_int,d whose loop it
-    finds unstable (the run then diverges, see :mod:`orchestrator.stability_check`)."""
+    finds unstable (the run then diverges, see :mod:`orchestrator.analyses.stability_check`)."""
 
     actuator: str
     rows: list = field(default_factory=list)

@@ -15,8 +15,8 @@
   observers share one file).
 
 The archive runs in libcosim (``libcosimpy``), in ``fmpy.ssp`` (through
-:mod:`orchestrator.fmpy_ssp`) and in this master (``run FILE.ssp``,
-:mod:`orchestrator.ssp_archive`).
+:mod:`orchestrator.interop.fmpy_ssp`) and in this master (``run FILE.ssp``,
+:mod:`orchestrator.system.ssp_archive`).
 """
 from __future__ import annotations
 
@@ -25,9 +25,9 @@ from pathlib import Path
 
 from lxml import etree
 
-from .errors import OutputError
-from .ssd import NS, _schema
-from .ssd_writer import system_element
+from ..errors import OutputError
+from ..system.ssd import NS, _schema
+from ..system.ssd_writer import system_element
 
 OSP_NS = "http://opensimulationplatform.com/SSP/OSPAnnotations"
 OSP_TYPE = "com.opensimulationplatform"
@@ -77,7 +77,7 @@ def _default_experiment(scenario):
 
 
 def ssd_tree(master):
-    """The ``SystemStructure.ssd`` tree of a checked :class:`~orchestrator.master.Master`."""
+    """The ``SystemStructure.ssd`` tree of a checked :class:`~orchestrator.engine.master.Master`."""
     system = master.system
     sc = master.scenario
     components = {c: system.components[c].source for c in master.components}

@@ -8,7 +8,7 @@ connections, parameters, recorded signals) without instantiating anything;
    ``fmi2EnterInitializationMode``, propagates connected values,
    ``fmi2ExitInitializationMode``;
 2. steps at ``t_k = t_0 + k h`` (integer counter) in Gauss-Seidel or Jacobi
-   order (:mod:`orchestrator.schedule`), moving values in one batch per
+   order (:mod:`orchestrator.engine.schedule`), moving values in one batch per
    component and direction, checking every exchanged value for divergence;
 3. streams each step to ``results.csv`` and writes ``summary.json``;
 4. ``fmi2Terminate`` / ``fmi2FreeInstance`` on every FMU, whatever happened.
@@ -22,14 +22,14 @@ import time as _time
 from dataclasses import dataclass
 from pathlib import Path
 
-from .errors import DivergenceError, Interrupted, OutputError, ScenarioError, SimulationError
+from ..errors import DivergenceError, Interrupted, OutputError, ScenarioError, SimulationError
 from .fmu import FmuInstance, load_model_description
 from .interrupt import InterruptGuard
 from .profiling import StepProfile
 from .recorder import RESULT_FILES, make_recorder, write_summary
 from .schedule import gauss_seidel_order, has_feedthrough
-from .ssd import read_system
-from .wiring import check_connections, check_inputs_driven, check_parameters, recorded_outputs
+from ..system.ssd import read_system
+from ..system.wiring import check_connections, check_inputs_driven, check_parameters, recorded_outputs
 
 SIGNAL_TYPES = ("Real", "Integer", "Boolean")
 
@@ -203,7 +203,7 @@ class Master:
         """Run the scenario, writing ``out_dir/results.csv`` (or ``.bin``) and ``out_dir/summary.json``.
 
         ``profile=True`` times every component's doStep and get/set and the
-        master's own work (:mod:`orchestrator.profiling`); the split is in
+        master's own work (:mod:`orchestrator.engine.profiling`); the split is in
         ``summary["profile"]``. Off, it costs nothing.
         """
         sc = self.scenario

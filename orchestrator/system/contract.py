@@ -16,9 +16,9 @@ from pathlib import Path
 
 from sftc_core.blocks.registry import fmu_specs
 
-from .errors import FmuError
-from .fmu import load_model_description
-from .schedule import has_feedthrough
+from ..errors import FmuError
+from ..engine.fmu import load_model_description
+from ..engine.schedule import has_feedthrough
 
 
 @dataclass

@@ -38,10 +38,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import OutputError
+from ..errors import OutputError
 from .metrics import relative_estimate_rms, tracking_rms_deg
 from .plotting import event_times
-from .recorder import results_in
+from ..engine.recorder import results_in
 
 ATTRIBUTION_WINDOW = 20.0  # s after a fault in which a (re-)alarm of its observer is not false
 ESTIMATE_SKIP = 2.0        # s after a fault before its estimate window starts

@@ -26,203 +26,10 @@ from pathlib import Path
 
 from sftc_core.errors import SftcError
 
-ROOT = Path(__file__).resolve().parent.parent
-DEFAULT_SCENARIO = ROOT / "scenarios" / "maccepa_fig5.toml"
+from . import analyses, interop, maintenance
+from . import run as running
 
-
-def _load(args):
-    """A scenario file (.toml) or an SSP archive (.ssp) with the command line's overrides."""
-    if Path(args.scenario).suffix.lower() == ".ssp":
-        from .ssp_archive import load_ssp
-
-        scenario = load_ssp(args.scenario, args.set or (), getattr(args, "stop_time", None), args.step, args.algorithm)
-        from .scenario import parse_fmu_override
-
-        for text in getattr(args, "fmu", None) or ():
-            component, fmu = parse_fmu_override(text)
-            scenario.fmus[component] = fmu
-        return scenario
-    from .scenario import load_scenario
-
-    return load_scenario(args.scenario, args.set or (), getattr(args, "stop_time", None), args.step, args.algorithm,
-                         getattr(args, "fmu", None) or ())
-
-
-def _run(args) -> int:
-    from .master import Master
-
-    scenario = _load(args)
-    if getattr(args, "record_every", None) is not None or getattr(args, "record_format", None) is not None:
-        from .scenario import set_recording
-
-        set_recording(scenario, args.record_every if args.record_every is not None else scenario.record_every,
-                      args.record_format or scenario.record_format, "--record-every/--record-format")
-    master = Master(scenario)
-    for component, path in scenario.fmus.items():
-        print(f"component {component!r} uses {path}")
-    _warn_if_unstable(master)
-    print(f"running {scenario.path.name}: {scenario.stop_time - scenario.start_time:g} s at {scenario.step * 1e3:g} ms, "
-          f"{scenario.algorithm} ({' -> '.join(master.samplers + master.others) if scenario.algorithm == 'gauss-seidel' else 'all at once'})")
-    result = master.run(args.out, progress=not args.quiet, profile=getattr(args, "profile", False))
-    s = result.summary
-    print(f"done: {s['time_reached'] - s['start_time']:g} s simulated in {s['wall_time']:.1f} s wall, "
-          f"real-time factor {s['real_time_factor']:.3f}; results in {result.results}")
-    if "profile" in s:
-        from .profiling import format_profile
-
-        print(format_profile(s["profile"]))
-    from .run_metrics import summary_line, write_metrics
-
-    metrics_path = write_metrics(args.out)
-    print(f"metrics: {summary_line(metrics_path)}; {metrics_path}")
-    if args.plot:
-        from .plotting import plot_run
-
-        print(f"figure: {plot_run(args.out)}")
-    return 0
-
-
-def _warn_if_unstable(master) -> None:
-    from .stability_check import check_scenario
-
-    report = check_scenario(master)
-    if report is not None and not report.stable:
-        print(f"warning: {report.summary_line()}", file=sys.stderr)
-
-
-def _plot(args) -> int:
-    from .plotting import plot_run
-
-    print(plot_run(args.dir, args.output))
-    return 0
-
-
-def _build(args) -> int:
-    import build_fmus
-
-    build_fmus.build(args.out)
-    return 0
-
-
-def _demo(args) -> int:
-    import build_fmus
-
-    build_fmus.build(build_fmus.DEFAULT_OUT)
-    ns = argparse.Namespace(scenario=DEFAULT_SCENARIO, out=args.out, set=None, stop_time=None, step=None,
-                            algorithm=None, fmu=None, quiet=False, plot=True)
-    return _run(ns)
-
-
-def _stability(args) -> int:
-    from .master import Master
-    from .scenario import load_scenario
-    from .stability_check import check_scenario
-
-    scenario = load_scenario(args.scenario, args.set or (), None, args.step, args.algorithm, args.fmu or ())
-    report = check_scenario(Master(scenario))
-    if report is None:
-        print(f"{scenario.path}: the stability check covers the project's MACCEPA and +SPEA controllers only")
-        return 0
-    print(report.text())
-    return 0 if report.stable else 1
-
-
-def _lever(args) -> int:
-    from .lever import FIGURES, run_lever
-
-    figures = args.figure or list(FIGURES)
-    runs = run_lever(args.out, figures, args.stop_time, args.step, args.set or (), progress=not args.quiet)
-    print(f"metrics: {args.out / 'metrics.md'} ({len(runs)} runs)")
-    print((args.out / "metrics.md").read_text(), end="")
-    return 0
-
-
-def _stiffness(args) -> int:
-    from .stiffness import SPEA_TIMELINE, Timeline, measure
-
-    timeline = None
-    if args.torques or args.hold:
-        base = Timeline() if args.actuator == "maccepa" else SPEA_TIMELINE
-        timeline = Timeline(tuple(args.torques or base.torques), args.hold or base.hold, base.ramp, base.settle)
-    table = measure(args.actuator, args.k_int, timeline, args.set or (), args.allow_saturation, args.eta,
-                    loop="master" if args.cosim else "inprocess", out_dir=args.out,
-                    on_unstable=lambda line: print(f"warning: {line}", file=sys.stderr))
-    print(table.text())
-    return 0
-
-
-def _export_ssp(args) -> int:
-    from .master import Master
-    from .ssp_export import export_ssp
-
-    master = Master(_load(args))
-    path = export_ssp(master, args.out)
-    print(f"wrote {path} ({len(master.components)} components, {master.scenario.stop_time:g} s at "
-          f"{master.scenario.step * 1e3:g} ms)")
-    return 0
-
-
-def _export_fmu(args) -> int:
-    from .container import export_container
-    from .master import Master
-
-    master = Master(_load(args))
-    path = export_container(master, args.out)
-    print(f"wrote {path}: {len(master.components)} FMUs in one container, fixed step {master.scenario.step * 1e3:g} ms")
-    return 0
-
-
-def _write_ssd(args) -> int:
-    from .ssd_writer import write_ssd
-    from .systems import SYSTEMS
-
-    fmu_dir = Path(args.fmus)
-    for name, (components, connections) in SYSTEMS.items():
-        path = write_ssd(ROOT / "systems" / f"{name}.ssd", name,
-                         {c: fmu_dir / f"{m}.fmu" for c, m in components.items()}, connections)
-        print(f"wrote {path}")
-    return 0
-
-
-def _docs(args) -> int:
-    from .docs import update_generated
-
-    for path in (ROOT / "README.md", ROOT / "docs" / "contract.md"):
-        changed = update_generated(path)
-        print(f"{path.relative_to(ROOT)} generated tables " + ("updated" if changed else "already current"))
-    return 0
-
-
-def _check_fmu(args) -> int:
-    from .contract import check_fmu
-
-    report = check_fmu(args.contract, args.fmu)
-    print(report.text())
-    return 0 if report.ok else 1
-
-
-def _sweep(args) -> int:
-    from .sweep import run_sweep
-
-    out = args.out or Path("runs") / f"sweep_{Path(args.campaign).stem}"
-    res = run_sweep(args.campaign, out, scheduler=args.scheduler, workers=args.workers, runs=args.runs,
-                    stop_time=args.stop_time, progress=not args.quiet, keep_results=args.keep_results)
-    rows = res["rows"]
-    failed = [r for r in rows if r["status"] != "completed"]
-    print(f"{len(rows)} runs in {res['wall_time']:.1f} s wall ({len(failed)} failed); table: {res['table']}"
-          + (f"; figure: {res['figure']}" if res["figure"] else ""))
-    for r in failed[:5]:
-        print(f"  run {r['run']} failed: {r['error']}", file=sys.stderr)
-    return 0
-
-
-def _report(args) -> int:
-    from .report import build_report
-
-    path = build_report(args.out, quick=args.quick, campaign=args.campaign, workers=args.workers,
-                        scenarios=args.scenario or None, progress=not args.quiet)
-    print(f"report: {path}")
-    return 0
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -250,19 +57,19 @@ def build_parser() -> argparse.ArgumentParser:
                    help="results.csv (default) or results.bin (float64 rows, faster); both readable by `plot`")
     p.add_argument("--profile", action="store_true",
                    help="time doStep and get/set per component and the master itself; printed and in summary.json")
-    p.set_defaults(func=_run)
+    p.set_defaults(func=running.run)
 
     p = sub.add_parser("export-ssp", help="write a scenario as a standard SSP archive")
     p.add_argument("scenario", type=Path)
     p.add_argument("--out", type=Path, required=True, help="the .ssp file to write")
     scenario_options(p)
-    p.set_defaults(func=_export_ssp)
+    p.set_defaults(func=interop.export_ssp)
 
     p = sub.add_parser("export-fmu", help="write a scenario's closed loop as one co-simulation FMU")
     p.add_argument("scenario", type=Path)
     p.add_argument("--out", type=Path, required=True, help="the .fmu file to write")
     scenario_options(p)
-    p.set_defaults(func=_export_fmu)
+    p.set_defaults(func=interop.export_fmu)
 
 
     p = sub.add_parser("sweep", help="run a campaign (grid or random sample) of co-simulations on Dask")
@@ -274,7 +81,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--stop-time", type=float, help="override every run's stop time [s]")
     p.add_argument("--keep-results", action="store_true", help="keep each run's results.csv")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=_sweep)
+    p.set_defaults(func=analyses.sweep)
 
     p = sub.add_parser("report", help="run the paper's scenarios and write a report against the paper's claims")
     p.add_argument("out", type=Path, help="report folder (OUT/report.md and its figures)")
@@ -283,25 +90,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=2, help="Dask workers for the scenarios and the campaign")
     p.add_argument("--scenario", action="append", help="only this scenario file (repeatable)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=_report)
+    p.set_defaults(func=analyses.report)
 
     p = sub.add_parser("plot", help="plot a run's results")
     p.add_argument("dir", type=Path)
     p.add_argument("--output", type=Path, help="figure file (default DIR/figure.png)")
-    p.set_defaults(func=_plot)
+    p.set_defaults(func=running.plot)
 
     p = sub.add_parser("demo", help="build the FMUs, run the Fig. 5 fault experiment and plot it")
     p.add_argument("--out", type=Path, default=Path("runs/maccepa_fig5"), help="results folder (default runs/maccepa_fig5)")
-    p.set_defaults(func=_demo)
+    p.set_defaults(func=running.demo)
 
     p = sub.add_parser("build", help="build the FMUs")
     p.add_argument("--out", type=Path, default=ROOT / "build" / "fmus")
-    p.set_defaults(func=_build)
+    p.set_defaults(func=maintenance.build)
 
     p = sub.add_parser("stability", help="sampled-data stability check of a MACCEPA or +SPEA scenario")
     p.add_argument("scenario", type=Path)
     scenario_options(p, with_stop=False)
-    p.set_defaults(func=_stability)
+    p.set_defaults(func=analyses.stability)
 
     p = sub.add_parser("lever", help="Figs. 11-12: lever interaction with and without inertia shaping, unmodelled friction on and off")
     p.add_argument("--out", type=Path, default=Path("runs/lever"), help="results folder (default runs/lever)")
@@ -311,7 +118,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", metavar="COMPONENT.PARAM=VALUE",
                    help="override a parameter in every run, e.g. --set controller.d_c=0 or --set plant.stribeck_neg=0.6")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=_lever)
+    p.set_defaults(func=analyses.lever)
 
     p = sub.add_parser("stiffness", help="measure the static interaction stiffness before and after a fault")
     p.add_argument("--actuator", choices=("maccepa", "spea"), default="maccepa")
@@ -324,19 +131,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cosim", action="store_true", help="co-simulate the built FMUs through the master instead of the in-process loop")
     p.add_argument("--out", type=Path, help="results folder with --cosim (default runs/stiffness)")
     p.add_argument("--set", action="append", metavar="COMPONENT.PARAM=VALUE", help="override a parameter")
-    p.set_defaults(func=_stiffness)
+    p.set_defaults(func=analyses.stiffness)
 
     p = sub.add_parser("write-ssd", help="regenerate systems/*.ssd from the built FMUs")
     p.add_argument("--fmus", default=str(ROOT / "build" / "fmus"), help="folder of built FMUs")
-    p.set_defaults(func=_write_ssd)
+    p.set_defaults(func=maintenance.write_ssd)
 
     p = sub.add_parser("docs", help="regenerate README's FMU port tables")
-    p.set_defaults(func=_docs)
+    p.set_defaults(func=maintenance.docs)
 
     p = sub.add_parser("check-fmu", help="check an FMU against the interface contract of one of ours (docs/contract.md)")
     p.add_argument("contract", help="the FMU it replaces, e.g. plant_maccepa")
     p.add_argument("fmu", type=Path, help="the replacement FMU")
-    p.set_defaults(func=_check_fmu)
+    p.set_defaults(func=interop.check_fmu)
     return parser
 
 

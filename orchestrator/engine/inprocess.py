@@ -2,7 +2,7 @@
 
 This is the reference the FMU co-simulation is checked against (agreement to
 1e-9 rad on ``phi_o``) and the floor for what FMI costs in the benchmarks. It
-reuses the :class:`~orchestrator.master.Master`'s checks (connections,
+reuses the :class:`~orchestrator.engine.master.Master`'s checks (connections,
 parameters converted to SI, schedule), so only the value transfer differs:
 attributes instead of ``fmi2Get/Set``.
 """
@@ -12,7 +12,7 @@ import numpy as np
 
 from sftc_core.blocks.registry import spec
 
-from .errors import WiringError
+from ..errors import WiringError
 
 
 def _blocks(master) -> dict:

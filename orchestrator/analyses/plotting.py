@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import OutputError
-from .recorder import read_results as _read, results_in
+from ..errors import OutputError
+from ..engine.recorder import read_results as _read, results_in
 
 
 def read_results(path) -> tuple:

@@ -20,14 +20,14 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ScenarioError
-from .master import Master
+from ..errors import ScenarioError
+from ..engine.master import Master
 from .metrics import column, interaction_deviation_rms
 from .plotting import read_results
-from .scenario import load_scenario
+from ..system.scenario import load_scenario
 from .stability_check import check_scenario
 
-SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
+SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 #: figure -> desired interaction stiffness k_int,d [N m/rad] (Section 5.3)
 FIGURES = {"fig11": 20.0, "fig12": 50.0}
 VARIANTS = ("off", "on")  # inertia shaping

@@ -18,10 +18,10 @@ from pathlib import Path
 
 from lxml import etree
 
-from .errors import ScenarioError
+from ..errors import ScenarioError
 from .scenario import ALGORITHMS, ParameterValue, Scenario, parse_override
 from .ssd import NS
-from .ssp_export import OSP_NS, OSP_TYPE, SFTC_NS, SFTC_TYPE, SSD_NAME
+from ..interop.ssp_export import OSP_NS, OSP_TYPE, SFTC_NS, SFTC_TYPE, SSD_NAME
 
 _NS = dict(NS, osp=OSP_NS, sftc=SFTC_NS)
 
@@ -94,7 +94,7 @@ def parameter_bindings(ssd_path: Path) -> dict:
 
 
 def load_ssp(path, overrides=(), stop_time=None, step=None, algorithm=None) -> Scenario:
-    """A :class:`~orchestrator.scenario.Scenario` for the archive ``path`` (``overrides`` as ``--set``)."""
+    """A :class:`~orchestrator.system.scenario.Scenario` for the archive ``path`` (``overrides`` as ``--set``)."""
     path = Path(path)
     if not path.is_file():
         raise ScenarioError(f"{path}: SSP archive not found")

@@ -16,7 +16,7 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-from .errors import FmuError, FmuStepError
+from ..errors import FmuError, FmuStepError
 
 _STATUS = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal", 5: "pending"}
 _MEANING = {2: ": the FMU could not complete the step", 3: ": the FMU instance failed",

@@ -9,7 +9,7 @@ import difflib
 import math
 from dataclasses import dataclass
 
-from .errors import WiringError
+from ..errors import WiringError
 
 
 def _suggest(name: str, candidates) -> str:

@@ -1,7 +1,7 @@
 """Write SSP 1.0 system structure descriptions from FMU model descriptions.
 
 ``python -m orchestrator write-ssd`` regenerates the shipped ``systems/*.ssd``
-from the built FMUs and the connection lists in :mod:`orchestrator.systems`,
+from the built FMUs and the connection lists in :mod:`orchestrator.system.systems`,
 so every connector carries the FMU's own type and unit.
 """
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """``python -m orchestrator report OUT``: every paper scenario, its figure and metrics, the paper's claims beside ours.
 
 Runs every ``scenarios/*.toml`` (in parallel on a Dask LocalCluster, one process per run) through
-the fmpy master, plots each, evaluates the claims of :mod:`orchestrator.claims`, and writes
+the fmpy master, plots each, evaluates the claims of :mod:`orchestrator.analyses.claims`, and writes
 ``OUT/report.md`` with ``OUT/<scenario>/figure.png`` next to it (plus each run's ``results.csv``,
 ``summary.json``, ``metrics.json``). ``--campaign`` adds the standard fault-size campaign
 (``campaigns/fault_size.toml``) and its conclusions. ``--quick`` stops every run at
@@ -18,10 +18,10 @@ import time as _time
 from pathlib import Path
 
 from .claims import Run, claims_for
-from .errors import OutputError
-from .scenario import load_scenario
+from ..errors import OutputError
+from ..system.scenario import load_scenario
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 QUICK_STOP = 10.0           # s per scenario with --quick (the tracking claims need 10 s)
 QUICK_CAMPAIGN_STOP = 13.0  # s per campaign run with --quick (the fault is at 10 s)
 TRACKING_BOUND = 0.5        # deg
@@ -31,7 +31,7 @@ def _run_scenarios(paths, out: Path, quick: bool, workers: int, progress: bool) 
     from distributed import Client, LocalCluster, as_completed
     from tqdm import tqdm
 
-    from .sweep import simulate
+    from ..campaigns.sweep import simulate
 
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
                            silence_logs=40)
@@ -110,7 +110,7 @@ def _metrics_lines(m: dict) -> list:
 
 
 def _campaign_section(out: Path, quick: bool, workers: int, progress: bool) -> list:
-    from .sweep import run_sweep
+    from ..campaigns.sweep import run_sweep
 
     path = ROOT / "campaigns" / "fault_size.toml"
     res = run_sweep(path, out / "campaign", workers=workers, stop_time=QUICK_CAMPAIGN_STOP if quick else None,

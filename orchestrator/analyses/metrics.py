@@ -1,6 +1,6 @@
 """Figures of merit computed from a run's results (tracking, estimation, settling).
 
-All functions take the ``(columns, data)`` pair of :func:`orchestrator.plotting.read_results`.
+All functions take the ``(columns, data)`` pair of :func:`orchestrator.analyses.plotting.read_results`.
 Times in s, angles reported in degrees, relative errors as fractions.
 """
 from __future__ import annotations

@@ -30,7 +30,7 @@ import os
 import struct
 from pathlib import Path
 
-from .errors import OutputError
+from ..errors import OutputError
 
 BINARY_MAGIC = b"sftc-results float64-le\n"
 RECORD_FORMATS = ("csv", "binary")

@@ -29,7 +29,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .errors import ScenarioError
+from ..errors import ScenarioError
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
 TOP_KEYS = ("description", "system", "experiment", "fmus", "parameters")

@@ -1,6 +1,6 @@
 """``python -m orchestrator sweep SWEEP.toml``: a campaign of co-simulations on Dask distributed.
 
-Each run is one task: a full co-simulation through the fmpy :class:`~orchestrator.master.Master`
+Each run is one task: a full co-simulation through the fmpy :class:`~orchestrator.engine.master.Master`
 in a worker process, followed by its ``metrics.json``. The client builds nothing: the FMUs must be
 built (``python build_fmus.py``) where every worker can read them (same machine or a shared disk).
 
@@ -8,7 +8,7 @@ built (``python build_fmus.py``) where every worker can read them (same machine 
   pythonfmu FMUs share their process's interpreter and GIL, so threads would not run in parallel),
   or an existing scheduler with ``--scheduler ADDRESS`` (its workers need this project importable).
 * Reuse: a worker keeps the parsed model descriptions and the extracted FMU folders for its later
-  runs (:func:`orchestrator.fmu.reuse_across_runs`); FMU *instances* are fresh in every run, so no
+  runs (:func:`orchestrator.engine.fmu.reuse_across_runs`); FMU *instances* are fresh in every run, so no
   filter, integrator or noise-generator state can leak from one run into another.
 * A run that fails (divergence, bad parameter, crash) is a row with ``status = "failed"`` and its
   error; the campaign goes on.
@@ -24,7 +24,7 @@ import time as _time
 from pathlib import Path
 
 from .campaign import KNOBS, base_values, load_campaign, run_overrides, toml_value
-from .errors import OutputError, ScenarioError
+from ..errors import OutputError, ScenarioError
 
 # What a sweep run records (enough for metrics.json); other outputs are not written.
 RECORD_NAMES = ("scenario.phi_o_d", "scenario.dphi_o_d", "scenario.tau_int", "scenario.P", "plant.phi_o",
@@ -55,7 +55,7 @@ def _record_list(master) -> list:
 
 
 def metrics_row(metrics: dict) -> dict:
-    """The table columns of one run's metrics (see :mod:`orchestrator.run_metrics` for the definitions)."""
+    """The table columns of one run's metrics (see :mod:`orchestrator.analyses.run_metrics` for the definitions)."""
     row = {k: metrics.get(k) for k in METRIC_COLUMNS if k in metrics}
     finals = [w[-1]["relative_rms"] for w in metrics.get("estimate_rms", {}).values() if w and w[-1]["relative_rms"] is not None]
     row["estimate_rms_final"] = max(finals) if finals else None
@@ -77,11 +77,11 @@ def simulate(index: int, scenario_path: str, overrides: list, stop_time, run_dir
 
     Records only what the metrics need unless ``record_all``; removes ``results.csv`` unless ``keep_results``.
     """
-    from . import fmu
-    from .master import Master
-    from .run_metrics import write_metrics
-    from .scenario import load_scenario
-    from .wiring import recorded_outputs
+    from ..engine import fmu
+    from ..engine.master import Master
+    from ..analyses.run_metrics import write_metrics
+    from ..system.scenario import load_scenario
+    from ..system.wiring import recorded_outputs
 
     fmu.reuse_across_runs(True)
     row = {"run": index, "status": "failed", "error": "", "wall_time": math.nan}
@@ -120,7 +120,7 @@ class _ReleasePlugin(_WorkerPlugin):
         pass
 
     def teardown(self, worker):
-        from .fmu import release_reused
+        from ..engine.fmu import release_reused
 
         release_reused()
 
@@ -148,8 +148,8 @@ def run_sweep(campaign_path, out_dir, scheduler=None, workers: int = 2, runs: in
               stop_time: float | None = None, progress: bool = True, keep_results: bool = False,
               plot: bool = True) -> dict:
     """Run a campaign; return ``{"table": path, "figure": path or None, "rows": [...], "wall_time": s}``."""
-    from .master import Master
-    from .scenario import load_scenario
+    from ..engine.master import Master
+    from ..system.scenario import load_scenario
 
     campaign = load_campaign(campaign_path, runs, stop_time)
     out = Path(out_dir)

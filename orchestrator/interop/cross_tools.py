@@ -7,7 +7,7 @@
   value at ``t_k`` (sample 0 is the initial output), which is row ``k`` of our
   ``results.csv``.
 * :func:`run_fmpy_ssp` -- ``fmpy.ssp.simulation.simulate_ssp`` through the
-  adapter :mod:`orchestrator.fmpy_ssp` (fmpy reads but does not apply the
+  adapter :mod:`orchestrator.interop.fmpy_ssp` (fmpy reads but does not apply the
   archive's parameter bindings). fmpy's row ``k`` holds the connector values
   after the step from ``t_k``, i.e. at ``t_{k+1}``: :func:`run_fmpy_ssp`
   shifts it by one row so that row ``k`` is again the value at ``t_k``.
@@ -19,12 +19,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import SimulationError
-from .master import Master
+from ..errors import SimulationError
+from ..engine.master import Master
 
 
 def _fixed_step(ssp_path):
-    from .ssp_archive import load_ssp
+    from ..system.ssp_archive import load_ssp
 
     sc = load_ssp(ssp_path)
     return sc.start_time, sc.stop_time, sc.step

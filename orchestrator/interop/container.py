@@ -26,7 +26,7 @@ import tempfile
 import uuid
 from pathlib import Path
 
-from .errors import OutputError
+from ..errors import OutputError
 
 _CONTAINER_TYPE = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "String": "String"}
 

@@ -41,8 +41,8 @@ import random
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .errors import ScenarioError
-from .scenario import read_toml
+from ..errors import ScenarioError
+from ..system.scenario import read_toml
 
 TOP_KEYS = ("description", "scenario", "stop_time", "sampling", "runs", "seed", "table", "mismatch_parameters",
             "fixed", "parameters")

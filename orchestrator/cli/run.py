@@ -1,0 +1,85 @@
+"""``run``, ``demo`` and ``plot``: co-simulate a scenario or an SSP archive and look at the results."""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+DEFAULT_SCENARIO = ROOT / "scenarios" / "maccepa_fig5.toml"
+
+
+def load(args):
+    """A scenario file (.toml) or an SSP archive (.ssp) with the command line's overrides."""
+    if Path(args.scenario).suffix.lower() == ".ssp":
+        from ..system.ssp_archive import load_ssp
+
+        scenario = load_ssp(args.scenario, args.set or (), getattr(args, "stop_time", None), args.step, args.algorithm)
+        from ..system.scenario import parse_fmu_override
+
+        for text in getattr(args, "fmu", None) or ():
+            component, fmu = parse_fmu_override(text)
+            scenario.fmus[component] = fmu
+        return scenario
+    from ..system.scenario import load_scenario
+
+    return load_scenario(args.scenario, args.set or (), getattr(args, "stop_time", None), args.step, args.algorithm,
+                         getattr(args, "fmu", None) or ())
+
+
+def run(args) -> int:
+    from ..engine.master import Master
+
+    scenario = load(args)
+    if getattr(args, "record_every", None) is not None or getattr(args, "record_format", None) is not None:
+        from ..system.scenario import set_recording
+
+        set_recording(scenario, args.record_every if args.record_every is not None else scenario.record_every,
+                      args.record_format or scenario.record_format, "--record-every/--record-format")
+    master = Master(scenario)
+    for component, path in scenario.fmus.items():
+        print(f"component {component!r} uses {path}")
+    warn_if_unstable(master)
+    print(f"running {scenario.path.name}: {scenario.stop_time - scenario.start_time:g} s at {scenario.step * 1e3:g} ms, "
+          f"{scenario.algorithm} ({' -> '.join(master.samplers + master.others) if scenario.algorithm == 'gauss-seidel' else 'all at once'})")
+    result = master.run(args.out, progress=not args.quiet, profile=getattr(args, "profile", False))
+    s = result.summary
+    print(f"done: {s['time_reached'] - s['start_time']:g} s simulated in {s['wall_time']:.1f} s wall, "
+          f"real-time factor {s['real_time_factor']:.3f}; results in {result.results}")
+    if "profile" in s:
+        from ..engine.profiling import format_profile
+
+        print(format_profile(s["profile"]))
+    from ..analyses.run_metrics import summary_line, write_metrics
+
+    metrics_path = write_metrics(args.out)
+    print(f"metrics: {summary_line(metrics_path)}; {metrics_path}")
+    if args.plot:
+        from ..analyses.plotting import plot_run
+
+        print(f"figure: {plot_run(args.out)}")
+    return 0
+
+
+def warn_if_unstable(master) -> None:
+    from ..analyses.stability_check import check_scenario
+
+    report = check_scenario(master)
+    if report is not None and not report.stable:
+        print(f"warning: {report.summary_line()}", file=sys.stderr)
+
+
+def plot(args) -> int:
+    from ..analyses.plotting import plot_run
+
+    print(plot_run(args.dir, args.output))
+    return 0
+
+
+def demo(args) -> int:
+    import build_fmus
+
+    build_fmus.build(build_fmus.DEFAULT_OUT)
+    ns = argparse.Namespace(scenario=DEFAULT_SCENARIO, out=args.out, set=None, stop_time=None, step=None,
+                            algorithm=None, fmu=None, quiet=False, plot=True)
+    return run(ns)
