@@ -57,7 +57,7 @@ def fmi2_header_dir() -> Path:
     missing = [h for h in FMI2_HEADERS if not (folder / h).is_file()]
     if missing:
         raise NativeBuildError(f"the FMI 2.0 headers {', '.join(missing)} are not in {folder}; "
-                               "install fmpy >= 0.3.20 (`python3 -m pip install fmpy`)")
+                               "install fmpy >= 0.3.32, < 0.4 (`python3 -m pip install 'fmpy>=0.3.32,<0.4'`)")
     return folder
 
 

@@ -2,21 +2,21 @@
 
 A thin layer over fmpy's :class:`fmpy.fmi2.FMU2Slave`. Value references are
 resolved once; the step loop moves values through pre-allocated ctypes arrays
-(one ``fmi2GetReal``/``fmi2SetReal`` call per component and direction). Every
+(one ``fmi2GetReal``/``fmi2SetReal`` call per component and direction), through
+the entry points of :mod:`.fmpy_calls`. Every
 failing call raises :class:`FmuStepError` naming the component, the FMU file,
 the simulated time and the FMU's own log message.
 """
 from __future__ import annotations
 
 import collections
-import ctypes
-import functools
 import shutil
 import tempfile
 import zipfile
 from pathlib import Path
 
 from ..errors import FmuError, FmuStepError
+from . import fmpy_calls
 
 _STATUS = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal", 5: "pending"}
 _MEANING = {2: ": the FMU could not complete the step", 3: ": the FMU instance failed",
@@ -128,6 +128,7 @@ class FmuInstance:
         #: worst FMI status a call returned (0 ok ... 4 fatal); decides what :meth:`close` may still call
         self.worst_status = 0
         self._batches = []
+        self._calls = None
         self._do_step = None
 
     # --- loading ----------------------------------------------------------------
@@ -168,53 +169,22 @@ class FmuInstance:
         self._bind_calls()
 
     def _bind_calls(self) -> None:
-        """The per-step FMI functions as ctypes calls, bypassing fmpy's two Python wrapper layers.
-
-        fmpy keeps the loaded functions (argument types set) in ``_functions``;
-        with no FMI call logger its wrapper only adds the status check done in
-        :meth:`_check`. Older fmpy without that dict: its methods are used.
-        The get/set functions of every :class:`Batch` are then bound with their
-        arguments already converted (instance pointer, value-reference array,
-        count, value array): ctypes' per-call conversion of the two array
-        pointers through fmpy's argument types costs more than the call.
-        """
-        fmu = self.fmu
-        raw = getattr(fmu, "_functions", None) or {}
-        names = ("fmi2GetReal", "fmi2GetInteger", "fmi2GetBoolean", "fmi2SetReal", "fmi2SetInteger",
-                 "fmi2SetBoolean", "fmi2DoStep")
-        direct = getattr(fmu, "fmiCallLogger", None) is None and all(n in raw for n in names)
-        self._calls = {n: raw[n] if direct else getattr(fmu, n) for n in names}
-        self._do_step = functools.partial(self._calls["fmi2DoStep"], fmu.component)
-        if direct:
-            # the same entry points with ready ctypes arguments (fmi2Status is an int), called with the
-            # interpreter lock held (PYFUNCTYPE): a pythonfmu FMU takes the lock for every call anyway, so
-            # releasing it first only adds a hand-over; and a Python error an FMU leaves set surfaces at
-            # the call that caused it
-            untyped = ctypes.PYFUNCTYPE(ctypes.c_int)
-            self._calls.update({n: untyped(ctypes.cast(raw[n], ctypes.c_void_p).value) for n in names[:6]})
-            step = ctypes.PYFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int)
-            self._do_step = functools.partial(step(ctypes.cast(raw["fmi2DoStep"], ctypes.c_void_p).value),
-                                              fmu.component)
-            self._component_arg = ctypes.c_void_p(fmu.component)
-        else:
-            self._component_arg = fmu.component
+        """The per-step FMI functions (:mod:`.fmpy_calls`): fmpy's loaded entry points with the arguments of every
+        :class:`Batch` converted once, or fmpy's public methods where its internals are not as expected."""
+        self._calls = fmpy_calls.bind(self.fmu)
+        self._do_step = self._calls.do_step
         for batch in self._batches:
             self._bind(batch)
 
+    @property
+    def call_path(self) -> str | None:
+        """``'direct'`` (fmpy's loaded entry points) or ``'public'`` (fmpy's methods) once instantiated, else None."""
+        return self._calls.kind if self._calls is not None else None
+
     def _bind(self, batch: Batch) -> None:
         if batch.n and self.fmu is not None:
-            count = ctypes.c_size_t(batch.n) if isinstance(self._component_arg, ctypes.c_void_p) else batch.n
-            args = (self._component_arg, batch.vr_array, count, batch.values)
-            batch.get_call = functools.partial(self._calls["fmi2Get" + batch.type], *args)
-            batch.set_call = functools.partial(self._calls["fmi2Set" + batch.type], *args)
-
-    @staticmethod
-    def _check(function: str, status: int) -> None:
-        """Raise fmpy's FMICallException for a status above warning, as fmpy's own wrapper does."""
-        if status > 1:
-            from fmpy.fmi1 import FMICallException
-
-            raise FMICallException(function=function, status=status)
+            batch.get_call = self._calls.getter(batch)
+            batch.set_call = self._calls.setter(batch)
 
     def _extracted(self) -> Path:
         if not _REUSE["on"]:
@@ -289,7 +259,7 @@ class FmuInstance:
             try:
                 status = batch.get_call()
                 if status > 1:
-                    self._check("fmi2Get" + batch.type, status)
+                    fmpy_calls.raise_for_status("fmi2Get" + batch.type, status)
             except Exception as exc:
                 self._fail(f"fmi2Get{batch.type}", exc, time)
         return batch.values
@@ -300,7 +270,7 @@ class FmuInstance:
             try:
                 status = batch.set_call()
                 if status > 1:
-                    self._check("fmi2Set" + batch.type, status)
+                    fmpy_calls.raise_for_status("fmi2Set" + batch.type, status)
             except Exception as exc:
                 self._fail(f"fmi2Set{batch.type}", exc, time)
 
@@ -308,7 +278,7 @@ class FmuInstance:
         try:
             status = self._do_step(time, step, 1)
             if status > 1:
-                self._check("fmi2DoStep", status)
+                fmpy_calls.raise_for_status("fmi2DoStep", status)
         except Exception as exc:
             self._fail(f"fmi2DoStep from t = {time:.6g} s over {step:.6g} s", exc, time)
 

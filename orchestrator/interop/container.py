@@ -1,6 +1,6 @@
 """One co-simulation FMU for a whole closed loop: ``python -m orchestrator export-fmu SCENARIO --out loop.fmu``.
 
-Built with fmpy's container FMU (``fmpy.container_fmu``, FMPy >= 0.3.26): a
+Built with fmpy's container FMU (``fmpy.container_fmu``, FMPy >= 0.3.32): a
 compiled FMI 2.0 co-simulation FMU (``container_fmu`` shared library shipped
 with fmpy for Linux, Windows and macOS) that loads the nested FMUs from its
 ``resources/`` and steps them itself, so ``fmpy.simulate_fmu(loop.fmu)`` (or

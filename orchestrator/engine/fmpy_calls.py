@@ -1,0 +1,125 @@
+"""fmpy's FMI 2.0 entry points for the step loop, in one place: the only module that reads fmpy internals.
+
+The step loop calls ``fmi2Get*``/``fmi2Set*`` once per component and direction
+and ``fmi2DoStep`` once per component. :func:`bind` gives those calls for one
+instantiated :class:`fmpy.fmi2.FMU2Slave`, each returning the FMI status
+(``0`` ok, ``1`` warning; a worse status is raised by :func:`raise_for_status`
+or, on the public path, by fmpy itself):
+
+* :class:`DirectCalls`, the fast path: fmpy keeps the functions it loaded from
+  the FMU's binary in the private dict ``FMU2Slave._functions`` (fmpy 0.3.32).
+  Their addresses are called as ``PYFUNCTYPE`` entry points with the arguments
+  converted once (instance pointer, value-reference array, ``size_t`` count,
+  value array), bypassing fmpy's two Python wrapper layers and ctypes'
+  per-call conversion of the array pointers, which cost more than the call.
+  Used only when that dict has the expected shape (every function present as
+  a ctypes function pointer) and no FMI call logger is set.
+* :class:`PublicCalls`, the fallback through fmpy's public API
+  (``getReal``/``setReal``/``doStep`` ...), selected in every other case; the
+  same values, slower (``tests/test_value_transfer.py`` runs Fig. 5 both ways).
+"""
+from __future__ import annotations
+
+import ctypes
+import functools
+
+#: the per-step FMI functions the fast path needs
+NAMES = ("fmi2GetReal", "fmi2GetInteger", "fmi2GetBoolean", "fmi2SetReal", "fmi2SetInteger", "fmi2SetBoolean",
+         "fmi2DoStep")
+
+
+def private_functions(fmu):
+    """The entry-point addresses by FMI name from fmpy's loaded functions; None when the dict is absent, of
+    another shape (a name missing, a value that is no ctypes function pointer) or fmpy logs every call."""
+    raw = getattr(fmu, "_functions", None)
+    if not isinstance(raw, dict) or getattr(fmu, "fmiCallLogger", None) is not None:
+        return None
+    addresses = {}
+    for name in NAMES:
+        function = raw.get(name)
+        if not (callable(function) and hasattr(function, "argtypes") and hasattr(function, "restype")):
+            return None  # a ctypes function pointer has both; a string, an address or a Python function not
+        try:
+            addresses[name] = ctypes.cast(function, ctypes.c_void_p).value
+        except (TypeError, ctypes.ArgumentError):
+            return None
+        if not addresses[name]:
+            return None
+    return addresses
+
+
+def bind(fmu):
+    """The per-step calls of the instantiated ``fmu``: :class:`DirectCalls` if fmpy's dict allows, else :class:`PublicCalls`."""
+    addresses = private_functions(fmu)
+    return DirectCalls(fmu, addresses) if addresses is not None else PublicCalls(fmu)
+
+
+def raise_for_status(function: str, status: int) -> None:
+    """Raise fmpy's FMICallException for a status above warning, as fmpy's own wrapper does."""
+    if status > 1:
+        from fmpy.fmi1 import FMICallException
+
+        raise FMICallException(function=function, status=status)
+
+
+class DirectCalls:
+    """The FMU's entry points from fmpy's loaded functions, called with ready ctypes arguments.
+
+    Called with the interpreter lock held (``PYFUNCTYPE``): a pythonfmu FMU takes
+    the lock for every call anyway, so releasing it first only adds a hand-over;
+    and a Python error an FMU leaves set surfaces at the call that caused it.
+    """
+
+    kind = "direct"
+
+    def __init__(self, fmu, addresses: dict) -> None:
+        untyped = ctypes.PYFUNCTYPE(ctypes.c_int)
+        self._calls = {n: untyped(addresses[n]) for n in NAMES[:6]}
+        step = ctypes.PYFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int)
+        #: ``do_step(t, h, no_set_fmu_state_prior)`` -> status
+        self.do_step = functools.partial(step(addresses["fmi2DoStep"]), fmu.component)
+        self._component = ctypes.c_void_p(fmu.component)
+
+    def getter(self, batch):
+        """``call()`` -> status, reading the FMU's values of ``batch`` into ``batch.values``."""
+        return functools.partial(self._calls["fmi2Get" + batch.type], self._component, batch.vr_array,
+                                 ctypes.c_size_t(batch.n), batch.values)
+
+    def setter(self, batch):
+        """``call()`` -> status, writing ``batch.values`` to the FMU."""
+        return functools.partial(self._calls["fmi2Set" + batch.type], self._component, batch.vr_array,
+                                 ctypes.c_size_t(batch.n), batch.values)
+
+
+class PublicCalls:
+    """The same calls through fmpy's public :class:`~fmpy.fmi2.FMU2Slave` methods (fmpy raises on a status
+    above warning, so a call that returns gives 0)."""
+
+    kind = "public"
+
+    def __init__(self, fmu) -> None:
+        self._fmu = fmu
+
+    def do_step(self, time: float, step: float, no_set_fmu_state_prior: int) -> int:
+        self._fmu.doStep(time, step, no_set_fmu_state_prior)
+        return 0
+
+    def getter(self, batch):
+        get = getattr(self._fmu, "get" + batch.type)
+        vrs = list(batch.vrs)
+        values = batch.values
+
+        def call() -> int:
+            values[:] = get(vrs)
+            return 0
+        return call
+
+    def setter(self, batch):
+        set_ = getattr(self._fmu, "set" + batch.type)
+        vrs = list(batch.vrs)
+        values = batch.values
+
+        def call() -> int:
+            set_(vrs, values)
+            return 0
+        return call
