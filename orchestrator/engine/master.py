@@ -4,55 +4,32 @@
 connections, parameters, recorded signals) without instantiating anything;
 :meth:`Master.run` then
 
-1. instantiates every FMU, sets parameters, ``fmi2SetupExperiment``,
-   ``fmi2EnterInitializationMode``, propagates connected values,
-   ``fmi2ExitInitializationMode``;
-2. steps at ``t_k = t_0 + k h`` (integer counter) in Gauss-Seidel or Jacobi
-   order (:mod:`orchestrator.engine.schedule`), moving values in one batch per
-   component and direction, checking every exchanged value for divergence;
-3. streams each step to ``results.csv`` and writes ``summary.json``;
-4. ``fmi2Terminate`` / ``fmi2FreeInstance`` on every FMU, whatever happened.
+1. instantiates every FMU and sets parameters (``_instantiate_all``);
+2. ``fmi2SetupExperiment``, ``fmi2EnterInitializationMode``, propagates
+   connected values, ``fmi2ExitInitializationMode`` (``_initialize``);
+3. steps at ``t_k = t_0 + k h`` (integer counter) in Gauss-Seidel or Jacobi
+   order (``_step_gauss_seidel``, ``_step_jacobi``; :mod:`orchestrator.engine.schedule`),
+   moving values in one batch per component and direction, checking every
+   exchanged value for divergence, streaming each step to ``results.csv``;
+4. ``fmi2Terminate`` / ``fmi2FreeInstance`` on every FMU, whatever happened,
+   and writes ``summary.json`` (:mod:`orchestrator.engine.run_record`).
 """
 from __future__ import annotations
 
 import functools
 import math
 import operator
-import time as _time
-from dataclasses import dataclass
 from pathlib import Path
 
-from ..errors import DivergenceError, Interrupted, OutputError, ScenarioError, SimulationError
-from .fmu import FmuInstance, load_model_description
-from .interrupt import InterruptGuard
-from .profiling import StepProfile
-from .recorder import RESULT_FILES, make_recorder, write_summary
-from .schedule import gauss_seidel_order, has_feedthrough
+from ..errors import DivergenceError, ScenarioError, SimulationError
 from ..system.ssd import read_system
 from ..system.wiring import check_connections, check_inputs_driven, check_parameters, recorded_outputs
+from .fmu import FmuInstance, load_model_description
+from .interrupt import InterruptGuard
+from .run_record import RunRecord, RunResult, results_folder
+from .schedule import gauss_seidel_order, has_feedthrough
 
 SIGNAL_TYPES = ("Real", "Integer", "Boolean")
-
-
-@dataclass
-class RunResult:
-    """Where a run wrote its results and how it went."""
-
-    out_dir: Path
-    results: Path
-    summary: dict
-
-    @property
-    def real_time_factor(self) -> float:
-        return self.summary["real_time_factor"]
-
-
-def _interrupted(summary: dict, t: float, results: Path) -> Interrupted:
-    """Mark the summary interrupted; the :class:`Interrupted` error to raise (time ``t`` [s] reached)."""
-    summary.update(status="interrupted", error="interrupted by the user (Ctrl-C)")
-    err = Interrupted(f"interrupted at t = {t:.6g} s; results up to then are in {results}", time=t)
-    err.results = results
-    return err
 
 
 class _Port:
@@ -134,14 +111,18 @@ class Master:
         record_idx = [slot[(c, v.name)] for c, v in self.recorded]
         return ports, n, columns, record_idx
 
-    def _initialize(self, ports, buf) -> None:
-        sc = self.scenario
+    def _instantiate_all(self) -> None:
+        """``fmi2Instantiate`` every FMU, then set its parameters (start values)."""
         for c in self.components:
             self.fmus[c].instantiate()
         for c in self.components:
             inst = self.fmus[c]
             for name, value in self.parameters.get(c, {}).items():
                 inst.set_start_value(name, value)
+
+    def _initialize(self, ports, buf) -> None:
+        """``fmi2SetupExperiment``, initialization mode with connected values propagated once, first outputs."""
+        sc = self.scenario
         for c in self.components:
             self.fmus[c].setup(sc.start_time, sc.stop_time)
         for c in self.components:
@@ -206,117 +187,101 @@ class Master:
         master's own work (:mod:`orchestrator.engine.profiling`); the split is in
         ``summary["profile"]``. Off, it costs nothing.
         """
-        sc = self.scenario
-        out_dir = Path(out_dir)
-        try:
-            out_dir.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise OutputError(f"cannot create the results folder {out_dir}: {exc.strerror or exc}; choose a writable "
-                              "folder with --out") from None
+        out_dir = results_folder(out_dir)
         ports, n_signals, columns, record_idx = self._plan()
         buf = [0.0] * n_signals
-        results = out_dir / RESULT_FILES[sc.record_format]
-        summary = {
-            "scenario": str(sc.path), "system": str(self.system.path), "algorithm": sc.algorithm,
-            "step": sc.step, "start_time": sc.start_time, "stop_time": sc.stop_time, "status": "running",
-            "time_reached": sc.start_time, "steps": 0, "results": str(results),
-            "record_every": sc.record_every, "record_format": sc.record_format,
-            "order": list(self.samplers) + list(self.others) if sc.algorithm == "gauss-seidel" else list(self.components),
-        }
-        write_summary(out_dir / "summary.json", summary)
-        recorder = make_recorder(out_dir, sc.record_format, columns, flush_every)
-        record = operator.itemgetter(*record_idx) if len(record_idx) > 1 else (lambda b: (b[record_idx[0]],))
-        row = recorder.row
-        every_n = sc.record_every
-        h = sc.step
-        t0 = sc.start_time
-        n_steps = sc.n_steps
-        # per component: (set inputs, doStep, get outputs), resolved once
-        timer = StepProfile(self.components) if profile else None
+        run = RunRecord(self, out_dir, columns, record_idx, flush_every, profile)
+        calls = self._step_calls(ports, run.timer)
+        guard = InterruptGuard()
+        guard.install()
+        run.start_clock()
+        try:
+            self._instantiate_all()
+            self._initialize(ports, buf)
+            run.start_stepping(progress, self.scenario.n_steps, self.scenario.path.stem)
+            if self.scenario.algorithm == "jacobi":
+                self._step_jacobi(calls, buf, run)
+            else:
+                self._step_gauss_seidel(calls, buf, run)
+            run.completed(self.scenario.n_steps, self.scenario.step)
+        except SimulationError as exc:
+            if guard.requested:  # Ctrl-C raised inside an FMU, which reported it as its own failure
+                raise run.interrupted() from None
+            run.failed(exc)
+            raise
+        except KeyboardInterrupt:
+            raise run.interrupted() from None
+        except OSError as exc:
+            raise run.output_failed(exc) from None
+        except Exception as exc:
+            if guard.requested:  # Ctrl-C inside an FMU while it was being set up
+                raise run.interrupted() from None
+            run.summary.update(status="failed", error=str(exc), error_type=type(exc).__name__)
+            raise
+        finally:
+            guard.restore()
+            run.close(self.fmus.values())  # fmi2Terminate, fmi2FreeInstance; the final summary.json
+        return RunResult(out_dir, run.results, run.summary)
+
+    def _step_calls(self, ports, timer) -> dict:
+        """Per component its three per-step calls (set inputs, doStep, get outputs), resolved once."""
         calls = {}
         for c in self.components:
             p = ports[c]
             fns = (functools.partial(self._set_inputs, p), p.inst.do_step, functools.partial(self._get_outputs, p))
             calls[c] = timer.wrap_port(c, *fns) if timer is not None else fns
+        return calls
+
+    def _step_gauss_seidel(self, calls, buf, run) -> None:
+        """Gauss-Seidel macro steps at ``t_k = t_0 + k h`` (:mod:`.schedule`): the feedthrough components in
+        order, each set inputs, ``fmi2DoStep``, get outputs; the row of ``t_k``; then the others from ``t_k``."""
+        sc = self.scenario
         samplers = [calls[c] for c in self.samplers]
         others = [calls[c] for c in self.others]
-        every = [calls[c] for c in self.components]
-        jacobi = sc.algorithm == "jacobi"
-        bar = None
-        guard = InterruptGuard()
-        guard.install()
-        wall0 = loop0 = _time.perf_counter()
-        k = 0
-        t = t0
+        row, record, every_n, bar = run.recorder.row, run.record, sc.record_every, run.bar
+        h, t0, n_steps = sc.step, sc.start_time, sc.n_steps
+        k, t = 0, t0
         try:
-            self._initialize(ports, buf)
-            if progress:
-                from tqdm import tqdm
-
-                bar = tqdm(total=n_steps, unit="step", mininterval=0.5, desc=sc.path.stem, leave=False)
-            loop0 = _time.perf_counter()
             for k in range(n_steps):
                 t = t0 + k * h
-                if jacobi:
-                    if k % every_n == 0:
-                        row((t, *record(buf)))
-                    for set_inputs, _, _ in every:
-                        set_inputs(buf, t)
-                    for _, do_step, _ in every:
-                        do_step(t, h)
-                    t_next = t + h
-                    for _, _, get_outputs in every:
-                        get_outputs(buf, t_next)
-                else:
-                    for set_inputs, do_step, get_outputs in samplers:
-                        set_inputs(buf, t)
-                        do_step(t, h)
-                        get_outputs(buf, t)
-                    if k % every_n == 0:
-                        row((t, *record(buf)))
-                    for set_inputs, _, _ in others:
-                        set_inputs(buf, t)
-                    t_next = t + h
-                    for _, do_step, get_outputs in others:
-                        do_step(t, h)
-                        get_outputs(buf, t_next)
+                for set_inputs, do_step, get_outputs in samplers:
+                    set_inputs(buf, t)
+                    do_step(t, h)
+                    get_outputs(buf, t)
+                if k % every_n == 0:
+                    row((t, *record(buf)))
+                for set_inputs, _, _ in others:
+                    set_inputs(buf, t)
+                t_next = t + h
+                for _, do_step, get_outputs in others:
+                    do_step(t, h)
+                    get_outputs(buf, t_next)
                 if bar is not None and k % 1000 == 999:
                     bar.update(1000)
-            k = n_steps
-            t = t0 + n_steps * h
-            summary["status"] = "completed"
-        except SimulationError as exc:
-            if guard.requested:  # Ctrl-C raised inside an FMU, which reported it as its own failure
-                raise _interrupted(summary, t, results) from None
-            exc.results = results
-            summary.update(status="failed", error=str(exc), error_type=type(exc).__name__,
-                           component=exc.component, signal=exc.signal, failure_time=exc.time)
-            raise
-        except KeyboardInterrupt:
-            raise _interrupted(summary, t, results) from None
-        except OSError as exc:
-            msg = (f"writing {results} failed at t = {t:.6g} s: {exc.strerror or exc}; the {recorder.rows} rows "
-                   "written before are kept (no partial row); free space or choose another folder with --out")
-            summary.update(status="failed", error=msg, error_type="OutputError", failure_time=t)
-            raise OutputError(msg) from None
-        except Exception as exc:
-            if guard.requested:  # Ctrl-C inside an FMU while it was being set up
-                raise _interrupted(summary, t, results) from None
-            summary.update(status="failed", error=str(exc), error_type=type(exc).__name__)
-            raise
         finally:
-            guard.restore()
-            wall_end = _time.perf_counter()
-            wall = wall_end - wall0
-            summary["loop_time"] = wall_end - loop0  # the stepping alone (wall_time includes instantiation)
-            if timer is not None:
-                summary["profile"] = timer.summary(wall_end - loop0, k)
-            if bar is not None:
-                bar.close()
-            recorder.close()
-            for inst in self.fmus.values():
-                inst.close()
-            summary.update(time_reached=t, steps=k, rows=recorder.rows, wall_time=wall,
-                           real_time_factor=wall / max(t - t0, 1e-12))
-            write_summary(out_dir / "summary.json", summary)
-        return RunResult(out_dir, results, summary)
+            run.k, run.t = k, t
+
+    def _step_jacobi(self, calls, buf, run) -> None:
+        """Jacobi macro steps at ``t_k = t_0 + k h``: the row of ``t_k``; every component's inputs from the
+        outputs at ``t_k``; every ``fmi2DoStep``; every output of ``t_k + h``."""
+        sc = self.scenario
+        every = [calls[c] for c in self.components]
+        row, record, every_n, bar = run.recorder.row, run.record, sc.record_every, run.bar
+        h, t0, n_steps = sc.step, sc.start_time, sc.n_steps
+        k, t = 0, t0
+        try:
+            for k in range(n_steps):
+                t = t0 + k * h
+                if k % every_n == 0:
+                    row((t, *record(buf)))
+                for set_inputs, _, _ in every:
+                    set_inputs(buf, t)
+                for _, do_step, _ in every:
+                    do_step(t, h)
+                t_next = t + h
+                for _, _, get_outputs in every:
+                    get_outputs(buf, t_next)
+                if bar is not None and k % 1000 == 999:
+                    bar.update(1000)
+        finally:
+            run.k, run.t = k, t

@@ -1,0 +1,127 @@
+"""What one run of the master writes about itself: ``summary.json``, the results file, its clocks and how it ended.
+
+:class:`RunRecord` opens the recorder and writes the first ``summary.json``
+(status ``running``) before any FMU is instantiated; the master's stepping
+loops leave the step count and time they reached in it (once, when they
+end); :meth:`RunRecord.close` writes the final summary whatever happened. A
+failure is recorded by :meth:`~RunRecord.failed`, :meth:`~RunRecord.interrupted`
+or :meth:`~RunRecord.output_failed` with the time reached.
+"""
+from __future__ import annotations
+
+import operator
+import time as _time
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..errors import Interrupted, OutputError
+from .profiling import StepProfile
+from .recorder import RESULT_FILES, make_recorder, write_summary
+
+
+@dataclass
+class RunResult:
+    """Where a run wrote its results and how it went."""
+
+    out_dir: Path
+    results: Path
+    summary: dict
+
+    @property
+    def real_time_factor(self) -> float:
+        return self.summary["real_time_factor"]
+
+
+def results_folder(out_dir) -> Path:
+    """``out_dir`` created, or :class:`OutputError` naming it and the fix."""
+    out_dir = Path(out_dir)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"cannot create the results folder {out_dir}: {exc.strerror or exc}; choose a writable "
+                          "folder with --out") from None
+    return out_dir
+
+
+class RunRecord:
+    """The results file, ``summary.json``, the profile and the clocks of one run of ``master``."""
+
+    def __init__(self, master, out_dir: Path, columns, record_idx, flush_every: int, profile: bool) -> None:
+        sc = master.scenario
+        self.out_dir = out_dir
+        self.results = out_dir / RESULT_FILES[sc.record_format]
+        self.summary = {
+            "scenario": str(sc.path), "system": str(master.system.path), "algorithm": sc.algorithm,
+            "step": sc.step, "start_time": sc.start_time, "stop_time": sc.stop_time, "status": "running",
+            "time_reached": sc.start_time, "steps": 0, "results": str(self.results),
+            "record_every": sc.record_every, "record_format": sc.record_format,
+            "order": list(master.samplers) + list(master.others) if sc.algorithm == "gauss-seidel" else list(master.components),
+        }
+        write_summary(out_dir / "summary.json", self.summary)
+        self.recorder = make_recorder(out_dir, sc.record_format, columns, flush_every)
+        #: the recorded values of a signal buffer, as a tuple
+        self.record = operator.itemgetter(*record_idx) if len(record_idx) > 1 else (lambda b: (b[record_idx[0]],))
+        self.timer = StepProfile(master.components) if profile else None
+        self.bar = None
+        self.t0 = sc.start_time
+        #: steps done and time reached [s], set by the stepping loops when they end
+        self.k = 0
+        self.t = sc.start_time
+        self.wall0 = self.loop0 = None
+
+    def start_clock(self) -> None:
+        """Wall time from here (instantiation included)."""
+        self.wall0 = self.loop0 = _time.perf_counter()
+
+    def start_stepping(self, progress: bool, n_steps: int, desc: str) -> None:
+        """The stepping loop's clock from here; a progress bar if ``progress``."""
+        if progress:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=n_steps, unit="step", mininterval=0.5, desc=desc, leave=False)
+        self.loop0 = _time.perf_counter()
+
+    def completed(self, n_steps: int, h: float) -> None:
+        self.k = n_steps
+        self.t = self.t0 + n_steps * h
+        self.summary["status"] = "completed"
+
+    def failed(self, exc) -> None:
+        """A :class:`SimulationError`: the summary names it; the error carries the results file."""
+        exc.results = self.results
+        self.summary.update(status="failed", error=str(exc), error_type=type(exc).__name__,
+                            component=exc.component, signal=exc.signal, failure_time=exc.time)
+
+    def interrupted(self) -> Interrupted:
+        """Mark the summary interrupted; the :class:`Interrupted` error to raise (time ``t`` [s] reached)."""
+        t = self.t
+        self.summary.update(status="interrupted", error="interrupted by the user (Ctrl-C)")
+        err = Interrupted(f"interrupted at t = {t:.6g} s; results up to then are in {self.results}", time=t)
+        err.results = self.results
+        return err
+
+    def output_failed(self, exc: OSError) -> OutputError:
+        """Writing the results failed: the summary says so; the :class:`OutputError` to raise."""
+        t = self.t
+        msg = (f"writing {self.results} failed at t = {t:.6g} s: {exc.strerror or exc}; the {self.recorder.rows} rows "
+               "written before are kept (no partial row); free space or choose another folder with --out")
+        self.summary.update(status="failed", error=msg, error_type="OutputError", failure_time=t)
+        return OutputError(msg)
+
+    def close(self, fmus) -> None:
+        """Stop the clocks, close bar and results file, close every FMU, write the final ``summary.json``."""
+        summary = self.summary
+        wall_end = _time.perf_counter()
+        wall = wall_end - self.wall0
+        summary["loop_time"] = wall_end - self.loop0  # the stepping alone (wall_time includes instantiation)
+        if self.timer is not None:
+            summary["profile"] = self.timer.summary(wall_end - self.loop0, self.k)
+        if self.bar is not None:
+            self.bar.close()
+        self.recorder.close()
+        for inst in fmus:
+            inst.close()
+        t = self.t
+        summary.update(time_reached=t, steps=self.k, rows=self.recorder.rows, wall_time=wall,
+                       real_time_factor=wall / max(t - self.t0, 1e-12))
+        write_summary(self.out_dir / "summary.json", summary)
