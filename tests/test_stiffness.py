@@ -8,7 +8,8 @@ docs/interaction.md) -- a property of the nonlinear spring, not of the law.
 """
 import pytest
 
-from orchestrator.analyses.stiffness import SPEA_TIMELINE_ARGS, Timeline, check_bounds, measure
+from orchestrator.analyses.stiffness import SPEA_TIMELINE_ARGS, Timeline, measure
+from orchestrator.analyses.stiffness_model import check_bounds
 from orchestrator.engine.master import Master
 from orchestrator.system.scenario import load_scenario
 from sftc_core.errors import ParameterError
