@@ -1,4 +1,4 @@
-"""Build the project's FMI 2.0 co-simulation FMUs with pythonfmu.
+"""Build the project's FMI 2.0 co-simulation FMUs with pythonfmu (and the project's binary for them).
 
     python build_fmus.py                 # every FMU into build/fmus/
     python build_fmus.py --out DIR       # somewhere else
@@ -19,6 +19,13 @@ Each FMU is staged in a temporary folder that holds
   versions and the pythonfmu that built the binary (``pythonfmu deploy`` installs
   them); a check inserted at the top of the script reports a missing or
   too-old one as an ``fmi2Error`` at instantiation (:mod:`sftc_fmu.requirements`).
+
+pythonfmu writes the model description and the Python side (``Fmi2Slave``); the
+linux64 binary it ships is then replaced by the project's own
+(``fmus/python_host/``, compiled once per build by :mod:`build_python_host`),
+which also loads in C/C++ FMI tools, with ``resources/sftc_python.txt`` naming
+the Python that built the FMU. Without a C compiler pythonfmu's binary stays
+and the build says what that costs.
 
 The native FMUs (``fmus/plant_maccepa_c/``, ``fmus/plant_spea_c/``, C against the
 FMI 2.0 headers) are compiled by :mod:`build_native` when a C compiler is present.
@@ -134,7 +141,19 @@ def build_one(spec, out_dir: Path) -> Path:
             sys.modules.pop(module.stem, None)
             if str(stage) in sys.path:
                 sys.path.remove(str(stage))
+    _install_python_host(spec.name, Path(path))
     return Path(path)
+
+
+def _install_python_host(name: str, path: Path) -> None:
+    """Replace pythonfmu's linux64 binary of ``path`` by the project's (kept where there is no C compiler)."""
+    from build_native import find_compiler
+    from build_python_host import PythonHostError, host_binary, install
+
+    try:
+        install(path, host_binary(find_compiler()))
+    except PythonHostError as exc:
+        raise BuildError(f"{name}: {exc}") from None
 
 
 def build(out_dir: Path = DEFAULT_OUT, only=None, quiet: bool = False, q: int = 3) -> list:
@@ -154,6 +173,13 @@ def build(out_dir: Path = DEFAULT_OUT, only=None, quiet: bool = False, q: int = 
             raise BuildError(f"unknown FMU(s) {', '.join(unknown)}; the project builds {', '.join(names)}")
         specs = [s for s in specs if s.name in only]
     paths = []
+    if specs and not quiet:
+        from build_native import find_compiler
+        from build_python_host import status
+
+        note = status(find_compiler())
+        if note:
+            print(f"note: {note}")
     for spec in specs:
         path = build_one(spec, Path(out_dir))
         if not quiet:

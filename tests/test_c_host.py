@@ -1,25 +1,22 @@
 """Every built FMU loads and steps in a plain C FMI 2.0 host (tests/c_host/fmi2_host.c), as in a non-Python tool.
 
 The host is compiled here with the system C compiler against the FMI 2.0
-headers fmpy ships. pythonfmu's binary expects the Python C API to be present
-in the process (it does not link libpython), so a C host runs our Python FMUs
-with ``LD_PRELOAD="<libpython3.X.so> libsftc_python_preload.so"``
-(README.md, "Use our FMUs in your tool"; the second library, hosts/python_preload.c, starts
-the interpreter first so pythonfmu does not finalise it at exit, which crashes
-once scipy is loaded). Without any preload ``dlopen`` fails with
-``undefined symbol: _Py_NoneStruct``, which the first test checks; libpython
-alone is enough for an FMU that loads no scipy (second test).
-Each FMU runs in its own process with the inputs of
+headers fmpy ships. It runs with nothing preloaded and without PYTHONPATH,
+PYTHONHOME, SFTC_PYTHON or SFTC_PYTHON_LIBRARY: the Python FMUs' binary
+(fmus/python_host/, put into each FMU by build_fmus.py) loads the shared
+libpython that resources/sftc_python.txt names, the one of the Python that
+built the FMUs. Each FMU runs in its own process with the inputs of
 test_built_fmus.py's fresh-interpreter check, and its outputs must equal what
-fmpy computes for the same FMU and inputs to 1e-12 (same binary and calls;
-fmpy's step sizes are differences of times, exact only to the last bits), and
-meet the physical expectations listed per case.
+fmpy computes for the same FMU and inputs to 1e-12 (the same Python code runs
+in both hosts; fmpy's step sizes are differences of times, exact only to the
+last bits), and meet the physical expectations listed per case.
 """
 import math
 import os
+import re
 import shutil
 import subprocess
-import sysconfig
+import sys
 import zipfile
 from pathlib import Path
 
@@ -28,6 +25,8 @@ import pytest
 HERE = Path(__file__).resolve().parent
 H = 1e-3
 DEG30 = math.radians(30.0)
+#: variables of the caller's environment the host runs without (each would change which Python the FMUs get)
+CLEARED = ("PYTHONPATH", "PYTHONHOME", "LD_PRELOAD", "SFTC_PYTHON", "SFTC_PYTHON_LIBRARY")
 
 # name: (start values, steps, outputs, check of the outputs {name: value} after the last step)
 CASES = {
@@ -52,18 +51,16 @@ CASES = {
 }
 
 NATIVE = ("plant_maccepa_c", "plant_spea_c")
+OBSERVERS = ("observer_maccepa", "observer_spea_unit")
 
 
-def libpython():
-    """Path of the shared libpython of this interpreter, or None if Python is linked statically."""
-    if not sysconfig.get_config_var("Py_ENABLE_SHARED"):
-        return None
-    path = Path(sysconfig.get_config_var("LIBDIR")) / sysconfig.get_config_var("LDLIBRARY")
-    return path if path.is_file() else None
+def python_fmus_carry_our_binary(built_fmus) -> bool:
+    with zipfile.ZipFile(built_fmus["plant_maccepa"]) as zf:
+        return "resources/sftc_python.txt" in zf.namelist()
 
 
 @pytest.fixture(scope="module")
-def host(tmp_path_factory):
+def host(tmp_path_factory, built_fmus):
     from build_native import find_compiler, fmi2_header_dir
 
     cc = find_compiler()
@@ -77,76 +74,78 @@ def host(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def python_preload(tmp_path_factory):
-    """hosts/python_preload.c compiled as README says (None if there is no shared libpython to go with it)."""
-    from build_native import find_compiler
+def python_host(built_fmus):
+    """Skip unless the Python FMUs carry the project's binary with a shared libpython to start."""
+    from build_python_host import shared_libpython
 
-    cc = find_compiler()
-    if cc is None or libpython() is None:
-        return None
-    lib = tmp_path_factory.mktemp("preload") / "libsftc_python_preload.so"
-    proc = subprocess.run([cc, "-shared", "-fPIC", "-Wall", "-Werror", str(HERE.parent / "hosts" / "python_preload.c"),
-                           f"-I{sysconfig.get_paths()['include']}", "-o", str(lib)], capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stderr
-    return lib
+    if not python_fmus_carry_our_binary(built_fmus):
+        pytest.skip("the Python FMUs keep pythonfmu's binary on this machine (no C compiler or not linux64)")
+    if shared_libpython() is None:
+        pytest.skip("this Python has no shared libpython (built without --enable-shared): a C host cannot start it")
 
 
-def run_host(host, fmu: Path, start: dict, steps: int, outputs, workdir: Path, preload=(), env_extra=None):
-    """Extract ``fmu`` into ``workdir`` and run it in the C host; return (CompletedProcess, {output: value})."""
+def host_env(**extra) -> dict:
+    env = {k: v for k, v in os.environ.items() if k not in CLEARED}
+    env.update(extra)
+    return env
+
+
+def unzip(fmu: Path, workdir: Path) -> Path:
+    folder = workdir / fmu.stem
+    if folder.exists():
+        shutil.rmtree(folder)
+    with zipfile.ZipFile(fmu) as zf:
+        zf.extractall(folder)
+    return folder
+
+
+def host_command(host, fmu: Path, start: dict, steps: int, outputs, workdir: Path, rounds: int = 1) -> list:
+    """The fmi2_host command line that runs the extracted ``fmu`` (extracted into ``workdir``)."""
     from fmpy import platform, read_model_description, sharedLibraryExtension
 
     md = read_model_description(str(fmu))
-    unzip = workdir / fmu.stem
-    if unzip.exists():
-        shutil.rmtree(unzip)
-    with zipfile.ZipFile(fmu) as zf:
-        zf.extractall(unzip)
+    folder = unzip(fmu, workdir)
     variables = {v.name: v for v in md.modelVariables}
     args = []
     for name, value in start.items():
         v = variables[name]
         letter = {"Real": "r", "Integer": "i", "String": "s"}[v.type]
         args.append(f"{letter}:{v.valueReference}={value!r}" if letter == "r" else f"{letter}:{v.valueReference}={value}")
-    library = unzip / "binaries" / platform / f"{md.coSimulation.modelIdentifier}{sharedLibraryExtension}"
-    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "LD_PRELOAD")}
-    if preload:
-        env["LD_PRELOAD"] = " ".join(str(p) for p in preload)
-    env.update(env_extra or {})
-    cmd = [str(host), str(library), md.guid, (unzip / "resources").as_uri(), repr(H), str(steps), *args, "--",
-           *(str(variables[o].valueReference) for o in outputs)]
-    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=workdir, env=env, timeout=120)
-    by_vr = {int(vr): float(x) for vr, x in (line.split() for line in proc.stdout.splitlines() if line.strip())}
-    return proc, {o: by_vr.get(variables[o].valueReference) for o in outputs}
+    library = folder / "binaries" / platform / f"{md.coSimulation.modelIdentifier}{sharedLibraryExtension}"
+    return [str(host), "-r", str(rounds), str(library), md.guid, (folder / "resources").as_uri(), repr(H), str(steps),
+            *args, "--", *(str(variables[o].valueReference) for o in outputs)]
 
 
-def test_without_the_preload_a_c_host_cannot_load_a_pythonfmu_fmu(host, built_fmus, tmp_path):
-    proc, _ = run_host(host, built_fmus["plant_maccepa"], {}, 1, ("phi_o",), tmp_path)
-    assert proc.returncode == 3
-    assert "undefined symbol: _Py_NoneStruct" in proc.stderr
+def run_host(host, fmu: Path, start: dict, steps: int, outputs, workdir: Path, env=None, rounds: int = 1, prefix=()):
+    """Run ``fmu`` in the C host; return (CompletedProcess, [{output: value} per round])."""
+    from fmpy import read_model_description
 
-
-def test_libpython_alone_runs_an_fmu_that_loads_no_scipy(host, built_fmus, tmp_path):
-    if libpython() is None:
-        pytest.skip("this Python is linked statically (Py_ENABLE_SHARED = 0): there is no libpython to preload")
-    start, steps, outputs, physical = CASES["plant_maccepa"]
-    proc, got = run_host(host, built_fmus["plant_maccepa"], start, steps, outputs, tmp_path, preload=[libpython()])
-    assert proc.returncode == 0, proc.stderr
-    assert physical(got), got
+    vrs = {v.name: v.valueReference for v in read_model_description(str(fmu)).modelVariables}
+    cmd = [*prefix, *host_command(host, fmu, start, steps, outputs, workdir, rounds)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=workdir, env=env or host_env(), timeout=600)
+    lines = [line.split() for line in proc.stdout.splitlines() if line.strip()]
+    values = [float(x) for _, x in lines]
+    n = len(outputs)
+    rows = [dict(zip(outputs, values[i:i + n])) for i in range(0, len(values) - n + 1, n)]
+    assert all(int(vr) == vrs[outputs[i % n]] for i, (vr, _) in enumerate(lines)), proc.stdout
+    return proc, rows
 
 
 @pytest.mark.parametrize("name", sorted(CASES))
-def test_fmu_loads_and_steps_in_the_c_host(host, python_preload, built_fmus, tmp_path, name):
+def test_fmu_loads_and_steps_in_the_c_host(host, built_fmus, tmp_path, name):
     from fmpy import simulate_fmu
 
     if name not in built_fmus:
         pytest.skip(f"{name} was not built (no C compiler)")
-    if name not in NATIVE and libpython() is None:
-        pytest.skip("this Python is linked statically (Py_ENABLE_SHARED = 0): there is no libpython to preload; "
-                    "run the Python FMUs with a Python built with --enable-shared")
+    if name not in NATIVE:
+        from build_python_host import shared_libpython
+
+        if not python_fmus_carry_our_binary(built_fmus) or shared_libpython() is None:
+            pytest.skip("the Python FMUs cannot start Python in a C host on this machine (see build_fmus.py's note)")
     start, steps, outputs, physical = CASES[name]
-    preload = [] if name in NATIVE else [libpython(), python_preload]  # the native FMUs need no Python
-    proc, got = run_host(host, built_fmus[name], start, steps, outputs, tmp_path, preload)
+    proc, rows = run_host(host, built_fmus[name], start, steps, outputs, tmp_path)
     assert proc.returncode == 0, proc.stderr
+    got = rows[0]
     assert physical(got), got
     ref = simulate_fmu(str(built_fmus[name]), stop_time=steps * H, step_size=H, output_interval=H,
                        start_values=start, output=list(outputs))
@@ -154,15 +153,170 @@ def test_fmu_loads_and_steps_in_the_c_host(host, python_preload, built_fmus, tmp
         assert got[o] == pytest.approx(float(ref[o][-1]), rel=1e-12, abs=1e-15), o
 
 
-def test_a_missing_requirement_is_an_instantiation_error_in_the_c_host(host, python_preload, built_fmus, tmp_path):
-    """A too-old numpy shadowing the real one: fmi2Instantiate returns NULL with the requirement message, no crash."""
-    if libpython() is None:
-        pytest.skip("this Python is linked statically: no libpython to preload")
+def test_python_fmus_ship_our_binary_and_keep_pythonfmus_win64_one(built_fmus, python_host):
+    from build_native import find_compiler
+    from build_python_host import build_python, host_binary, shared_libpython
+
+    ours = host_binary(find_compiler()).read_bytes()
+    for name in CASES:
+        if name in NATIVE:
+            continue
+        with zipfile.ZipFile(built_fmus[name]) as zf:
+            names = zf.namelist()
+            assert zf.read(f"binaries/linux64/{name}.so") == ours, name
+            assert f"binaries/win64/{name}.dll" in names, name
+            config = dict(line.split("=", 1) for line in zf.read("resources/sftc_python.txt").decode().splitlines()
+                          if not line.startswith("#"))
+        assert config == {"executable": build_python(), "library": str(shared_libpython())}, name
+
+
+def test_the_binary_compiles_without_warnings(tmp_path):
+    """C99, -Wall -Wextra -pedantic as errors, against the FMI headers fmpy ships, with no Python headers."""
+    from build_native import find_compiler
+    from build_python_host import compile_binary
+
+    cc = find_compiler()
+    if cc is None:
+        pytest.skip("no C compiler")
+    lib = compile_binary(tmp_path / "python_host.so", cc, extra_flags=("-Werror",))
+    assert lib.stat().st_size > 0
+
+
+def test_a_missing_requirement_is_an_instantiation_error_in_the_c_host(host, built_fmus, python_host, tmp_path):
+    """A too-old numpy shadowing the real one: fmi2Instantiate returns NULL with the requirement message.
+
+    The host then returns its own code 4 ("fmi2Instantiate returned NULL") from main: a normal exit, through
+    every exit handler (pythonfmu's binary aborted there, SIGABRT, which would show as a negative code).
+    """
     fake = tmp_path / "shadow" / "numpy"
     fake.mkdir(parents=True)
     (fake / "__init__.py").write_text('__version__ = "1.2.0"\n')
     proc, _ = run_host(host, built_fmus["observer_maccepa"], {}, 1, ("P_hat",), tmp_path,
-                       [libpython(), python_preload], env_extra={"PYTHONPATH": str(fake.parent)})
-    assert proc.returncode == 4, proc.stderr  # fmi2Instantiate returned NULL
+                       env=host_env(PYTHONPATH=str(fake.parent)))
+    assert proc.returncode == 4, proc.stderr
+    assert "fmi2_host: fmi2Instantiate returned NULL" in proc.stderr
+    assert "[status 3] [logStatusError] fmi2Instantiate: importing the FMU's Python module" in proc.stderr
     assert "observer_maccepa.fmu needs numpy>=1.24 but version 1.2.0 is installed" in proc.stderr
     assert "pythonfmu deploy -f observer_maccepa.fmu" in proc.stderr
+
+
+def test_an_fmu_closed_and_opened_again_in_one_process(host, built_fmus, python_host, tmp_path):
+    """Three rounds of dlopen, instantiate, 50 steps, free, dlclose: the same outputs each time.
+
+    The binary stays mapped after dlclose (-z nodelete) and the interpreter keeps running, so the second
+    round finds the FMU's module already imported and builds a fresh slave from it.
+    """
+    proc, rows = run_host(host, built_fmus["observer_maccepa"], {}, 50, ("P_hat", "k_s_hat"), tmp_path, rounds=3)
+    assert proc.returncode == 0, proc.stderr
+    assert len(rows) == 3 and rows[0] == rows[1] == rows[2], rows
+
+
+def _make_venv(path: Path, system_site_packages: bool) -> Path:
+    cmd = [sys.executable, "-m", "venv", "--without-pip", str(path)]
+    if system_site_packages:
+        cmd.insert(4, "--system-site-packages")
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    return path / "bin" / "python"
+
+
+def test_an_fmu_built_in_a_virtual_environment_finds_its_packages(host, built_fmus, python_host, root, tmp_path):
+    """An FMU built by a venv's python starts that venv in the C host, with its site-packages first.
+
+    The venv sees the system's packages (--system-site-packages), so the observer runs; a too-old numpy
+    then put into the venv's own site-packages is what the FMU finds, which only that venv's sys.path does.
+    """
+    python = _make_venv(tmp_path / "venv", system_site_packages=True)
+    out = tmp_path / "fmus"
+    proc = subprocess.run([str(python), str(root / "build_fmus.py"), "--only", "observer_maccepa", "--out", str(out)],
+                          capture_output=True, text=True, cwd=tmp_path, env=host_env(), timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    fmu = out / "observer_maccepa.fmu"
+    with zipfile.ZipFile(fmu) as zf:
+        assert f"executable={python}\n" in zf.read("resources/sftc_python.txt").decode()
+    proc, rows = run_host(host, fmu, {}, 50, ("P_hat",), tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert abs(rows[0]["P_hat"]) < 1e-12  # CASES["observer_maccepa"]: no deflection, no information
+    site = Path(subprocess.run([str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                               capture_output=True, text=True, check=True).stdout.strip())
+    (site / "numpy").mkdir()
+    (site / "numpy" / "__init__.py").write_text('__version__ = "1.2.0"\n')
+    proc, _ = run_host(host, fmu, {}, 1, ("P_hat",), tmp_path)
+    assert proc.returncode == 4, proc.stderr
+    assert f"needs numpy>=1.24 but version 1.2.0 is installed ({site / 'numpy' / '__init__.py'})" in proc.stderr
+    assert f"at {tmp_path / 'venv'} that runs it" in proc.stderr  # sys.prefix is the venv
+
+
+def test_sftc_python_selects_another_python(host, built_fmus, python_host, tmp_path):
+    """SFTC_PYTHON names the interpreter: a bare venv (no packages) runs the plant, which needs none besides
+    the pythonfmu the FMU bundles, and the observer reports that numpy is missing from that venv."""
+    python = _make_venv(tmp_path / "bare", system_site_packages=False)
+    start, steps, outputs, physical = CASES["plant_maccepa"]
+    proc, rows = run_host(host, built_fmus["plant_maccepa"], start, steps, outputs, tmp_path,
+                          env=host_env(SFTC_PYTHON=str(python)))
+    assert proc.returncode == 0, proc.stderr
+    assert physical(rows[0]), rows
+    proc, _ = run_host(host, built_fmus["observer_maccepa"], {}, 1, ("P_hat",), tmp_path,
+                       env=host_env(SFTC_PYTHON=str(python)))
+    assert proc.returncode == 4, proc.stderr
+    assert "observer_maccepa.fmu needs numpy>=1.24 but it is not installed" in proc.stderr
+    assert f"at {tmp_path / 'bare'} that runs it" in proc.stderr
+
+
+def test_sftc_python_library_overrides_the_baked_library(host, built_fmus, python_host, tmp_path):
+    missing = tmp_path / "nowhere" / "libpython3.99.so"
+    proc, _ = run_host(host, built_fmus["plant_maccepa"], {}, 1, ("phi_o",), tmp_path,
+                       env=host_env(SFTC_PYTHON_LIBRARY=str(missing)))
+    assert proc.returncode == 4, proc.stderr
+    assert f"fmi2Instantiate: cannot load the Python library {missing}: " in proc.stderr
+    assert "set SFTC_PYTHON to a python executable (or SFTC_PYTHON_LIBRARY to a libpython3.X.so)" in proc.stderr
+
+
+def _valgrind(host, fmu, start, steps, outputs, workdir, env):
+    """Run under valgrind (Python's allocations through malloc, the suppressions of tests/c_host/valgrind.supp)."""
+    valgrind = shutil.which("valgrind")
+    if valgrind is None:
+        pytest.skip("valgrind is not installed (.ci/run installs Debian's)")
+    env = dict(env, PYTHONMALLOC="malloc")
+    proc, rows = run_host(host, fmu, start, steps, outputs, workdir, env=env,
+                          prefix=(valgrind, f"--suppressions={HERE / 'c_host' / 'valgrind.supp'}"))
+    summary = re.search(r"ERROR SUMMARY: (\d+) errors from (\d+) contexts \(suppressed: (\d+) from (\d+)\)", proc.stderr)
+    assert summary, proc.stderr[-3000:]
+    assert "Invalid read" not in proc.stderr and "Invalid write" not in proc.stderr, proc.stderr[-6000:]
+    assert summary.group(1) == "0", proc.stderr[-6000:]
+    return proc, rows
+
+
+def test_valgrind_finds_no_error_in_a_run_and_a_failed_instantiation(host, built_fmus, python_host, tmp_path):
+    start, steps, outputs, physical = CASES["plant_maccepa"]
+    proc, rows = _valgrind(host, built_fmus["plant_maccepa"], start, steps, outputs, tmp_path, host_env())
+    assert proc.returncode == 0 and physical(rows[0]), proc.stderr[-3000:]
+    fake = tmp_path / "shadow" / "numpy"
+    fake.mkdir(parents=True)
+    (fake / "__init__.py").write_text('__version__ = "1.2.0"\n')
+    proc, _ = _valgrind(host, built_fmus["observer_maccepa"], {}, 1, ("P_hat",), tmp_path,
+                        host_env(PYTHONPATH=str(fake.parent)))
+    assert proc.returncode == 4 and "needs numpy>=1.24 but version 1.2.0 is installed" in proc.stderr
+
+
+@pytest.mark.long
+@pytest.mark.parametrize("name", OBSERVERS)
+def test_valgrind_finds_no_error_in_an_observer_run(host, built_fmus, python_host, tmp_path, name):
+    """numpy, scipy and filterpy loaded and used for 50 steps, then the process exits."""
+    start, steps, outputs, physical = CASES[name]
+    proc, rows = _valgrind(host, built_fmus[name], start, steps, outputs, tmp_path, host_env())
+    assert proc.returncode == 0 and physical(rows[0]), proc.stderr[-3000:]
+
+
+@pytest.mark.long
+@pytest.mark.parametrize("name", OBSERVERS)
+def test_an_observer_exits_cleanly_fifty_times_in_a_row(host, built_fmus, python_host, tmp_path, name):
+    """pythonfmu's binary crashed at exit (SIGSEGV) once scipy was loaded; each run must end with 0."""
+    start, steps, outputs, physical = CASES[name]
+    cmd = host_command(host, built_fmus[name], start, steps, outputs, tmp_path)
+    codes = []
+    for _ in range(50):
+        proc = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, env=host_env(), timeout=120)
+        codes.append(proc.returncode)
+        assert proc.returncode == 0, (codes, proc.stderr)
+    assert codes == [0] * 50

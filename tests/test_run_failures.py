@@ -51,11 +51,16 @@ def test_fmu_returning_discard_stops_the_run(fault_system, tmp_path):
 
 
 def test_python_exception_in_an_fmu_step_is_reported_and_the_process_survives(fault_system, tmp_path):
-    """pythonfmu turns an escaping exception into fmi2Fatal; calling the instance again used to crash the process."""
+    """The FMUs' binary turns an escaping exception into fmi2Error with the exception and its traceback.
+
+    fmi2Error, not fmi2Fatal: the exception ended one instance's call cleanly and corrupted nothing else
+    (FMI 2.0, 2.1.3), so the master frees the instance; pythonfmu's binary used to crash the process there.
+    """
     with pytest.raises(FmuStepError, match=r"component 'fault' \(rel_fault\.fmu\): fmi2DoStep .* failed at t = 0\.005 s "
-                                           r"\(fatal: the FMU is corrupted and was not called again\); the FMU reports: "
-                                           r"Fatal py exception [\s\S]*RuntimeError\('rel_fault: exception raised on purpose "
-                                           r"at t = 0\.005 s'\); the FMU's own code failed"):
+                                           r"\(error: the FMU instance failed\); the FMU reports: fmi2DoStep: the "
+                                           r"slave's do_step raised RuntimeError: rel_fault: exception raised on purpose "
+                                           r"at t = 0\.005 s\nTraceback \(most recent call last\):\n  File "
+                                           r"\"[^\"]*sftc_rel_fault_\w+\.py\", line \d+, in do_step"):
         _run(fault_system("raise"), tmp_path / "out")
     check_results_complete(tmp_path / "out", expected_rows=6)
     # the same process runs the next simulation to its end (20 steps of 1 ms)

@@ -5,9 +5,11 @@
  * initialisation and N steps of size h from t = 0, and prints the requested Real
  * outputs after the last step.
  *
- *   fmi2_host LIBRARY GUID RESOURCES_URI STEP N_STEPS [r:VR=VALUE | i:VR=VALUE | s:VR=TEXT ...] -- VR [VR ...]
+ *   fmi2_host [-r ROUNDS] LIBRARY GUID RESOURCES_URI STEP N_STEPS [r:VR=VALUE | i:VR=VALUE | s:VR=TEXT ...] -- VR [VR ...]
  *
- * Output on stdout, one line per requested output:  "VR VALUE" (VALUE with %.17g).
+ * -r ROUNDS repeats everything from dlopen to fmi2FreeInstance and dlclose ROUNDS times in
+ * one process (default 1), as a tool does that closes a model and opens it again.
+ * Output on stdout, one line per requested output and round:  "VR VALUE" (VALUE with %.17g).
  * FMU log messages go to stderr. Exit status: 0 ok, 2 usage, 3 dlopen/dlsym failed,
  * 4 fmi2Instantiate returned NULL, 5 an FMI call returned fmi2Error or fmi2Fatal.
  *
@@ -49,7 +51,8 @@ static void check(fmi2Status s, const char *what) {
     }
 }
 
-int main(int argc, char **argv) {
+/* one round: load the library, instantiate, set, initialise, step, print, terminate, free, dlclose */
+static int run(int argc, char **argv, int sep) {
     void *lib;
     fmi2InstantiateTYPE *instantiate;
     fmi2SetupExperimentTYPE *setup;
@@ -64,24 +67,11 @@ int main(int argc, char **argv) {
     fmi2FreeInstanceTYPE *free_instance;
     fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
     fmi2Component c;
-    double h;
-    long n, k;
-    int i, sep = -1;
+    double h = strtod(argv[3], NULL);
+    long n = strtol(argv[4], NULL, 10), k;
+    int i;
 
-    if (argc < 7) {
-        fprintf(stderr, "usage: fmi2_host LIBRARY GUID RESOURCES_URI STEP N_STEPS [r:VR=X i:VR=N s:VR=TEXT ...] -- VR [VR ...]\n");
-        return 2;
-    }
-    for (i = 6; i < argc; ++i)
-        if (strcmp(argv[i], "--") == 0) { sep = i; break; }
-    if (sep < 0 || sep == argc - 1) {
-        fprintf(stderr, "fmi2_host: give the output value references after --\n");
-        return 2;
-    }
-    h = strtod(argv[4], NULL);
-    n = strtol(argv[5], NULL, 10);
-
-    lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
+    lib = dlopen(argv[0], RTLD_NOW | RTLD_LOCAL);
     if (lib == NULL) {
         fprintf(stderr, "fmi2_host: dlopen failed: %s\n", dlerror());
         return 3;
@@ -98,12 +88,12 @@ int main(int argc, char **argv) {
     terminate = (fmi2TerminateTYPE *)load(lib, "fmi2Terminate");
     free_instance = (fmi2FreeInstanceTYPE *)load(lib, "fmi2FreeInstance");
 
-    c = instantiate("host", fmi2CoSimulation, argv[2], argv[3], &cb, fmi2False, fmi2True);  /* loggingOn */
+    c = instantiate("host", fmi2CoSimulation, argv[1], argv[2], &cb, fmi2False, fmi2True);  /* loggingOn */
     if (c == NULL) {
         fprintf(stderr, "fmi2_host: fmi2Instantiate returned NULL\n");
         return 4;
     }
-    for (i = 6; i < sep; ++i) {           /* start values: r:VR=X, i:VR=N, s:VR=TEXT */
+    for (i = 5; i < sep; ++i) {           /* start values: r:VR=X, i:VR=N, s:VR=TEXT */
         char kind = argv[i][0];
         char *eq = strchr(argv[i], '=');
         fmi2ValueReference vr;
@@ -131,5 +121,30 @@ int main(int argc, char **argv) {
     fflush(stdout);
     check(terminate(c), "fmi2Terminate");
     free_instance(c);
+    dlclose(lib);
     return 0;
+}
+
+int main(int argc, char **argv) {
+    long rounds = 1, r;
+    int i, sep = -1, rc = 0;
+
+    if (argc > 2 && strcmp(argv[1], "-r") == 0) {
+        rounds = strtol(argv[2], NULL, 10);
+        argc -= 2;
+        argv += 2;
+    }
+    if (argc < 7 || rounds < 1) {
+        fprintf(stderr, "usage: fmi2_host [-r ROUNDS] LIBRARY GUID RESOURCES_URI STEP N_STEPS [r:VR=X i:VR=N s:VR=TEXT ...] -- VR [VR ...]\n");
+        return 2;
+    }
+    for (i = 6; i < argc; ++i)
+        if (strcmp(argv[i], "--") == 0) { sep = i; break; }
+    if (sep < 0 || sep == argc - 1) {
+        fprintf(stderr, "fmi2_host: give the output value references after --\n");
+        return 2;
+    }
+    for (r = 0; r < rounds && rc == 0; ++r)
+        rc = run(argc - 1, argv + 1, sep - 1);
+    return rc;
 }
