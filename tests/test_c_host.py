@@ -320,3 +320,48 @@ def test_an_observer_exits_cleanly_fifty_times_in_a_row(host, built_fmus, python
         codes.append(proc.returncode)
         assert proc.returncode == 0, (codes, proc.stderr)
     assert codes == [0] * 50
+
+
+def test_without_a_compiler_the_fmus_keep_pythonfmus_binary_and_the_build_says_what_is_lost(
+        monkeypatch, tmp_path, capsys):
+    import pythonfmu
+
+    import build_fmus
+    import build_native
+
+    monkeypatch.setattr(build_native, "find_compiler", lambda: None)
+    (fmu,) = build_fmus.build(tmp_path, only=["plant_maccepa"])
+    note = capsys.readouterr().out
+    assert "note: the Python FMUs keep pythonfmu's linux64 binary: no C compiler found" in note
+    assert "They run in Python hosts (fmpy, our master, libcosimpy), but C/C++ FMI tools cannot load them" in note
+    theirs = Path(pythonfmu.__file__).parent / "resources" / "binaries" / "linux64" / "libpythonfmu-export.so"
+    with zipfile.ZipFile(fmu) as zf:
+        assert zf.read("binaries/linux64/plant_maccepa.so") == theirs.read_bytes()
+        assert "resources/sftc_python.txt" not in zf.namelist()
+
+
+def test_a_python_without_a_shared_libpython_is_told_what_to_install(monkeypatch):
+    import build_python_host
+
+    monkeypatch.setattr(build_python_host, "shared_libpython", lambda: None)
+    note = build_python_host.status("cc")
+    minor = f"{sys.version_info.major}.{sys.version_info.minor}"
+    assert f"Python {sys.version.split()[0]} at {sys.prefix} has no shared libpython" in note
+    assert f"`apt-get install libpython{minor}`" in note and "--enable-shared" in note
+    assert "the Python FMUs run in Python hosts (fmpy, our master, libcosimpy)" in note
+    assert "library=" not in build_python_host.config_text()
+
+
+def test_an_fmu_that_names_no_libpython_says_so_in_a_c_host(host, built_fmus, python_host, tmp_path):
+    """What an FMU built by a Python without a shared libpython does in a C host: NULL and the way out."""
+    fmu = tmp_path / "plant_maccepa.fmu"
+    with zipfile.ZipFile(built_fmus["plant_maccepa"]) as src, zipfile.ZipFile(fmu, "w") as dst:
+        for info in src.infolist():
+            data = src.read(info.filename)
+            if info.filename == "resources/sftc_python.txt":
+                data = b"".join(line for line in data.splitlines(keepends=True) if not line.startswith(b"library="))
+            dst.writestr(info, data)
+    proc, _ = run_host(host, fmu, {}, 1, ("phi_o",), tmp_path)
+    assert proc.returncode == 4, proc.stderr
+    assert "fmi2Instantiate: this process runs no Python, and the FMU names no shared libpython to load" in proc.stderr
+    assert "Set SFTC_PYTHON to a python executable that has one" in proc.stderr

@@ -57,9 +57,7 @@ fmu.freeInstance()
 d = md.packages_distributions()
 print(json.dumps(sorted({dist.lower() for m in direct for dist in d.get(m, [])})))
 sys.stdout.flush()
-# skip interpreter teardown: after an observer FMU (scipy loaded through pythonfmu) is freed, the
-# teardown of the unloaded FMU library can abort intermittently ("corrupted double-linked list"),
-# after everything this probe checks has been printed (README, "Use our FMUs in your tool")
+# everything this probe checks has been printed: skip the interpreter's teardown, which checks nothing
 os._exit(0)
 """
 

@@ -190,7 +190,7 @@ static int start_interpreter(const char *resources) {
         read_config(resources, "executable", program, sizeof program);
     if (program[0] != '\0') {
         wchar_t *name;
-        if (access(program, X_OK) != 0)
+        if (strchr(program, '/') != NULL && access(program, X_OK) != 0)  /* a bare name: Python searches PATH */
             return fail("the Python executable %s (%s) is not there (%s): install that Python with the FMU's "
                         "requirements, or set %s to another python executable",
                         program, python != NULL ? ENV_PYTHON : "the Python that built the FMU", strerror(errno),
