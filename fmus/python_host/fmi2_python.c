@@ -79,7 +79,7 @@ static int category_enabled(const Instance *c, const char *category) {
     if (c->n_categories == 0)
         return 1;
     for (i = 0; i < c->n_categories; ++i)
-        if (category != NULL && strcmp(c->categories[i], category) == 0)
+        if (strcmp(c->categories[i], "logAll") == 0 || (category != NULL && strcmp(c->categories[i], category) == 0))
             return 1;
     return 0;
 }
