@@ -3,7 +3,9 @@
     python benchmarks/bench_python_host.py [--calls 100000] [--repeats 5]
 
 ``plant_maccepa.fmu`` is built once, and a copy of it gets pythonfmu's linux64
-binary back (the FMU as pythonfmu builds it). Both are loaded into this
+binary back (the FMU as pythonfmu builds it); the same for a trivial FMU with
+the plant's ports and a ``do_step`` that does nothing (benchmarks/trivial.py),
+where the binary's own cost is most of a call. Each pair is loaded into this
 process with fmpy and timed side by side, alternating (which goes first too),
 ``--repeats`` times:
 
@@ -35,6 +37,24 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 H = 1e-3
+
+
+def trivial_plant(out_dir: Path) -> Path:
+    """The trivial twin of plant_maccepa.fmu (same ports, empty step), with the project's binary."""
+    from pythonfmu.builder import FmuBuilder
+
+    from benchmarks.trivial import _SCRIPT, _ports
+    from build_native import find_compiler
+    from build_python_host import host_binary, install
+
+    inputs, outputs, feedthrough = _ports(out_dir / "plant_maccepa.fmu")
+    script = out_dir / "trivial_plant_maccepa.py"
+    script.write_text(_SCRIPT.format(model="plant_maccepa", cls="TrivialPlantMaccepa", inputs=inputs,
+                                     outputs=outputs, feedthrough=feedthrough), encoding="utf-8")
+    fmu = Path(FmuBuilder.build_FMU(script, dest=out_dir / "trivial"))
+    sys.modules.pop(script.stem, None)
+    install(fmu, host_binary(find_compiler()))
+    return fmu
 
 
 def pythonfmu_variant(fmu: Path, out: Path) -> Path:
@@ -143,37 +163,47 @@ def main(argv=None) -> int:
 
     load = os.getloadavg()
     with tempfile.TemporaryDirectory(prefix="sftc_bench_host_") as tmp:
-        ours_fmu = build_fmus.build(Path(tmp) / "ours", only=["plant_maccepa"], quiet=True)[0]
-        theirs_fmu = pythonfmu_variant(ours_fmu, Path(tmp) / "plant_maccepa_pythonfmu.fmu")
-        loaded = {"pythonfmu": Loaded(theirs_fmu, "theirs"), "ours": Loaded(ours_fmu, "ours")}
-        ops = {k: operations(v) for k, v in loaded.items()}
-        for name in ops["ours"]:  # warm-up: every batch resolved, caches filled
-            for k in ops:
-                ops[k][name](1000)
-        times = {k: {name: [] for name in ops[k]} for k in ops}
+        tmp = Path(tmp)
+        plant = build_fmus.build(tmp, only=["plant_maccepa"], quiet=True)[0]
+        pairs = {"plant_maccepa": plant, "trivial": trivial_plant(tmp)}
+        loaded, ops = {}, {}
+        for label, fmu in pairs.items():
+            theirs = pythonfmu_variant(fmu, tmp / f"{label}_pythonfmu.fmu")
+            loaded[label] = {"pythonfmu": Loaded(theirs, f"{label}_theirs"), "ours": Loaded(fmu, f"{label}_ours")}
+            ops[label] = {k: operations(v) for k, v in loaded[label].items()}
+        names = list(ops["plant_maccepa"]["ours"])
+        for label in ops:  # warm-up: every batch resolved, caches filled
+            for name in names:
+                for k in ops[label]:
+                    ops[label][k][name](1000)
+        times = {(label, k, name): [] for label in ops for k in ops[label] for name in names}
         for r in range(args.repeats):
-            for name in ops["ours"]:
-                for k in (("pythonfmu", "ours") if r % 2 == 0 else ("ours", "pythonfmu")):
-                    times[k][name].append(_time(ops[k][name], args.calls))
-        same = [a == b for a, b in zip(loaded["ours"].fmu.getReal(loaded["ours"].outputs),
-                                       loaded["pythonfmu"].fmu.getReal(loaded["pythonfmu"].outputs))]
-        steps = loaded["ours"].k, loaded["pythonfmu"].k
-        for x in loaded.values():
-            x.close()
+            for label in ops:
+                for name in names:
+                    for k in (("pythonfmu", "ours") if r % 2 == 0 else ("ours", "pythonfmu")):
+                        times[label, k, name].append(_time(ops[label][k][name], args.calls))
+        x, y = loaded["plant_maccepa"]["ours"], loaded["plant_maccepa"]["pythonfmu"]
+        same = x.fmu.getReal(x.outputs) == y.fmu.getReal(y.outputs) and x.k == y.k
+        steps = x.k
+        for pair in loaded.values():
+            for v in pair.values():
+                v.close()
 
     lines = [
         f"Python FMUs' binary, per call: {platform.processor() or platform.machine()}, {os.cpu_count()} logical CPUs, "
         f"Linux {platform.release()}, Python {sys.version.split()[0]}; load average at start "
         f"{load[0]:.2f} {load[1]:.2f} {load[2]:.2f}",
-        f"plant_maccepa.fmu, {args.calls} calls per operation, median of {args.repeats} alternating repeats; "
-        f"both instances took {steps[0]} steps and their 6 outputs agree bit for bit: {all(same)}",
+        f"{args.calls} calls per operation, median of {args.repeats} alternating repeats; the two plant_maccepa "
+        f"instances took {steps} steps each and their 6 outputs agree bit for bit: {same}",
         "",
-        "| operation | pythonfmu [us/call] | ours [us/call] | ours / pythonfmu |",
-        "|---|---|---|---|",
+        "| FMU | operation | pythonfmu [us/call] | ours [us/call] | ours / pythonfmu |",
+        "|---|---|---|---|---|",
     ]
-    for name in ops["ours"]:
-        a, b = statistics.median(times["pythonfmu"][name]), statistics.median(times["ours"][name])
-        lines.append(f"| {name} | {a:.2f} | {b:.2f} | {b / a:.2f} |")
+    for label in ops:
+        for name in names:
+            a = statistics.median(times[label, "pythonfmu", name])
+            b = statistics.median(times[label, "ours", name])
+            lines.append(f"| {label} | {name} | {a:.2f} | {b:.2f} | {b / a:.2f} |")
     text = "\n".join(lines) + "\n"
     print(text, end="")
     (ROOT / "benchmarks" / "latest_python_host.txt").write_text(text, encoding="utf-8")

@@ -5,7 +5,8 @@ and output names (all Real, no units) and a ``do_step`` that does nothing; its
 model description declares the same direct feedthrough, so the master steps
 the trivial system in the same Gauss-Seidel order. Run through a master, such a
 system measures the master's own overhead per macro step plus the cheapest
-possible FMI round trips of a pythonfmu FMU -- what the benchmark compares
+possible FMI round trips of a pythonfmu FMU with the binary our Python FMUs ship
+(fmus/python_host/) -- what the benchmark compares
 against libcosim on the very same FMUs.
 
 The system is written as an SSP directory (``SystemStructure.ssd`` with the
@@ -76,6 +77,8 @@ def build_trivial_system(system: str, fmu_dir: Path, out_dir: Path | None = None
     """
     from pythonfmu.builder import FmuBuilder
 
+    from build_native import find_compiler
+    from build_python_host import host_binary, install
     from orchestrator.system.ssd_writer import write_ssd
     from orchestrator.system.systems import SYSTEMS
 
@@ -97,6 +100,7 @@ def build_trivial_system(system: str, fmu_dir: Path, out_dir: Path | None = None
                                                  feedthrough=feedthrough), encoding="utf-8")
                 built[model] = Path(FmuBuilder.build_FMU(script, dest=resources))
                 sys.modules.pop(name, None)
+            install(built[model], host_binary(find_compiler()))  # the binary our Python FMUs ship
     ssd = write_ssd(out / "SystemStructure.ssd", f"trivial_{system}",
                     {c: built[m] for c, m in components.items()}, connections)
     ssp = out.with_suffix(".ssp")

@@ -59,18 +59,28 @@ def python_fmus_carry_our_binary(built_fmus) -> bool:
         return "resources/sftc_python.txt" in zf.namelist()
 
 
-@pytest.fixture(scope="module")
-def host(tmp_path_factory, built_fmus):
+def _compile(tmp_path_factory, name: str) -> Path:
     from build_native import find_compiler, fmi2_header_dir
 
     cc = find_compiler()
     if cc is None:
         pytest.skip("no C compiler on this machine (set CC or install gcc)")
-    exe = tmp_path_factory.mktemp("c_host") / "fmi2_host"
+    exe = tmp_path_factory.mktemp("c_host") / name
     proc = subprocess.run([cc, "-std=c99", "-Wall", "-Wextra", "-Werror", f"-I{fmi2_header_dir()}",
-                           str(HERE / "c_host" / "fmi2_host.c"), "-o", str(exe), "-ldl"], capture_output=True, text=True)
+                           str(HERE / "c_host" / f"{name}.c"), "-o", str(exe), "-ldl"], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     return exe
+
+
+@pytest.fixture(scope="module")
+def host(tmp_path_factory, built_fmus):
+    return _compile(tmp_path_factory, "fmi2_host")
+
+
+@pytest.fixture(scope="module")
+def calls(tmp_path_factory, built_fmus):
+    """tests/c_host/fmi2_calls.c: every FMI function of one FMU, with the outcomes the standard prescribes."""
+    return _compile(tmp_path_factory, "fmi2_calls")
 
 
 @pytest.fixture(scope="module")
@@ -116,12 +126,12 @@ def host_command(host, fmu: Path, start: dict, steps: int, outputs, workdir: Pat
             *args, "--", *(str(variables[o].valueReference) for o in outputs)]
 
 
-def run_host(host, fmu: Path, start: dict, steps: int, outputs, workdir: Path, env=None, rounds: int = 1, prefix=()):
+def run_host(host, fmu: Path, start: dict, steps: int, outputs, workdir: Path, env=None, rounds: int = 1):
     """Run ``fmu`` in the C host; return (CompletedProcess, [{output: value} per round])."""
     from fmpy import read_model_description
 
     vrs = {v.name: v.valueReference for v in read_model_description(str(fmu)).modelVariables}
-    cmd = [*prefix, *host_command(host, fmu, start, steps, outputs, workdir, rounds)]
+    cmd = host_command(host, fmu, start, steps, outputs, workdir, rounds)
     proc = subprocess.run(cmd, capture_output=True, text=True, cwd=workdir, env=env or host_env(), timeout=600)
     lines = [line.split() for line in proc.stdout.splitlines() if line.strip()]
     values = [float(x) for _, x in lines]
@@ -272,30 +282,52 @@ def test_sftc_python_library_overrides_the_baked_library(host, built_fmus, pytho
     assert "set SFTC_PYTHON to a python executable (or SFTC_PYTHON_LIBRARY to a libpython3.X.so)" in proc.stderr
 
 
-def _valgrind(host, fmu, start, steps, outputs, workdir, env):
-    """Run under valgrind (Python's allocations through malloc, the suppressions of tests/c_host/valgrind.supp)."""
+def calls_command(calls, fmu: Path, workdir: Path) -> list:
+    """fmi2_calls on ``fmu`` with its parameter phi_i_0 = 0.1 rad and its output phi_o (the MACCEPA plants)."""
+    from fmpy import platform, read_model_description, sharedLibraryExtension
+
+    md = read_model_description(str(fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    folder = unzip(fmu, workdir)
+    library = folder / "binaries" / platform / f"{md.coSimulation.modelIdentifier}{sharedLibraryExtension}"
+    return [str(calls), str(library), md.guid, (folder / "resources").as_uri(), str(vr["phi_i_0"]), "0.1",
+            str(vr["phi_o"])]
+
+
+def test_every_fmi_function_of_a_python_fmu_from_c(calls, built_fmus, python_host, tmp_path):
+    """Instantiation refused for model exchange and for a wrong resource location (then accepted: a failure
+    before the interpreter started is tried again), unknown references as fmi2Error, status inquiries,
+    FMU state saved, serialised, restored and deserialised to the same output bit for bit, fmi2Reset to the
+    same run, the unsupported functions as fmi2Error."""
+    proc = subprocess.run(calls_command(calls, built_fmus["plant_maccepa"], tmp_path), capture_output=True, text=True,
+                          cwd=tmp_path, env=host_env(), timeout=120)
+    assert proc.returncode == 0 and proc.stdout.endswith("ok all\n"), proc.stdout + proc.stderr
+    assert "fmi2GetReal: the slave's get_real raised TypeError: Variable with valueReference=999999" in proc.stderr
+
+
+def _valgrind(cmd, workdir, env):
+    """Run ``cmd`` under valgrind (Python's allocations through malloc, tests/c_host/valgrind.supp)."""
     valgrind = shutil.which("valgrind")
     if valgrind is None:
         pytest.skip("valgrind is not installed (.ci/run installs Debian's)")
-    env = dict(env, PYTHONMALLOC="malloc")
-    proc, rows = run_host(host, fmu, start, steps, outputs, workdir, env=env,
-                          prefix=(valgrind, f"--suppressions={HERE / 'c_host' / 'valgrind.supp'}"))
+    proc = subprocess.run([valgrind, f"--suppressions={HERE / 'c_host' / 'valgrind.supp'}", *cmd], capture_output=True,
+                          text=True, cwd=workdir, env=dict(env, PYTHONMALLOC="malloc"), timeout=900)
     summary = re.search(r"ERROR SUMMARY: (\d+) errors from (\d+) contexts \(suppressed: (\d+) from (\d+)\)", proc.stderr)
     assert summary, proc.stderr[-3000:]
     assert "Invalid read" not in proc.stderr and "Invalid write" not in proc.stderr, proc.stderr[-6000:]
     assert summary.group(1) == "0", proc.stderr[-6000:]
-    return proc, rows
+    return proc
 
 
-def test_valgrind_finds_no_error_in_a_run_and_a_failed_instantiation(host, built_fmus, python_host, tmp_path):
-    start, steps, outputs, physical = CASES["plant_maccepa"]
-    proc, rows = _valgrind(host, built_fmus["plant_maccepa"], start, steps, outputs, tmp_path, host_env())
-    assert proc.returncode == 0 and physical(rows[0]), proc.stderr[-3000:]
+def test_valgrind_finds_no_error_in_every_call_and_a_failed_instantiation(calls, host, built_fmus, python_host,
+                                                                         tmp_path):
+    proc = _valgrind(calls_command(calls, built_fmus["plant_maccepa"], tmp_path), tmp_path, host_env())
+    assert proc.returncode == 0 and proc.stdout.endswith("ok all\n"), proc.stdout + proc.stderr[-3000:]
     fake = tmp_path / "shadow" / "numpy"
     fake.mkdir(parents=True)
     (fake / "__init__.py").write_text('__version__ = "1.2.0"\n')
-    proc, _ = _valgrind(host, built_fmus["observer_maccepa"], {}, 1, ("P_hat",), tmp_path,
-                        host_env(PYTHONPATH=str(fake.parent)))
+    proc = _valgrind(host_command(host, built_fmus["observer_maccepa"], {}, 1, ("P_hat",), tmp_path), tmp_path,
+                     host_env(PYTHONPATH=str(fake.parent)))
     assert proc.returncode == 4 and "needs numpy>=1.24 but version 1.2.0 is installed" in proc.stderr
 
 
@@ -304,8 +336,9 @@ def test_valgrind_finds_no_error_in_a_run_and_a_failed_instantiation(host, built
 def test_valgrind_finds_no_error_in_an_observer_run(host, built_fmus, python_host, tmp_path, name):
     """numpy, scipy and filterpy loaded and used for 50 steps, then the process exits."""
     start, steps, outputs, physical = CASES[name]
-    proc, rows = _valgrind(host, built_fmus[name], start, steps, outputs, tmp_path, host_env())
-    assert proc.returncode == 0 and physical(rows[0]), proc.stderr[-3000:]
+    proc = _valgrind(host_command(host, built_fmus[name], start, steps, outputs, tmp_path), tmp_path, host_env())
+    got = dict(zip(outputs, (float(line.split()[1]) for line in proc.stdout.splitlines())))
+    assert proc.returncode == 0 and physical(got), proc.stdout + proc.stderr[-3000:]
 
 
 @pytest.mark.long

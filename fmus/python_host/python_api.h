@@ -76,7 +76,7 @@ extern SftcPythonApi sftc_py;
 
 /*
  * Make sure a Python interpreter runs in this process and sftc_py is filled in;
- * thread-safe, the work is done once per process and binary. resources: the
+ * thread-safe, done once per process and binary (tried again after a failure). resources: the
  * FMU's resources folder (holds sftc_python.txt, the Python baked in at build
  * time). Returns 0, or -1 with a message naming the cause and the fix in err.
  * On return the calling thread does not hold the GIL.

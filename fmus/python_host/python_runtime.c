@@ -44,7 +44,7 @@
 SftcPythonApi sftc_py;
 
 static pthread_mutex_t start_lock = PTHREAD_MUTEX_INITIALIZER;
-static int start_result = 1;                   /* 1: not tried yet, 0: running, -1: failed (message below) */
+static int start_result = 1;                   /* 0 once running; until then each instantiation tries again */
 static char start_error[2048];
 
 #define SYMBOL(name) {#name, offsetof(SftcPythonApi, name)}
@@ -98,8 +98,8 @@ static const char *env(const char *name) {
     return value != NULL && value[0] != '\0' ? value : NULL;
 }
 
-/* value of "key=value" in resources/sftc_python.txt into out (empty if the file or the key is absent) */
-static void read_config(const char *resources, const char *key, char *out, size_t size) {
+/* value of "key=value" in resources/sftc_python.txt into out (empty if the key is absent); -1 if the file is */
+static int read_config(const char *resources, const char *key, char *out, size_t size) {
     char path[PATH_MAX + 64], line[PATH_MAX + 64];
     size_t klen = strlen(key);
     FILE *f;
@@ -107,7 +107,8 @@ static void read_config(const char *resources, const char *key, char *out, size_
     snprintf(path, sizeof path, "%s/%s", resources, CONFIG_FILE);
     f = fopen(path, "r");
     if (f == NULL)
-        return;
+        return fail("cannot read %s (%s): is %s the FMU's resources folder? (the host passes it to fmi2Instantiate)",
+                    path, strerror(errno), resources);
     while (fgets(line, sizeof line, f) != NULL) {
         line[strcspn(line, "\r\n")] = '\0';
         if (strncmp(line, key, klen) == 0 && line[klen] == '=') {
@@ -116,6 +117,7 @@ static void read_config(const char *resources, const char *key, char *out, size_
         }
     }
     fclose(f);
+    return 0;
 }
 
 /* run `PYTHON -c LIBRARY_QUERY` and read the path it prints */
@@ -157,7 +159,8 @@ static int choose_library(const char *resources, char *library, size_t size) {
     }
     if (python != NULL)
         return query_library(python, library, size);
-    read_config(resources, "library", library, size);
+    if (read_config(resources, "library", library, size) != 0)
+        return -1;
     if (library[0] == '\0')
         return fail("this process runs no Python, and the FMU names no shared libpython to load "
                     "(%s/%s has no library= line: the Python that built the FMU has no shared libpython). "
@@ -186,8 +189,8 @@ static int start_interpreter(const char *resources) {
     const char *python = env(ENV_PYTHON);
     if (python != NULL)
         snprintf(program, sizeof program, "%s", python);
-    else
-        read_config(resources, "executable", program, sizeof program);
+    else if (read_config(resources, "executable", program, sizeof program) != 0)
+        program[0] = '\0';  /* libpython symbols were in the process already: Python finds its own prefix */
     if (program[0] != '\0') {
         wchar_t *name;
         if (strchr(program, '/') != NULL && access(program, X_OK) != 0)  /* a bare name: Python searches PATH */
@@ -229,7 +232,7 @@ static int start(const char *resources) {
 int sftc_python_start(const char *resources, char *err, size_t err_size) {
     int result;
     pthread_mutex_lock(&start_lock);
-    if (start_result == 1)
+    if (start_result != 0)  /* a failure changed nothing yet (the next FMU may name a Python that works) */
         start_result = start(resources);
     result = start_result;
     pthread_mutex_unlock(&start_lock);
