@@ -13,7 +13,7 @@ process with fmpy and timed side by side, alternating (which goes first too),
   ``fmi2DoStep`` (h = 1 ms), each ``--calls`` times,
 * once through fmpy's ``FMU2Slave`` methods (the interpreter lock released
   around each call) and once as our master calls them (ctypes functions bound
-  to ready arguments, called with the lock held; orchestrator/fmu.py).
+  to ready arguments, called with the lock held; orchestrator/engine/fmpy_calls.py).
 
 Per operation: the median of the repeats in microseconds per call, and ours /
 pythonfmu's (the ratio of the medians). Results go to stdout and benchmarks/latest_python_host.txt.
@@ -89,7 +89,7 @@ class Loaded:
         self.outputs = [v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
         self.inputs = [v.valueReference for v in md.modelVariables if v.causality == "input" and v.type == "Real"]
         self.k = 0
-        # the master's way (orchestrator/fmu.py, FmuInstance._bind_calls): ready arguments, lock held
+        # the master's way (orchestrator/engine/fmpy_calls.py): ready arguments, lock held
         raw = self.fmu._functions
         untyped = ctypes.PYFUNCTYPE(ctypes.c_int)
         component = ctypes.c_void_p(self.fmu.component)
