@@ -76,7 +76,7 @@ def test_ctrl_c_between_a_row_write_and_its_bookkeeping_still_counts_the_row(tmp
     summary.json reports) equals the rows on disk: 3 here, the third written just before the interrupt."""
     import os
 
-    from orchestrator import recorder as rec
+    from orchestrator.engine import recorder as rec
 
     r = rec.CsvRecorder(tmp_path / "results.csv", ["time", "x"])
     r.row((0.0, 1.0))
