@@ -75,7 +75,7 @@ def _platform():
 
 def compile_binary(name: str, source: Path, guid: str, out: Path, compiler: str) -> None:
     """Compile ``source`` into the shared library ``out`` with ``MODEL_GUID`` defined (headers from its folder)."""
-    cmd = [compiler, "-shared", "-fPIC", "-O2", "-std=c99", "-Wall", "-Wextra", "-fvisibility=hidden",
+    cmd = [compiler, "-shared", "-fPIC", "-O2", "-std=c99", "-Wall", "-Wextra", "-pedantic", "-ffp-contract=off", "-fvisibility=hidden",
            f"-DMODEL_GUID=\"{guid}\"", f"-I{source.parent}", f"-I{COMMON}", f"-I{fmi2_header_dir()}", str(source),
            "-o", str(out), "-lm"]
     try:
@@ -138,7 +138,7 @@ def rebuild_from_sources(fmu: Path, out: Path, compiler: str | None = None) -> P
             zf.extractall(unzip)
         library = unzip / "binaries" / platform / f"{name}{ext}"
         library.unlink(missing_ok=True)
-        cmd = [compiler, "-shared", "-fPIC", "-O2", "-std=c99", f"-I{unzip / 'sources'}",
+        cmd = [compiler, "-shared", "-fPIC", "-O2", "-std=c99", "-ffp-contract=off", f"-I{unzip / 'sources'}",
                str(unzip / "sources" / f"{name}.c"), "-o", str(library), "-lm"]
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
         if proc.returncode != 0:

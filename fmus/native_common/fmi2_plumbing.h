@@ -1,31 +1,91 @@
 /*
  * fmi2_plumbing.h: the model-independent part of the project's native FMI 2.0
- * co-simulation FMUs (plant_maccepa_c, plant_spea_c), one copy for both.
+ * co-simulation FMUs (the plants, and through sftc_component.h the controllers
+ * and scenarios), one copy for all.
  *
  * Include it once, after the model's instance type, with:
  *   #define MODEL_NAME "<model identifier>"   prefix of every log message
- *   typedef struct { fmi2CallbackFunctions cb; char *instance_name; int logging_on; int mode; ... } Plant;
+ *   typedef struct { fmi2CallbackLogger logger; fmi2ComponentEnvironment env; char *instance_name;
+ *                    int logging_on; int mode; ... } Instance;
  *   enum { MODE_INSTANTIATED, ..., MODE_TERMINATED, ... };
- *   static void set_defaults(Plant *p);      the parameter and input start values
+ *   static void set_defaults(Instance *p);      the parameter and input start values
  * and MODEL_GUID defined (model_guid.h or -DMODEL_GUID). It provides logf_,
- * PLANT(c), fmi2GetTypesPlatform, fmi2GetVersion, fmi2SetDebugLogging,
- * fmi2Instantiate, fmi2FreeInstance, fmi2SetupExperiment, fmi2Terminate, and an
- * fmi2Error with a logged reason for every optional function the FMUs do not
- * support (canGetAndSetFMUstate, canSerializeFMUstate, providesDirectionalDerivative,
- * canInterpolateInputs = false, maxOutputDerivativeOrder = 0, no asynchronous steps).
- * The model file keeps the rest: initialisation, reset, get/set, fmi2DoStep.
+ * INSTANCE(c) (PLANT(c) in the plants), fmi2GetTypesPlatform, fmi2GetVersion,
+ * fmi2SetDebugLogging, fmi2Instantiate, fmi2FreeInstance, fmi2SetupExperiment,
+ * fmi2Terminate, and an fmi2Error with a logged reason for every optional
+ * function the FMU does not support (providesDirectionalDerivative,
+ * canInterpolateInputs = false, maxOutputDerivativeOrder = 0, no asynchronous
+ * steps, and, unless the model defines SFTC_MODEL_STATE and the six FMU-state
+ * functions itself, canGetAndSetFMUstate = canSerializeFMUstate = false).
+ * Optional hooks: SFTC_MODEL_SETUP (the model defines
+ * `static void model_setup(Instance *, double start_time)`, called by
+ * fmi2SetupExperiment) and SFTC_MODEL_FREE (`static void model_free(Instance *)`,
+ * called by fmi2FreeInstance before the instance is freed).
+ *
+ * Portability: C99, compiles without a warning under -std=c99 -Wall -Wextra
+ * -pedantic against the FMI 2.0.0 headers (whose fmi2CallbackFunctions members
+ * are const: the logger and its environment are copied member by member) and
+ * the 2.0.x headers fmpy ships. With FMI2_FUNCTION_PREFIX defined every fmi2*
+ * function this FMU defines carries the prefix, as the standard's
+ * fmi2Functions.h does, also with fmpy's copy of that header, which ignores
+ * the macro: the name macros are redefined here, so several native FMUs
+ * compiled with their own prefixes link into one program.
  */
 #ifndef SFTC_FMI2_PLUMBING_H
 #define SFTC_FMI2_PLUMBING_H
 
-#define PLANT(c) ((Plant *)(c))
+#ifdef FMI2_FUNCTION_PREFIX
+/* every fmi2<Name> macro of fmi2Functions.h expands to fmi2FullName(fmi2<Name>) at the point of use */
+#undef fmi2FullName
+#define SFTC_PASTE_(a, b) a##b
+#define SFTC_PASTE(a, b) SFTC_PASTE_(a, b)
+#define fmi2FullName(name) SFTC_PASTE(FMI2_FUNCTION_PREFIX, name)
+/* the prefixed names, declared (a header that honours the prefix declared them already: compatible redeclarations) */
+FMI2_Export fmi2GetTypesPlatformTYPE fmi2GetTypesPlatform;
+FMI2_Export fmi2GetVersionTYPE fmi2GetVersion;
+FMI2_Export fmi2SetDebugLoggingTYPE fmi2SetDebugLogging;
+FMI2_Export fmi2InstantiateTYPE fmi2Instantiate;
+FMI2_Export fmi2FreeInstanceTYPE fmi2FreeInstance;
+FMI2_Export fmi2SetupExperimentTYPE fmi2SetupExperiment;
+FMI2_Export fmi2EnterInitializationModeTYPE fmi2EnterInitializationMode;
+FMI2_Export fmi2ExitInitializationModeTYPE fmi2ExitInitializationMode;
+FMI2_Export fmi2TerminateTYPE fmi2Terminate;
+FMI2_Export fmi2ResetTYPE fmi2Reset;
+FMI2_Export fmi2GetRealTYPE fmi2GetReal;
+FMI2_Export fmi2GetIntegerTYPE fmi2GetInteger;
+FMI2_Export fmi2GetBooleanTYPE fmi2GetBoolean;
+FMI2_Export fmi2GetStringTYPE fmi2GetString;
+FMI2_Export fmi2SetRealTYPE fmi2SetReal;
+FMI2_Export fmi2SetIntegerTYPE fmi2SetInteger;
+FMI2_Export fmi2SetBooleanTYPE fmi2SetBoolean;
+FMI2_Export fmi2SetStringTYPE fmi2SetString;
+FMI2_Export fmi2GetFMUstateTYPE fmi2GetFMUstate;
+FMI2_Export fmi2SetFMUstateTYPE fmi2SetFMUstate;
+FMI2_Export fmi2FreeFMUstateTYPE fmi2FreeFMUstate;
+FMI2_Export fmi2SerializedFMUstateSizeTYPE fmi2SerializedFMUstateSize;
+FMI2_Export fmi2SerializeFMUstateTYPE fmi2SerializeFMUstate;
+FMI2_Export fmi2DeSerializeFMUstateTYPE fmi2DeSerializeFMUstate;
+FMI2_Export fmi2GetDirectionalDerivativeTYPE fmi2GetDirectionalDerivative;
+FMI2_Export fmi2SetRealInputDerivativesTYPE fmi2SetRealInputDerivatives;
+FMI2_Export fmi2GetRealOutputDerivativesTYPE fmi2GetRealOutputDerivatives;
+FMI2_Export fmi2DoStepTYPE fmi2DoStep;
+FMI2_Export fmi2CancelStepTYPE fmi2CancelStep;
+FMI2_Export fmi2GetStatusTYPE fmi2GetStatus;
+FMI2_Export fmi2GetRealStatusTYPE fmi2GetRealStatus;
+FMI2_Export fmi2GetIntegerStatusTYPE fmi2GetIntegerStatus;
+FMI2_Export fmi2GetBooleanStatusTYPE fmi2GetBooleanStatus;
+FMI2_Export fmi2GetStringStatusTYPE fmi2GetStringStatus;
+#endif
 
-static void logf_(Plant *p, fmi2Status status, const char *category, const char *fmt, ...) {
+#define INSTANCE(c) ((Instance *)(c))
+#define PLANT(c) INSTANCE(c)
+
+static void logf_(Instance *p, fmi2Status status, const char *category, const char *fmt, ...) {
     char msg[1024];
     char escaped[2 * sizeof msg];
     va_list ap;
     size_t i, j;
-    if (p == NULL || p->cb.logger == NULL) return;
+    if (p == NULL || p->logger == NULL) return;
     if (status == fmi2OK && !p->logging_on) return;
     va_start(ap, fmt);
     vsnprintf(msg, sizeof msg, fmt, ap);
@@ -36,7 +96,7 @@ static void logf_(Plant *p, fmi2Status status, const char *category, const char 
         escaped[j++] = msg[i];
     }
     escaped[j] = '\0';
-    p->cb.logger(p->cb.componentEnvironment, p->instance_name, status, category, escaped);
+    p->logger(p->env, p->instance_name, status, category, escaped);
 }
 
 /* ---- FMI 2.0 common functions ------------------------------------------------------------ */
@@ -45,13 +105,13 @@ const char *fmi2GetVersion(void) { return fmi2Version; }
 
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cats[]) {
     (void)n; (void)cats;
-    PLANT(c)->logging_on = on ? 1 : 0;
+    INSTANCE(c)->logging_on = on ? 1 : 0;
     return fmi2OK;
 }
 
 fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, fmi2String resources,
                               const fmi2CallbackFunctions *functions, fmi2Boolean visible, fmi2Boolean logging_on) {
-    Plant *p;
+    Instance *p;
     (void)resources; (void)visible;
     if (functions == NULL || functions->logger == NULL) return NULL;
     if (type != fmi2CoSimulation) {
@@ -66,9 +126,10 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
         functions->logger(functions->componentEnvironment, name, fmi2Error, "logStatusError", msg);
         return NULL;
     }
-    p = (Plant *)calloc(1, sizeof(Plant));
+    p = (Instance *)calloc(1, sizeof(Instance));
     if (p == NULL) return NULL;
-    p->cb = *functions;
+    p->logger = functions->logger;              /* member by member: the 2.0.0 header's members are const */
+    p->env = functions->componentEnvironment;
     p->instance_name = (char *)malloc(strlen(name ? name : "") + 1);
     if (p->instance_name == NULL) { free(p); return NULL; }
     strcpy(p->instance_name, name ? name : "");
@@ -79,35 +140,46 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
 }
 
 void fmi2FreeInstance(fmi2Component c) {
-    Plant *p = PLANT(c);
+    Instance *p = INSTANCE(c);
     if (p == NULL) return;
+#ifdef SFTC_MODEL_FREE
+    model_free(p);
+#endif
     free(p->instance_name);
     free(p);
 }
 
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tol_defined, fmi2Real tol, fmi2Real start,
                                fmi2Boolean stop_defined, fmi2Real stop) {
-    (void)c; (void)tol_defined; (void)tol; (void)start; (void)stop_defined; (void)stop;
+    (void)tol_defined; (void)tol; (void)stop_defined; (void)stop;
+#ifdef SFTC_MODEL_SETUP
+    model_setup(INSTANCE(c), start);
+#else
+    (void)c; (void)start;
+#endif
     return fmi2OK;
 }
 
 fmi2Status fmi2Terminate(fmi2Component c) {
-    PLANT(c)->mode = MODE_TERMINATED;
+    INSTANCE(c)->mode = MODE_TERMINATED;
     return fmi2OK;
 }
 
 /* ---- optional functions these FMUs do not support ------------------------------------------ */
 static fmi2Status unsupported(fmi2Component c, const char *what) {
-    logf_(PLANT(c), fmi2Error, "logStatusError", MODEL_NAME ": %s is not supported by this FMU", what);
+    logf_(INSTANCE(c), fmi2Error, "logStatusError", MODEL_NAME ": %s is not supported by this FMU", what);
     return fmi2Error;
 }
 
+#ifndef SFTC_MODEL_STATE
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) { (void)s; return unsupported(c, "fmi2GetFMUstate"); }
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) { (void)s; return unsupported(c, "fmi2SetFMUstate"); }
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s) { (void)s; return unsupported(c, "fmi2FreeFMUstate"); }
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *n) { (void)s; (void)n; return unsupported(c, "fmi2SerializedFMUstateSize"); }
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n) { (void)s; (void)b; (void)n; return unsupported(c, "fmi2SerializeFMUstate"); }
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n, fmi2FMUstate *s) { (void)b; (void)n; (void)s; return unsupported(c, "fmi2DeSerializeFMUstate"); }
+#endif
+
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu, const fmi2ValueReference z[],
                                         size_t nz, const fmi2Real dv[], fmi2Real dz[]) {
     (void)u; (void)nu; (void)z; (void)nz; (void)dv; (void)dz;

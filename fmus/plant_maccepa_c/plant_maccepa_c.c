@@ -66,7 +66,8 @@ enum { MODE_INSTANTIATED, MODE_INITIALIZATION, MODE_STEPPING, MODE_TERMINATED, M
 enum { LOAD_PENDULUM, LOAD_LEVER };
 
 typedef struct {
-    fmi2CallbackFunctions cb;
+    fmi2CallbackLogger logger;  /* the host's logger and its environment (copied in fmi2Instantiate) */
+    fmi2ComponentEnvironment env;
     char *instance_name;
     int logging_on;
     int mode;
@@ -82,6 +83,7 @@ typedef struct {
     int has_spare;
     double spare;
 } Plant;
+typedef Plant Instance; /* the instance type fmi2_plumbing.h works on */
 
 static const double DEFAULTS[N_VR] = {
     [VR_TAU_I] = 0.0, [VR_TAU_INT] = 0.0, [VR_P] = 3.8e-3,

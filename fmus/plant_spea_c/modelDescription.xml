@@ -71,6 +71,7 @@
 		<Category name="logStatusError" description="Log messages with fmi2Error status."/>
 		<Category name="logAll" description="Log all messages."/>
 	</LogCategories>
+	<DefaultExperiment startTime="0" stopTime="10" stepSize="0.001"/>
 	<ModelVariables>
 		<ScalarVariable name="I_q" valueReference="0" description="current of the rigidly coupled motor M_q, Eq. (27)" causality="input" variability="continuous">
 			<Real start="0" unit="A" min="-50.0" max="50.0"/>

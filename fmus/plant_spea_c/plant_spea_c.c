@@ -61,7 +61,8 @@
 enum { MODE_INSTANTIATED, MODE_INITIALIZATION, MODE_STEPPING, MODE_TERMINATED, MODE_ERROR };
 
 typedef struct {
-    fmi2CallbackFunctions cb;
+    fmi2CallbackLogger logger;  /* the host's logger and its environment (copied in fmi2Instantiate) */
+    fmi2ComponentEnvironment env;
     char *instance_name;
     int logging_on;
     int mode;
@@ -70,6 +71,7 @@ typedef struct {
     fmi2Integer seed, substeps;
     SpeaState s;                /* the plant's state, spea_model.h */
 } Plant;
+typedef Plant Instance; /* the instance type fmi2_plumbing.h works on */
 
 /* Start values (sftc_core/blocks/plant_spea.py, spea_common.py: Table 2 and the drive model). */
 static const double DEFAULTS[N_VR] = {
