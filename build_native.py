@@ -26,8 +26,17 @@ import zipfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent
-NATIVE_FMUS = ("plant_maccepa_c", "plant_spea_c")
-NATIVE_SPEA_UNITS = {"plant_spea_c": 3}  # native +SPEA plants and the q their ports are written for
+#: native components whose interface native_interface.py generates from a Python FMU: identifier ->
+#: (the Python FMU, the per-unit port groups of a +SPEA component)
+GENERATED = {
+    "controller_maccepa_c": ("controller_maccepa", ()),
+    "controller_spea_c": ("controller_spea", ("phi", "k_hat", "k_nominal", "phi_d")),
+    "scenario_maccepa_c": ("scenario_maccepa", ()),
+    "scenario_spea_c": ("scenario_spea", ()),
+}
+NATIVE_FMUS = ("plant_maccepa_c", "plant_spea_c", *GENERATED)
+#: native +SPEA FMUs and the q their ports are written for
+NATIVE_SPEA_UNITS = {"plant_spea_c": 3, "controller_spea_c": 3, "scenario_spea_c": 3}
 FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 #: model-independent FMI 2.0 code shared by the native FMUs (packed into each FMU's sources/ with its own headers)
 COMMON = ROOT / "fmus" / "native_common"

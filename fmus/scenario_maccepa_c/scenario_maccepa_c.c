@@ -1,0 +1,26 @@
+/*
+ * scenario_maccepa_c: the stimuli of a MACCEPA experiment (reference phi_o_d with four time
+ * derivatives, interaction torque tau_int, the fault schedule of the pretension P [m] (Figs. 5-7, 11, 12))
+ * as a native FMI 2.0 co-simulation FMU in C99, libc and libm only. It needs no
+ * Python at run time.
+ *
+ * The native counterpart of the Python FMU scenario_maccepa (sftc_core/blocks/scenario.py):
+ * the same model name, variables and model structure (scenario_maccepa_c_variables.h,
+ * generated from it). The model is the one both scenarios share,
+ * fmus/native_common/sftc_scenario.h; this FMU's own part is its fault channels
+ * (FAULT_CHANNELS in scenario_maccepa_c_variables.h).
+ */
+#include <math.h>
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi2Functions.h"
+
+#ifndef MODEL_GUID
+#include "model_guid.h" /* the FMU's sources/ hold it; build_native.py passes -DMODEL_GUID instead */
+#endif
+#include "scenario_maccepa_c_variables.h"
+#include "sftc_scenario.h"
