@@ -1,0 +1,154 @@
+"""FMU state of the native components: get/set, serialize/deserialize, and the checks on foreign or corrupt bytes.
+
+The state (fmus/native_common/sftc_state.h) holds every variable, the mode,
+the time and the model's memory (the controller_maccepa_c Newton-Raphson warm
+start, committed and pending), in a versioned byte format with a CRC-32 and
+the FMU's GUID. A run continued from a restored state must repeat the
+original continuation bit for bit, in the same instance and in a fresh one
+(from the serialized bytes, which a scenario re-parses its string lists
+from); bytes of another FMU, of another format version, cut short, padded or
+with one byte changed are fmi2Error with the reason, and leave the instance
+as it was.
+"""
+import math
+
+import numpy as np
+import pytest
+
+from native_drive import H, NativeFmu
+
+WARM = "controller_maccepa_c"
+SINE_INPUTS = ("phi_o_d", "dphi_o_d", "ddphi_o_d", "phi_o", "phi_i", "P_hat")
+
+
+@pytest.fixture(scope="module")
+def native(built_fmus):
+    names = ("controller_maccepa_c", "controller_spea_c", "scenario_maccepa_c", "scenario_spea_c")
+    if any(n not in built_fmus for n in names):
+        pytest.skip("no C compiler: build_fmus.py skipped the native components")
+    return built_fmus
+
+
+def inputs(name, k):
+    """Inputs at step k: a 0.2 Hz reference with the measurements lagging it (the same for any instance)."""
+    t = k * H
+    s, c = math.sin(2 * math.pi * 0.2 * t), math.cos(2 * math.pi * 0.2 * t)
+    values = {"phi_o_d": 0.5 * s, "dphi_o_d": 0.63 * c, "ddphi_o_d": -0.79 * s, "phi_o": 0.5 * s - 0.01}
+    if name == WARM:
+        values.update(phi_i=0.5 * s + 0.02, P_hat=3.8e-3 * (1.0 - math.exp(-t)))
+    return values
+
+
+def run(fmu, name, k0, k1):
+    """Steps k0..k1-1, each: set the inputs (controllers), read every output, doStep; the outputs per step."""
+    outputs = fmu.names("output")
+    rows = []
+    for k in range(k0, k1):
+        if name.startswith("controller"):
+            fmu.set(inputs(name, k))
+        rows.append(fmu.get(outputs))
+        fmu.fmu.doStep(k * H, H)
+    return np.array(rows, dtype=float)
+
+
+PARAMETERS = {"scenario_maccepa_c": {"push_times": "0.3 0.9", "push_amplitudes": "5 -5", "P_step_times": "0.5",
+                                     "P_step_values": "0.002", "tau_level_times": "0.2", "tau_level_values": "1.5"},
+              "scenario_spea_c": {"k_1_step_times": "0.4", "k_1_step_values": "5.55", "reference": "sigmoid",
+                                  "ref_center": 0.5, "ref_time_constant": 0.2}}
+
+
+@pytest.mark.parametrize("name", ["controller_maccepa_c", "controller_spea_c", "scenario_maccepa_c", "scenario_spea_c"])
+def test_a_restored_state_repeats_the_run(native, name):
+    """State at step 300 (after the set and get, before the step: with a pending evaluation), then 800 steps."""
+    fmu = NativeFmu(native[name])
+    fresh = NativeFmu(native[name], "fresh")
+    try:
+        fmu.start(PARAMETERS.get(name))
+        run(fmu, name, 0, 300)
+        if name.startswith("controller"):
+            fmu.set(inputs(name, 300))
+        fmu.get(fmu.names("output"))
+        state = fmu.fmu.getFMUstate()
+        first = run(fmu, name, 300, 1100)
+        fmu.fmu.setFMUstate(state)
+        again = run(fmu, name, 300, 1100)
+        data = fmu.fmu.serializeFMUstate(state)
+        fmu.fmu.freeFMUstate(state)
+        copy = fresh.fmu.deSerializeFMUstate(data)   # into an instance that never left fmi2Instantiate
+        fresh.fmu.setFMUstate(copy)
+        fresh.fmu.freeFMUstate(copy)
+        elsewhere = run(fresh, name, 300, 1100)
+    finally:
+        fmu.close()
+        fresh.close()
+    assert np.array_equal(again, first) and np.array_equal(elsewhere, first)
+    assert len(np.unique(first, axis=0)) > 100  # the outputs move over the 0.8 s continued
+    if name == WARM:  # the warm start was restored with the rest: Newton-Raphson needs as many iterations again
+        iterations = fmu.names("output").index("nr_iterations")
+        assert set(first[:, iterations]) - {0.0}
+
+
+def _corrupt(data: bytes, at: int, value: bytes) -> bytes:
+    """``data`` with ``value`` at ``at`` and the CRC-32 recomputed (so only the check under test can fail)."""
+    import zlib
+
+    data = data[:at] + value + data[at + len(value):]
+    return data[:-4] + zlib.crc32(data[:-4]).to_bytes(4, "little")
+
+
+def layout(md, data: bytes) -> dict:
+    """Offset of each variable in state bytes, read as sftc_state.h writes them; also "stale" and "end"."""
+    at = 8 + 4 + 4 + 2 + len(md.guid)
+    offsets = {"stale": at + 1}
+    at += 2 + 8 + 8
+    for v in sorted(md.modelVariables, key=lambda v: v.valueReference):
+        offsets[v.name] = at
+        at += 8 if v.type == "Real" else 4 + (int.from_bytes(data[at:at + 4], "little") if v.type == "String" else 0)
+    offsets["end"] = at
+    return offsets
+
+
+@pytest.mark.parametrize("case,reason", [
+    ("one byte changed", "checksum does not match"),
+    ("cut short", "length does not match its header"),
+    ("padded", "length does not match its header"),
+    ("version 2", "another format version"),
+    ("no header", "not an FMU state"),
+    ("foreign", "belongs to another FMU or another build of controller_maccepa_c"),
+    ("bad flag", "mode or flags are out of range"),
+    ("bad Boolean", "Boolean value of the state is neither 0 nor 1"),
+    ("bad parameter", "parameters are refused by this FMU"),
+])
+def test_foreign_or_corrupt_bytes_are_refused(native, case, reason):
+    fmu = NativeFmu(native[WARM])
+    other = NativeFmu(native["controller_spea_c"])
+    try:
+        fmu.start()
+        other.start()
+        run(fmu, WARM, 0, 50)
+        state = fmu.fmu.getFMUstate()
+        data = fmu.fmu.serializeFMUstate(state)
+        expected = run(fmu, WARM, 50, 60)
+        fmu.fmu.setFMUstate(state)
+        at = layout(fmu.md, data)
+        assert at["end"] + 2 * 8 + 4 == len(data)  # then the warm start, committed and pending, and the CRC
+        assert data[at["load"]:at["load"] + 12] == (8).to_bytes(4, "little") + b"pendulum"
+        middle = len(data) // 2
+        bad = {
+            "one byte changed": data[:middle] + bytes([data[middle] ^ 0x10]) + data[middle + 1:],
+            "cut short": data[:-9],
+            "padded": data + b"\0",
+            "version 2": _corrupt(data, 8, (2).to_bytes(4, "little")),
+            "no header": b"PK\3\4" + data[4:],
+            "foreign": other.fmu.serializeFMUstate(other.fmu.getFMUstate()),
+            "bad flag": _corrupt(data, at["stale"], b"\7"),
+            "bad Boolean": _corrupt(data, at["use_estimates"], (2).to_bytes(4, "little")),
+            "bad parameter": _corrupt(data, at["alpha_max"], np.array(4.0, "<f8").tobytes()),  # > pi/2 rad
+        }[case]
+        with pytest.raises(Exception):
+            fmu.fmu.deSerializeFMUstate(bad)
+        assert reason in fmu.messages[-1] and fmu.messages[-1].startswith(f"{WARM}: fmi2DeSerializeFMUstate: ")
+        assert np.array_equal(run(fmu, WARM, 50, 60), expected)  # the instance is as it was
+    finally:
+        fmu.close()
+        other.close()
