@@ -1,18 +1,25 @@
-"""Build the project's native-code FMUs (C against the FMI 2.0 headers fmpy ships).
+"""Build the project's native-code FMUs (C99 against the FMI 2.0 headers fmpy ships).
 
 ``build_fmus.py`` calls :func:`build_native` after the Python FMUs. Each native
 FMU lives in ``fmus/<name>/`` as ``<name>.c`` (plus any ``*.h`` it includes from
 its folder) and a ``modelDescription.xml`` template whose ``{GUID}`` is replaced
 by a hash of these files (the same GUID is compiled into the binary, which
-checks it in ``fmi2Instantiate``). ``plant_spea_c`` is the +SPEA with q = 3
-units, as the Python ``plant_spea`` is by default: a build for another q
-(``build_fmus.py --q 4``) skips it with a message. The system C
+checks it in ``fmi2Instantiate``). The plants' templates are written by hand;
+those of the controllers and scenarios (:data:`GENERATED`), with their
+``<name>_variables.h``, by ``native_interface.py`` from the Python FMU each
+reimplements. ``plant_spea_c``, ``controller_spea_c`` and ``scenario_spea_c``
+are the +SPEA with q = 3 units, as the Python FMUs are by default: a build for
+another q (``build_fmus.py --q 4``) skips them with a message. The system C
 compiler (``$CC``, else ``cc``, ``gcc`` or ``clang``) builds
-``binaries/<platform>/<name>.<so|dylib|dll>``; the FMU also carries the C
-source, its headers, ``fmus/native_common/fmi2_plumbing.h`` (the model-independent FMI
-functions, included by every native FMU), the FMI headers and ``model_guid.h`` in ``sources/`` so it can be
-recompiled on another platform: ``cc -shared -fPIC -O2 -std=c99 -Isources
-sources/<name>.c -o binaries/<platform>/<name>.so -lm`` in the unzipped FMU. Without a compiler the native FMUs are skipped with a message.
+``binaries/<platform>/<name>.<so|dylib|dll>`` with ``-std=c99 -pedantic
+-ffp-contract=off`` (no contraction to FMA: the components' outputs are
+bit-identical to the Python blocks'); the FMU also carries the C source, its
+headers, those of ``fmus/native_common/`` (the shared FMI code every native
+FMU includes), the FMI headers and ``model_guid.h`` in ``sources/`` so it can be
+recompiled on another platform: ``cc -shared -fPIC -O2 -std=c99 -ffp-contract=off
+-Isources sources/<name>.c -o binaries/<platform>/<name>.so -lm`` in the unzipped
+FMU (``-DFMI2_FUNCTION_PREFIX=<name>_`` for static linking). Without a compiler
+the native FMUs are skipped with a message.
 """
 from __future__ import annotations
 
@@ -168,8 +175,9 @@ def build_native(out_dir: Path, only=None, quiet: bool = False, q: int = 3) -> l
     names = [n for n in NATIVE_FMUS if only is None or n in only]
     for name, units in NATIVE_SPEA_UNITS.items():
         if name in names and int(q) != units:
-            fix = (f"{name} is the +SPEA with q = {units} units (its ports phi_d_1..phi_d_{units - 1}); build it "
-                   f"with --q {units}, or run q = {int(q)} with the Python plant_spea")
+            python = GENERATED[name][0] if name in GENERATED else name[:-2]
+            fix = (f"{name} is the +SPEA with q = {units} units (its ports are those of {units - 1} elastic units); "
+                   f"build it with --q {units}, or run q = {int(q)} with the Python {python}")
             if only is not None:
                 raise NativeBuildError(f"--q {int(q)}: {fix}")
             if not quiet:

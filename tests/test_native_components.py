@@ -25,7 +25,10 @@ assert equality (stricter than the 1e-9 relative agreement, absolute floor
   advancing the Newton-Raphson warm start, are idempotent, and fmi2DoStep
   commits the evaluation;
 * errors: bad parameters, string lists and non-finite inputs give the Python
-  FMU's message, prefixed with the FMU and what failed.
+  FMU's message, prefixed with the FMU and what failed;
+* closed loop: 5 s of Fig. 5 and Fig. 8 through our Gauss-Seidel master with
+  the native controller and scenario swapped in equal the Python run in every
+  recorded signal.
 """
 import math
 import glob
@@ -306,3 +309,18 @@ def test_equal_allocation_with_a_non_positive_stiffness_is_refused_as_in_python(
         assert fmu.messages[-1] == f"controller_spea_c: doStep at t = 0 s failed: {info.value}"
     finally:
         fmu.close()
+
+
+@pytest.mark.parametrize("scenario,actuator", [("maccepa_fig5", "maccepa"), ("spea_fig8", "spea")])
+def test_gauss_seidel_loop_with_the_native_controller_and_scenario_is_the_same_run(native, tmp_path, scenario, actuator):
+    """5 s of Fig. 5 / Fig. 8 through our master (noise on), Python against native controller and scenario."""
+    from orchestrator.plotting import read_results
+
+    runs = []
+    for fmus in ([], [f"controller={native[f'controller_{actuator}_c']}", f"scenario={native[f'scenario_{actuator}_c']}"]):
+        sc = load_scenario(ROOT / "scenarios" / f"{scenario}.toml", stop_time=5.0, fmus=fmus)
+        Master(sc).run(tmp_path / f"run{len(fmus)}", progress=False)
+        runs.append(read_results(tmp_path / f"run{len(fmus)}" / "results.csv"))
+    (c1, d1), (c2, d2) = runs
+    assert c1 == c2 and len(d1) == 5000
+    assert np.array_equal(d1, d2)

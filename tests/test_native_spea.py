@@ -236,15 +236,19 @@ def test_bad_parameter_through_the_master_with_the_swap(plants, root, tmp_path):
 
 
 def test_other_unit_counts_are_refused_at_build_time(plants, tmp_path, capsys):
-    """plant_spea_c is the q = 3 plant: --q 4 skips it with a message, or refuses it when asked for by name."""
+    """plant_spea_c (and the +SPEA controller and scenario) are q = 3: --q 4 skips them with a message, or refuses
+    one asked for by name."""
     import build_native
 
     with pytest.raises(build_native.NativeBuildError, match=r"--q 4: plant_spea_c is the \+SPEA with q = 3 units .*"
                                                              r"build it with --q 3, or run q = 4 with the Python plant_spea"):
         build_native.build_native(tmp_path, only=["plant_spea_c"], q=4)
     paths = build_native.build_native(tmp_path, q=4)
-    assert [p.name for p in paths] == ["plant_maccepa_c.fmu"]
-    assert "skipped plant_spea_c for --q 4: plant_spea_c is the +SPEA with q = 3 units" in capsys.readouterr().out
+    assert [p.name for p in paths] == ["plant_maccepa_c.fmu", "controller_maccepa_c.fmu", "scenario_maccepa_c.fmu"]
+    out = capsys.readouterr().out
+    assert "skipped plant_spea_c for --q 4: plant_spea_c is the +SPEA with q = 3 units" in out
+    assert "skipped controller_spea_c for --q 4: controller_spea_c is the +SPEA with q = 3 units" in out
+    assert "or run q = 4 with the Python scenario_spea" in out
 
 
 def test_native_spea_recompiles_from_its_sources(plants, tmp_path):
