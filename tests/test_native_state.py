@@ -11,6 +11,7 @@ with one byte changed are fmi2Error with the reason, and leave the instance
 as it was.
 """
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -152,3 +153,36 @@ def test_foreign_or_corrupt_bytes_are_refused(native, case, reason):
     finally:
         fmu.close()
         other.close()
+
+
+@pytest.mark.parametrize("checker", ["plain", "valgrind"])
+@pytest.mark.parametrize("name", ["controller_maccepa_c", "controller_spea_c", "scenario_maccepa_c", "scenario_spea_c"])
+def test_every_call_is_memory_clean(native, tmp_path, name, checker):
+    """tests/fixtures/native_exercise.c: initialisation with a refused String, 100 steps, state get (twice) /
+    serialize / deserialize into a second instance / set, both continued equal, corrupt and short bytes refused,
+    reset, terminate; under valgrind: no invalid access, no uninitialised value, no definite leak."""
+    import shutil
+    import subprocess
+    import zipfile
+
+    import fmpy
+
+    cc = shutil.which("gcc") or shutil.which("cc")
+    valgrind = shutil.which("valgrind")
+    if checker == "valgrind" and valgrind is None:
+        pytest.skip("valgrind is not installed (Debian: apt-get install valgrind)")
+    exe = tmp_path / "native_exercise"
+    subprocess.run([cc, "-std=c99", "-O1", "-g", f"-I{Path(fmpy.__file__).parent / 'c-code'}",
+                    str(Path(__file__).parent / "fixtures" / "native_exercise.c"), "-o", str(exe), "-ldl", "-lm"],
+                   check=True, capture_output=True)
+    with zipfile.ZipFile(native[name]) as zf:
+        zf.extractall(tmp_path / "fmu")
+    md = fmpy.read_model_description(str(native[name]))
+    ins = ",".join(str(v.valueReference) for v in md.modelVariables if v.causality == "input") or "-"
+    outs = ",".join(str(v.valueReference) for v in md.modelVariables if v.causality == "output" and v.type == "Real")
+    string = next(v.valueReference for v in md.modelVariables if v.type == "String")  # load, allocation, reference
+    cmd = [str(exe), str(tmp_path / "fmu" / "binaries" / "linux64" / f"{name}.so"), md.guid, ins, outs, str(string)]
+    if checker == "valgrind":
+        cmd = [valgrind, "--error-exitcode=97", "--leak-check=full", "--errors-for-leak-kinds=definite", "-q", *cmd]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
