@@ -8,7 +8,9 @@ original continuation bit for bit, in the same instance and in a fresh one
 (from the serialized bytes, which a scenario re-parses its string lists
 from); bytes of another FMU, of another format version, cut short, padded or
 with one byte changed are fmi2Error with the reason, and leave the instance
-as it was.
+as it was. Every FMI call a host makes (tests/fixtures/native_exercise.c) is
+clean under valgrind: no invalid access, no uninitialised value, no definite
+leak.
 """
 import math
 from pathlib import Path
