@@ -159,9 +159,3 @@ def drive_native(path, parameters, input_names, inputs, output_names, h=H):
         return before, after
     finally:
         fmu.close()
-
-
-def agreement(a, b, floor=1e-12) -> tuple:
-    """``(max |a - b|, max |a - b| / max(|b|, floor))`` over every entry (SI units)."""
-    d = np.abs(a - b)
-    return float(d.max(initial=0.0)), float((d / np.maximum(np.abs(b), floor)).max(initial=0.0))
