@@ -52,9 +52,9 @@ RUNS = {"controller_maccepa_c": ("maccepa_fig5", "controller"), "controller_spea
 
 def recorded(scenario: str, component: str, steps: int):
     """(parameters, input names, inputs per step) of ``component`` in the in-process Gauss-Seidel run."""
-    from orchestrator.inprocess import run_in_process
-    from orchestrator.master import Master
-    from orchestrator.scenario import load_scenario
+    from orchestrator.engine.inprocess import run_in_process
+    from orchestrator.engine.master import Master
+    from orchestrator.system.scenario import load_scenario
 
     master = Master(load_scenario(ROOT / "scenarios" / f"{scenario}.toml", stop_time=steps * H))
     columns, data = run_in_process(master)

@@ -10,9 +10,9 @@ from fmpy import calloc, extract, free, read_model_description
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
 
-from orchestrator.inprocess import run_in_process
-from orchestrator.master import Master
-from orchestrator.scenario import load_scenario
+from orchestrator.engine.inprocess import run_in_process
+from orchestrator.engine.master import Master
+from orchestrator.system.scenario import load_scenario
 from sftc_core.blocks.registry import spec
 
 ROOT = Path(__file__).resolve().parent.parent

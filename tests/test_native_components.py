@@ -37,10 +37,10 @@ import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
 
-from orchestrator.contract import check_fmu
-from orchestrator.fmu import load_model_description
-from orchestrator.master import Master
-from orchestrator.scenario import load_scenario
+from orchestrator.system.contract import check_fmu
+from orchestrator.engine.fmu import load_model_description
+from orchestrator.engine.master import Master
+from orchestrator.system.scenario import load_scenario
 
 from native_drive import (H, ROOT, NativeFmu, drive_native, drive_python, python_block, python_error, recorded_run)
 
@@ -314,7 +314,7 @@ def test_equal_allocation_with_a_non_positive_stiffness_is_refused_as_in_python(
 @pytest.mark.parametrize("scenario,actuator", [("maccepa_fig5", "maccepa"), ("spea_fig8", "spea")])
 def test_gauss_seidel_loop_with_the_native_controller_and_scenario_is_the_same_run(native, tmp_path, scenario, actuator):
     """5 s of Fig. 5 / Fig. 8 through our master (noise on), Python against native controller and scenario."""
-    from orchestrator.plotting import read_results
+    from orchestrator.analyses.plotting import read_results
 
     runs = []
     for fmus in ([], [f"controller={native[f'controller_{actuator}_c']}", f"scenario={native[f'scenario_{actuator}_c']}"]):
