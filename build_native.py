@@ -1,18 +1,25 @@
-"""Build the project's native-code FMUs (C against the FMI 2.0 headers fmpy ships).
+"""Build the project's native-code FMUs (C99 against the FMI 2.0 headers fmpy ships).
 
 ``build_fmus.py`` calls :func:`build_native` after the Python FMUs. Each native
 FMU lives in ``fmus/<name>/`` as ``<name>.c`` (plus any ``*.h`` it includes from
 its folder) and a ``modelDescription.xml`` template whose ``{GUID}`` is replaced
 by a hash of these files (the same GUID is compiled into the binary, which
-checks it in ``fmi2Instantiate``). ``plant_spea_c`` is the +SPEA with q = 3
-units, as the Python ``plant_spea`` is by default: a build for another q
-(``build_fmus.py --q 4``) skips it with a message. The system C
+checks it in ``fmi2Instantiate``). The plants' templates are written by hand;
+those of the controllers and scenarios (:data:`GENERATED`), with their
+``<name>_variables.h``, by ``native_interface.py`` from the Python FMU each
+reimplements. ``plant_spea_c``, ``controller_spea_c`` and ``scenario_spea_c``
+are the +SPEA with q = 3 units, as the Python FMUs are by default: a build for
+another q (``build_fmus.py --q 4``) skips them with a message. The system C
 compiler (``$CC``, else ``cc``, ``gcc`` or ``clang``) builds
-``binaries/<platform>/<name>.<so|dylib|dll>``; the FMU also carries the C
-source, its headers, ``fmus/native_common/fmi2_plumbing.h`` (the model-independent FMI
-functions, included by every native FMU), the FMI headers and ``model_guid.h`` in ``sources/`` so it can be
-recompiled on another platform: ``cc -shared -fPIC -O2 -std=c99 -Isources
-sources/<name>.c -o binaries/<platform>/<name>.so -lm`` in the unzipped FMU. Without a compiler the native FMUs are skipped with a message.
+``binaries/<platform>/<name>.<so|dylib|dll>`` with ``-std=c99 -pedantic
+-ffp-contract=off`` (no contraction to FMA: the components' outputs are
+bit-identical to the Python blocks'); the FMU also carries the C source, its
+headers, those of ``fmus/native_common/`` (the shared FMI code every native
+FMU includes), the FMI headers and ``model_guid.h`` in ``sources/`` so it can be
+recompiled on another platform: ``cc -shared -fPIC -O2 -std=c99 -ffp-contract=off
+-Isources sources/<name>.c -o binaries/<platform>/<name>.so -lm`` in the unzipped
+FMU (``-DFMI2_FUNCTION_PREFIX=<name>_`` for static linking). Without a compiler
+the native FMUs are skipped with a message.
 """
 from __future__ import annotations
 
@@ -26,8 +33,17 @@ import zipfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent
-NATIVE_FMUS = ("plant_maccepa_c", "plant_spea_c")
-NATIVE_SPEA_UNITS = {"plant_spea_c": 3}  # native +SPEA plants and the q their ports are written for
+#: native components whose interface native_interface.py generates from a Python FMU: identifier ->
+#: (the Python FMU, the per-unit port groups of a +SPEA component)
+GENERATED = {
+    "controller_maccepa_c": ("controller_maccepa", ()),
+    "controller_spea_c": ("controller_spea", ("phi", "k_hat", "k_nominal", "phi_d")),
+    "scenario_maccepa_c": ("scenario_maccepa", ()),
+    "scenario_spea_c": ("scenario_spea", ()),
+}
+NATIVE_FMUS = ("plant_maccepa_c", "plant_spea_c", *GENERATED)
+#: native +SPEA FMUs and the q their ports are written for
+NATIVE_SPEA_UNITS = {"plant_spea_c": 3, "controller_spea_c": 3, "scenario_spea_c": 3}
 FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 #: model-independent FMI 2.0 code shared by the native FMUs (packed into each FMU's sources/ with its own headers)
 COMMON = ROOT / "fmus" / "native_common"
@@ -75,7 +91,7 @@ def _platform():
 
 def compile_binary(name: str, source: Path, guid: str, out: Path, compiler: str) -> None:
     """Compile ``source`` into the shared library ``out`` with ``MODEL_GUID`` defined (headers from its folder)."""
-    cmd = [compiler, "-shared", "-fPIC", "-O2", "-std=c99", "-Wall", "-Wextra", "-fvisibility=hidden",
+    cmd = [compiler, "-shared", "-fPIC", "-O2", "-std=c99", "-Wall", "-Wextra", "-pedantic", "-ffp-contract=off", "-fvisibility=hidden",
            f"-DMODEL_GUID=\"{guid}\"", f"-I{source.parent}", f"-I{COMMON}", f"-I{fmi2_header_dir()}", str(source),
            "-o", str(out), "-lm"]
     try:
@@ -138,7 +154,7 @@ def rebuild_from_sources(fmu: Path, out: Path, compiler: str | None = None) -> P
             zf.extractall(unzip)
         library = unzip / "binaries" / platform / f"{name}{ext}"
         library.unlink(missing_ok=True)
-        cmd = [compiler, "-shared", "-fPIC", "-O2", "-std=c99", f"-I{unzip / 'sources'}",
+        cmd = [compiler, "-shared", "-fPIC", "-O2", "-std=c99", "-ffp-contract=off", f"-I{unzip / 'sources'}",
                str(unzip / "sources" / f"{name}.c"), "-o", str(library), "-lm"]
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
         if proc.returncode != 0:
@@ -159,8 +175,9 @@ def build_native(out_dir: Path, only=None, quiet: bool = False, q: int = 3) -> l
     names = [n for n in NATIVE_FMUS if only is None or n in only]
     for name, units in NATIVE_SPEA_UNITS.items():
         if name in names and int(q) != units:
-            fix = (f"{name} is the +SPEA with q = {units} units (its ports phi_d_1..phi_d_{units - 1}); build it "
-                   f"with --q {units}, or run q = {int(q)} with the Python plant_spea")
+            python = GENERATED[name][0] if name in GENERATED else name[:-2]
+            fix = (f"{name} is the +SPEA with q = {units} units (its ports are those of {units - 1} elastic units); "
+                   f"build it with --q {units}, or run q = {int(q)} with the Python {python}")
             if only is not None:
                 raise NativeBuildError(f"--q {int(q)}: {fix}")
             if not quiet:
