@@ -122,8 +122,9 @@ def host_command(host, fmu: Path, start: dict, steps: int, outputs, workdir: Pat
         letter = {"Real": "r", "Integer": "i", "String": "s"}[v.type]
         args.append(f"{letter}:{v.valueReference}={value!r}" if letter == "r" else f"{letter}:{v.valueReference}={value}")
     library = folder / "binaries" / platform / f"{md.coSimulation.modelIdentifier}{sharedLibraryExtension}"
+    out_letter = {"Integer": "i:", "Boolean": "b:"}
     return [str(host), "-r", str(rounds), str(library), md.guid, (folder / "resources").as_uri(), repr(H), str(steps),
-            *args, "--", *(str(variables[o].valueReference) for o in outputs)]
+            *args, "--", *(f"{out_letter.get(variables[o].type, '')}{variables[o].valueReference}" for o in outputs)]
 
 
 def run_host(host, fmu: Path, start: dict, steps: int, outputs, workdir: Path, env=None, rounds: int = 1):

@@ -1,18 +1,26 @@
-"""One FMU for the whole loop: fmpy's container FMU run by ``fmpy.simulate_fmu``, no master of ours.
+"""One FMU for the whole loop: fmpy's container FMU run by ``fmpy.simulate_fmu`` and by a plain C host, no master of ours.
 
 The container steps every nested FMU from the same inputs and then moves every
 connection output -> input (Jacobi), and transfers the connections once in
 initialisation mode, reading the initial outputs; so its recorded outputs
 equal our Jacobi run bit for bit, and differ from Gauss-Seidel by the one step
-of delay Jacobi adds on the feedthrough paths.
+of delay Jacobi adds on the feedthrough paths. The archive is checked as an FMU
+in its own right: ``validate_fmu``, its model structure, flags and platforms.
 """
+import zipfile
+
 import numpy as np
 import pytest
 
 from conftest import results_table
-from orchestrator.interop.container import export_container
+from orchestrator.interop.container import export_container, fmu_platforms
 from orchestrator.engine.master import Master
 from orchestrator.system.scenario import load_scenario
+
+#: Fig. 5 with its first fault (3.8 -> 2.8 mm) at 1 s and the detector armed from 0.5 s: the observer's
+#: fault_alarm rises 5 ms after the fault in our Jacobi run (measured), so 1.5 s show it off and on
+ALARM_SETS = ("scenario.P_step_times=[1.0]", "scenario.P_step_values=[2.8e-3]", "observer.arm_time=0.5")
+ALARM_STOP = 1.5
 
 
 def _container_run(master, path, stop_time):
@@ -27,17 +35,46 @@ def _container_run(master, path, stop_time):
     return result, n
 
 
+def _exported_outputs(master) -> list:
+    return [f"{c}.{v.name}" for c in master.components for v in master.fmus[c].md.modelVariables
+            if v.causality == "output" and v.type in ("Real", "Integer", "Boolean")]
+
+
+def _assert_equal_to_ours(result, n, columns, ours, master):
+    assert np.array_equal(result["time"][:n], ours[:, 0])
+    compared = [c for c in columns[1:] if c in result.dtype.names]
+    # every Real, Integer and Boolean output of every component is a container output (and a column of ours)
+    assert sorted(compared) == sorted(_exported_outputs(master))
+    for c in compared:  # Booleans: fmpy's True/False against our 1.0/0.0
+        assert np.array_equal(result[c][:n].astype(float), ours[:, columns.index(c)]), c
+
+
+@pytest.fixture(scope="module")
+def alarm_run(built_fmus, root, tmp_path_factory):
+    """Our Jacobi run of the early-fault Fig. 5 and its master: ``(master, columns, table)``."""
+    out = tmp_path_factory.mktemp("alarm")
+    master = Master(load_scenario(root / "scenarios" / "maccepa_fig5.toml", ALARM_SETS, ALARM_STOP, None, "jacobi"))
+    columns, table = results_table(Master(load_scenario(root / "scenarios" / "maccepa_fig5.toml", ALARM_SETS,
+                                                        ALARM_STOP, None, "jacobi")).run(out, progress=False).results)
+    return master, columns, table
+
+
+@pytest.fixture(scope="module")
+def c_host(tmp_path_factory, built_fmus):
+    """tests/c_host/fmi2_host.c compiled; skip where the Python FMUs cannot start Python in a C host."""
+    from build_python_host import shared_libpython
+    from test_c_host import _compile, python_fmus_carry_our_binary
+
+    if not python_fmus_carry_our_binary(built_fmus) or shared_libpython() is None:
+        pytest.skip("the Python FMUs cannot start Python in a C host on this machine (see build_fmus.py's note)")
+    return _compile(tmp_path_factory, "fmi2_host")
+
+
 @pytest.mark.parametrize("name", ["maccepa_fig5", "spea_fig8"])
 def test_container_fmu_matches_our_jacobi_mode_bit_for_bit(interop_runs, name, tmp_path):
     master, _, (columns, ours) = interop_runs(name, 2.0)
     result, n = _container_run(master, tmp_path / "loop.fmu", 2.0)
-    assert np.array_equal(result["time"][:n], ours[:, 0])
-    compared = [c for c in columns[1:] if c in result.dtype.names]
-    # every Real output of every component is a container output
-    assert len(compared) == sum(1 for c in master.components for v in master.fmus[c].md.modelVariables
-                                if v.causality == "output" and v.type == "Real")
-    for c in compared:
-        assert np.array_equal(result[c][:n], ours[:, columns.index(c)]), c
+    _assert_equal_to_ours(result, n, columns, ours, master)
 
 
 def test_container_is_jacobi_not_gauss_seidel(interop_runs, root, tmp_path):
@@ -60,3 +97,111 @@ def test_container_takes_the_scenario_parameters_as_its_own(interop_runs, tmp_pa
     assert params["scenario.P_step_times"].start == "33.0 68.0"
     assert params["plant.seed"].start == "1"
     assert len(params) == sum(len(v) for v in master.parameters.values())
+
+
+def test_container_fmu_is_valid_and_states_what_it_holds(interop_runs, built_fmus, root, tmp_path):
+    from fmpy import read_model_description
+    from fmpy.validation import validate_fmu
+
+    master, _, _ = interop_runs("maccepa_fig5", 2.0)
+    fmu = export_container(master, tmp_path / "loop.fmu")
+    assert validate_fmu(str(fmu)) == []
+    with zipfile.ZipFile(fmu) as zf:
+        names = zf.namelist()
+        xml = zf.read("modelDescription.xml").decode()
+    # nothing at the root but the model description; the nested FMUs extracted under resources/<file stem>
+    assert [n for n in names if "/" not in n] == ["modelDescription.xml"]
+    assert {n.split("/")[1] for n in names if n.startswith("resources/") and n.count("/") > 1} == {
+        "plant_maccepa", "observer_maccepa", "controller_maccepa", "scenario_maccepa"}
+    # the platforms: the Python FMUs carry linux64 and win64 binaries, so does the container, and no darwin64
+    inner = {name: fmu_platforms(built_fmus[name], name) for name in
+             ("plant_maccepa", "observer_maccepa", "controller_maccepa", "scenario_maccepa")}
+    common = set.intersection(*inner.values())
+    assert {n.split("/")[1] for n in names if n.startswith("binaries/")} == common
+    assert "darwin64" not in common and "linux64" in common
+    assert "canHandleMultipleSetPerTimeInstant" not in xml  # a Model Exchange attribute
+    md = read_model_description(str(fmu))
+    cs = md.coSimulation
+    assert cs.needsExecutionTool  # the Python FMUs need a Python
+    assert not (cs.canGetAndSetFMUstate or cs.canSerializeFMUstate or cs.canHandleVariableCommunicationStepSize)
+    index = {v.name: i for i, v in enumerate(md.modelVariables, start=1)}
+    outputs = [v for v in md.modelVariables if v.causality == "output"]
+    assert [v.name for v in outputs] == _exported_outputs(master)
+    assert {v.name: v.type for v in outputs}["observer.fault_alarm"] == "Boolean"
+    # no container inputs (every input of the loop is connected): no output depends on one at a step
+    assert [u.variable for u in md.outputs] == outputs and all(u.dependencies == [] for u in md.outputs)
+    # at t_0: the scenario FMU has no inputs and declares no initial dependencies, so its outputs depend on
+    # its own parameters and the start time; the plant's on every parameter of the loop (the controller
+    # drives it, the observer and the scenario drive the controller)
+    initial = {u.variable.name: {d.name for d in u.dependencies} for u in md.initialUnknowns}
+    assert set(initial) == {v.name for v in outputs}
+    scenario_params = {f"scenario.{p}" for p in master.parameters["scenario"]}
+    assert initial["scenario.phi_o_d"] == scenario_params | {"time"}
+    assert initial["plant.phi_o"] == {v.name for v in md.modelVariables if v.causality in ("parameter", "independent")}
+    assert all(sorted(index[d.name] for d in u.dependencies) == [index[d.name] for d in u.dependencies]
+               for u in md.initialUnknowns)
+
+
+def test_container_with_the_native_plant_carries_only_linux64(built_fmus, root, tmp_path):
+    from fmpy.validation import validate_fmu
+
+    if "plant_maccepa_c" not in built_fmus:
+        pytest.skip("the native plant was not built (no C compiler)")
+    master = Master(load_scenario(root / "scenarios" / "maccepa_fig5.toml", stop_time=0.1, algorithm="jacobi",
+                                  fmus=[f"plant={built_fmus['plant_maccepa_c']}"]))
+    fmu = export_container(master, tmp_path / "loop.fmu")
+    assert validate_fmu(str(fmu)) == []
+    assert fmu_platforms(built_fmus["plant_maccepa_c"], "plant_maccepa_c") == {"linux64"}
+    with zipfile.ZipFile(fmu) as zf:
+        assert {n.split("/")[1] for n in zf.namelist() if n.startswith("binaries/")} == {"linux64"}
+
+
+def test_fault_alarm_is_exported_and_equals_ours(alarm_run, tmp_path):
+    master, columns, ours = alarm_run
+    result, n = _container_run(master, tmp_path / "loop.fmu", ALARM_STOP)
+    _assert_equal_to_ours(result, n, columns, ours, master)
+    alarm = result["observer.fault_alarm"][:n]
+    t = result["time"][:n]
+    # off until the fault at 1 s, on from 5 ms after it to the end
+    assert not alarm[t <= 1.0].any() and alarm[t >= 1.01].all()
+
+
+def test_container_runs_in_the_plain_c_host(alarm_run, built_fmus, c_host, tmp_path):
+    """fmi2_host (tests/c_host) loads the container with nothing preloaded and no PYTHONPATH; the container
+    loads our Python FMUs, whose binary starts Python. After the same steps, every output equals our
+    Jacobi run bit for bit (printed with 17 digits), the alarm raised."""
+    from test_c_host import run_host
+
+    master, columns, ours = alarm_run
+    fmu = export_container(master, tmp_path / "loop.fmu")
+    steps = master.scenario.n_steps - 1  # our last row is t_(n-1)
+    outputs = _exported_outputs(master)
+    proc, rows = run_host(c_host, fmu, {}, steps, outputs, tmp_path)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    got = rows[0]
+    for o in outputs:
+        assert got[o] == ours[-1, columns.index(o)], o
+    assert got["observer.fault_alarm"] == 1
+
+
+def test_export_fmu_takes_fmus_built_in_another_folder(interop_runs, root, tmp_path):
+    """`build_fmus.py --out DIR` and `--fmu` swaps: one +SPEA observer from another build, the other from
+    build/fmus. The two files share a name; the container keeps them apart and runs the loop as before."""
+    import build_fmus
+    from fmpy import simulate_fmu
+
+    from orchestrator.cli import main
+
+    (other,) = build_fmus.build(tmp_path / "elsewhere", only=["observer_spea_unit"], quiet=True)
+    _, _, (columns, ours) = interop_runs("spea_fig8", 2.0)
+    out = tmp_path / "loop.fmu"
+    assert main(["export-fmu", str(root / "scenarios" / "spea_fig8.toml"), "--out", str(out), "--stop-time", "0.5",
+                 "--algorithm", "jacobi", "--fmu", f"observer_1={other}"]) == 0
+    with zipfile.ZipFile(out) as zf:
+        folders = {n.split("/")[1] for n in zf.namelist() if n.startswith("resources/") and n.count("/") > 1}
+    assert {"observer_spea_unit", "observer_spea_unit_2"} <= folders
+    result = simulate_fmu(str(out), stop_time=0.5, output_interval=1e-3)
+    n = 500
+    # the same code built twice: the first 0.5 s of our 2 s Jacobi run, bit for bit
+    for c in ("plant.phi_o", "observer_1.k_hat", "observer_2.k_hat", "controller.k_c"):
+        assert np.array_equal(result[c][:n], ours[:n, columns.index(c)]), c

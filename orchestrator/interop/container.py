@@ -1,10 +1,10 @@
 """One co-simulation FMU for a whole closed loop: ``python -m orchestrator export-fmu SCENARIO --out loop.fmu``.
 
-Built with fmpy's container FMU (``fmpy.container_fmu``, FMPy >= 0.3.32): a
-compiled FMI 2.0 co-simulation FMU (``container_fmu`` shared library shipped
-with fmpy for Linux, Windows and macOS) that loads the nested FMUs from its
-``resources/`` and steps them itself, so ``fmpy.simulate_fmu(loop.fmu)`` (or
-any FMI 2.0 importer) runs the loop with no master of ours.
+Built on fmpy's container FMU (``fmpy.container_fmu``, FMPy >= 0.3.32): a
+compiled FMI 2.0 co-simulation FMU (the ``container_fmu`` shared library fmpy
+ships) that loads the nested FMUs from its ``resources/`` and steps them
+itself, so ``fmpy.simulate_fmu(loop.fmu)``, a C/C++ FMI tool or any FMI 2.0
+importer runs the loop with no master of ours.
 
 What the container does at every fixed step (``fixedStepSize`` = the
 scenario's step): ``fmi2DoStep`` on every nested FMU from the same inputs, then
@@ -14,21 +14,52 @@ connections once, reading the nested FMUs' initial outputs (our FMUs compute
 them in initialisation mode), so the first step sees the initial values as in
 our master.
 
-The container's variables: ``time``, every scenario parameter as a fixed
+The container's variables: ``time``; every scenario parameter as a fixed
 parameter ``component.parameter`` whose start value the container applies at
-instantiation (seeds included), and every Real output of every component as an
-output ``component.port`` (with the FMU's unit).
+instantiation (seeds included); an input the scenario gives a value instead of
+a connection as an input ``component.port`` with that start value; every Real,
+Integer and Boolean output of every component as an output ``component.port``
+(Real ones with the FMU's unit; an Enumeration is carried as an Integer).
+
+What is fmpy's and what is ours. fmpy's ``create_container_fmu`` writes
+``resources/container.json`` (the configuration its binary reads, a format of
+fmpy's own), extracts the nested FMUs to ``resources/<file stem>/`` and copies
+its binary; we keep that. Its archive (FMPy 0.3.32) is not a valid FMU as it
+stands, so :func:`export_container` post-processes it and writes the model
+description itself (:mod:`.container_md`):
+
+* fmpy's ``modelDescription.xml`` has an empty ``<ModelStructure/>``
+  (``validate_fmu`` reports 2 problems), marks every variable
+  ``canHandleMultipleSetPerTimeInstant`` (Model Exchange only) and leaves out
+  ``needsExecutionTool``; its configuration also takes only the variables we
+  list, so Boolean and Integer outputs had to be listed too. Ours replaces it;
+* ``shutil.make_archive`` writes the archive inside the folder it zips, which
+  leaves a stray, truncated ``Container.zip`` at the root: dropped;
+* fmpy copies its binary for darwin64, linux64 and win64 whatever the nested
+  FMUs have: only the platforms for which every nested FMU has a binary stay;
+* fmpy names each extraction folder after the FMU's file stem, so two
+  different files of one name (an observer built in another folder swapped in
+  for one of two units) would collide: each distinct file is staged under a
+  unique name first.
 """
 from __future__ import annotations
 
+import os
 import shutil
 import tempfile
 import uuid
+import zipfile
 from pathlib import Path
 
 from ..errors import OutputError
+from .container_md import model_description_xml
 
-_CONTAINER_TYPE = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean", "String": "String"}
+#: the container configuration's type of a nested variable (an Enumeration is set and got as an Integer)
+_CONTAINER_TYPE = {"Real": "Float64", "Integer": "Int32", "Enumeration": "Int32", "Boolean": "Boolean",
+                   "String": "String"}
+_EXPORTED_OUTPUT_TYPES = ("Real", "Integer", "Boolean", "Enumeration")
+#: shared library suffix of each FMI 2.0 platform folder
+_LIBRARY_SUFFIX = {"linux": ".so", "win": ".dll", "darwin": ".dylib"}
 
 
 def _literal(value, type_: str) -> str:
@@ -54,39 +85,65 @@ def _unit_definition(md, name: str):
     return next((u for u in md.unitDefinitions if u.name == name), None) or Unit(name=name)
 
 
-def container_configuration(master):
-    """fmpy's :class:`~fmpy.container_fmu.config.Configuration` for ``master``'s checked system."""
+def _unit(v):
+    return v.unit or (v.declaredType.unit if v.declaredType is not None else None)
+
+
+def _exposed(component: str, v, md, units, **attrs):
+    """The container's variable ``component.<v.name>`` for the nested variable ``v`` (of the FMU ``md``)."""
+    from fmpy.model_description import ModelVariable
+
+    type_ = "Integer" if v.type == "Enumeration" else v.type
+    cv = ModelVariable(type=type_, name=f"{component}.{v.name}", description=v.description, **attrs)
+    unit = _unit(v)
+    if type_ == "Real" and unit:
+        cv.unit = unit
+        units.setdefault(unit, _unit_definition(md, unit))
+    return cv
+
+
+def container_configuration(master, fmu_files=None):
+    """fmpy's :class:`~fmpy.container_fmu.config.Configuration` for ``master``'s checked system.
+
+    ``fmu_files``: {component: FMU file to pack} (default: the component's own file).
+    """
     from fmpy.container_fmu.config import Component, Configuration, Connection
     from fmpy.model_description import CoSimulation, DefaultExperiment, ModelDescription, ModelVariable
 
     sc = master.scenario
-    components = {}
-    for c in master.components:
-        inst = master.fmus[c]
-        components[c] = Component(name=c, filename=Path(inst.path), modelDescription=inst.md)
+    files = fmu_files or {c: Path(master.fmus[c].path) for c in master.components}
+    components = {c: Component(name=c, filename=Path(files[c]), modelDescription=master.fmus[c].md)
+                  for c in master.components}
+    # the container's value reference of a variable is its position: time 0, then the mappings in order
     variables = [ModelVariable(type="Real", variability="continuous", causality="independent", name="time")]
     mappings = {}
     units = {}
     for c, values in master.parameters.items():
+        md = master.fmus[c].md
         for name, value in values.items():
             v = master.fmus[c].variables[name]
-            cv = ModelVariable(type=v.type, variability="fixed", causality="parameter", initial="exact",
-                               name=f"{c}.{name}", start=_literal(value, v.type), description=v.description)
-            if v.type == "Real" and v.unit:
-                cv.unit = v.unit
-                units.setdefault(v.unit, _unit_definition(master.fmus[c].md, v.unit))
+            start = _literal(value, v.type)
+            if v.causality == "input":
+                cv = _exposed(c, v, md, units, causality="input", start=start,
+                              variability="continuous" if v.type == "Real" else "discrete")
+            else:
+                cv = _exposed(c, v, md, units, causality="parameter", variability="fixed", initial="exact",
+                              start=start)
             variables.append(cv)
             mappings[cv] = [(components[c], v)]
     for c in master.components:
-        for v in master.fmus[c].md.modelVariables:
-            if v.causality == "output" and v.type == "Real":
-                cv = ModelVariable(type="Real", variability="continuous", causality="output", initial="calculated",
-                                   name=f"{c}.{v.name}", description=v.description)
-                if v.unit:
-                    cv.unit = v.unit
-                    units.setdefault(v.unit, _unit_definition(master.fmus[c].md, v.unit))
-                variables.append(cv)
-                mappings[cv] = [(components[c], v)]
+        md = master.fmus[c].md
+        for v in md.modelVariables:
+            if v.causality != "output" or v.type not in _EXPORTED_OUTPUT_TYPES:
+                continue
+            if v.variability == "constant":
+                cv = _exposed(c, v, md, units, causality="output", variability="constant", initial="exact",
+                              start=v.start)
+            else:
+                variability = v.variability if v.type == "Real" else "discrete"
+                cv = _exposed(c, v, md, units, causality="output", variability=variability, initial="calculated")
+            variables.append(cv)
+            mappings[cv] = [(components[c], v)]
     connections = [Connection(components[l.src], [_connector(l.src_var)], components[l.dst], [_connector(l.dst_var)])
                    for l in master.links]
     md = ModelDescription(
@@ -96,12 +153,83 @@ def container_configuration(master):
         unitDefinitions=[units[u] for u in sorted(units)],
         defaultExperiment=DefaultExperiment(startTime=repr(sc.start_time), stopTime=repr(sc.stop_time),
                                             stepSize=repr(sc.step)),
-        coSimulation=CoSimulation(modelIdentifier="container_fmu", fixedInternalStepSize=sc.step,
-                                  canHandleVariableCommunicationStepSize=True),
+        coSimulation=CoSimulation(modelIdentifier="container_fmu", fixedInternalStepSize=sc.step),
         modelVariables=variables,
     )
     return Configuration(parallelDoStep=False, modelDescription=md, components=list(components.values()),
                          connections=connections, variableMappings=mappings)
+
+
+def _stage(master, folder: Path) -> dict:
+    """Copy each distinct FMU file of ``master`` into ``folder`` under a unique name; {component: copy}.
+
+    Components that use one file share one copy (the +SPEA's observers), so the container extracts it once.
+    """
+    by_file, taken, staged = {}, set(), {}
+    for c in master.components:
+        src = Path(master.fmus[c].path).resolve()
+        if src not in by_file:
+            stem, k = src.stem, 1
+            while stem in taken:
+                k += 1
+                stem = f"{src.stem}_{k}"
+            taken.add(stem)
+            by_file[src] = folder / f"{stem}.fmu"
+            shutil.copyfile(src, by_file[src])
+        staged[c] = by_file[src]
+    return staged
+
+
+def fmu_platforms(path: Path, model_identifier: str) -> set:
+    """The FMI 2.0 platforms (``linux64``, ``win64``, ...) for which the FMU ``path`` has its binary."""
+    with zipfile.ZipFile(path) as zf:
+        names = set(zf.namelist())
+    found = set()
+    for name in names:
+        parts = name.split("/")
+        if len(parts) == 3 and parts[0] == "binaries" and parts[2]:
+            platform = parts[1]
+            suffix = next((s for p, s in _LIBRARY_SUFFIX.items() if platform.startswith(p)), None)
+            if suffix is not None and parts[2] == model_identifier + suffix:
+                found.add(platform)
+    return found
+
+
+def _platforms(master, offered: set, out: Path) -> set:
+    """The platforms every nested FMU and the container binary (``offered``) have; OutputError if none."""
+    have = {}
+    for c in master.components:
+        inst = master.fmus[c]
+        have.setdefault(Path(inst.path).name, fmu_platforms(inst.path, inst.md.coSimulation.modelIdentifier))
+    common = set(offered)
+    for platforms in have.values():
+        common &= platforms
+    if not common:
+        listing = "; ".join(f"{name}: {', '.join(sorted(p)) or 'none'}" for name, p in sorted(have.items()))
+        raise OutputError(f"{out}: no platform has a binary in every FMU of the loop and in fmpy's container "
+                          f"({', '.join(sorted(offered))}): {listing}; rebuild the FMUs for a common platform")
+    return common
+
+
+def _repack(fmpy_archive: Path, out: Path, model_description: bytes, master) -> None:
+    """Write ``out`` from fmpy's archive: our model description, no stray archive, the common platforms only.
+
+    The new archive is written next to fmpy's (in the work folder beside ``out``) and then renamed into place.
+    """
+    with zipfile.ZipFile(fmpy_archive) as src:
+        names = src.namelist()
+        offered = {n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") == 2
+                   and n.split("/")[2].startswith("container_fmu.")}
+        keep = _platforms(master, offered, out)
+        tmp = fmpy_archive.with_name("container.fmu")
+        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as dst:
+            dst.writestr("modelDescription.xml", model_description)
+            for info in src.infolist():
+                parts = info.filename.split("/")
+                if parts[0] == "resources" or (parts[0] == "binaries" and len(parts) > 2 and parts[1] in keep):
+                    if not info.is_dir():
+                        dst.writestr(info, src.read(info))
+    os.replace(tmp, out)
 
 
 def export_container(master, out) -> Path:
@@ -111,24 +239,20 @@ def export_container(master, out) -> Path:
     out = Path(out).resolve()
     if out.suffix != ".fmu":
         raise OutputError(f"{out}: the container must be written to a .fmu file; use --out loop.fmu")
-    config = container_configuration(master)
-    stems = {}
-    for comp in config.components:
-        other = stems.setdefault(comp.filename.stem, comp.filename)
-        if other != comp.filename:
-            raise OutputError(f"{out}: components use two different FMU files named {comp.filename.name}; the "
-                              "container extracts each FMU to resources/<file stem>, so rename one of them")
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
-        # next to the target: fmpy renames the finished archive into place
         work = Path(tempfile.mkdtemp(prefix=".sftc_container_", dir=out.parent))
     except OSError as exc:
         raise OutputError(f"cannot write {out}: {exc.strerror or exc}; choose a writable path with --out") from None
     try:
-        if out.exists():
-            out.unlink()
+        (work / "fmus").mkdir()
         (work / "unzipped").mkdir()
-        create_container_fmu(config, work / "unzipped", out)
+        config = container_configuration(master, _stage(master, work / "fmus"))
+        create_container_fmu(config, work / "unzipped", work / "fmpy.fmu")
+        md = model_description_xml(config.modelDescription, {cv: [(comp.name, v) for comp, v in targets]
+                                                             for cv, targets in config.variableMappings.items()},
+                                   master.links, {c: master.fmus[c].md for c in master.components})
+        _repack(work / "fmpy.fmu", out, md, master)
     except OSError as exc:
         raise OutputError(f"cannot write {out}: {exc.strerror or exc}; choose a writable path with --out") from None
     finally:

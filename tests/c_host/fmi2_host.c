@@ -2,14 +2,16 @@
  * fmi2_host: a minimal FMI 2.0 co-simulation importer in plain C, as a non-Python
  * tool would be. It loads an FMU's shared library with dlopen (RTLD_LOCAL, like
  * most tools), instantiates it with the resources URI, sets start values, runs the
- * initialisation and N steps of size h from t = 0, and prints the requested Real
+ * initialisation and N steps of size h from t = 0, and prints the requested
  * outputs after the last step.
  *
- *   fmi2_host [-r ROUNDS] LIBRARY GUID RESOURCES_URI STEP N_STEPS [r:VR=VALUE | i:VR=VALUE | s:VR=TEXT ...] -- VR [VR ...]
+ *   fmi2_host [-r ROUNDS] LIBRARY GUID RESOURCES_URI STEP N_STEPS [r:VR=VALUE | i:VR=VALUE | s:VR=TEXT ...] -- OUT [OUT ...]
+ *
+ * OUT is VR for a Real output, i:VR for an Integer one, b:VR for a Boolean one (printed as 0 or 1).
  *
  * -r ROUNDS repeats everything from dlopen to fmi2FreeInstance and dlclose ROUNDS times in
  * one process (default 1), as a tool does that closes a model and opens it again.
- * Output on stdout, one line per requested output and round:  "VR VALUE" (VALUE with %.17g).
+ * Output on stdout, one line per requested output and round:  "VR VALUE" (a Real with %.17g).
  * FMU log messages go to stderr. Exit status: 0 ok, 2 usage, 3 dlopen/dlsym failed,
  * 4 fmi2Instantiate returned NULL, 5 an FMI call returned fmi2Error or fmi2Fatal.
  *
@@ -60,6 +62,8 @@ static int run(int argc, char **argv, int sep) {
     fmi2ExitInitializationModeTYPE *exit_init;
     fmi2DoStepTYPE *do_step;
     fmi2GetRealTYPE *get_real;
+    fmi2GetIntegerTYPE *get_integer;
+    fmi2GetBooleanTYPE *get_boolean;
     fmi2SetRealTYPE *set_real;
     fmi2SetIntegerTYPE *set_integer;
     fmi2SetStringTYPE *set_string;
@@ -82,6 +86,8 @@ static int run(int argc, char **argv, int sep) {
     exit_init = (fmi2ExitInitializationModeTYPE *)load(lib, "fmi2ExitInitializationMode");
     do_step = (fmi2DoStepTYPE *)load(lib, "fmi2DoStep");
     get_real = (fmi2GetRealTYPE *)load(lib, "fmi2GetReal");
+    get_integer = (fmi2GetIntegerTYPE *)load(lib, "fmi2GetInteger");
+    get_boolean = (fmi2GetBooleanTYPE *)load(lib, "fmi2GetBoolean");
     set_real = (fmi2SetRealTYPE *)load(lib, "fmi2SetReal");
     set_integer = (fmi2SetIntegerTYPE *)load(lib, "fmi2SetInteger");
     set_string = (fmi2SetStringTYPE *)load(lib, "fmi2SetString");
@@ -112,11 +118,22 @@ static int run(int argc, char **argv, int sep) {
     check(exit_init(c), "fmi2ExitInitializationMode");
     for (k = 0; k < n; ++k)
         check(do_step(c, (double)k * h, h, fmi2True), "fmi2DoStep");
-    for (i = sep + 1; i < argc; ++i) {
-        fmi2ValueReference vr = (fmi2ValueReference)strtoul(argv[i], NULL, 10);
-        fmi2Real x;
-        check(get_real(c, &vr, 1, &x), "fmi2GetReal");
-        printf("%u %.17g\n", vr, x);
+    for (i = sep + 1; i < argc; ++i) {     /* outputs: VR (Real), i:VR (Integer), b:VR (Boolean) */
+        char kind = argv[i][1] == ':' ? argv[i][0] : 'r';
+        fmi2ValueReference vr = (fmi2ValueReference)strtoul(kind == 'r' ? argv[i] : argv[i] + 2, NULL, 10);
+        if (kind == 'r') {
+            fmi2Real x;
+            check(get_real(c, &vr, 1, &x), "fmi2GetReal");
+            printf("%u %.17g\n", vr, x);
+        } else if (kind == 'i' || kind == 'b') {
+            fmi2Integer x;
+            if (kind == 'i') check(get_integer(c, &vr, 1, &x), "fmi2GetInteger");
+            else { fmi2Boolean b; check(get_boolean(c, &vr, 1, &b), "fmi2GetBoolean"); x = b ? 1 : 0; }
+            printf("%u %d\n", vr, (int)x);
+        } else {
+            fprintf(stderr, "fmi2_host: unknown type letter in output %s (write VR, i:VR or b:VR)\n", argv[i]);
+            return 2;
+        }
     }
     fflush(stdout);
     check(terminate(c), "fmi2Terminate");
@@ -135,7 +152,7 @@ int main(int argc, char **argv) {
         argv += 2;
     }
     if (argc < 7 || rounds < 1) {
-        fprintf(stderr, "usage: fmi2_host [-r ROUNDS] LIBRARY GUID RESOURCES_URI STEP N_STEPS [r:VR=X i:VR=N s:VR=TEXT ...] -- VR [VR ...]\n");
+        fprintf(stderr, "usage: fmi2_host [-r ROUNDS] LIBRARY GUID RESOURCES_URI STEP N_STEPS [r:VR=X i:VR=N s:VR=TEXT ...] -- VR|i:VR|b:VR ...\n");
         return 2;
     }
     for (i = 6; i < argc; ++i)
