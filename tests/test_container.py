@@ -142,6 +142,23 @@ def test_container_fmu_is_valid_and_states_what_it_holds(interop_runs, built_fmu
                for u in md.initialUnknowns)
 
 
+def test_fmu_manipulation_toolbox_finds_no_error_in_the_container(interop_runs, tmp_path):
+    """A second checker, independent of fmpy: its conformity and semantic checks of FMI 2.0 (fmpy's own
+    archive failed 23 of them: every output missing from an empty <ModelStructure/>)."""
+    import subprocess
+    import sys
+
+    pytest.importorskip("fmu_manipulation_toolbox", reason="the [test] extra installs fmu-manipulation-toolbox")
+    master, _, _ = interop_runs("spea_fig8", 2.0)
+    fmu = export_container(master, tmp_path / "loop.fmu")
+    proc = subprocess.run([sys.executable, "-m", "fmu_manipulation_toolbox.cli.fmutool", "-input", str(fmu), "-check"],
+                          capture_output=True, text=True, timeout=300)
+    log = proc.stdout + proc.stderr
+    assert proc.returncode == 0, log
+    assert "This FMU seems to be compliant with FMI-2.0." in log and "No semantic error" in log, log
+    assert "ERROR" not in log, log
+
+
 def test_container_with_the_native_plant_carries_only_linux64(built_fmus, root, tmp_path):
     from fmpy.validation import validate_fmu
 
@@ -154,6 +171,26 @@ def test_container_with_the_native_plant_carries_only_linux64(built_fmus, root, 
     assert fmu_platforms(built_fmus["plant_maccepa_c"], "plant_maccepa_c") == {"linux64"}
     with zipfile.ZipFile(fmu) as zf:
         assert {n.split("/")[1] for n in zf.namelist() if n.startswith("binaries/")} == {"linux64"}
+
+
+def test_no_common_platform_is_an_error_that_lists_each_fmus(built_fmus, root, tmp_path):
+    """A plant FMU that ships no binary (sources only, say): no platform can run every FMU of the loop."""
+    from orchestrator.errors import OutputError
+
+    plant = tmp_path / "plant_maccepa.fmu"
+    with zipfile.ZipFile(built_fmus["plant_maccepa"]) as src, zipfile.ZipFile(plant, "w") as dst:
+        for info in src.infolist():
+            if not info.filename.startswith("binaries/"):
+                dst.writestr(info, src.read(info))
+    master = Master(load_scenario(root / "scenarios" / "maccepa_fig5.toml", stop_time=0.1, fmus=[f"plant={plant}"]))
+    out = tmp_path / "loop.fmu"
+    with pytest.raises(OutputError) as err:
+        export_container(master, out)
+    message = str(err.value)
+    assert message.startswith(f"{out}: no platform has a binary in every FMU of the loop and in fmpy's container (")
+    assert "controller_maccepa.fmu: linux64, win64" in message and "plant_maccepa.fmu: none" in message
+    assert message.endswith("rebuild the FMUs for a common platform")
+    assert not out.exists() and list(tmp_path.glob(".sftc_container_*")) == []
 
 
 def test_fault_alarm_is_exported_and_equals_ours(alarm_run, tmp_path):
