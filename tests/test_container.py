@@ -52,10 +52,8 @@ def _assert_equal_to_ours(result, n, columns, ours, master):
 @pytest.fixture(scope="module")
 def alarm_run(built_fmus, root, tmp_path_factory):
     """Our Jacobi run of the early-fault Fig. 5 and its master: ``(master, columns, table)``."""
-    out = tmp_path_factory.mktemp("alarm")
     master = Master(load_scenario(root / "scenarios" / "maccepa_fig5.toml", ALARM_SETS, ALARM_STOP, None, "jacobi"))
-    columns, table = results_table(Master(load_scenario(root / "scenarios" / "maccepa_fig5.toml", ALARM_SETS,
-                                                        ALARM_STOP, None, "jacobi")).run(out, progress=False).results)
+    columns, table = results_table(master.run(tmp_path_factory.mktemp("alarm"), progress=False).results)
     return master, columns, table
 
 
