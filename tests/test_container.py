@@ -191,6 +191,43 @@ def test_no_common_platform_is_an_error_that_lists_each_fmus(built_fmus, root, t
     assert not out.exists() and list(tmp_path.glob(".sftc_container_*")) == []
 
 
+def test_an_input_the_scenario_sets_is_an_input_of_the_container(built_fmus, root, tmp_path):
+    """Fig. 5 with controller.phi_o_d given a value (0.5 rad) instead of its connection from the scenario: the
+    container has that input, and the controller's outputs, which the controller FMU declares as depending on
+    all its inputs, depend on it; no other output does at a step. At t_0 the plant's outputs depend on it
+    too, through the controller -> plant connections. The run equals ours, the input held at its start."""
+    from fmpy import read_model_description, simulate_fmu
+    from fmpy.validation import validate_fmu
+
+    from test_scenario_errors import _ssd
+
+    ssd = tmp_path / "system.ssd"
+    ssd.write_text(_ssd(root, '<ssd:Connection startElement="scenario" startConnector="phi_o_d" endElement="controller" '
+                              'endConnector="phi_o_d"/>', "").replace('source="../build/fmus/',
+                                                                      f'source="{root}/build/fmus/'))
+    text = (root / "scenarios" / "maccepa_fig5.toml").read_text()
+    scenario = tmp_path / "fig5_input.toml"
+    scenario.write_text(text.replace('system = "../systems/maccepa.ssd"', f'system = "{ssd.as_posix()}"')
+                        + "phi_o_d = 0.5\n")  # the file ends in [parameters.controller]
+    master = Master(load_scenario(scenario, stop_time=0.2, algorithm="jacobi"))
+    fmu = export_container(master, tmp_path / "loop.fmu")
+    assert validate_fmu(str(fmu)) == []
+    md = read_model_description(str(fmu))
+    (u,) = [v for v in md.modelVariables if v.causality == "input"]
+    assert (u.name, u.start, u.variability, u.unit) == ("controller.phi_o_d", "0.5", "continuous", "rad")
+    at_step = {o.variable.name: [d.name for d in o.dependencies] for o in md.outputs}
+    assert {n for n, deps in at_step.items() if deps} == {n for n in at_step if n.startswith("controller.")}
+    assert all(deps == ["controller.phi_o_d"] for n, deps in at_step.items() if n.startswith("controller."))
+    initial = {o.variable.name: {d.name for d in o.dependencies} for o in md.initialUnknowns}
+    assert "controller.phi_o_d" in initial["controller.tau_i"] and "controller.phi_o_d" in initial["plant.phi_o"]
+    assert "controller.phi_o_d" not in initial["scenario.phi_o_d"]
+    columns, ours = results_table(master.run(tmp_path / "ours", progress=False).results)
+    result = simulate_fmu(str(fmu), stop_time=0.2, output_interval=1e-3)
+    n = master.scenario.n_steps
+    for c in ("plant.phi_o", "controller.tau_i", "observer.P_hat"):
+        assert np.array_equal(result[c][:n], ours[:, columns.index(c)]), c
+
+
 def test_fault_alarm_is_exported_and_equals_ours(alarm_run, tmp_path):
     master, columns, ours = alarm_run
     result, n = _container_run(master, tmp_path / "loop.fmu", ALARM_STOP)
