@@ -115,6 +115,13 @@ class MaccepaController:
         self._floor = settings.min_stiffness_ratio * settings.interaction_stiffness  # k_s floor of Eq. (17)
         self.out = SeaControlOutput()
 
+    def save_state(self) -> float:
+        """The memory :meth:`compute` carries from one sample to the next: the Newton-Raphson warm start [rad]."""
+        return self._alpha_guess
+
+    def restore_state(self, alpha_guess: float) -> None:
+        self._alpha_guess = alpha_guess
+
     def _elastic_torque(self, alpha: float) -> float:
         """h(alpha) of Eq. (33) at the sample's pretension [N.m]; remembers the last evaluation."""
         tau = self._geometry.elastic_torque(alpha, self._pretension)

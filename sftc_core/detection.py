@@ -152,3 +152,12 @@ class CusumDetector:
         elif self.alarm and t - self._last_crossing >= self.hold_time:
             self.alarm = False
         return self.alarm
+
+    def save_state(self) -> tuple:
+        """Everything :meth:`update` changes (scalars)."""
+        return (self.armed, self.alarm, self.severity, self.statistic, self.alarms, self.healthy,
+                self._g_pos, self._g_neg, self._last_crossing)
+
+    def restore_state(self, state: tuple) -> None:
+        (self.armed, self.alarm, self.severity, self.statistic, self.alarms, self.healthy,
+         self._g_pos, self._g_neg, self._last_crossing) = state

@@ -111,6 +111,7 @@ class StiffnessEKF:
         self.k_hat = float(initial_stiffness)
         self.k_std = math.sqrt(f.P[3, 3])
         self.z_update = 0.0  # normalised update of k-hat, Eq. (D1) of sftc_core.detection
+        self._current = 0.0  # I_j [A] of the last update, for the prediction that follows it
 
     def _c_eta(self, x) -> float:
         tau_j = x[3] * (x[1] - x[0])
@@ -156,8 +157,18 @@ class StiffnessEKF:
     def step(self, current: float, phi_o: float, phi_j: float) -> float:
         """One update with the measurement at this sample, then the prediction to the next; returns k-hat [N m/rad].
 
-        ``current`` I_j [A], ``phi_o``, ``phi_j`` [rad]. Raises
-        :class:`EstimatorError` if the covariance loses positive definiteness.
+        ``current`` I_j [A], ``phi_o``, ``phi_j`` [rad]: :meth:`update` then
+        :meth:`predict`. Raises :class:`EstimatorError` if the covariance loses
+        positive definiteness.
+        """
+        k_hat = self.update(current, phi_o, phi_j)
+        self.predict()
+        return k_hat
+
+    def update(self, current: float, phi_o: float, phi_j: float) -> float:
+        """The update with the measurement at this sample, Eq. (49); returns the posterior k-hat [N m/rad].
+
+        ``current`` I_j [A] is kept for the :meth:`predict` that follows.
         """
         f = self.filter
         try:
@@ -181,8 +192,23 @@ class StiffnessEKF:
         self.k_hat = k_hat
         self.k_std = math.sqrt(var)
         self.z_update = normalised_update_2(f.K[3].tolist(), f.y.tolist(), f.S.tolist())  # nu projected on the k_j correction
+        self._current = current
+        return k_hat
+
+    def predict(self) -> None:
+        """The prediction over ``dt`` from the posterior, Eq. (48), with the current of the last :meth:`update`."""
+        f = self.filter
         x0, x1, x2, x3 = f.x.tolist()
         c = self.params.efficiency_factor(x3 * (x1 - x0), x2)  # Eq. (32), once for Eq. (48) and its Jacobian
         f.F = self._jacobian_at(x0, x1, x2, x3, c)
-        f.predict_to(self._predicted(x0, x1, x2, x3, c, current))
-        return k_hat
+        f.predict_to(self._predicted(x0, x1, x2, x3, c, self._current))
+
+    def save_state(self) -> tuple:
+        """What :meth:`update` changes: the filter's ``x`` and ``P`` (filterpy replaces them, never writes into
+        them, so references suffice), the estimate, its std, ``z_update`` and the current."""
+        f = self.filter
+        return f.x, f.P, self.k_hat, self.k_std, self.z_update, self._current
+
+    def restore_state(self, state: tuple) -> None:
+        f = self.filter
+        f.x, f.P, self.k_hat, self.k_std, self.z_update, self._current = state

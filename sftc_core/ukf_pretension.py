@@ -211,3 +211,13 @@ class PretensionUKF:
         self.z_update = normalised_update_scalar(f.K.item(), f.y.item(), f.S.item())  # = nu / sqrt(S) signed by dtau_s/dP
         self.k_s_hat = self.geometry.stiffness(deflection, p_hat)  # Eq. (44)
         return p_hat
+
+    def save_state(self) -> tuple:
+        """What :meth:`step` changes: the filter's ``x`` and ``P`` (filterpy and the scalar transform above
+        replace them, never write into them, so references suffice) and the published estimate."""
+        f = self.filter
+        return f.x, f.P, self.p_hat, self.p_std, self.k_s_hat, self.z_update
+
+    def restore_state(self, state: tuple) -> None:
+        f = self.filter
+        f.x, f.P, self.p_hat, self.p_std, self.k_s_hat, self.z_update = state

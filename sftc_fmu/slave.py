@@ -9,12 +9,13 @@ import pickle
 import traceback
 from xml.etree.ElementTree import SubElement
 
-from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
+from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
 
 from .units import unit_definitions_element
 
 CONFIG_FILE = "fmu_config.json"
+STEP_SIZE = 1e-3  # [s] the communication step every FMU is designed and tested at (DefaultExperiment)
 
 _VARIABLE_TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
 _CAUSALITY = {
@@ -43,6 +44,14 @@ class BlockSlave(Fmi2Slave):
 
     Subclasses set ``model_name`` and ``description`` and implement
     :meth:`make_block` (which receives the build-time configuration dict).
+
+    Timing (FMI 2.0): ``fmi2SetReal`` of an input tells the block its inputs
+    changed; ``fmi2GetReal`` of an output of a block with direct feedthrough
+    first evaluates the outputs from the block's committed state and the inputs
+    just set (nothing advances; repeated set/get at one instant gives the same
+    values); ``fmi2DoStep(t, h)`` commits that evaluation (or makes it, when no
+    get came between) and advances the state to ``t + h``. In initialisation
+    mode a get computes the outputs at the start time on a copy of the block.
     """
 
     model_name = "block"
@@ -50,6 +59,7 @@ class BlockSlave(Fmi2Slave):
     author = "sftc-cosim"
     version = "0.1.0"
     license = "MIT"
+    default_experiment = DefaultExperiment(start_time=0.0, step_size=STEP_SIZE)
 
     def make_block(self, config: dict):  # pragma: no cover - overridden
         raise NotImplementedError
@@ -65,6 +75,7 @@ class BlockSlave(Fmi2Slave):
         # connected values in initialisation mode (fmpy's container FMU, libcosim) reads the initial outputs
         self._in_initialization = False
         self._initial_outputs_stale = True
+        self._started = False  # fmi2ExitInitializationMode has started the block: outputs follow the inputs
         for port in self.block.ports:
             self._register(port)
         # value reference -> block attribute per type, for the batched get/set below
@@ -106,23 +117,32 @@ class BlockSlave(Fmi2Slave):
     def _input_setter(self, name):
         def setter(value):
             setattr(self.block, name, value)
-            self._initial_outputs_stale = True
+            self._inputs_changed()
         return setter
+
+    def _inputs_changed(self) -> None:
+        self._initial_outputs_stale = True
+        self.block.inputs_changed()
 
     def _output_getter(self, name):
         def getter():
-            if self._in_initialization and self._initial_outputs_stale:
-                self._compute_initial_outputs()
+            self._update_outputs()
             return getattr(self.block, name)
         return getter
 
+    def _update_outputs(self) -> None:
+        if self._started:
+            self.block.update_outputs()
+        elif self._in_initialization and self._initial_outputs_stale:
+            self._compute_initial_outputs()
+
     def _compute_initial_outputs(self) -> None:
-        """Initial outputs from the values set so far, on a copy: exitInitializationMode initialises for real."""
+        """Outputs at the start time from the values set so far, on a copy: exitInitializationMode starts for real."""
         self._initial_outputs_stale = False
         trial = copy.deepcopy(self.block)
         try:
-            trial.initialize(self._start_time)
-        except Exception:  # an invalid parameter is reported by fmi2ExitInitializationMode
+            trial.start(self._start_time)
+        except Exception:  # an invalid parameter or input is reported by fmi2ExitInitializationMode
             return
         for port in self.block.ports:
             if port.causality == "output":
@@ -139,11 +159,11 @@ class BlockSlave(Fmi2Slave):
     def exit_initialization_mode(self):
         self._in_initialization = False
         try:
-            self.block.check_parameters()
-            self.block.initialize(self._start_time)
+            self.block.start(self._start_time)  # outputs at t_0 from the parameters and the inputs set
         except Exception as exc:  # reported to the importer as fmi2Error with the reason
             self.log(f"{self.modelName}: initialisation failed: {exc}", Fmi2Status.error)
             raise
+        self._started = True
 
     def do_step(self, current_time, step_size):
         try:
@@ -157,16 +177,18 @@ class BlockSlave(Fmi2Slave):
 
     # FMU state (fmi2GetFMUstate / fmi2SetFMUstate / fmi2SerializeFMUstate) --------
     # pythonfmu's default saves the registered variables only; a block also holds filter objects
-    # (filterpy UKF/EKF), the plant integrator state, RNG state and extrapolation memory, so the
-    # state is a deep copy of the whole block.
+    # (filterpy UKF/EKF), the plant integrator state, RNG state and extrapolation memory, and a
+    # sampler its evaluation of the current inputs (with the committed state it started from, its
+    # time and whether its outputs are stale), so the state is a deep copy of the whole block.
     def _get_fmu_state(self):
         return {"block": copy.deepcopy(self.block), "start_time": self._start_time,
-                "in_initialization": self._in_initialization}
+                "in_initialization": self._in_initialization, "started": self._started}
 
     def _set_fmu_state(self, state):
         self.block = copy.deepcopy(state["block"])
         self._start_time = state["start_time"]
         self._in_initialization = state["in_initialization"]
+        self._started = state["started"]
         self._initial_outputs_stale = True
 
     @staticmethod
@@ -227,8 +249,7 @@ class BlockSlave(Fmi2Slave):
         last = self._last[kind]
         if vrs != last[0]:
             last[0], last[1] = list(vrs), self._getter(kind, vrs)
-        if self._in_initialization and self._initial_outputs_stale:
-            self._compute_initial_outputs()
+        self._update_outputs()
         return last[1](self.block)  # self.block looked up per call: fmi2SetFMUstate replaces it
 
     def _set(self, kind: str, vrs, values) -> None:
@@ -236,7 +257,7 @@ class BlockSlave(Fmi2Slave):
         if vrs != last[0]:
             last[0], last[1] = list(vrs), self._setter(kind, vrs)
         last[1](self.block, values)
-        self._initial_outputs_stale = True
+        self._inputs_changed()
 
     def get_real(self, vrs):
         return self._get("Real", vrs)

@@ -6,7 +6,7 @@ import math
 from ..controller_sea import MaccepaController, SeaControlSettings
 from ..errors import ParameterError
 from ..maccepa import MaccepaParams
-from ..ports import Block, Port, parameter, real
+from ..ports import FeedthroughBlock, Port, parameter, real
 from .common import input_friction_ports, load_ports, maccepa_geometry_ports, maccepa_params_from
 
 _P = MaccepaParams()
@@ -18,10 +18,13 @@ _REF = ("phi_o_d", "dphi_o_d", "ddphi_o_d", "d3phi_o_d", "d4phi_o_d")
 _MEAS = ("phi_o", "phi_i", "dphi_o", "dphi_i")
 
 
-class MaccepaControllerBlock(Block):
-    """Controller. ``do_step(t, h)`` samples the inputs at ``t``; ``tau_i`` is held over ``[t, t + h)``."""
+class MaccepaControllerBlock(FeedthroughBlock):
+    """Controller. Its outputs at ``t`` are computed from the inputs at ``t``; ``tau_i`` is held over ``[t, t + h)``.
 
-    direct_feedthrough = True
+    The committed state is the Newton-Raphson warm start of Eq. (33) (the last
+    sample's ``alpha_d``); an evaluation solves from it, ``do_step`` commits the
+    new one.
+    """
     ports = (
         real("phi_o_d", "input", 0.0, "rad", "output reference phi_o,d"),
         real("dphi_o_d", "input", 0.0, "rad/s", "first time derivative of the reference"),
@@ -70,7 +73,13 @@ class MaccepaControllerBlock(Block):
         )
         self.controller = MaccepaController(params, settings)
 
-    def do_step(self, t: float, h: float) -> None:
+    def save_state(self):
+        return self.controller.save_state()
+
+    def restore_state(self, token) -> None:
+        self.controller.restore_state(token)
+
+    def sample(self, t: float) -> None:
         vals = (self.phi_o_d, self.dphi_o_d, self.ddphi_o_d, self.d3phi_o_d, self.d4phi_o_d,
                 self.phi_o, self.phi_i, self.dphi_o, self.dphi_i, self.P_hat, self.k_s_hat)
         if not math.isfinite(sum(vals)):

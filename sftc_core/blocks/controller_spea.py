@@ -6,17 +6,19 @@ import math
 from ..controller_pea import ALLOCATIONS, PeaControlSettings, SpeaController
 from ..spea import unit_count
 from ..errors import ParameterError
-from ..ports import Block, Port, parameter, real
+from ..ports import FeedthroughBlock, Port, parameter, real
 from .plant_spea import nominal_stiffness
 from .spea_common import spea_load_ports, spea_motor_ports, spea_params_from
 
 _S = PeaControlSettings()
 
 
-class SpeaControllerBlock(Block):
-    """Controller. ``do_step(t, h)`` samples the inputs at ``t``; its outputs are held over ``[t, t + h)``."""
+class SpeaControllerBlock(FeedthroughBlock):
+    """Controller. Its outputs at ``t`` are computed from the inputs at ``t`` and held over ``[t, t + h)``.
 
-    direct_feedthrough = True
+    The control law has no memory (the power-flow direction of Eq. 28 is
+    measured through ``tau_o`` every sample): nothing to save or commit.
+    """
 
     def __init__(self, q: int = 3) -> None:
         self.q = unit_count(q)
@@ -64,7 +66,13 @@ class SpeaControllerBlock(Block):
         for name in self._out_names:
             setattr(self, name, getattr(self, "phi_o"))
 
-    def do_step(self, t: float, h: float) -> None:
+    def save_state(self):
+        return None
+
+    def restore_state(self, token) -> None:
+        pass
+
+    def sample(self, t: float) -> None:
         phi = [getattr(self, n) for n in self._phi_names]
         k_hat = [getattr(self, n) for n in self._k_names]
         vals = (self.phi_o_d, self.dphi_o_d, self.ddphi_o_d, self.phi_o, self.dphi_o, self.tau_o, *phi, *k_hat)

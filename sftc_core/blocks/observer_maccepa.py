@@ -4,16 +4,19 @@ from __future__ import annotations
 import math
 
 from ..errors import ParameterError
-from ..ports import Block, parameter, real
+from ..ports import FeedthroughBlock, parameter, real
 from ..ukf_pretension import PretensionUKF
 from .fault_ports import detector_from, fault_detector_ports, publish_detector
 from .common import friction_from, geometry_from, input_friction_ports, maccepa_geometry_ports
 
 
-class PretensionObserverBlock(Block):
-    """UKF observer. ``do_step(t, h)`` filters the measurements at ``t``; outputs are the estimate at ``t``."""
+class PretensionObserverBlock(FeedthroughBlock):
+    """UKF observer. Its outputs at ``t`` are the estimate after the measurement at ``t``.
 
-    direct_feedthrough = True
+    An evaluation is the filter's predict and update (Eq. 41, Eq. 42) from the
+    committed posterior and the detector's update; ``do_step(t, h)`` commits
+    them (the random walk of Eq. 41 has nothing to integrate over the step).
+    """
     ports = (
         real("phi_o", "input", 0.0, "rad", "measured output angle"),
         real("phi_i", "input", 0.0, "rad", "measured input angle"),
@@ -49,7 +52,14 @@ class PretensionObserverBlock(Block):
         self.P_hat_std = u.p_std
         self.k_s_hat = u.geometry.stiffness(deflection, u.p_hat)  # Eq. (44)
 
-    def do_step(self, t: float, h: float) -> None:
+    def save_state(self):
+        return self.ukf.save_state(), self.detector.save_state()
+
+    def restore_state(self, token) -> None:
+        self.ukf.restore_state(token[0])
+        self.detector.restore_state(token[1])
+
+    def sample(self, t: float) -> None:
         if not math.isfinite(self.phi_o + self.phi_i + self.dphi_i + self.tau_i_meas):
             bad = [n for n in ("phi_o", "phi_i", "dphi_i", "tau_i_meas") if not math.isfinite(getattr(self, n))]
             raise ParameterError(f"observer_maccepa input {', '.join(bad)} is not finite at t = {t:.6g} s")

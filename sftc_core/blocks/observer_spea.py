@@ -12,15 +12,18 @@ import math
 from ..detection import STIFFNESS_TUNING
 from ..ekf_stiffness import PAPER_Q, PAPER_R, StiffnessEKF
 from ..errors import ParameterError
-from ..ports import Block, parameter, real
+from ..ports import FeedthroughBlock, parameter, real
 from .fault_ports import detector_from, fault_detector_ports, publish_detector
 from .spea_common import spea_motor_ports, spea_params_from
 
 
-class StiffnessObserverBlock(Block):
-    """EKF of one unit. ``do_step(t, h)`` filters the measurements at ``t``; ``k_hat`` is the estimate at ``t``."""
+class StiffnessObserverBlock(FeedthroughBlock):
+    """EKF of one unit. Its outputs at ``t`` are the estimate after the measurement at ``t``.
 
-    direct_feedthrough = True
+    An evaluation is the EKF's update (Eq. 49) of the committed prediction and
+    the detector's update; ``do_step(t, h)`` commits them and predicts over the
+    step, Eq. (48) with ``dt = h`` and the current ``I_j`` of the evaluation.
+    """
     ports = (
         real("phi_o", "input", 0.0, "rad", "measured output angle, Eq. (47)"),
         real("phi_j", "input", 0.0, "rad", "measured angle of this elastic unit, Eq. (47)"),
@@ -54,13 +57,23 @@ class StiffnessObserverBlock(Block):
         self.detector = detector_from(self, "k", start_time)
         publish_detector(self, self.detector)
 
-    def do_step(self, t: float, h: float) -> None:
+    def save_state(self):
+        return self.ekf.save_state(), self.detector.save_state()
+
+    def restore_state(self, token) -> None:
+        self.ekf.restore_state(token[0])
+        self.detector.restore_state(token[1])
+
+    def sample(self, t: float) -> None:
         if not math.isfinite(self.phi_o + self.phi_j + self.I_j):
             bad = [n for n in ("phi_o", "phi_j", "I_j") if not math.isfinite(getattr(self, n))]
             raise ParameterError(f"observer_spea_unit input {', '.join(bad)} is not finite at t = {t:.6g} s")
-        self.ekf.dt = h
         e = self.ekf
-        self.k_hat = e.step(self.I_j, self.phi_o, self.phi_j)
+        self.k_hat = e.update(self.I_j, self.phi_o, self.phi_j)
         self.k_hat_std = e.k_std
         self.detector.update(t, e.k_hat, e.k_std, e.z_update)
         publish_detector(self, self.detector)
+
+    def advance(self, t: float, h: float) -> None:
+        self.ekf.dt = h
+        self.ekf.predict()  # Eq. (48) over [t, t + h) with the evaluation's I_j
