@@ -1,11 +1,15 @@
 """One FMU for the whole loop: fmpy's container FMU run by ``fmpy.simulate_fmu`` and by a plain C host, no master of ours.
 
-The container steps every nested FMU from the same inputs and then moves every
-connection output -> input (Jacobi), and transfers the connections once in
-initialisation mode, reading the initial outputs; so its recorded outputs
-equal our Jacobi run bit for bit, and differ from Gauss-Seidel by the one step
-of delay Jacobi adds on the feedthrough paths. The archive is checked as an FMU
-in its own right: ``validate_fmu``, its model structure, flags and platforms.
+Per step the container (FMPy 0.3.32) steps every nested FMU, then moves every
+connection output -> input, ``fmi2Get`` then ``fmi2Set``, one connection after
+the other in the order of its configuration; it transfers them the same way
+once in initialisation mode. Our FMUs compute a feedthrough output from the
+inputs just set (FMI 2.0), and ``export-fmu`` lists the connections by the
+Gauss-Seidel rank of their source, so the container runs our Gauss-Seidel
+loop: its recorded outputs equal our Gauss-Seidel run bit for bit, and differ
+from Jacobi by the one step of delay Jacobi adds on the feedthrough paths. The
+archive is checked as an FMU in its own right: ``validate_fmu``, its model
+structure, flags and platforms.
 """
 import zipfile
 
@@ -18,7 +22,7 @@ from orchestrator.engine.master import Master
 from orchestrator.system.scenario import load_scenario
 
 #: Fig. 5 with its first fault (3.8 -> 2.8 mm) at 1 s and the detector armed from 0.5 s: the observer's
-#: fault_alarm rises 5 ms after the fault in our Jacobi run (measured), so 1.5 s show it off and on
+#: fault_alarm rises within 10 ms of the fault in our Gauss-Seidel run (measured), so 1.5 s show it off and on
 ALARM_SETS = ("scenario.P_step_times=[1.0]", "scenario.P_step_values=[2.8e-3]", "observer.arm_time=0.5")
 ALARM_STOP = 1.5
 
@@ -50,9 +54,24 @@ def _assert_equal_to_ours(result, n, columns, ours, master):
 
 
 @pytest.fixture(scope="module")
+def gauss_seidel_runs(built_fmus, root, tmp_path_factory):
+    """``get(name)``: our Gauss-Seidel run of 2 s of ``scenarios/<name>.toml``, ``(columns, table)``, once per module."""
+    cache = {}
+
+    def get(name):
+        if name not in cache:
+            master = Master(load_scenario(root / "scenarios" / f"{name}.toml", stop_time=2.0, algorithm="gauss-seidel"))
+            cache[name] = results_table(master.run(tmp_path_factory.mktemp(f"{name}_gs"), progress=False).results)
+        return cache[name]
+
+    return get
+
+
+@pytest.fixture(scope="module")
 def alarm_run(built_fmus, root, tmp_path_factory):
-    """Our Jacobi run of the early-fault Fig. 5 and its master: ``(master, columns, table)``."""
-    master = Master(load_scenario(root / "scenarios" / "maccepa_fig5.toml", ALARM_SETS, ALARM_STOP, None, "jacobi"))
+    """Our Gauss-Seidel run of the early-fault Fig. 5 and its master: ``(master, columns, table)``."""
+    master = Master(load_scenario(root / "scenarios" / "maccepa_fig5.toml", ALARM_SETS, ALARM_STOP, None,
+                                  "gauss-seidel"))
     columns, table = results_table(master.run(tmp_path_factory.mktemp("alarm"), progress=False).results)
     return master, columns, table
 
@@ -69,18 +88,17 @@ def c_host(tmp_path_factory, built_fmus):
 
 
 @pytest.mark.parametrize("name", ["maccepa_fig5", "spea_fig8"])
-def test_container_fmu_matches_our_jacobi_mode_bit_for_bit(interop_runs, name, tmp_path):
-    master, _, (columns, ours) = interop_runs(name, 2.0)
+def test_container_fmu_matches_our_gauss_seidel_mode_bit_for_bit(interop_runs, gauss_seidel_runs, name, tmp_path):
+    master, _, _ = interop_runs(name, 2.0)
     result, n = _container_run(master, tmp_path / "loop.fmu", 2.0)
+    columns, ours = gauss_seidel_runs(name)
     _assert_equal_to_ours(result, n, columns, ours, master)
 
 
-def test_container_is_jacobi_not_gauss_seidel(interop_runs, root, tmp_path):
-    master, _, (columns, _) = interop_runs("maccepa_fig5", 2.0)
+def test_container_is_gauss_seidel_not_jacobi(interop_runs, tmp_path):
+    master, _, (columns, jacobi) = interop_runs("maccepa_fig5", 2.0)
     result, n = _container_run(master, tmp_path / "loop.fmu", 2.0)
-    gs = Master(load_scenario(root / "scenarios" / "maccepa_fig5.toml", stop_time=2.0, algorithm="gauss-seidel"))
-    gs_columns, gs_table = results_table(gs.run(tmp_path / "gs", progress=False).results)
-    diff = np.max(np.abs(result["plant.phi_o"][:n] - gs_table[:, gs_columns.index("plant.phi_o")]))
+    diff = np.max(np.abs(result["plant.phi_o"][:n] - jacobi[:, columns.index("plant.phi_o")]))
     # the extra step of delay on observer -> controller -> plant moves the output angle by more than 1e-6 rad
     assert diff > 1e-6
 
@@ -209,7 +227,7 @@ def test_an_input_the_scenario_sets_is_an_input_of_the_container(built_fmus, roo
     scenario = tmp_path / "fig5_input.toml"
     scenario.write_text(text.replace('system = "../systems/maccepa.ssd"', f'system = "{ssd.as_posix()}"')
                         + "phi_o_d = 0.5\n")  # the file ends in [parameters.controller]
-    master = Master(load_scenario(scenario, stop_time=0.2, algorithm="jacobi"))
+    master = Master(load_scenario(scenario, stop_time=0.2, algorithm="gauss-seidel"))
     fmu = export_container(master, tmp_path / "loop.fmu")
     assert validate_fmu(str(fmu)) == []
     md = read_model_description(str(fmu))
@@ -241,7 +259,7 @@ def test_fault_alarm_is_exported_and_equals_ours(alarm_run, tmp_path):
 def test_container_runs_in_the_plain_c_host(alarm_run, built_fmus, c_host, tmp_path):
     """fmi2_host (tests/c_host) loads the container with nothing preloaded and no PYTHONPATH; the container
     loads our Python FMUs, whose binary starts Python. After the same steps, every output equals our
-    Jacobi run bit for bit (printed with 17 digits), the alarm raised."""
+    Gauss-Seidel run bit for bit (printed with 17 digits), the alarm raised."""
     from test_c_host import run_host
 
     master, columns, ours = alarm_run
@@ -256,7 +274,7 @@ def test_container_runs_in_the_plain_c_host(alarm_run, built_fmus, c_host, tmp_p
     assert got["observer.fault_alarm"] == 1
 
 
-def test_export_fmu_takes_fmus_built_in_another_folder(interop_runs, root, tmp_path):
+def test_export_fmu_takes_fmus_built_in_another_folder(gauss_seidel_runs, root, tmp_path):
     """`build_fmus.py --out DIR` and `--fmu` swaps: one +SPEA observer from another build, the other from
     build/fmus. The two files share a name; the container keeps them apart and runs the loop as before."""
     import build_fmus
@@ -265,7 +283,7 @@ def test_export_fmu_takes_fmus_built_in_another_folder(interop_runs, root, tmp_p
     from orchestrator.cli import main
 
     (other,) = build_fmus.build(tmp_path / "elsewhere", only=["observer_spea_unit"], quiet=True)
-    _, _, (columns, ours) = interop_runs("spea_fig8", 2.0)
+    columns, ours = gauss_seidel_runs("spea_fig8")
     out = tmp_path / "loop.fmu"
     assert main(["export-fmu", str(root / "scenarios" / "spea_fig8.toml"), "--out", str(out), "--stop-time", "0.5",
                  "--algorithm", "jacobi", "--fmu", f"observer_1={other}"]) == 0
@@ -274,6 +292,6 @@ def test_export_fmu_takes_fmus_built_in_another_folder(interop_runs, root, tmp_p
     assert {"observer_spea_unit", "observer_spea_unit_2"} <= folders
     result = simulate_fmu(str(out), stop_time=0.5, output_interval=1e-3)
     n = 500
-    # the same code built twice: the first 0.5 s of our 2 s Jacobi run, bit for bit
+    # the same code built twice: the first 0.5 s of our 2 s Gauss-Seidel run, bit for bit
     for c in ("plant.phi_o", "observer_1.k_hat", "observer_2.k_hat", "controller.k_c"):
         assert np.array_equal(result[c][:n], ours[:n, columns.index(c)]), c

@@ -1,10 +1,14 @@
-"""The same system without FMI: the blocks our FMUs wrap, driven in the master's step order.
+"""The same system without FMI: the blocks our FMUs wrap, driven by the master's sequence of calls.
 
 This is the reference the FMU co-simulation is checked against (agreement to
 1e-9 rad on ``phi_o``) and the floor for what FMI costs in the benchmarks. It
 reuses the :class:`~orchestrator.engine.master.Master`'s checks (connections,
-parameters converted to SI, schedule), so only the value transfer differs:
-attributes instead of ``fmi2Get/Set``.
+parameters converted to SI, schedule), and calls on each block what the FMU
+wrapper (:class:`sftc_fmu.BlockSlave`) calls for the master's FMI calls:
+``inputs_changed`` for ``fmi2SetReal``, ``update_outputs`` for
+``fmi2GetReal``, ``do_step`` for ``fmi2DoStep``, ``start`` for
+``fmi2ExitInitializationMode``. Only the value transfer differs: attributes
+instead of ``fmi2Get/Set``.
 """
 from __future__ import annotations
 
@@ -34,9 +38,6 @@ def run_in_process(master) -> tuple:
     for c, values in master.parameters.items():
         for name, value in values.items():
             setattr(blocks[c], name, value)
-    for b in blocks.values():
-        b.check_parameters()
-        b.initialize(sc.start_time)
     inputs = {c: [(l.dst_var.name, blocks[l.src], l.src_var.name) for l in master.links if l.dst == c]
               for c in master.components}
     recorded = [(blocks[c], v.name) for c, v in master.recorded]
@@ -50,6 +51,18 @@ def run_in_process(master) -> tuple:
         dst = blocks[c]
         for name, src, src_name in inputs[c]:
             setattr(dst, name, getattr(src, src_name))
+        dst.inputs_changed()
+
+    # initialisation in the master's order (Master._initialize): the components without feedthrough first
+    # (their outputs at t_0 depend on no input), then each feedthrough block's inputs and outputs at t_0 in
+    # topological order, then the others' inputs
+    for c in master.others:
+        blocks[c].start(t0)
+    for c in master.samplers:
+        transfer(c)
+        blocks[c].start(t0)
+    for c in master.others:
+        transfer(c)
 
     jacobi = sc.algorithm == "jacobi"
     for k in range(n):
@@ -60,15 +73,16 @@ def run_in_process(master) -> tuple:
             for c in master.components:
                 for name, value in snapshot[c]:
                     setattr(blocks[c], name, value)
+                blocks[c].inputs_changed()
             for c in master.components:
                 blocks[c].do_step(t, h)
         else:
             for c in master.samplers:
                 transfer(c)
-                blocks[c].do_step(t, h)
+                blocks[c].update_outputs()
             out[k] = (t, *(float(getattr(b, name)) for b, name in recorded))
             for c in master.others:
                 transfer(c)
-            for c in master.others:
+            for c in master.components:
                 blocks[c].do_step(t, h)
     return columns, out

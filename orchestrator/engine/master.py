@@ -7,10 +7,11 @@ connections, parameters, recorded signals) without instantiating anything;
 1. instantiates every FMU and sets parameters (``_instantiate_all``);
 2. ``fmi2SetupExperiment``, ``fmi2EnterInitializationMode``, propagates
    connected values, ``fmi2ExitInitializationMode`` (``_initialize``);
-3. steps at ``t_k = t_0 + k h`` (integer counter) in Gauss-Seidel or Jacobi
-   order (``_step_gauss_seidel``, ``_step_jacobi``; :mod:`orchestrator.engine.schedule`),
-   moving values in one batch per component and direction, checking every
-   exchanged value for divergence, streaming each step to ``results.csv``;
+3. steps at ``t_k = t_0 + k h`` (integer counter), Gauss-Seidel or Jacobi
+   (``_step_gauss_seidel``, ``_step_jacobi``; :mod:`orchestrator.engine.schedule`)
+   with standard calls only (set inputs, get outputs, ``fmi2DoStep``), moving
+   values in one batch per component and direction, checking every exchanged
+   value for divergence, streaming each step to ``results.csv``;
 4. ``fmi2Terminate`` / ``fmi2FreeInstance`` on every FMU, whatever happened,
    and writes ``summary.json`` (:mod:`orchestrator.engine.run_record`).
 """
@@ -27,7 +28,7 @@ from ..system.wiring import check_connections, check_inputs_driven, check_parame
 from .fmu import FmuInstance, load_model_description
 from .interrupt import InterruptGuard
 from .run_record import RunRecord, RunResult, results_folder
-from .schedule import gauss_seidel_order, has_feedthrough
+from .schedule import feedthrough_outputs, gauss_seidel_order
 
 SIGNAL_TYPES = ("Real", "Integer", "Boolean")
 
@@ -63,7 +64,7 @@ class Master:
         self.parameters = check_parameters(scenario, self.system, self.fmus, connected)
         check_inputs_driven(scenario, self.system, self.fmus, connected)
         self.recorded = recorded_outputs(scenario, self.fmus)
-        self.feedthrough = {c: has_feedthrough(self.fmus[c].md) for c in self.components}
+        self.feedthrough = {c: feedthrough_outputs(self.fmus[c].md) for c in self.components}
         self.samplers, self.others = gauss_seidel_order(self.components, self.links, self.feedthrough, self.system.path)
 
     # ------------------------------------------------------------------------------
@@ -127,11 +128,17 @@ class Master:
             self.fmus[c].setup(sc.start_time, sc.stop_time)
         for c in self.components:
             self.fmus[c].enter_initialization()
-        # propagate connected values once, in Gauss-Seidel order, so inputs start consistent
-        for c in (*self.samplers, *self.others):
-            self._get_outputs(ports[c], buf, sc.start_time, check=False)
-        for c in (*self.samplers, *self.others):
-            self._set_inputs(ports[c], buf, sc.start_time)
+        # propagate the connected values at t_0 in the Gauss-Seidel order, so every input starts consistent:
+        # the outputs of the components without feedthrough (they depend on no input), then each feedthrough
+        # component's inputs and outputs in topological order, then the others' inputs
+        t0 = sc.start_time
+        for c in self.others:
+            self._get_outputs(ports[c], buf, t0, check=False)
+        for c in self.samplers:
+            self._set_inputs(ports[c], buf, t0)
+            self._get_outputs(ports[c], buf, t0, check=False)
+        for c in self.others:
+            self._set_inputs(ports[c], buf, t0)
         for c in self.components:
             self.fmus[c].exit_initialization()
         for c in self.components:
@@ -177,7 +184,7 @@ class Master:
             f"divergence at t = {t:.6g} s: {inst.component}.{bad[0]} is {vals[batch.vrs.index(inst.variables[bad[0]].valueReference)]!r}"
             f"{' (also ' + ', '.join(bad[1:]) + ')' if len(bad) > 1 else ''}, an output of {inst.path.name}; the closed "
             "loop is unstable or an input or parameter of that FMU was invalid (the results file holds every step "
-            "before)", time=t, component=inst.component, signal=bad[0])
+            f"before){inst.last_log()}", time=t, component=inst.component, signal=bad[0])
 
     # ------------------------------------------------------------------------------
     def run(self, out_dir, progress: bool = True, flush_every: int = 1, profile: bool = False) -> RunResult:
@@ -233,28 +240,30 @@ class Master:
         return calls
 
     def _step_gauss_seidel(self, calls, buf, run) -> None:
-        """Gauss-Seidel macro steps at ``t_k = t_0 + k h`` (:mod:`.schedule`): the feedthrough components in
-        order, each set inputs, ``fmi2DoStep``, get outputs; the row of ``t_k``; then the others from ``t_k``."""
+        """Gauss-Seidel macro steps at ``t_k = t_0 + k h`` (:mod:`.schedule`), standard calls only: the
+        feedthrough components in topological order, each set inputs, get outputs (computed from them, FMI 2.0);
+        the row of ``t_k``; the others' inputs; ``fmi2DoStep`` of every component; the others' outputs."""
         sc = self.scenario
         samplers = [calls[c] for c in self.samplers]
         others = [calls[c] for c in self.others]
+        every = [calls[c] for c in self.components]
         row, record, every_n, bar = run.recorder.row, run.record, sc.record_every, run.bar
         h, t0, n_steps = sc.step, sc.start_time, sc.n_steps
         k, t = 0, t0
         try:
             for k in range(n_steps):
                 t = t0 + k * h
-                for set_inputs, do_step, get_outputs in samplers:
+                for set_inputs, _, get_outputs in samplers:
                     set_inputs(buf, t)
-                    do_step(t, h)
                     get_outputs(buf, t)
                 if k % every_n == 0:
                     row((t, *record(buf)))
                 for set_inputs, _, _ in others:
                     set_inputs(buf, t)
-                t_next = t + h
-                for _, do_step, get_outputs in others:
+                for _, do_step, _ in every:
                     do_step(t, h)
+                t_next = t + h
+                for _, _, get_outputs in others:
                     get_outputs(buf, t_next)
                 if bar is not None and k % 1000 == 999:
                     bar.update(1000)

@@ -7,12 +7,16 @@ itself, so ``fmpy.simulate_fmu(loop.fmu)``, a C/C++ FMI tool or any FMI 2.0
 importer runs the loop with no master of ours.
 
 What the container does at every fixed step (``fixedStepSize`` = the
-scenario's step): ``fmi2DoStep`` on every nested FMU from the same inputs, then
-every connection output -> input. That is Jacobi stepping: compare it with
-``--algorithm jacobi``. Before ``fmi2ExitInitializationMode`` it transfers the
-connections once, reading the nested FMUs' initial outputs (our FMUs compute
-them in initialisation mode), so the first step sees the initial values as in
-our master.
+scenario's step): for each connection in the order of its configuration,
+``fmi2Get`` of the output and ``fmi2Set`` of the input, then ``fmi2DoStep`` on
+every nested FMU. By the standard a feedthrough output read after its inputs
+were set is computed from them, so the order of the connections is the
+algorithm: :func:`container_configuration` lists them by the Gauss-Seidel rank
+of their source (the components without feedthrough first, then each
+feedthrough component in the topological order of :mod:`orchestrator.engine.schedule`),
+and the container steps the loop as our Gauss-Seidel master does, with no
+delay on the feedthrough paths. The connections are transferred the same way
+in initialisation mode, so the first step starts from consistent values.
 
 The container's variables: ``time``; every scenario parameter as a fixed
 parameter ``component.parameter`` whose start value the container applies at
@@ -144,11 +148,13 @@ def container_configuration(master, fmu_files=None):
                 cv = _exposed(c, v, md, units, causality="output", variability=variability, initial="calculated")
             variables.append(cv)
             mappings[cv] = [(components[c], v)]
+    rank = {c: 0 for c in master.others}
+    rank.update({c: i for i, c in enumerate(master.samplers, start=1)})
     connections = [Connection(components[l.src], [_connector(l.src_var)], components[l.dst], [_connector(l.dst_var)])
-                   for l in master.links]
+                   for l in sorted(master.links, key=lambda l: rank[l.src])]  # Gauss-Seidel order (stable sort)
     md = ModelDescription(
         fmiVersion="2.0", modelName=f"{sc.path.stem}_loop", instantiationToken=f"{{{uuid.uuid4()}}}",
-        description=f"closed loop of {sc.path.name} ({', '.join(master.components)}), Jacobi steps of {sc.step:g} s",
+        description=f"closed loop of {sc.path.name} ({', '.join(master.components)}), Gauss-Seidel steps of {sc.step:g} s",
         generationTool="sftc-cosim export-fmu (fmpy container FMU)",
         unitDefinitions=[units[u] for u in sorted(units)],
         defaultExperiment=DefaultExperiment(startTime=repr(sc.start_time), stopTime=repr(sc.stop_time),
