@@ -15,6 +15,7 @@ import pytest
 from conftest import FMU_NAMES
 
 H = 1e-3
+FEEDTHROUGH = ("observer_maccepa", "controller_maccepa", "observer_spea_unit", "controller_spea")
 K1, K2 = 200, 400  # t1 = 0.2 s, t2 = 0.4 s
 # noise on, so the generators' state is part of what must round-trip
 PARAMETERS = {"plant_maccepa": {"noise_variance": 0.7, "seed": 3},
@@ -58,12 +59,25 @@ class _Driven:
         self.fmu.enterInitializationMode()
         self.fmu.exitInitializationMode()
 
-    def run(self, k_from, k_to):
+    def run(self, k_from, k_to, get_before_step=False, pending=False):
+        """Steps ``k_from .. k_to - 1``; the outputs after the last.
+
+        ``get_before_step``: read the outputs between set and doStep (what a Gauss-Seidel master does), so a
+        feedthrough FMU evaluates on the get and commits that evaluation in doStep. ``pending``: the first step
+        starts from a state saved after its set and get (the evaluation made, not yet committed): no set.
+        """
         vrs = [vr for vr, _ in self.inputs]
         for k in range(k_from, k_to):
-            if vrs:
+            if vrs and not (pending and k == k_from):
                 self.fmu.setReal(vrs, _input_values(self.inputs, k))
+                if get_before_step:
+                    self.fmu.getReal(self.outputs)
             self.fmu.doStep(k * H, H)
+        return list(self.fmu.getReal(self.outputs))
+
+    def set_and_get(self, k):
+        """The set and get of step ``k`` without its doStep; the outputs evaluated."""
+        self.fmu.setReal([vr for vr, _ in self.inputs], _input_values(self.inputs, k))
         return list(self.fmu.getReal(self.outputs))
 
     def close(self):
@@ -106,6 +120,41 @@ def test_saved_state_restores_and_continues_bit_for_bit(built_fmus, name, tmp_pa
     assert run_b == run_a  # restored in the same instance
     assert run_c == run_a  # restored from bytes in another instance
     assert any(x != 0.0 for x in run_a), f"{name}: the outputs never moved, so the test would prove nothing"
+
+
+@pytest.mark.parametrize("name", FEEDTHROUGH)
+def test_state_saved_between_get_and_do_step_keeps_the_evaluation(built_fmus, name, tmp_path):
+    """Gauss-Seidel calls (set, get, doStep); the state saved after the get of step K1, before its doStep.
+
+    The saved state holds the evaluation of step K1's inputs that the doStep commits: restored (in the
+    same instance and from bytes in a fresh one), the get returns it without a set, and the run to t2
+    equals an unbroken one bit for bit.
+    """
+    unbroken = _Driven(built_fmus[name], name, tmp_path, "unbroken")
+    reference = unbroken.run(0, K2, get_before_step=True)
+    unbroken.close()
+
+    fmu = _Driven(built_fmus[name], name, tmp_path, "pending")
+    fmu.run(0, K1, get_before_step=True)
+    evaluated = fmu.set_and_get(K1)
+    state = fmu.fmu.getFMUstate()
+    blob = fmu.fmu.serializeFMUstate(state)
+    run_a = fmu.run(K1, K2, get_before_step=True, pending=True)
+    fmu.fmu.setFMUstate(state)
+    again = list(fmu.fmu.getReal(fmu.outputs))
+    run_b = fmu.run(K1, K2, get_before_step=True, pending=True)
+    fmu.fmu.freeFMUstate(state)
+    fmu.close()
+
+    fresh = _Driven(built_fmus[name], name, tmp_path, "fresh")
+    restored = fresh.fmu.deSerializeFMUstate(blob)
+    fresh.fmu.setFMUstate(restored)
+    run_c = fresh.run(K1, K2, get_before_step=True, pending=True)
+    fresh.fmu.freeFMUstate(restored)
+    fresh.close()
+
+    assert again == evaluated
+    assert run_a == run_b == run_c == reference
 
 
 @pytest.mark.parametrize("name", ["observer_maccepa", "plant_spea"])
