@@ -61,7 +61,8 @@ FIRST_FOLLOWING = {"observer_spea_unit": {"k_hat": 2, "fault_severity": 2, "faul
 class _Probe:
     """One FMU under fmpy: set a dict of inputs, get every Real output."""
 
-    def __init__(self, path, name, tmp_path, parameters):
+    def __init__(self, path, name, tmp_path, parameters, log=None):
+        import fmpy.fmi2 as fmi2
         from fmpy import extract, read_model_description
         from fmpy.fmi2 import FMU2Slave
 
@@ -71,7 +72,16 @@ class _Probe:
         self.declared = {u.variable.name: u.dependencies for u in md.outputs}
         self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path), str(tmp_path / name)),
                              modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
-        self.fmu.instantiate()
+        if log is None:
+            self.fmu.instantiate()
+        else:  # collect the FMU's log messages as (status, text)
+            cb = fmi2.fmi2CallbackFunctions()
+            cb.logger = fmi2.fmi2CallbackLoggerTYPE(lambda env, inst, status, cat, msg: log.append((status, msg.decode())))
+            cb.allocateMemory = fmi2.fmi2CallbackAllocateMemoryTYPE(fmi2.calloc)
+            cb.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(fmi2.free)
+            cb.stepFinished = fmi2.fmi2StepFinishedTYPE()
+            self._callbacks = cb
+            self.fmu.instantiate(callbacks=cb, loggingOn=True)
         for pname, value in parameters.items():
             self.fmu.setReal([self.vars[pname].valueReference], [value])
         self.fmu.setupExperiment(startTime=0.0)
@@ -161,3 +171,23 @@ def test_get_after_set_returns_the_outputs_of_the_inputs_just_set(built_fmus, na
         else:
             assert followed[n] and followed[n][0] == expected and followed[n] == list(range(expected, PROBED_STEPS)), \
                 f"{name}.{n} follows its inputs at t_{followed[n]}, expected from t_{expected} on"
+
+
+def test_an_evaluation_that_fails_on_get_returns_nan_and_the_step_fails_with_the_reason(built_fmus, tmp_path):
+    """A non-finite measurement: the get logs fmi2Error and returns NaN (not fmi2Fatal), doStep fails with the reason."""
+    from fmpy.fmi1 import FMICallException
+
+    log = []
+    fmu = _Probe(built_fmus["observer_maccepa"], "observer_maccepa", tmp_path, {}, log)
+    fmu.fmu.enterInitializationMode()
+    fmu.fmu.exitInitializationMode()
+    good = fmu.set_get(CASES["observer_maccepa"][1])
+    fmu.fmu.doStep(0.0, H)
+    bad = fmu.set_get(dict(CASES["observer_maccepa"][1], phi_o=float("nan")))
+    assert all(v == v for v in good.values()) and all(v != v for v in bad.values())  # every Real output NaN
+    errors = [m for status, m in log if status == 3]  # fmi2Error
+    assert any("observer_maccepa input phi_o is not finite at t = 0.001 s" in m for m in errors), errors
+    with pytest.raises(FMICallException):
+        fmu.fmu.doStep(H, H)
+    assert "doStep at t = 0.001 s failed: observer_maccepa input phi_o is not finite" in log[-1][1]
+    fmu.fmu.freeInstance()  # fmi2Terminate is not allowed after the failed step
