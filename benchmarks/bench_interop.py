@@ -3,9 +3,10 @@
     python benchmarks/bench_interop.py [--seconds 10] [--systems maccepa_fig5 spea_fig8]
 
 For each system: export the scenario (Jacobi) as .ssp and as a container FMU,
-run our master, libcosim, fmpy.ssp (and our master with fmpy.ssp's zero start)
-and fmpy.simulate_fmu on the container, one after the other, and print per
-engine the largest difference from the matching run of ours on the output
+run our master (Jacobi and Gauss-Seidel), libcosim, fmpy.ssp (and our master
+with fmpy.ssp's zero start) and fmpy.simulate_fmu on the container, one after
+the other, and print per engine the largest difference from the matching run
+of ours (the container steps Gauss-Seidel, the others Jacobi) on the output
 angle phi_o and on the worst signal (absolute and relative to that signal's
 range), and the wall time. Results go to stdout and benchmarks/latest_interop.txt.
 """
@@ -74,6 +75,10 @@ def main() -> int:
             runs["ours"] = results_table(Master(load_ssp(ssp)).run(tmp / f"{name}_ours", progress=False).results)
             walls = {"ours": time.perf_counter() - t}
             t = time.perf_counter()
+            runs["gs"] = results_table(Master(load_ssp(ssp, algorithm="gauss-seidel")).run(tmp / f"{name}_gs",
+                                                                                         progress=False).results)
+            walls["gs"] = time.perf_counter() - t
+            t = time.perf_counter()
             runs["zero"] = results_table(ZeroStartMaster(load_ssp(ssp)).run(tmp / f"{name}_zero", progress=False).results)
             walls["zero"] = time.perf_counter() - t
             t = time.perf_counter()
@@ -88,9 +93,9 @@ def main() -> int:
             n = master.scenario.n_steps
             runs["container"] = (list(r.dtype.names), np.column_stack([r[c][:n] for c in r.dtype.names]))
             for engine, ref, skip in (("libcosim", "ours", 0), ("fmpy.ssp", "ours", 1), ("fmpy.ssp", "zero", 1),
-                                      ("container", "ours", 0)):
+                                      ("container", "gs", 0)):
                 phi, (rel, absd, sig) = _worst(runs[ref], runs[engine], skip)
-                ref_name = "our Jacobi" if ref == "ours" else "our Jacobi, zero start"
+                ref_name = {"ours": "our Jacobi", "zero": "our Jacobi, zero start", "gs": "our Gauss-Seidel"}[ref]
                 lines.append(f"{name} | {engine} | {ref_name} | {phi:.3g} | {sig}: {absd:.3g} ({rel:.3g}) | "
                              f"{walls[engine]:.1f} (ours {walls[ref]:.1f})")
                 print(lines[-1], flush=True)

@@ -35,7 +35,8 @@ def port_tables() -> str:
     parts = []
     for spec in fmu_specs():
         block = spec.make_block()
-        feed = "direct feedthrough (samples its inputs at t)" if block.direct_feedthrough else "no direct feedthrough (outputs at t + h)"
+        feed = ("direct feedthrough (outputs at t from the inputs set at t)" if block.direct_feedthrough
+                else "no direct feedthrough (outputs at t + h)")
         parts.append(f"#### `{spec.name}` ({spec.script}; {feed})\n")
         parts.append("| port | causality | type | unit | start | range | meaning |")
         parts.append("|---|---|---|---|---|---|---|")
