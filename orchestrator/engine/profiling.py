@@ -6,7 +6,10 @@ hot loop calls the unwrapped functions, so it costs nothing. The split reports,
 per component, microseconds per macro step in ``doStep`` and in ``get/set``
 (the fmpy/ctypes call, the FMU's wrapper and its value copy), and for the
 master itself: wall time minus every timed call (scheduling, the divergence
-checks, recording, and the timers' own overhead of ~0.2 us per call).
+checks, recording, and the timers' own overhead of ~0.2 us per call). Under
+Gauss-Seidel a feedthrough component (observer, controller) computes its
+outputs on the get after its inputs are set (FMI 2.0), so its work shows under
+``get/set`` and its ``doStep`` only commits; under Jacobi it is in ``doStep``.
 """
 from __future__ import annotations
 
