@@ -39,10 +39,10 @@ import numpy as np
 import pytest
 
 from conftest import results_table
-from orchestrator.master import Master
-from orchestrator.scenario import load_scenario
-from orchestrator.ssp_archive import load_ssp
-from orchestrator.ssp_export import export_ssp
+from orchestrator.engine.master import Master
+from orchestrator.system.scenario import load_scenario
+from orchestrator.system.ssp_archive import load_ssp
+from orchestrator.interop.ssp_export import export_ssp
 
 SSD = "{http://ssp-standard.org/SSP1/SystemStructureDescription}"
 SSV = "{http://ssp-standard.org/SSP1/SystemStructureParameterValues}"
