@@ -210,7 +210,6 @@ class FeedthroughBlock(Block):
 
     def update_outputs(self) -> None:
         if self._stale:
-            self._stale = False  # computed, or failed: the error is raised once, do_step evaluates again
             self.evaluate(self.time)
 
     def do_step(self, t: float, h: float) -> None:

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import copy
 import json
-import math
 import operator
 import os
 import pickle
@@ -133,26 +132,9 @@ class BlockSlave(Fmi2Slave):
 
     def _update_outputs(self) -> None:
         if self._started:
-            try:
-                self.block.update_outputs()
-            except Exception as exc:
-                self._evaluation_failed(exc)
+            self.block.update_outputs()  # an exception (a non-finite input...) makes the get fail with its message
         elif self._in_initialization and self._initial_outputs_stale:
             self._compute_initial_outputs()
-
-    def _evaluation_failed(self, exc: Exception) -> None:
-        """An evaluation on fmi2GetReal failed (a non-finite input, a filter that lost its covariance).
-
-        pythonfmu turns an exception in a get into fmi2Fatal, so the get returns
-        NaN for every Real output instead, and the error is logged (fmi2Error);
-        the next fmi2DoStep evaluates again and fails with the same message unless
-        valid inputs were set in between.
-        """
-        self.log(f"{self.modelName}: computing the outputs at t = {self.block.time:.6g} s from the inputs set failed: "
-                 f"{exc}; its Real outputs are NaN until valid inputs are set, and fmi2DoStep fails", Fmi2Status.error)
-        for port in self.block.ports:
-            if port.causality == "output" and port.type == "Real":
-                setattr(self.block, port.name, math.nan)
 
     def _compute_initial_outputs(self) -> None:
         """Outputs at the start time from the values set so far, on a copy: exitInitializationMode starts for real."""

@@ -24,6 +24,8 @@ Kalman update's covariance does not depend on the measured values); it is
 asserted to stay equal. The declared dependencies (all inputs) remain true as
 "may depend on", which is what FMI 2.0 dependencies state.
 """
+import math
+
 import pytest
 
 from sftc_core.blocks.registry import spec
@@ -173,9 +175,14 @@ def test_get_after_set_returns_the_outputs_of_the_inputs_just_set(built_fmus, na
                 f"{name}.{n} follows its inputs at t_{followed[n]}, expected from t_{expected} on"
 
 
-def test_an_evaluation_that_fails_on_get_returns_nan_and_the_step_fails_with_the_reason(built_fmus, tmp_path):
-    """A non-finite measurement: the get logs fmi2Error and returns NaN (not fmi2Fatal), doStep fails with the reason."""
+def test_an_evaluation_that_fails_on_get_makes_the_get_fail_with_the_reason(built_fmus, tmp_path):
+    """A non-finite measurement: fmi2GetReal returns fmi2Error with the FMU's message naming the input and the time.
+
+    The project's binary returns fmi2Error for a Python exception in a get; pythonfmu's binary (kept where no C
+    compiler built ours) returns fmi2Fatal for any.
+    """
     from fmpy.fmi1 import FMICallException
+    from test_c_host import python_fmus_carry_our_binary
 
     log = []
     fmu = _Probe(built_fmus["observer_maccepa"], "observer_maccepa", tmp_path, {}, log)
@@ -183,11 +190,11 @@ def test_an_evaluation_that_fails_on_get_returns_nan_and_the_step_fails_with_the
     fmu.fmu.exitInitializationMode()
     good = fmu.set_get(CASES["observer_maccepa"][1])
     fmu.fmu.doStep(0.0, H)
-    bad = fmu.set_get(dict(CASES["observer_maccepa"][1], phi_o=float("nan")))
-    assert all(v == v for v in good.values()) and all(v != v for v in bad.values())  # every Real output NaN
-    errors = [m for status, m in log if status == 3]  # fmi2Error
-    assert any("observer_maccepa input phi_o is not finite at t = 0.001 s" in m for m in errors), errors
-    with pytest.raises(FMICallException):
-        fmu.fmu.doStep(H, H)
-    assert "doStep at t = 0.001 s failed: observer_maccepa input phi_o is not finite" in log[-1][1]
-    fmu.fmu.freeInstance()  # fmi2Terminate is not allowed after the failed step
+    assert all(math.isfinite(v) for v in good.values())
+    fmu.set(dict(CASES["observer_maccepa"][1], phi_o=float("nan")))
+    with pytest.raises(FMICallException) as info:
+        fmu.get()
+    assert info.value.status == (3 if python_fmus_carry_our_binary(built_fmus) else 4)  # fmi2Error / fmi2Fatal
+    assert any("observer_maccepa input phi_o is not finite at t = 0.001 s" in m for status, m in log if status >= 3), log
+    if info.value.status == 3:
+        fmu.fmu.freeInstance()  # after fmi2Error only fmi2FreeInstance is allowed
