@@ -1,6 +1,7 @@
 """Feedthrough by the FMI 2.0 standard: ``fmi2GetReal`` after ``fmi2SetReal`` returns outputs computed from the inputs just set.
 
-For every observer and controller FMU, through fmpy's ``FMU2Slave``, at the
+For every observer and controller FMU, through fmpy's ``FMU2Slave`` and
+through a plain C host (``tests/c_host/fmi2_feedthrough.c``, nothing preloaded), at the
 start time in initialisation mode, after ``fmi2ExitInitializationMode`` (before
 any step) and after each of the first steps: set inputs A, get every Real
 output; set inputs B, get; set A again, get. Asserted:
@@ -198,3 +199,67 @@ def test_an_evaluation_that_fails_on_get_makes_the_get_fail_with_the_reason(buil
     assert any("observer_maccepa input phi_o is not finite at t = 0.001 s" in m for status, m in log if status >= 3), log
     if info.value.status == 3:
         fmu.fmu.freeInstance()  # after fmi2Error only fmi2FreeInstance is allowed
+
+
+def _fmpy_sequence(path, name, tmp_path, parameters, a, b, steps):
+    """The calls of tests/c_host/fmi2_feedthrough.c through fmpy: ``[(label, k, {output: value}), ...]``."""
+    fmu = _Probe(path, name, tmp_path, parameters)
+    rows = []
+    try:
+        fmu.fmu.enterInitializationMode()
+        rows += [("initA", 0, fmu.set_get(a)), ("initB", 0, fmu.set_get(b)), ("initA2", 0, fmu.set_get(a))]
+        fmu.fmu.exitInitializationMode()
+        rows.append(("exit", 0, fmu.get()))
+        for k in range(steps):
+            rows += [("A", k, fmu.set_get(a)), ("B", k, fmu.set_get(b)), ("A2", k, fmu.set_get(a))]
+            fmu.fmu.doStep(k * H, H)
+            rows.append(("step", k, fmu.get()))
+    finally:
+        fmu.close()
+    return rows, fmu.outputs
+
+
+@pytest.fixture(scope="module")
+def probe_host(tmp_path_factory, built_fmus):
+    from test_c_host import _compile
+
+    return _compile(tmp_path_factory, "fmi2_feedthrough")
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_get_after_set_follows_the_inputs_in_a_c_host(probe_host, built_fmus, tmp_path, name):
+    """The same probes from plain C (tests/c_host/fmi2_feedthrough.c, nothing preloaded, no PYTHONPATH): the
+    numbers fmpy reads, bit for bit, so every property the fmpy test asserts holds in the C host too."""
+    import subprocess
+
+    from fmpy import platform, read_model_description, sharedLibraryExtension
+    from test_c_host import host_env, python_fmus_carry_our_binary, unzip
+
+    from build_python_host import shared_libpython
+
+    if not python_fmus_carry_our_binary(built_fmus) or shared_libpython() is None:
+        pytest.skip("the Python FMUs cannot start Python in a C host on this machine (see build_fmus.py's note)")
+    parameters, a, b = CASES[name]
+    first = FIRST_FOLLOWING.get(name, {})
+    path = built_fmus[name]
+    expected, outputs = _fmpy_sequence(path, name, tmp_path, parameters, a, b, PROBED_STEPS)
+    md = read_model_description(str(path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    folder = unzip(path, tmp_path / "c")
+    library = folder / "binaries" / platform / f"{md.coSimulation.modelIdentifier}{sharedLibraryExtension}"
+    cmd = [str(probe_host), str(library), md.guid, (folder / "resources").as_uri(), repr(H), str(PROBED_STEPS),
+           *(f"r:{vr[n]}={v!r}" for n, v in parameters.items()), "--", *(f"A:{vr[n]}={v!r}" for n, v in a.items()),
+           "--", *(f"B:{vr[n]}={b[n]!r}" for n in a), "--", *(str(vr[o]) for o in outputs)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, env=host_env(), timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    got = [(label, int(k), dict(zip(outputs, map(float, values))))
+           for label, k, *values in (line.split() for line in proc.stdout.splitlines())]
+    assert got == expected
+    rows = {(label, k): y for label, k, y in got}
+    assert rows[("initA", 0)] == rows[("initA2", 0)] == rows[("exit", 0)]  # idempotent; no placeholder at exit
+    for k in range(PROBED_STEPS):
+        assert rows[("A", k)] == rows[("A2", k)] == rows[("step", k)]  # idempotent; doStep commits A's evaluation
+    for n in outputs:  # the inputs B move every output that depends on the current inputs (see FIRST_FOLLOWING)
+        follows = [k for k in range(PROBED_STEPS) if rows[("A", k)][n] != rows[("B", k)][n]]
+        start = first.get(n, 0)
+        assert follows == ([] if start is None else list(range(start, PROBED_STEPS))), (n, follows)
