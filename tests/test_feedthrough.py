@@ -263,3 +263,27 @@ def test_get_after_set_follows_the_inputs_in_a_c_host(probe_host, built_fmus, tm
         follows = [k for k in range(PROBED_STEPS) if rows[("A", k)][n] != rows[("B", k)][n]]
         start = first.get(n, 0)
         assert follows == ([] if start is None else list(range(start, PROBED_STEPS))), (n, follows)
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_a_failed_evaluation_leaves_the_committed_state(name):
+    """In-process: inputs A, then a non-finite input (the evaluation raises), then A again: A's outputs, and the
+    step commits exactly what an undisturbed block commits."""
+    from sftc_core.errors import ParameterError
+
+    parameters, a, _ = CASES[name]
+    probed, plain = _block(name, parameters, a), _block(name, parameters, a)
+    probed.start(0.0)
+    plain.start(0.0)
+    outputs = [p.name for p in probed.ports if p.causality == "output" and p.type == "Real"]
+    for k in range(PROBED_STEPS):
+        _assign(probed, a)
+        _assign(plain, a)
+        first_input = next(iter(a))
+        with pytest.raises(ParameterError, match=f"input {first_input} is not finite"):
+            _assign(probed, {first_input: float("nan")})
+        _assign(probed, a)
+        assert _outputs(probed, outputs) == _outputs(plain, outputs)
+        probed.do_step(k * H, H)
+        plain.do_step(k * H, H)
+        assert _outputs(probed, outputs) == _outputs(plain, outputs)
