@@ -6,17 +6,18 @@ ships) that loads the nested FMUs from its ``resources/`` and steps them
 itself, so ``fmpy.simulate_fmu(loop.fmu)``, a C/C++ FMI tool or any FMI 2.0
 importer runs the loop with no master of ours.
 
-What the container does at every fixed step (``fixedStepSize`` = the
-scenario's step): for each connection in the order of its configuration,
-``fmi2Get`` of the output and ``fmi2Set`` of the input, then ``fmi2DoStep`` on
-every nested FMU. By the standard a feedthrough output read after its inputs
-were set is computed from them, so the order of the connections is the
+What the container (FMPy 0.3.32) does at every fixed step (``fixedStepSize`` =
+the scenario's step): ``fmi2DoStep`` on every nested FMU, then for each
+connection in the order of its configuration ``fmi2Get`` of the output and
+``fmi2Set`` of the input. By the standard a feedthrough output read after its
+inputs were set is computed from them, so the order of the connections is the
 algorithm: :func:`container_configuration` lists them by the Gauss-Seidel rank
 of their source (the components without feedthrough first, then each
-feedthrough component in the topological order of :mod:`orchestrator.engine.schedule`),
-and the container steps the loop as our Gauss-Seidel master does, with no
-delay on the feedthrough paths. The connections are transferred the same way
-in initialisation mode, so the first step starts from consistent values.
+feedthrough component in the topological order of
+:mod:`orchestrator.engine.schedule`), and the container steps the loop as our
+Gauss-Seidel master does, with no delay on the feedthrough paths. The
+connections are transferred the same way in initialisation mode, so the first
+step starts from consistent values.
 
 The container's variables: ``time``; every scenario parameter as a fixed
 parameter ``component.parameter`` whose start value the container applies at
