@@ -70,3 +70,11 @@ class DivergenceError(SimulationError):
 
 class Interrupted(SimulationError):
     """The run was interrupted by the user (Ctrl-C)."""
+
+
+class RealtimeOverrun(SimulationError):
+    """``run --realtime --realtime-policy stop``: a step finished after its wall-clock deadline."""
+
+
+class LoopNotConverged(SimulationError):
+    """The fixed-point iteration of an algebraic loop did not converge within its iteration limit."""

@@ -73,6 +73,27 @@ def fault_fmu(tmp_path_factory):
 
 
 @pytest.fixture(scope="session")
+def third_party_plant(tmp_path_factory):
+    """``make(units="none"|"deg", dependencies="absent"|"none")``: the test-only FMU of
+    tests/fixtures/third_party_plant.py (our MACCEPA plant block with pythonfmu's defaults), built once per variant."""
+    import build_fmus
+    from sftc_core.blocks.registry import FmuSpec
+
+    cache = {}
+    out = tmp_path_factory.mktemp("third_party_fmus")
+
+    def make(units: str = "none", dependencies: str = "absent"):
+        key = (units, dependencies)
+        if key not in cache:
+            name = f"tp_plant_{units}_{dependencies}"
+            spec = FmuSpec(name, "tests/fixtures/third_party_plant.py", {"units": units, "dependencies": dependencies})
+            cache[key] = build_fmus.build_one(spec, out)
+        return cache[key]
+
+    return make
+
+
+@pytest.fixture(scope="session")
 def error_fmu(tmp_path_factory):
     """The test-only C FMU ``rel_error`` (tests/fixtures/error_fmu.c), compiled once per session; skip without gcc."""
     import shutil

@@ -40,14 +40,32 @@ def check_results_complete(out_dir, expected_rows=None):
 
 def test_fmu_returning_discard_stops_the_run(fault_system, tmp_path):
     with pytest.raises(FmuStepError, match=r"component 'fault' \(rel_fault\.fmu\): fmi2DoStep from t = 0\.005 s over "
-                                           r"0\.001 s failed at t = 0\.005 s \(discard: the FMU could not complete the "
-                                           r"step\); the FMU reports: rel_fault: discarding the step at t = 0\.005 s on "
-                                           r"purpose; check the FMU's inputs and parameters") as info:
+                                           r"0\.001 s failed at t = 0\.005 s \(discard: the FMU refused the step\); the "
+                                           r"FMU reports: rel_fault: discarding the step at t = 0\.005 s on purpose; the "
+                                           r"master does not retry a refused step with a shorter one; check the FMU's "
+                                           r"inputs and parameters") as info:
         _run(fault_system("discard"), tmp_path / "out")
     assert (info.value.time, info.value.component) == (0.005, "fault")
     # rows t = 0 .. 5 ms: the row of t_5 is written before the plant and the fault step from t_5
     _, summary = check_results_complete(tmp_path / "out", expected_rows=6)
     assert (summary["status"], summary["error_type"], summary["failure_time"]) == ("failed", "FmuStepError", 0.005)
+
+
+def test_fmu_warnings_are_shown_once_per_component_and_message_with_a_count(fault_system, tmp_path, capsys):
+    """rel_fault in mode "warn" logs fmi2Warning at every step from 5 ms: "output clipped at t = <t> s". The
+    steps k = 5 ... 19 of a 20 ms run are 15 warnings, one message (the time masked), shown once, counted 15."""
+    from orchestrator.cli.parser import main
+
+    assert main(["run", str(fault_system("warn")), "--out", str(tmp_path / "out"), "--quiet"]) == 0
+    err = capsys.readouterr().err.splitlines()
+    shown = [line for line in err if line.startswith("warning: component 'fault' (rel_fault.fmu) reports: ")]
+    assert shown == ["warning: component 'fault' (rel_fault.fmu) reports: rel_fault: output clipped at t = 0.005 s"]
+    assert "warning: component 'fault' (rel_fault.fmu) reported 'rel_fault: output clipped at t = 0.005 s' 15 times " \
+           "(numbers in the message may differ)" in err
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["status"] == "completed"
+    assert summary["fmu_warnings"] == [{"component": "fault", "fmu": "rel_fault.fmu", "count": 15,
+                                        "message": "rel_fault: output clipped at t = 0.005 s"}]
 
 
 def test_python_exception_in_an_fmu_step_is_reported_and_the_process_survives(fault_system, tmp_path):

@@ -45,13 +45,27 @@ def test_connector_that_the_fmu_does_not_have(built_fmus, root, tmp_path):
 
 
 def test_unit_mismatch_between_ssd_and_fmu(built_fmus, root, tmp_path):
+    """An .ssd connector of another quantity than its FMU variable (N.m for a pretension in m) is refused."""
+    text = (root / "systems" / "maccepa.ssd").read_text()
+    block = re.search(r'<ssd:Connector name="P" kind="input">\s*<ssc:Real unit="m"/>', text).group(0)
+    ssd = text.replace(block, block.replace('unit="m"', 'unit="N.m"'))
+    path = _scenario(tmp_path, root, "", ssd)
+    with pytest.raises(WiringError, match=r"system\.ssd: line \d+: component 'plant' connector 'P': declared unit 'N\.m' "
+                                          r"but the FMU variable has unit 'm' \('N\.m' is kg\.m2\.s-2 and 'm' is m in SI "
+                                          r"base units\); fix the unit of the \.ssd connector"):
+        Master(load_scenario(path))
+
+
+def test_ssd_unit_of_the_same_quantity_goes_by_the_fmu(built_fmus, root, tmp_path):
+    """An .ssd connector in mm for the FMU's m (an .ssd written for another FMU) is a note: the FMU's unit holds."""
     text = (root / "systems" / "maccepa.ssd").read_text()
     block = re.search(r'<ssd:Connector name="P" kind="input">\s*<ssc:Real unit="m"/>', text).group(0)
     ssd = text.replace(block, block.replace('unit="m"', 'unit="mm"'))
-    path = _scenario(tmp_path, root, "", ssd)
-    with pytest.raises(WiringError, match=r"system\.ssd: line \d+: component 'plant' connector 'P': declared unit 'mm' but "
-                                          r"the FMU variable has unit 'm'"):
-        Master(load_scenario(path))
+    master = Master(load_scenario(_scenario(tmp_path, root, "", ssd)))
+    assert [kind for kind, _ in master.notes] == ["note"]
+    assert re.search(r"component 'plant' connector 'P': declared unit 'mm' but plant_maccepa\.fmu declares 'm'; the "
+                     r"master goes by the FMU's unit", master.notes[0][1])
+    assert all((l.scale, l.offset) == (1.0, 0.0) for l in master.links)
 
 
 def test_unit_mismatch_on_a_connection(built_fmus, root, tmp_path):

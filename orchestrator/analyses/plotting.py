@@ -16,6 +16,7 @@ import numpy as np
 
 from ..errors import OutputError
 from ..engine.recorder import read_results as _read, results_in
+from ..system.units import results_in_si
 
 
 def read_results(path) -> tuple:
@@ -48,6 +49,7 @@ def plot_run(run_dir, out_file=None) -> Path:
 
     run_dir = Path(run_dir)
     _, columns, data = results_in(run_dir, purpose="nothing to plot")
+    data = results_in_si(run_dir, columns, data)  # a third-party FMU's deg, rpm, mm as rad, rad/s, m
     t = data[:, 0]
     deg = np.degrees
     faults = [c for c in columns if c.startswith("scenario.") and c.split(".", 1)[1] in ("P",) or c.startswith("scenario.k_")]

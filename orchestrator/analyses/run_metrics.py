@@ -42,6 +42,7 @@ from ..errors import OutputError
 from .metrics import relative_estimate_rms, tracking_rms_deg
 from .plotting import event_times
 from ..engine.recorder import results_in
+from ..system.units import results_in_si
 
 ATTRIBUTION_WINDOW = 20.0  # s after a fault in which a (re-)alarm of its observer is not false
 ESTIMATE_SKIP = 2.0        # s after a fault before its estimate window starts
@@ -165,7 +166,7 @@ def write_metrics(out_dir) -> Path:
     """Compute the metrics of the run in ``out_dir`` and write ``out_dir/metrics.json``; return its path."""
     out_dir = Path(out_dir)
     _, columns, data = results_in(out_dir, purpose="no metrics")
-    metrics = compute_metrics(columns, data)
+    metrics = compute_metrics(columns, results_in_si(out_dir, columns, data))
     path = out_dir / "metrics.json"
     try:
         path.write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")

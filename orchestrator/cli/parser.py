@@ -32,6 +32,16 @@ from . import run as running
 ROOT = Path(__file__).resolve().parents[2]
 
 
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not value > 0.0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"{text!r}: give a real-time factor > 0 (1 = real time)")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m orchestrator", description=__doc__.split("\n\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -57,6 +67,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="results.csv (default) or results.bin (float64 rows, faster); both readable by `plot`")
     p.add_argument("--profile", action="store_true",
                    help="time doStep and get/set per component and the master itself; printed and in summary.json")
+    p.add_argument("--realtime", type=_positive, nargs="?", const=1.0, metavar="FACTOR",
+                   help="pace the steps to the wall clock: FACTOR s of wall time per simulated s (default 1, real "
+                        "time; 2 = half speed); achieved factor, lateness and overruns printed and in summary.json")
+    p.add_argument("--realtime-policy", choices=("count", "stop"), default="count",
+                   help="a step late for its deadline: count it and go on (default) or stop the run")
     p.set_defaults(func=running.run)
 
     p = sub.add_parser("export-ssp", help="write a scenario as a standard SSP archive")

@@ -39,13 +39,27 @@ def run(args) -> int:
     master = Master(scenario)
     for component, path in scenario.fmus.items():
         print(f"component {component!r} uses {path}")
+    for kind, text in master.notes:  # assumed and converted units, ignored connectors, overrides: once, here
+        print(f"{kind}: {text}", file=sys.stderr)
     warn_if_unstable(master)
+    rates = {c: n for c, n in master.rates.items() if n > 1}
     print(f"running {scenario.path.name}: {scenario.stop_time - scenario.start_time:g} s at {scenario.step * 1e3:g} ms, "
-          f"{scenario.algorithm} ({' -> '.join(master.samplers + master.others) if scenario.algorithm == 'gauss-seidel' else 'all at once'})")
-    result = master.run(args.out, progress=not args.quiet, profile=getattr(args, "profile", False))
+          f"{scenario.algorithm} ({' -> '.join(master.samplers + master.others) if scenario.algorithm == 'gauss-seidel' else 'all at once'})"
+          + "".join(f"; {c} every {n} steps" for c, n in rates.items()))
+    realtime = getattr(args, "realtime", None)
+    try:
+        result = master.run(args.out, progress=not args.quiet, profile=getattr(args, "profile", False),
+                            realtime=realtime, realtime_policy=getattr(args, "realtime_policy", "count"))
+    finally:
+        for line in master.messages.repeated_lines():
+            print(line, file=sys.stderr)
     s = result.summary
     print(f"done: {s['time_reached'] - s['start_time']:g} s simulated in {s['wall_time']:.1f} s wall, "
           f"real-time factor {s['real_time_factor']:.3f}; results in {result.results}")
+    if "realtime" in s:
+        from ..engine.pacing import format_realtime
+
+        print(format_realtime(s["realtime"]))
     if "profile" in s:
         from ..engine.profiling import format_profile
 
@@ -81,5 +95,5 @@ def demo(args) -> int:
 
     build_fmus.build(build_fmus.DEFAULT_OUT)
     ns = argparse.Namespace(scenario=DEFAULT_SCENARIO, out=args.out, set=None, stop_time=None, step=None,
-                            algorithm=None, fmu=None, quiet=False, plot=True)
+                            algorithm=None, fmu=None, quiet=False, plot=True, realtime=None)
     return run(ns)

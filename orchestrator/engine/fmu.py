@@ -19,9 +19,11 @@ from ..errors import FmuError, FmuStepError
 from . import fmpy_calls
 
 _STATUS = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal", 5: "pending"}
-_MEANING = {2: ": the FMU could not complete the step", 3: ": the FMU instance failed",
+_MEANING = {2: ": the FMU refused the step", 3: ": the FMU instance failed",
             4: ": the FMU is corrupted and was not called again"}
 _FIX = {None: "check the FMU's inputs and parameters at that time (the results file holds every step before)",
+        2: "the master does not retry a refused step with a shorter one; check the FMU's inputs and parameters at "
+           "that time (the results file holds every step before)",
         4: "the FMU's own code failed: see its message above, fix the FMU or its parameters and rerun"}
 
 
@@ -123,6 +125,8 @@ class FmuInstance:
         self.unzip_dir = None
         self.fmu = None
         self.log = collections.deque(maxlen=50)
+        #: where fmi2Warning goes (:class:`.messages.FmuMessages`, set by the master); None: only into ``log``
+        self.messages = None
         self._logger = None
         self.time = 0.0
         #: worst FMI status a call returned (0 ok ... 4 fatal); decides what :meth:`close` may still call
@@ -145,10 +149,13 @@ class FmuInstance:
 
         self.unzip_dir = self._extracted()
         log = self.log
+        messages, component, name = self.messages, self.component, self.path.name
 
         def logger(env, instance, status, category, message):
             text = message.decode("utf-8", "replace") if isinstance(message, bytes) else str(message)
             log.append((int(status), text))
+            if status == 1 and messages is not None:
+                messages.warning(component, name, text.strip())
 
         callbacks = fmi2CallbackFunctions()
         callbacks.logger = fmi2CallbackLoggerTYPE(logger)
@@ -258,8 +265,8 @@ class FmuInstance:
         if batch.n:
             try:
                 status = batch.get_call()
-                if status > 1:
-                    fmpy_calls.raise_for_status("fmi2Get" + batch.type, status)
+                if status:
+                    self._status("fmi2Get" + batch.type, status)
             except Exception as exc:
                 self._fail(f"fmi2Get{batch.type}", exc, time)
         return batch.values
@@ -269,18 +276,25 @@ class FmuInstance:
         if batch.n:
             try:
                 status = batch.set_call()
-                if status > 1:
-                    fmpy_calls.raise_for_status("fmi2Set" + batch.type, status)
+                if status:
+                    self._status("fmi2Set" + batch.type, status)
             except Exception as exc:
                 self._fail(f"fmi2Set{batch.type}", exc, time)
 
     def do_step(self, time: float, step: float) -> None:
         try:
             status = self._do_step(time, step, 1)
-            if status > 1:
-                fmpy_calls.raise_for_status("fmi2DoStep", status)
+            if status:
+                self._status("fmi2DoStep", status)
         except Exception as exc:
             self._fail(f"fmi2DoStep from t = {time:.6g} s over {step:.6g} s", exc, time)
+
+    def _status(self, function: str, status: int) -> None:
+        """A call returned ``status`` > 0: a warning is counted (:attr:`messages`), a worse one raised."""
+        if status > 1:
+            fmpy_calls.raise_for_status(function, status)
+        if self.messages is not None:
+            self.messages.warning(self.component, self.path.name, f"{function} returned fmi2Warning")
 
     def close(self) -> None:
         """Terminate and free the instance, remove the extracted files; never raises.

@@ -19,29 +19,21 @@ from __future__ import annotations
 
 import functools
 import math
-import operator
 from pathlib import Path
 
 from ..errors import DivergenceError, ScenarioError, SimulationError
 from ..system.ssd import read_system
+from ..system.units import column_units
+from ..system.capabilities import check_once_per_process, check_rates, feedthrough_overrides
 from ..system.wiring import check_connections, check_inputs_driven, check_parameters, recorded_outputs
 from .fmu import FmuInstance, load_model_description
 from .interrupt import InterruptGuard
+from .messages import FmuMessages
+from .pacing import Pacer
 from .run_record import RunRecord, RunResult, results_folder
 from .schedule import feedthrough_outputs, gauss_seidel_order
-
-SIGNAL_TYPES = ("Real", "Integer", "Boolean")
-
-
-class _Port:
-    """Transfer plan of one component: output batches into the signal buffer, input batches from it."""
-
-    def __init__(self, inst: FmuInstance) -> None:
-        self.inst = inst
-        self.outputs = []  # (batch, first buffer index)
-        self.inputs = []  # (batch, getter of source buffer values)
-        self.ranges = []  # (buffer index, lo, hi) of each output with a declared range
-        self.range_names = {}  # buffer index -> (variable name, unit), for the error message
+from .stepping import InputMean, step_general
+from .transfer import plan
 
 
 class Master:
@@ -59,59 +51,23 @@ class Master:
         self.fmus = {}
         for name, comp in self.system.components.items():
             self.fmus[name] = FmuInstance(name, comp.source, load_model_description(comp.source, name))
-        self.links = check_connections(self.system, self.fmus)
+        check_once_per_process(self.system, self.fmus)
+        #: what the master accepts but says at start-up, ``(kind, text)``: "warning", "note" or "conversion"
+        self.notes = []
+        self.links = check_connections(self.system, self.fmus, self.notes)
         connected = {(l.dst, l.dst_var.name) for l in self.links}
         self.parameters = check_parameters(scenario, self.system, self.fmus, connected)
         check_inputs_driven(scenario, self.system, self.fmus, connected)
         self.recorded = recorded_outputs(scenario, self.fmus)
-        self.feedthrough = {c: feedthrough_outputs(self.fmus[c].md) for c in self.components}
+        self.feedthrough = feedthrough_overrides(scenario, self.components, {
+            c: feedthrough_outputs(self.fmus[c].md) for c in self.components}, self.notes)
+        #: component -> N: communicates every N steps (``[rates]``)
+        self.rates = check_rates(scenario, self.components)
+        #: the FMUs' warnings during a run, shown once per component and message (``show`` replaceable)
+        self.messages = FmuMessages()
         self.samplers, self.others = gauss_seidel_order(self.components, self.links, self.feedthrough, self.system.path)
 
     # ------------------------------------------------------------------------------
-    def _plan(self):
-        """Assign buffer slots to every exchanged or recorded output and build the batches."""
-        needed = {c: {t: [] for t in SIGNAL_TYPES} for c in self.components}
-        for link in self.links:
-            lst = needed[link.src][link.type]
-            if link.src_var.name not in lst:
-                lst.append(link.src_var.name)
-        for c, v in self.recorded:
-            lst = needed[c][v.type]
-            if v.name not in lst:
-                lst.append(v.name)
-        slot = {}
-        ports = {}
-        n = 0
-        for c in self.components:
-            inst = self.fmus[c]
-            port = _Port(inst)
-            for t in SIGNAL_TYPES:
-                names = needed[c][t]
-                if names:
-                    port.outputs.append((inst.batch(t, names), n))
-                    for name in names:
-                        slot[(c, name)] = n
-                        v = inst.variables[name]
-                        if t == "Real":
-                            lo = float(v.min) if v.min is not None else -math.inf
-                            hi = float(v.max) if v.max is not None else math.inf
-                            if math.isfinite(lo) or math.isfinite(hi):
-                                port.ranges.append((n, lo, hi))
-                                port.range_names[n] = (name, v.unit or "")
-                        n += 1
-            ports[c] = port
-        for c in self.components:
-            for t in SIGNAL_TYPES:
-                links = [l for l in self.links if l.dst == c and l.type == t]
-                if links:
-                    batch = self.fmus[c].batch(t, [l.dst_var.name for l in links])
-                    idx = [slot[(l.src, l.src_var.name)] for l in links]
-                    getter = operator.itemgetter(*idx) if len(idx) > 1 else (lambda buf, _i=idx[0]: (buf[_i],))
-                    ports[c].inputs.append((batch, getter))
-        columns = ["time"] + [f"{c}.{v.name}" for c, v in self.recorded]
-        record_idx = [slot[(c, v.name)] for c, v in self.recorded]
-        return ports, n, columns, record_idx
-
     def _instantiate_all(self) -> None:
         """``fmi2Instantiate`` every FMU, then set its parameters (start values)."""
         for c in self.components:
@@ -187,17 +143,26 @@ class Master:
             f"before){inst.last_log()}", time=t, component=inst.component, signal=bad[0])
 
     # ------------------------------------------------------------------------------
-    def run(self, out_dir, progress: bool = True, flush_every: int = 1, profile: bool = False) -> RunResult:
+    def run(self, out_dir, progress: bool = True, flush_every: int = 1, profile: bool = False,
+            realtime: float | None = None, realtime_policy: str = "count") -> RunResult:
         """Run the scenario, writing ``out_dir/results.csv`` (or ``.bin``) and ``out_dir/summary.json``.
 
         ``profile=True`` times every component's doStep and get/set and the
         master's own work (:mod:`orchestrator.engine.profiling`); the split is in
-        ``summary["profile"]``. Off, it costs nothing.
+        ``summary["profile"]``. Off, it costs nothing. ``realtime=FACTOR`` paces
+        the steps to FACTOR times the wall clock (:mod:`.pacing`;
+        ``summary["realtime"]``), ``realtime_policy`` "count" or "stop".
         """
         out_dir = results_folder(out_dir)
-        ports, n_signals, columns, record_idx = self._plan()
+        sc = self.scenario
+        pacer = Pacer(realtime, sc.step, sc.n_steps, realtime_policy, sc.start_time) if realtime else None
+        for inst in self.fmus.values():
+            inst.messages = self.messages
+        ports, n_signals, columns, record_idx = plan(self.components, self.fmus, self.links, self.recorded)
         buf = [0.0] * n_signals
         run = RunRecord(self, out_dir, columns, record_idx, flush_every, profile)
+        run.summary["notes"] = [f"{kind}: {text}" for kind, text in self.notes]
+        run.summary["units"], run.summary["to_si"] = column_units(self.recorded, self.fmus)
         calls = self._step_calls(ports, run.timer)
         guard = InterruptGuard()
         guard.install()
@@ -206,7 +171,12 @@ class Master:
             self._instantiate_all()
             self._initialize(ports, buf)
             run.start_stepping(progress, self.scenario.n_steps, self.scenario.path.stem)
-            if self.scenario.algorithm == "jacobi":
+            if pacer is not None or any(n > 1 for n in self.rates.values()):
+                if pacer is not None:
+                    pacer.start()
+                means = {c: InputMean(ports[c]) for c, mode in sc.rate_inputs.items() if mode == "mean"}
+                step_general(self, calls, buf, run, self.rates, pacer, means)
+            elif self.scenario.algorithm == "jacobi":
                 self._step_jacobi(calls, buf, run)
             else:
                 self._step_gauss_seidel(calls, buf, run)
@@ -227,6 +197,9 @@ class Master:
             raise
         finally:
             guard.restore()
+            if pacer is not None:
+                run.summary["realtime"] = pacer.summary(run.t - sc.start_time)
+            run.summary["fmu_warnings"] = self.messages.summary()
             run.close(self.fmus.values())  # fmi2Terminate, fmi2FreeInstance; the final summary.json
         return RunResult(out_dir, run.results, run.summary)
 

@@ -116,6 +116,12 @@ def container_configuration(master, fmu_files=None):
     from fmpy.model_description import CoSimulation, DefaultExperiment, ModelDescription, ModelVariable
 
     sc = master.scenario
+    converted = [l for l in master.links if (l.scale, l.offset) != (1.0, 0.0)]
+    if converted:  # fmpy's container moves values unchanged
+        l = converted[0]
+        raise OutputError(f"{sc.path}: the connection {l.src}.{l.src_var.name} -> {l.dst}.{l.dst_var.name} converts "
+                          f"{l.src_var.unit} into {l.dst_var.unit}, and the container FMU moves values unchanged; "
+                          "export with FMUs of matching units, or use export-ssp (SSP carries the units)")
     files = fmu_files or {c: Path(master.fmus[c].path) for c in master.components}
     components = {c: Component(name=c, filename=Path(files[c]), modelDescription=master.fmus[c].md)
                   for c in master.components}

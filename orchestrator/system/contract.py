@@ -3,7 +3,8 @@
 The contract of each of the project's FMUs is its block's port declaration
 (:mod:`sftc_core.blocks`, documented in ``docs/contract.md``). A replacement
 FMU must provide every input and output of the contract with the same
-causality, type and unit; it may add ports (inputs need a start value, which
+causality and type, in a unit of the same quantity (another unit is converted on
+the connection, an undeclared one is assumed; both are notes); it may add ports (inputs need a start value, which
 FMI requires anyway) and may lack parameters (a scenario that sets a missing
 parameter is refused by the master with the parameter's name). Differences that
 change the co-simulation without breaking it -- direct feedthrough where the
@@ -19,6 +20,8 @@ from sftc_core.blocks.registry import fmu_specs
 from ..errors import FmuError
 from ..engine.fmu import load_model_description
 from ..engine.schedule import has_feedthrough
+from .units import IncompatibleUnits, conversion, describe
+from .wiring import _unit
 
 
 @dataclass
@@ -79,6 +82,37 @@ def _same_number(a, b) -> bool:
         return str(a) == str(b)
 
 
+def _connected_ports(model: str) -> set:
+    """Names of the ports of ``model`` that a connection of one of the project's systems uses."""
+    from .systems import SYSTEMS
+
+    names = set()
+    for components, connections in SYSTEMS.values():
+        for src, src_port, dst, dst_port in connections:
+            names.update(p for c, p in ((src, src_port), (dst, dst_port)) if components.get(c) == model)
+    return names
+
+
+def _unit_note(report: ContractReport, where: str, v, md, contract_unit: str) -> None:
+    """Units as the master treats them on a connection: undeclared is assumed, convertible is converted (notes);
+    another quantity is a problem."""
+    unit = _unit(v)
+    if unit == contract_unit:
+        return
+    if not unit or not contract_unit:
+        report.notes.append(f"{where} declares {'no unit' if not unit else repr(unit)}, the contract "
+                            f"{repr(contract_unit) if contract_unit else 'none'}: the master assumes the unit of the "
+                            "port at the other end of each connection (a warning at start-up)")
+        return
+    try:
+        scale, offset = conversion(unit, md, contract_unit, None)
+    except IncompatibleUnits as exc:
+        report.problems.append(f"{where} has unit {unit!r}, the contract {contract_unit!r}: {exc}")
+        return
+    report.notes.append(f"{where} has unit {unit!r}, the contract {contract_unit!r}: the master converts on each "
+                        f"connection ({describe(scale, offset)} into {contract_unit})")
+
+
 def check_fmu(contract: str, path) -> ContractReport:
     """Compare the FMU at ``path`` with the contract of our FMU ``contract`` (e.g. ``plant_maccepa``)."""
     block = _contract_block(contract)
@@ -86,22 +120,26 @@ def check_fmu(contract: str, path) -> ContractReport:
     md = load_model_description(path, contract)
     report = ContractReport(contract, path)
     variables = {v.name: v for v in md.modelVariables}
+    connected = _connected_ports(contract)
     for port in block.ports:
         v = variables.get(port.name)
         where = f"{port.causality} {port.name!r}"
         if v is None:
-            (report.problems if port.causality != "parameter" else report.notes).append(
+            unused = port.causality == "output" and port.name not in connected
+            (report.problems if port.causality == "input" or not (unused or port.causality == "parameter")
+             else report.notes).append(
                 f"{where} [{port.unit or '1'}] is missing" + (
-                    "; scenarios that set it will be refused" if port.causality == "parameter" else ""))
+                    "; scenarios that set it will be refused" if port.causality == "parameter" else
+                    "; the project's systems connect nothing to it (a warning at start-up; the results lack it)"
+                    if unused else ""))
             continue
         if v.causality != port.causality:
             report.problems.append(f"{where} has causality {v.causality!r}")
             continue
         if v.type != port.type:
             report.problems.append(f"{where} has type {v.type}, the contract {port.type}")
-        unit = v.unit or ""
-        if port.type == "Real" and unit != (port.unit or ""):
-            report.problems.append(f"{where} has unit {unit or '(none)'!r}, the contract {port.unit or '(none)'!r}")
+        if port.type == "Real" and v.type == "Real":
+            _unit_note(report, where, v, md, port.unit or "")
         if port.causality != "output" and not _same_number(v.start, port.start) and str(v.start) != str(port.start):
             report.notes.append(f"{where}: start value {v.start} differs from the contract's {port.start}")
         if port.type == "Real" and port.causality == "output":

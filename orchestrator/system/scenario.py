@@ -15,6 +15,12 @@ A scenario is a TOML file::
     [fmus]                 # optional: replace a component's FMU by a path (swap a part)
     # plant = "my_plant.fmu"                    # relative to this file; or `run ... --fmu plant=my_plant.fmu`
 
+    [rates]                # optional: a component communicates every N steps, inputs held in between
+    # observer = 10                             # or { every = 10, inputs = "mean" }: inputs averaged over the 10
+
+    [feedthrough]          # optional: treat a component's outputs as independent of its inputs
+    # plant = false                             # for an FMU that declares dependencies it does not have
+
     [parameters.scenario]
     ref_amplitude = { value = 30, unit = "deg" }  # any unit or display unit of the port
     P_step_times = [33.0, 68.0]                   # lists become String parameters
@@ -32,9 +38,11 @@ from pathlib import Path
 from ..errors import ScenarioError
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
-TOP_KEYS = ("description", "system", "experiment", "fmus", "parameters")
-EXPERIMENT_KEYS = ("stop_time", "step", "algorithm", "seed", "record", "start_time", "record_every", "record_format")
+TOP_KEYS = ("description", "system", "experiment", "fmus", "parameters", "rates", "feedthrough")
+EXPERIMENT_KEYS = ("stop_time", "step", "algorithm", "seed", "record", "start_time", "record_every", "record_format",
+                   "loop_tolerance", "loop_max_iterations")
 RECORD_FORMATS = ("csv", "binary")
+RATE_INPUTS = ("sample", "mean")
 
 
 @dataclass(frozen=True)
@@ -63,6 +71,15 @@ class Scenario:
     record_format: str = "csv"
     fmus: dict = field(default_factory=dict)
     parameters: dict = field(default_factory=dict)
+    #: component -> N: communicates every N steps (``[rates]``); absent: every step
+    rates: dict = field(default_factory=dict)
+    #: component -> "sample" (its inputs at its communication steps) or "mean" (averaged over its period)
+    rate_inputs: dict = field(default_factory=dict)
+    #: component -> False: its outputs taken as independent of its inputs (``[feedthrough]``)
+    feedthrough: dict = field(default_factory=dict)
+    #: algebraic loops: converged when every output changes by at most tol * (1 + |value|) in an iteration
+    loop_tolerance: float = 1e-10
+    loop_max_iterations: int = 50
 
     @property
     def n_steps(self) -> int:
@@ -142,6 +159,10 @@ def load_scenario(path, overrides=(), stop_time=None, step=None, algorithm=None,
     if not (sc.record == "all" or (isinstance(sc.record, list) and all(isinstance(r, str) for r in sc.record))):
         raise ScenarioError(f"{_where(path, 'experiment')}: record must be \"all\" or a list of \"component.port\" strings")
     set_recording(sc, exp.get("record_every", 1), exp.get("record_format", "csv"), _where(path, "experiment"))
+    _loop_settings(sc, exp, _where(path, "experiment"))
+    sc.rates, sc.rate_inputs = _rates(path, data)
+    sc.feedthrough = _component_table(path, data, "feedthrough", bool, "false (its outputs do not depend on its "
+                                      "inputs at the same time)")
     data_fmus = data.get("fmus", {})
     if not isinstance(data_fmus, dict) or not all(isinstance(v, str) for v in data_fmus.values()):
         raise ScenarioError(f"{path}: [fmus] maps a component name to an FMU path, e.g. plant = \"my_plant.fmu\"")
@@ -175,6 +196,46 @@ def load_scenario(path, overrides=(), stop_time=None, step=None, algorithm=None,
             f"steps of {sc.step} s; choose stop_time as a multiple of the step"
         )
     return sc
+
+
+def _loop_settings(sc: Scenario, exp: dict, where: str) -> None:
+    tol = exp.get("loop_tolerance", sc.loop_tolerance)
+    if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not 0.0 < tol < 1.0:
+        raise ScenarioError(f"{where}: loop_tolerance = {tol!r} must be a number in (0, 1), e.g. 1e-10")
+    limit = exp.get("loop_max_iterations", sc.loop_max_iterations)
+    if isinstance(limit, bool) or not isinstance(limit, int) or limit < 2:
+        raise ScenarioError(f"{where}: loop_max_iterations = {limit!r} must be an integer >= 2")
+    sc.loop_tolerance, sc.loop_max_iterations = float(tol), limit
+
+
+def _component_table(path: Path, data: dict, key: str, kind: type, what: str) -> dict:
+    """``[feedthrough]``: component name -> value of ``kind``; the components are checked by the master."""
+    table = data.get(key, {})
+    if not isinstance(table, dict):
+        raise ScenarioError(f"{path}: '{key}' must be a table [{key}] of component = value")
+    for component, value in table.items():
+        if not isinstance(value, kind) or value is not False:
+            raise ScenarioError(f"{path}: [{key}] {component} = {value!r}: give {what}")
+    return dict(table)
+
+
+def _rates(path: Path, data: dict) -> tuple:
+    """``[rates]``: ``component = N`` or ``component = { every = N, inputs = "sample" | "mean" }`` ->
+    ``({component: N}, {component: inputs})``; the components are checked by the master."""
+    table = data.get("rates", {})
+    if not isinstance(table, dict):
+        raise ScenarioError(f"{path}: 'rates' must be a table [rates] of component = N")
+    rates, inputs = {}, {}
+    for component, value in table.items():
+        mode = "sample"
+        if isinstance(value, dict) and set(value) <= {"every", "inputs"} and "every" in value:
+            value, mode = value["every"], value.get("inputs", "sample")
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1 or mode not in RATE_INPUTS:
+            raise ScenarioError(f"{path}: [rates] {component} = {table[component]!r}: give an integer N >= 1 "
+                                "(communicate every N steps) or { every = N, inputs = \"mean\" } (its Real inputs "
+                                "averaged over the N steps; \"sample\", the default, gives the value at the step)")
+        rates[component], inputs[component] = value, mode
+    return rates, inputs
 
 
 def parse_fmu_override(text: str):

@@ -10,6 +10,7 @@ import math
 from dataclasses import dataclass
 
 from ..errors import WiringError
+from .units import IncompatibleUnits, conversion, describe
 
 
 def _suggest(name: str, candidates) -> str:
@@ -30,18 +31,32 @@ class Link:
     dst: str
     dst_var: object
     type: str
+    #: unit conversion on the connection, ``dst value = scale * src value + offset`` (:mod:`.units`)
+    scale: float = 1.0
+    offset: float = 0.0
 
 
-def check_connections(system, fmus: dict) -> list:
-    """Check every SSD connection against the FMUs; return :class:`Link` objects in file order."""
+def check_connections(system, fmus: dict, notes: list | None = None) -> list:
+    """Check every SSD connection against the FMUs; return :class:`Link` objects in file order.
+
+    What the master accepts but the user should know (a connector nothing uses and the FMU lacks, a unit
+    assumed or converted) is appended to ``notes`` as ``(kind, text)``, kind ``"warning"`` or ``"conversion"``.
+    """
     path = system.path
+    notes = [] if notes is None else notes
     links = []
     driven = {}
+    used = {(c.start_element, c.start_connector) for c in system.connections} | {
+        (c.end_element, c.end_connector) for c in system.connections}
     for comp in system.components.values():
         md_vars = fmus[comp.name].variables
         for conn in comp.connectors.values():
             v = md_vars.get(conn.name)
             where = f"{path}: line {conn.line}: component {comp.name!r} connector {conn.name!r}"
+            if v is None and (comp.name, conn.name) not in used:
+                notes.append(("warning", f"{where}: the FMU {fmus[comp.name].path.name} has no variable of that name; "
+                                         "nothing is connected to it, so it is ignored"))
+                continue
             if v is None:
                 raise WiringError(f"{where}: the FMU {fmus[comp.name].path.name} has no variable of that name"
                                   f"{_suggest(conn.name, md_vars)}; fix the connector name in the .ssd")
@@ -50,9 +65,8 @@ def check_connections(system, fmus: dict) -> list:
                                   "make the .ssd connector kind match the FMU")
             if conn.type is not None and conn.type != v.type:
                 raise WiringError(f"{where}: declared type {conn.type} but the FMU variable is {v.type}; fix the .ssd")
-            if conn.unit is not None and v.type == "Real" and conn.unit != _unit(v):
-                raise WiringError(f"{where}: declared unit {conn.unit!r} but the FMU variable has unit {_unit(v)!r}; "
-                                  "units must match exactly (the master does not convert signals)")
+            if conn.unit is not None and v.type == "Real":
+                connector_unit(where, conn.unit, v, fmus[comp.name], notes)
     for c in system.connections:
         where = f"{path}: line {c.line}: connection {c}"
         a = fmus[c.start_element].variables[c.start_connector]
@@ -65,9 +79,7 @@ def check_connections(system, fmus: dict) -> list:
                               "a connection runs from an output to an input")
         if a.type != b.type:
             raise WiringError(f"{where}: type mismatch, {a.type} -> {b.type}; connect ports of the same type")
-        if _unit(a) != _unit(b):
-            raise WiringError(f"{where}: unit mismatch, {_unit(a)!r} -> {_unit(b)!r}; connect ports with the same unit "
-                              "or put a converting FMU between them")
+        scale, offset = connection_units(where, c, a, fmus[c.start_element], b, fmus[c.end_element], notes)
         key = (c.end_element, c.end_connector)
         if key in driven:
             raise WiringError(f"{where}: input {c.end_element}.{c.end_connector} is already driven by {driven[key]}; "
@@ -75,8 +87,51 @@ def check_connections(system, fmus: dict) -> list:
         driven[key] = f"{c.start_element}.{c.start_connector}"
         if a.type not in ("Real", "Integer", "Boolean"):
             raise WiringError(f"{where}: {a.type} signals cannot be exchanged at every step; connect Real, Integer or Boolean ports")
-        links.append(Link(c.start_element, a, c.end_element, b, a.type))
+        links.append(Link(c.start_element, a, c.end_element, b, a.type, scale, offset))
     return links
+
+
+def connector_unit(where: str, declared: str, v, fmu, notes: list) -> None:
+    """The .ssd declares ``declared`` for the FMU variable ``v``: the FMU's own unit is the one its values have.
+
+    Same unit or none in the FMU: nothing to say. Another unit of the same quantity (an .ssd written for
+    another FMU, as after ``--fmu``): a note, the connections convert. Another quantity: :class:`WiringError`.
+    """
+    unit = _unit(v)
+    if not unit or unit == declared:
+        return
+    try:
+        conversion(declared, None, unit, fmu.md)
+    except IncompatibleUnits as exc:
+        raise WiringError(f"{where}: declared unit {declared!r} but the FMU variable has unit {unit!r} ({exc}); fix "
+                          "the unit of the .ssd connector or use the FMU that belongs there") from None
+    notes.append(("note", f"{where}: declared unit {declared!r} but {fmu.path.name} declares {unit!r}; the master "
+                             f"goes by the FMU's unit and converts on the connections"))
+
+
+def connection_units(where: str, c, a, fa, b, fb, notes: list) -> tuple:
+    """``(scale, offset)`` of the connection ``c`` from variable ``a`` of FMU ``fa`` to ``b`` of ``fb`` (Real).
+
+    A unit undeclared on one end is assumed to be the other end's (a warning naming both); two units of one
+    quantity are converted (a ``conversion`` note); two quantities are a :class:`WiringError` naming both.
+    """
+    ua, ub = _unit(a), _unit(b)
+    if ua == ub:
+        return 1.0, 0.0
+    if not ua or not ub:
+        missing, other, unit = ((c.start_element, c.start_connector, fa), (c.end_element, c.end_connector), ub) if not ua \
+            else ((c.end_element, c.end_connector, fb), (c.start_element, c.start_connector), ua)
+        notes.append(("warning", f"{where}: {missing[0]}.{missing[1]} ({missing[2].path.name}) declares no unit; "
+                                 f"assumed {unit!r}, the unit of {other[0]}.{other[1]}"))
+        return 1.0, 0.0
+    try:
+        scale, offset = conversion(ua, fa.md, ub, fb.md)
+    except IncompatibleUnits as exc:
+        raise WiringError(f"{where}: unit mismatch, {ua!r} -> {ub!r}: {exc}; connect ports of the same quantity"
+                          ) from None
+    notes.append(("conversion", f"connection {c}: {ua} -> {ub}, converted on the connection ({describe(scale, offset)})"
+                  if (scale, offset) != (1.0, 0.0) else f"connection {c}: {ua!r} and {ub!r} are the same unit"))
+    return scale, offset
 
 
 def _display_factor(md, unit_name: str, display: str):
@@ -86,6 +141,27 @@ def _display_factor(md, unit_name: str, display: str):
                 if d.name == display:
                     return d.factor, d.offset
     return None
+
+
+def _in_port_unit(value: float, given: str, fmu, unit: str, what: str) -> float:
+    """``value`` in ``given`` expressed in the port's ``unit``: through the FMU's display units, else SSP unit
+    conversion (:func:`.units.conversion`, e.g. ``mm`` into a third-party FMU's ``m``); else :class:`WiringError`."""
+    conv = _display_factor(fmu.md, unit, given)
+    if conv is not None:
+        factor, offset = conv
+        return (value - offset) / factor
+    if unit:
+        try:
+            scale, offset = conversion(given, fmu.md, unit, fmu.md)
+            return scale * value + offset
+        except IncompatibleUnits:
+            pass
+    displays = [d.name for u in fmu.md.unitDefinitions if u.name == unit for d in u.displayUnits]
+    if not unit:
+        raise WiringError(f"{what}: {fmu.path.name} declares no unit for it; give the value in the FMU's own unit, "
+                          "without a unit")
+    allowed = ", ".join([repr(unit)] + [repr(d) for d in displays])
+    raise WiringError(f"{what} [{unit}]; allowed units: {allowed} or any unit of the same quantity")
 
 
 def convert_parameter(component: str, fmu, name: str, pv, scenario_path) -> object:
@@ -123,14 +199,7 @@ def convert_parameter(component: str, fmu, name: str, pv, scenario_path) -> obje
         raise WiringError(f"{origin}: {component}.{name} = {value!r} is not finite; give a finite number")
     unit = _unit(v)
     if pv.unit and pv.unit != unit:
-        conv = _display_factor(fmu.md, unit, pv.unit)
-        if conv is None:
-            displays = [d.name for u in fmu.md.unitDefinitions if u.name == unit for d in u.displayUnits]
-            allowed = ", ".join([repr(unit)] + [repr(d) for d in displays]) if unit else "none (dimensionless)"
-            raise WiringError(f"{origin}: unit {pv.unit!r} does not fit {component}.{name} [{unit or '1'}]; "
-                              f"allowed units: {allowed}")
-        factor, offset = conv
-        value = (value - offset) / factor
+        value = _in_port_unit(value, pv.unit, fmu, unit, f"{origin}: unit {pv.unit!r} does not fit {component}.{name}")
     lo, hi = getattr(v, "min", None), getattr(v, "max", None)
     if lo is not None and value < float(lo) or hi is not None and value > float(hi):
         raise WiringError(f"{origin}: {component}.{name} = {value!r} {unit} is outside its range "

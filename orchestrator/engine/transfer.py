@@ -1,0 +1,89 @@
+"""The transfer plan of a run: where every exchanged or recorded value lives and how it moves.
+
+Every output a connection reads or the run records gets a slot in one flat
+signal buffer (a Python list). Per component, :func:`plan` builds
+
+* output batches: one ``fmi2Get<Type>`` per type into consecutive slots;
+* input batches: one ``fmi2Set<Type>`` per type, its values gathered from the
+  buffer by a precomputed getter; a connection whose two ends have different
+  units of one quantity (checked and resolved in :mod:`orchestrator.system.wiring`)
+  applies its ``scale * x + offset`` there, and only the batches holding such a
+  connection pay for it;
+* the declared ranges of its Real outputs, checked after every get.
+"""
+from __future__ import annotations
+
+import math
+import operator
+
+SIGNAL_TYPES = ("Real", "Integer", "Boolean")
+
+
+class Port:
+    """Transfer plan of one component: output batches into the signal buffer, input batches from it."""
+
+    def __init__(self, inst) -> None:
+        self.inst = inst
+        self.outputs = []  # (batch, first buffer index)
+        self.inputs = []  # (batch, getter of source buffer values)
+        self.ranges = []  # (buffer index, lo, hi) of each output with a declared range
+        self.range_names = {}  # buffer index -> (variable name, unit), for the error message
+
+
+def _gather(idx: list, links: list):
+    """``getter(buf)`` -> the values of the buffer slots ``idx``, converted where a link has a unit conversion."""
+    plain = operator.itemgetter(*idx) if len(idx) > 1 else (lambda buf, _i=idx[0]: (buf[_i],))
+    conversions = tuple((j, l.scale, l.offset) for j, l in enumerate(links) if (l.scale, l.offset) != (1.0, 0.0))
+    if not conversions:
+        return plain
+
+    def converted(buf):
+        values = list(plain(buf))
+        for j, scale, offset in conversions:
+            values[j] = scale * values[j] + offset
+        return values
+    return converted
+
+
+def plan(components, fmus: dict, links, recorded) -> tuple:
+    """``(ports, n_signals, columns, record_idx)``: the :class:`Port` of every component, the buffer size, the
+    results columns and the buffer slots of the recorded values."""
+    needed = {c: {t: [] for t in SIGNAL_TYPES} for c in components}
+    for link in links:
+        lst = needed[link.src][link.type]
+        if link.src_var.name not in lst:
+            lst.append(link.src_var.name)
+    for c, v in recorded:
+        lst = needed[c][v.type]
+        if v.name not in lst:
+            lst.append(v.name)
+    slot = {}
+    ports = {}
+    n = 0
+    for c in components:
+        inst = fmus[c]
+        port = Port(inst)
+        for t in SIGNAL_TYPES:
+            names = needed[c][t]
+            if names:
+                port.outputs.append((inst.batch(t, names), n))
+                for name in names:
+                    slot[(c, name)] = n
+                    v = inst.variables[name]
+                    if t == "Real":
+                        lo = float(v.min) if v.min is not None else -math.inf
+                        hi = float(v.max) if v.max is not None else math.inf
+                        if math.isfinite(lo) or math.isfinite(hi):
+                            port.ranges.append((n, lo, hi))
+                            port.range_names[n] = (name, v.unit or "")
+                    n += 1
+        ports[c] = port
+    for c in components:
+        for t in SIGNAL_TYPES:
+            into = [l for l in links if l.dst == c and l.type == t]
+            if into:
+                batch = fmus[c].batch(t, [l.dst_var.name for l in into])
+                ports[c].inputs.append((batch, _gather([slot[(l.src, l.src_var.name)] for l in into], into)))
+    columns = ["time"] + [f"{c}.{v.name}" for c, v in recorded]
+    record_idx = [slot[(c, v.name)] for c, v in recorded]
+    return ports, n, columns, record_idx
