@@ -80,9 +80,8 @@ def test_rates_name_components_and_take_integers(built_fmus, root, tmp_path):
 def test_fig8_ekfs_at_10ms_meet_the_fast_tuning_bound(built_fmus, root, tmp_path):
     q = "Q_k = 5e-8\nQ_phi_o = 1e-8\nQ_phi_j = 1e-8\nQ_dphi_j = 1e-8"  # 10 x the fast tuning's per-step noise
     path = _scenario(tmp_path, root, "spea_fig8_fast", '[rates]\nobserver_1 = { every = 10, inputs = "mean" }\n'
-                     'observer_2 = { every = 10, inputs = "mean" }\n', replace=[("Q_k = 5e-9", q)])
-    text = path.read_text()
-    assert text.count("Q_k = 5e-8") == 2, "both observers scaled"
+                     'observer_2 = { every = 10, inputs = "mean" }\n', replace=[("\nQ_k = 5e-9\n", f"\n{q}\n")])
+    assert path.read_text().count("\nQ_k = 5e-8\n") == 2, "both observers scaled"
     c, d = _results(Master(load_scenario(path)).run(tmp_path / "out", progress=False))
     t = d[:, 0]
     m = t >= 55.0
