@@ -94,6 +94,15 @@ def third_party_plant(tmp_path_factory):
 
 
 @pytest.fixture(scope="session")
+def gain_fmu(tmp_path_factory):
+    """The test-only FMU ``rel_gain`` (tests/fixtures/gain_fmu.py, y = g u + offset, feedthrough), built once."""
+    import build_fmus
+    from sftc_core.blocks.registry import FmuSpec
+
+    return build_fmus.build_one(FmuSpec("rel_gain", "tests/fixtures/gain_fmu.py"), tmp_path_factory.mktemp("gain_fmu"))
+
+
+@pytest.fixture(scope="session")
 def error_fmu(tmp_path_factory):
     """The test-only C FMU ``rel_error`` (tests/fixtures/error_fmu.c), compiled once per session; skip without gcc."""
     import shutil

@@ -70,25 +70,63 @@ def test_undeclared_units_are_assumed_with_one_warning_per_connection(built_fmus
     assert all((l.scale, l.offset) == (1.0, 0.0) for l in master.links)
 
 
-def test_plant_with_pythonfmus_defaults_matches_ours(ours, root, third_party_plant, tmp_path):
-    """Declaring dependencies="" (so no loop to solve), the unit-less plant without alpha reproduces ours."""
-    plant = third_party_plant("none", "none")
-    theirs = _run(Master(_fig5(root, fmus=[f"plant={plant}"])), tmp_path)
-    columns = theirs[0]
+@pytest.fixture(scope="module")
+def pythonfmu_defaults(built_fmus, root, third_party_plant, tmp_path_factory):
+    """10 s of Fig. 5 with the fixture as pythonfmu exports it: no units, no alpha, no dependencies attribute."""
+    master = Master(_fig5(root, fmus=[f"plant={third_party_plant('none', 'absent')}"]))
+    return master, _run(master, tmp_path_factory.mktemp("pythonfmu_defaults"))
+
+
+def test_plant_with_pythonfmus_defaults_runs_fig5_with_warnings_only_and_matches_ours(ours, pythonfmu_defaults):
+    master, theirs = pythonfmu_defaults
+    assert {kind for kind, _ in master.notes} == {"warning", "note"}  # 12 warnings, the loop's note
+    assert master.loops == [("plant", "observer", "controller")]  # FMI: no dependencies = every input
+    columns, _, summary = theirs
+    assert summary["status"] == "completed" and summary["fmu_warnings"] == []
+    assert summary["loop_iterations"]["mean"] == 2.0 and summary["loop_iterations"]["max"] == 2
     assert "plant.alpha" not in columns and "plant.alpha" in ours[0]
     assert [c for c in ours[0] if c != "plant.alpha"] == columns  # record = "all": every output that exists
     diff = _max_diff(ours, theirs, "plant.phi_o")
     print(f"max |phi_o - ours| = {diff:.3g} rad")
     assert diff <= 1e-9
-    assert theirs[2]["status"] == "completed" and len(theirs[2]["notes"]) == 12
+
+
+def test_plant_without_dependencies_equals_the_plant_declaring_none(root, third_party_plant, pythonfmu_defaults,
+                                                                  tmp_path):
+    """The same plant declaring dependencies="" (no loop, no iteration): every column to 1e-12 (the loop's
+    second pass sets the plant inputs it already had and re-reads outputs that only doStep changes)."""
+    _, looped = pythonfmu_defaults
+    master = Master(_fig5(root, fmus=[f"plant={third_party_plant('none', 'none')}"]))
+    assert master.loops == []
+    declared = _run(master, tmp_path)
+    assert declared[0] == looped[0]
+    diff = float(np.max(np.abs(declared[1] - looped[1])))
+    print(f"max over every column |declared - looped| = {diff:.3g}")
+    assert diff <= 1e-12
+
+
+def test_feedthrough_override_breaks_the_loop_with_a_warning(root, third_party_plant, pythonfmu_defaults, tmp_path):
+    _, looped = pythonfmu_defaults
+    path = tmp_path / "fig5.toml"
+    path.write_text((root / "scenarios" / FIG5).read_text().replace('system = "../systems/', f'system = "{root}/systems/')
+                    + "\n[feedthrough]\nplant = false\n")
+    master = Master(load_scenario(path, stop_time=10.0, fmus=[f"plant={third_party_plant('none', 'absent')}"]))
+    assert master.loops == [] and master.samplers == ("observer", "controller")
+    override = [t for k, t in master.notes if k == "warning" and "[feedthrough] plant = false" in t]
+    assert len(override) == 1 and "by its model description dphi_i, dphi_o, phi_i, phi_o, tau_i_meas depend on its " \
+        "inputs; the master reads its outputs only after fmi2DoStep" in override[0]
+    overridden = _run(master, tmp_path / "out")
+    assert float(np.max(np.abs(overridden[1] - looped[1]))) <= 1e-12
 
 
 def test_plant_in_deg_rpm_mm_is_converted_on_its_connections(ours, root, third_party_plant, tmp_path, capsys):
-    plant = third_party_plant("deg", "none")
+    """The same fixture exporting angles in deg, speeds in rpm, the pretension in mm (and no dependencies)."""
+    plant = third_party_plant("deg", "absent")
     out = tmp_path / "deg"
     assert main(["run", str(root / "scenarios" / FIG5), "--out", str(out), "--stop-time", "10", "--quiet",
                  "--fmu", f"plant={plant}"]) == 0
     err = capsys.readouterr().err
+    assert all(line.split(":")[0] in ("warning", "note", "conversion") for line in err.splitlines())
     conversions = re.findall(r"^conversion: connection (\S+) -> (\S+): (\S+) -> (\S+), converted on the connection "
                              r"\(x ([0-9.e+-]+)\)$", err, flags=re.M)
     expected = {("plant.phi_o", "observer.phi_o", "deg", "rad"), ("plant.phi_i", "observer.phi_i", "deg", "rad"),
@@ -129,7 +167,9 @@ def test_check_fmu_reports_units_and_missing_alpha_as_notes(built_fmus, third_pa
     text = plain.text()
     assert "output 'alpha' [rad] is missing; the project's systems connect nothing to it" in text
     assert "output 'phi_o' declares no unit, the contract 'rad': the master assumes the unit of the port" in text
-    assert "its outputs depend directly on its inputs (the contract's do not)" in text
+    assert "its outputs depend directly on its inputs (the contract's do not; it declares no dependencies, which " \
+           "FMI reads as every input): the Gauss-Seidel order puts it before the components it feeds, and where they " \
+           "feed it back the master solves the loop by fixed-point iteration" in text
     deg = check_fmu("plant_maccepa", third_party_plant("deg", "none"))
     assert deg.ok, deg.text()
     assert "output 'phi_o' has unit 'deg', the contract 'rad': the master converts on each connection (x 0.0174533 " \

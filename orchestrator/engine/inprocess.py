@@ -34,6 +34,9 @@ def _blocks(master) -> dict:
 def run_in_process(master) -> tuple:
     """Run ``master.scenario`` with the plain-Python blocks; return ``(columns, array)`` like ``results.csv``."""
     sc = master.scenario
+    if master.loops or any(n != 1 for n in master.rates.values()):
+        raise WiringError(f"{sc.path}: the in-process loop has no loop solver and no rates; it runs the project's "
+                          "systems as they are shipped")
     blocks = _blocks(master)
     for c, values in master.parameters.items():
         for name, value in values.items():

@@ -71,14 +71,15 @@ def sampler_order(samplers, feeds: dict, rank: dict) -> tuple:
             if which[a] != which[b]:
                 preds[which[b]].add(which[a])
     order, loops, done = [], [], set()
-    while len(done) < len(sccs):
-        ready = [i for i in preds if i not in done and preds[i] <= done]
-        i = min(ready, key=lambda j: min(rank[c] for c in sccs[j]))
-        done.add(i)
-        members = _loop_order(sccs[i], feeds, rank)
-        if len(members) > 1 or members[0] in feeds.get(members[0], ()):
-            loops.append(tuple(members))
-        order.extend(members)
+    while len(done) < len(sccs):  # Kahn's algorithm, each round's ready components in SSD order
+        ready = sorted((i for i in preds if i not in done and preds[i] <= done),
+                       key=lambda j: min(rank[c] for c in sccs[j]))
+        for i in ready:
+            members = _loop_order(sccs[i], feeds, rank)
+            if len(members) > 1 or members[0] in feeds.get(members[0], ()):
+                loops.append(tuple(members))
+            order.extend(members)
+        done.update(ready)
     return tuple(order), loops
 
 
@@ -150,3 +151,47 @@ class LoopSolver:
     def summary(self) -> dict:
         return {"loop": list(self.members), "steps": self.steps, "mean": self.passes / self.steps if self.steps else 0.0,
                 "max": self.most}
+
+
+def already_solved(buf, t) -> None:
+    """The get of a solved loop: its members' outputs are in the buffer already."""
+
+
+def loop_solvers(master, ports, calls) -> dict:
+    """``{first member: LoopSolver}`` for every loop of ``master``, over the per-step ``calls`` of its members."""
+    sc = master.scenario
+    solvers = {}
+    for members in master.loops:
+        inside = set(members)
+        slots, names = [], {}
+        for l in master.links:
+            if l.src in inside and l.dst in inside:
+                i = ports[l.src].slots[l.src_var.name]
+                if i not in names:
+                    slots.append(i)
+                    names[i] = (l.src, l.src_var.name)
+        solvers[members[0]] = LoopSolver(members, calls, slots, names, sc.loop_tolerance, sc.loop_max_iterations)
+    return solvers
+
+
+def sampler_stages(samplers, calls, solvers: dict) -> list:
+    """The per-step calls ``(set_inputs, do_step, get_outputs)`` of the samplers in order, each loop replaced by
+    one stage whose ``set_inputs`` is its solver (``do_step`` None: the members step with every component)."""
+    members = {c for solver in solvers.values() for c in solver.members}
+    stages = []
+    for c in samplers:
+        if c in solvers:
+            stages.append((solvers[c], None, already_solved))
+        elif c not in members:
+            stages.append(calls[c])
+    return stages
+
+
+def iteration_summary(solvers) -> dict | None:
+    """``summary.json`` ``loop_iterations``: passes per step, mean and max over every loop, and per loop."""
+    solvers = list(solvers)
+    if not solvers:
+        return None
+    steps = sum(s.steps for s in solvers)
+    return {"mean": sum(s.passes for s in solvers) / steps if steps else 0.0, "max": max(s.most for s in solvers),
+            "loops": [s.summary() for s in solvers]}

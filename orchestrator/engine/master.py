@@ -28,6 +28,7 @@ from ..system.capabilities import check_once_per_process, check_rates, feedthrou
 from ..system.wiring import check_connections, check_inputs_driven, check_parameters, recorded_outputs
 from .fmu import FmuInstance, load_model_description
 from .interrupt import InterruptGuard
+from .loops import iteration_summary, loop_solvers, sampler_stages
 from .messages import FmuMessages
 from .pacing import Pacer
 from .run_record import RunRecord, RunResult, results_folder
@@ -65,7 +66,18 @@ class Master:
         self.rates = check_rates(scenario, self.components)
         #: the FMUs' warnings during a run, shown once per component and message (``show`` replaceable)
         self.messages = FmuMessages()
-        self.samplers, self.others = gauss_seidel_order(self.components, self.links, self.feedthrough, self.system.path)
+        #: the feedthrough components in order, the others, and the algebraic loops among the former (:mod:`.loops`)
+        self.samplers, self.others, self.loops = gauss_seidel_order(self.components, self.links, self.feedthrough)
+        for members in self.loops if scenario.algorithm != "jacobi" else ():
+            self.notes.append(("note", f"{self.system.path}: components {' -> '.join(members)} -> {members[0]} form "
+                                       "an algebraic loop (each output on the way depends on an input of its "
+                                       "component, as declared or by FMI's default); solved at every step by "
+                                       "fixed-point iteration"))
+            decimated = [c for c in members if self.rates[c] != 1]
+            if decimated:
+                raise ScenarioError(f"{scenario.path}: [rates] {decimated[0]} = {self.rates[decimated[0]]}: "
+                                    f"{decimated[0]} is in the algebraic loop {' -> '.join(members)}, whose members "
+                                    "are iterated together at every step; give it rate 1")
 
     # ------------------------------------------------------------------------------
     def _instantiate_all(self) -> None:
@@ -77,7 +89,7 @@ class Master:
             for name, value in self.parameters.get(c, {}).items():
                 inst.set_start_value(name, value)
 
-    def _initialize(self, ports, buf) -> None:
+    def _initialize(self, ports, buf, solvers) -> None:
         """``fmi2SetupExperiment``, initialization mode with connected values propagated once, first outputs."""
         sc = self.scenario
         for c in self.components:
@@ -90,9 +102,11 @@ class Master:
         t0 = sc.start_time
         for c in self.others:
             self._get_outputs(ports[c], buf, t0, check=False)
-        for c in self.samplers:
-            self._set_inputs(ports[c], buf, t0)
-            self._get_outputs(ports[c], buf, t0, check=False)
+        for set_inputs, _, get_outputs in sampler_stages(self.samplers, {
+                c: (functools.partial(self._set_inputs, ports[c]), None,
+                    functools.partial(self._get_outputs, ports[c], check=False)) for c in self.samplers}, solvers):
+            set_inputs(buf, t0)
+            get_outputs(buf, t0)
         for c in self.others:
             self._set_inputs(ports[c], buf, t0)
         for c in self.components:
@@ -164,22 +178,25 @@ class Master:
         run.summary["notes"] = [f"{kind}: {text}" for kind, text in self.notes]
         run.summary["units"], run.summary["to_si"] = column_units(self.recorded, self.fmus)
         calls = self._step_calls(ports, run.timer)
+        solvers = loop_solvers(self, ports, calls)
         guard = InterruptGuard()
         guard.install()
         run.start_clock()
         try:
             self._instantiate_all()
-            self._initialize(ports, buf)
+            self._initialize(ports, buf, loop_solvers(self, ports, {
+                c: (functools.partial(self._set_inputs, ports[c]), None,
+                    functools.partial(self._get_outputs, ports[c], check=False)) for c in self.components}))
             run.start_stepping(progress, self.scenario.n_steps, self.scenario.path.stem)
             if pacer is not None or any(n > 1 for n in self.rates.values()):
                 if pacer is not None:
                     pacer.start()
                 means = {c: InputMean(ports[c]) for c, mode in sc.rate_inputs.items() if mode == "mean"}
-                step_general(self, calls, buf, run, self.rates, pacer, means)
+                step_general(self, calls, buf, run, self.rates, pacer, means, solvers)
             elif self.scenario.algorithm == "jacobi":
                 self._step_jacobi(calls, buf, run)
             else:
-                self._step_gauss_seidel(calls, buf, run)
+                self._step_gauss_seidel(calls, buf, run, solvers)
             run.completed(self.scenario.n_steps, self.scenario.step)
         except SimulationError as exc:
             if guard.requested:  # Ctrl-C raised inside an FMU, which reported it as its own failure
@@ -200,6 +217,8 @@ class Master:
             if pacer is not None:
                 run.summary["realtime"] = pacer.summary(run.t - sc.start_time)
             run.summary["fmu_warnings"] = self.messages.summary()
+            if sc.algorithm != "jacobi" and solvers:
+                run.summary["loop_iterations"] = iteration_summary(solvers.values())
             run.close(self.fmus.values())  # fmi2Terminate, fmi2FreeInstance; the final summary.json
         return RunResult(out_dir, run.results, run.summary)
 
@@ -212,12 +231,12 @@ class Master:
             calls[c] = timer.wrap_port(c, *fns) if timer is not None else fns
         return calls
 
-    def _step_gauss_seidel(self, calls, buf, run) -> None:
+    def _step_gauss_seidel(self, calls, buf, run, solvers) -> None:
         """Gauss-Seidel macro steps at ``t_k = t_0 + k h`` (:mod:`.schedule`), standard calls only: the
         feedthrough components in topological order, each set inputs, get outputs (computed from them, FMI 2.0);
         the row of ``t_k``; the others' inputs; ``fmi2DoStep`` of every component; the others' outputs."""
         sc = self.scenario
-        samplers = [calls[c] for c in self.samplers]
+        samplers = sampler_stages(self.samplers, calls, solvers)  # a loop: one stage, its solver
         others = [calls[c] for c in self.others]
         every = [calls[c] for c in self.components]
         row, record, every_n, bar = run.recorder.row, run.record, sc.record_every, run.bar

@@ -19,15 +19,17 @@ Gauss-Seidel macro step ``t_k -> t_k + h``:
 3. ``fmi2DoStep(t_k, h)`` of every component, then the outputs of the
    components without feedthrough, which now belong to ``t_k + h``.
 
+Feedthrough components whose connections close a cycle form an algebraic loop
+(an FMU without a ``dependencies`` attribute next to our controller, say): in
+step 1 the master solves it by fixed-point iteration (:mod:`.loops`).
+
 Jacobi: every component's inputs are set from the outputs at ``t_k``, all
 step, then every output is read; this adds one step of delay on every
 feedthrough path (what libcosim and ``fmpy.ssp`` do).
 """
 from __future__ import annotations
 
-from graphlib import CycleError, TopologicalSorter
-
-from ..errors import WiringError
+from .loops import sampler_order
 
 
 def feedthrough_outputs(md) -> frozenset:
@@ -44,41 +46,23 @@ def has_feedthrough(md) -> bool:
     return bool(feedthrough_outputs(md))
 
 
-def gauss_seidel_order(components, links, feedthrough: dict, system_path) -> tuple:
-    """Return ``(samplers, others)``: feedthrough components in dependency order, then the rest in SSD order.
+def gauss_seidel_order(components, links, feedthrough: dict) -> tuple:
+    """Return ``(samplers, others, loops)``: feedthrough components in dependency order, the rest in SSD order,
+    and the algebraic loops among the samplers (:mod:`.loops`; each loop's members are next to each other in
+    ``samplers``, in the order the master iterates them).
 
     ``feedthrough[c]`` is the set of ``c``'s outputs that depend on an input
     (:func:`feedthrough_outputs`). A connection orders its two components when
-    both have feedthrough and its source is one of those outputs.
+    both have feedthrough and its source is one of those outputs; a cycle of
+    such connections is a loop, solved by fixed-point iteration at every step.
     """
     samplers = [c for c in components if feedthrough[c]]
-    graph = {c: set() for c in samplers}
+    feeds = {c: set() for c in samplers}
     for link in links:
-        if link.src in graph and link.dst in graph and link.src != link.dst and link.src_var.name in feedthrough[link.src]:
-            graph[link.dst].add(link.src)
-    try:
-        TopologicalSorter(graph).prepare()
-    except CycleError as exc:
-        cycle = " -> ".join(exc.args[1])
-        raise WiringError(
-            f"{system_path}: components {cycle} form an algebraic loop (each output on the way depends on an input "
-            "of its component, by the dependencies its model description declares); break it with a component "
-            "without feedthrough or run with algorithm = \"jacobi\""
-        ) from None
-    # keep SSD order among independent samplers for reproducibility
+        if link.src in feeds and link.dst in feeds and link.src_var.name in feedthrough[link.src]:
+            feeds[link.src].add(link.dst)
+    # SSD order among independent samplers, for reproducibility
     rank = {c: i for i, c in enumerate(components)}
-    order = _stable_topological(graph, rank)
+    order, loops = sampler_order(samplers, feeds, rank)
     others = [c for c in components if not feedthrough[c]]
-    return tuple(order), tuple(others)
-
-
-def _stable_topological(graph: dict, rank: dict) -> list:
-    ts = TopologicalSorter(graph)
-    ts.prepare()
-    out = []
-    while ts.is_active():
-        ready = sorted(ts.get_ready(), key=rank.__getitem__)
-        for node in ready:
-            out.append(node)
-            ts.done(node)
-    return out
+    return order, tuple(others), loops

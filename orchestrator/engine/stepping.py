@@ -47,37 +47,42 @@ class InputMean:
         self.count = 0
 
 
-def _plan(components, calls, rates, means) -> list:
-    """Per component ``(N, add, set_inputs, do_step, get_outputs)``; ``add`` accumulates for an input mean or is None."""
-    out = []
-    for c in components:
-        set_inputs, do_step, get_outputs = calls[c]
-        mean = means.get(c)
-        out.append((rates[c], mean.add if mean else None, mean.set_inputs if mean else set_inputs, do_step, get_outputs))
-    return out
+def _stage(c, calls, rates, means) -> tuple:
+    """``(N, add, set_inputs, do_step, get_outputs)`` of component ``c``; ``add`` accumulates an input mean or is None."""
+    set_inputs, do_step, get_outputs = calls[c]
+    mean = means.get(c)
+    return rates[c], mean.add if mean else None, mean.set_inputs if mean else set_inputs, do_step, get_outputs
 
 
-def step_general(master, calls: dict, buf, run, rates: dict, pace=None, means=None) -> None:
+def step_general(master, calls: dict, buf, run, rates: dict, pace=None, means=None, solvers=None) -> None:
     """Macro steps ``t_k = t_0 + k h`` of ``master``'s scenario with ``rates``, input ``means``
-    ({component: :class:`InputMean`}) and ``pace`` (see the module)."""
+    ({component: :class:`InputMean`}), loop ``solvers`` (:mod:`.loops`, every member at rate 1) and
+    ``pace`` (see the module)."""
+    from .loops import already_solved
+
     sc = master.scenario
     h, t0, n_steps = sc.step, sc.start_time, sc.n_steps
-    gauss_seidel = sc.algorithm != "jacobi"
-    means = means or {}
-    samplers = _plan(master.samplers, calls, rates, means) if gauss_seidel else []
-    others = _plan(master.others if gauss_seidel else master.components, calls, rates, means)
+    means, solvers = means or {}, solvers or {}
+    if sc.algorithm != "jacobi":
+        members = {c for solver in solvers.values() for c in solver.members}
+        samplers = [(1, None, solvers[c], None, already_solved) if c in solvers else _stage(c, calls, rates, means)
+                    for c in master.samplers if c in solvers or c not in members]
+        others = [_stage(c, calls, rates, means) for c in master.others]
+    else:
+        samplers = []
+        others = [_stage(c, calls, rates, means) for c in master.components]
+    every = [(rates[c], calls[c][1]) for c in master.components]
     row, record, every_n, bar = run.recorder.row, run.record, sc.record_every, run.bar
     k, t = 0, t0
     try:
         for k in range(n_steps):
             t = t0 + k * h
             left = n_steps - k
-            for n, add, set_inputs, do_step, get_outputs in samplers:
+            for n, add, set_inputs, _, get_outputs in samplers:
                 if add is not None:
                     add(buf)
                 if k % n == 0:
                     set_inputs(buf, t)
-                    do_step(t, (n if n < left else left) * h)
                     get_outputs(buf, t)
             if k % every_n == 0:
                 row((t, *record(buf)))
@@ -86,7 +91,7 @@ def step_general(master, calls: dict, buf, run, rates: dict, pace=None, means=No
                     add(buf)
                 if k % n == 0:
                     set_inputs(buf, t)
-            for n, _, _, do_step, _ in others:
+            for n, do_step in every:
                 if k % n == 0:
                     do_step(t, (n if n < left else left) * h)
             t_next = t + h

@@ -28,6 +28,7 @@ class Port:
         self.inputs = []  # (batch, getter of source buffer values)
         self.ranges = []  # (buffer index, lo, hi) of each output with a declared range
         self.range_names = {}  # buffer index -> (variable name, unit), for the error message
+        self.slots = {}  # output name -> buffer index
 
 
 def _gather(idx: list, links: list):
@@ -68,7 +69,7 @@ def plan(components, fmus: dict, links, recorded) -> tuple:
             if names:
                 port.outputs.append((inst.batch(t, names), n))
                 for name in names:
-                    slot[(c, name)] = n
+                    slot[(c, name)] = port.slots[name] = n
                     v = inst.variables[name]
                     if t == "Real":
                         lo = float(v.min) if v.min is not None else -math.inf

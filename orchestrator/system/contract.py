@@ -152,8 +152,12 @@ def check_fmu(contract: str, path) -> ContractReport:
             report.problems.append(f"extra input {v.name!r} has no start value; it stays unconnected in our systems")
     feedthrough = has_feedthrough(md)
     if feedthrough and not block.direct_feedthrough:
-        report.notes.append("its outputs depend directly on its inputs (the contract's do not): the Gauss-Seidel "
-                            "order puts it before the components it feeds")
+        undeclared = any(u.dependencies is None for u in md.outputs)
+        report.notes.append("its outputs depend directly on its inputs (the contract's do not"
+                            + ("; it declares no dependencies, which FMI reads as every input" if undeclared else "")
+                            + "): the Gauss-Seidel order puts it before the components it feeds, and where they "
+                            "feed it back the master solves the loop by fixed-point iteration at every step "
+                            "([feedthrough] <component> = false in a scenario skips that)")
     elif block.direct_feedthrough and not feedthrough:
         report.notes.append("its outputs do not depend on its inputs (the contract's do): under Gauss-Seidel its "
                             "outputs lag the contract's by one step")
