@@ -99,11 +99,19 @@ def _loop_order(members, feeds: dict, rank: dict) -> list:
 
 
 class LoopSolver:
-    """Fixed-point iteration of one loop at one time instant; counts the passes of every step it solves."""
+    """Fixed-point iteration of one loop at one time instant; counts the passes of every step it solves.
 
-    def __init__(self, members, calls, slots, names, tolerance: float, max_iterations: int) -> None:
+    From the second pass on, a member whose inputs have the values it was last given at this instant is
+    not called: by the standard its outputs are a function of those inputs there, so it would return what
+    the buffer holds (a plant without ``dependencies`` is set and read once more, the observer and the
+    controller are not evaluated twice).
+    """
+
+    def __init__(self, members, calls, slots, names, tolerance: float, max_iterations: int, inputs=None) -> None:
         self.members = tuple(members)
         self.calls = [(calls[c][0], calls[c][-1]) for c in members]  # (set_inputs, get_outputs)
+        #: per member, the getters of its input values from the buffer (None: always called)
+        self.inputs = [inputs[c] if inputs else None for c in members]
         self.slots = list(slots)  # buffer indices of the members' outputs read inside the loop
         self.names = names  # buffer index -> (component, signal)
         self.tolerance = tolerance
@@ -113,13 +121,21 @@ class LoopSolver:
         self.most = 0
 
     def __call__(self, buf, t) -> None:
-        calls, slots, tol = self.calls, self.slots, self.tolerance
-        for set_inputs, get_outputs in calls:
+        calls, slots, tol, inputs = self.calls, self.slots, self.tolerance, self.inputs
+        given = [None] * len(calls)
+        for j, (set_inputs, get_outputs) in enumerate(calls):
+            if inputs[j] is not None:
+                given[j] = [g(buf) for g in inputs[j]]
             set_inputs(buf, t)
             get_outputs(buf, t)
         previous = [buf[i] for i in slots]
         for n in range(2, self.max_iterations + 1):
-            for set_inputs, get_outputs in calls:
+            for j, (set_inputs, get_outputs) in enumerate(calls):
+                if inputs[j] is not None:
+                    now = [g(buf) for g in inputs[j]]
+                    if now == given[j]:
+                        continue  # the same inputs at the same instant: the same outputs
+                    given[j] = now
                 set_inputs(buf, t)
                 get_outputs(buf, t)
             worst = 0.0
@@ -170,7 +186,9 @@ def loop_solvers(master, ports, calls) -> dict:
                 if i not in names:
                     slots.append(i)
                     names[i] = (l.src, l.src_var.name)
-        solvers[members[0]] = LoopSolver(members, calls, slots, names, sc.loop_tolerance, sc.loop_max_iterations)
+        inputs = {c: [getter for _, getter in ports[c].inputs] for c in members}
+        solvers[members[0]] = LoopSolver(members, calls, slots, names, sc.loop_tolerance, sc.loop_max_iterations,
+                                         inputs)
     return solvers
 
 

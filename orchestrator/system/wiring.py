@@ -119,10 +119,10 @@ def connection_units(where: str, c, a, fa, b, fb, notes: list) -> tuple:
     if ua == ub:
         return 1.0, 0.0
     if not ua or not ub:
-        missing, other, unit = ((c.start_element, c.start_connector, fa), (c.end_element, c.end_connector), ub) if not ua \
-            else ((c.end_element, c.end_connector, fb), (c.start_element, c.start_connector), ua)
-        notes.append(("warning", f"{where}: {missing[0]}.{missing[1]} ({missing[2].path.name}) declares no unit; "
-                                 f"assumed {unit!r}, the unit of {other[0]}.{other[1]}"))
+        start, end = f"{c.start_element}.{c.start_connector}", f"{c.end_element}.{c.end_connector}"
+        bare, fmu, other, unit = (start, fa, end, ub) if not ua else (end, fb, start, ua)
+        notes.append(("warning", f"{where}: {bare} ({fmu.path.name}) declares no unit; assumed {unit!r}, the unit "
+                                 f"of {other}"))
         return 1.0, 0.0
     try:
         scale, offset = conversion(ua, fa.md, ub, fb.md)
