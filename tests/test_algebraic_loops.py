@@ -77,3 +77,12 @@ def test_a_loop_member_must_step_every_step(gain_loop):
     with pytest.raises(ScenarioError, match=r"\[rates\] gain = 2: gain is in the algebraic loop gain, whose members are "
                                             r"iterated together at every step; give it rate 1"):
         Master(sc)
+
+
+def test_the_general_loop_solves_loops_as_the_ordinary_one(gain_loop, tmp_path):
+    """--realtime takes the general loop (engine/stepping.py): the same calls, so the same bits."""
+    sc = gain_loop("gain = 0.5\ngain_after = 0.8\nswitch_time = 0.01\noffset = 1.0\n", "loop_max_iterations = 200")
+    ordinary = Master(sc).run(tmp_path / "a", progress=False)
+    paced = Master(sc).run(tmp_path / "b", progress=False, realtime=1e-9)
+    assert np.array_equal(read_results(ordinary.results)[1], read_results(paced.results)[1])
+    assert paced.summary["loop_iterations"] == ordinary.summary["loop_iterations"]
