@@ -71,6 +71,8 @@ def native_model_description(name: str, contract: str, python_xml: str) -> str:
     for key, value in COSIMULATION.items():
         cosim.set(key, value)
     ET.SubElement(ET.SubElement(cosim, "SourceFiles"), "File", {"name": f"{name}.c"})
+    for old in root.findall("DefaultExperiment"):  # the Python FMU's (start time and 1 ms step): ours replaces it
+        root.remove(old)
     children = list(root)
     after = next(i for i, c in enumerate(children) if c.tag == "LogCategories")
     root.insert(after + 1, ET.Element("DefaultExperiment", DEFAULT_EXPERIMENT))
