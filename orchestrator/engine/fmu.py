@@ -94,6 +94,16 @@ def safe_extract(path: Path, component: str) -> Path:
     return target
 
 
+def _unload(fmu) -> None:
+    """Unload the shared library of an FMU whose ``fmi2Instantiate`` failed (never raises)."""
+    if fmu is None:
+        return
+    try:
+        fmu.freeLibrary()
+    except Exception:
+        pass
+
+
 class Batch:
     """Pre-resolved value references of one type and a reusable ctypes value array."""
 
@@ -156,16 +166,20 @@ class FmuInstance:
         callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(fmi2.free)
         callbacks.stepFinished = fmi2StepFinishedTYPE()
         self._callbacks = callbacks
+        fmu = None
         try:
-            self.fmu = FMU2Slave(
+            fmu = FMU2Slave(
                 guid=self.md.guid,
                 unzipDirectory=str(self.unzip_dir),
                 modelIdentifier=self.md.coSimulation.modelIdentifier,
                 instanceName=self.component,
             )
-            self.fmu.instantiate(callbacks=callbacks, loggingOn=True)
+            fmu.instantiate(callbacks=callbacks, loggingOn=True)
         except Exception as exc:
-            raise FmuError(f"component {self.component!r}: could not instantiate {self.path}: {exc}{self.last_log()}") from None
+            _unload(fmu)  # fmi2Instantiate returned NULL: no instance to terminate or free, only the library
+            raise FmuError(f"component {self.component!r}: could not instantiate {self.path}: {exc}{self.last_log()}",
+                           component=self.component) from None
+        self.fmu = fmu  # only an instance fmi2Instantiate returned: close() never passes NULL to the FMU
         self._bind_calls()
 
     def _bind_calls(self) -> None:

@@ -8,8 +8,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from .controllers import DEFAULT_Q, controller_block
-from .observer_maccepa import PretensionObserverBlock
-from .observer_spea import StiffnessObserverBlock
 from .plant_maccepa import MaccepaPlantBlock
 from .plant_spea import SpeaPlantBlock, nominal_stiffness
 from ..spea import unit_count
@@ -49,13 +47,28 @@ def spea_faults(q: int) -> tuple:
                  for j in range(1, q))
 
 
+def _pretension_observer(cfg):
+    from .observer_maccepa import PretensionObserverBlock  # filterpy: imported where an observer is made
+
+    return PretensionObserverBlock()
+
+
+def _stiffness_observer(cfg):
+    from .observer_spea import StiffnessObserverBlock
+
+    return StiffnessObserverBlock()
+
+
+# the observers (filterpy) are imported only when one is made, so the master, which reads this registry
+# for contracts and stability checks, runs with a filterpy too old for the observer FMUs and lets the
+# FMU report it (sftc_fmu.requirements)
 BLOCK_FACTORIES = {
     "plant_maccepa": lambda cfg: MaccepaPlantBlock(),
-    "observer_maccepa": lambda cfg: PretensionObserverBlock(),
+    "observer_maccepa": _pretension_observer,
     "controller_maccepa": controller_block,
     "scenario_maccepa": ScenarioBlock.from_config,
     "plant_spea": lambda cfg: SpeaPlantBlock(cfg.get("q", DEFAULT_Q)),
-    "observer_spea_unit": lambda cfg: StiffnessObserverBlock(),
+    "observer_spea_unit": _stiffness_observer,
     "controller_spea": controller_block,
     "scenario_spea": ScenarioBlock.from_config,
 }
