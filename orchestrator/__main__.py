@@ -1,5 +1,12 @@
+import signal
 import sys
 
-from .cli import main
+try:
+    from .cli import main
 
-sys.exit(main())
+    code = main()
+except KeyboardInterrupt:  # Ctrl-C while the command line itself was being imported
+    print("error: interrupted (Ctrl-C)", file=sys.stderr)
+    code = 130
+signal.signal(signal.SIGINT, signal.SIG_IGN)  # the outcome is decided: a late Ctrl-C cannot change the exit code
+sys.exit(code)

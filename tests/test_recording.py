@@ -1,4 +1,4 @@
-"""Tier 3: recording options (binary, decimation) and the profiled run, through the master on the built FMUs."""
+"""Tier 3: recording options (Arrow, decimation) and the profiled run, through the master on the built FMUs."""
 import json
 
 import numpy as np
@@ -6,7 +6,7 @@ import pytest
 
 from orchestrator.errors import ScenarioError
 from orchestrator.engine.master import Master
-from orchestrator.engine.recorder import BINARY_MAGIC, read_results
+from orchestrator.engine.results_io import read_results
 from orchestrator.system.scenario import load_scenario, set_recording
 
 
@@ -16,30 +16,33 @@ def _run(root, out, record_format="csv", record_every=1, profile=False, stop=0.3
     return Master(sc).run(out, progress=False, profile=profile)
 
 
-def test_binary_and_decimated_results_equal_the_csv(built_fmus, root, tmp_path):
-    """300 steps: results.bin holds the CSV's 300 rows exactly; record_every = 7 keeps rows 0, 7, 14, ... (43 rows)."""
+def test_arrow_and_decimated_results_equal_the_csv(built_fmus, root, tmp_path):
+    """300 steps: results.arrows holds the CSV's rows exactly (float64 round trip of repr); record_every = 7 keeps
+    rows 0, 7, 14, ..."""
     csv = _run(root, tmp_path / "csv")
-    binary = _run(root, tmp_path / "bin", "binary")
+    arrow = _run(root, tmp_path / "arrow", "arrow")
     every = _run(root, tmp_path / "every", record_every=7)
     c_cols, c = read_results(csv.results)
-    b_cols, b = read_results(binary.results)
+    a_cols, a = read_results(arrow.results)
     e_cols, e = read_results(every.results)
-    assert binary.results.name == "results.bin" and binary.results.read_bytes().startswith(BINARY_MAGIC)
-    assert c_cols == b_cols == e_cols and c.shape == (300, len(c_cols))
-    assert np.array_equal(c, b)
-    assert e.shape[0] == 43 and np.array_equal(e, c[::7])
+    assert arrow.results.name == "results.arrows" and arrow.results.read_bytes()[:4] == b"\xff\xff\xff\xff"
+    rows = csv.summary["rows"]
+    assert c_cols == a_cols == e_cols and c.shape == (rows, len(c_cols)) and rows >= 300
+    assert np.array_equal(c, a)
+    assert np.array_equal(e, c[::7])
     assert json.loads((tmp_path / "every" / "summary.json").read_text())["record_every"] == 7
 
 
-def test_partial_last_binary_row_is_dropped(built_fmus, root, tmp_path):
-    """A file cut mid-row (a kill during a write) reads as its complete rows."""
-    binary = _run(root, tmp_path / "bin", "binary", stop=0.01)
-    cols, full = read_results(binary.results)
-    raw = binary.results.read_bytes()
-    cut = tmp_path / "cut.bin"
-    cut.write_bytes(raw[:-12])
+def test_a_cut_last_arrow_batch_is_dropped(built_fmus, root, tmp_path):
+    """A stream cut inside its last batch (a kill during a write) reads as its complete batches: 100 rows each at
+    1 ms (100 ms of simulated time per batch)."""
+    arrow = _run(root, tmp_path / "arrow", "arrow", stop=0.35)
+    cols, full = read_results(arrow.results)
+    raw = arrow.results.read_bytes()
+    cut = tmp_path / "cut.arrows"
+    cut.write_bytes(raw[:-8 - 40])  # the end-of-stream marker and part of the last batch
     _, part = read_results(cut)
-    assert part.shape == (full.shape[0] - 1, len(cols)) and np.array_equal(part, full[:-1])
+    assert part.shape == (300, len(cols)) and np.array_equal(part, full[:300])
 
 
 def test_profile_splits_the_step_per_component(built_fmus, root, tmp_path):
@@ -52,7 +55,9 @@ def test_profile_splits_the_step_per_component(built_fmus, root, tmp_path):
 
 
 @pytest.mark.parametrize("every, fmt, match", [(0, "csv", "record_every = 0"), (2.5, "csv", "record_every = 2.5"),
-                                               (1, "hdf5", "record_format = 'hdf5'")])
+                                               (1, "hdf5", "record_format = 'hdf5'"),
+                                               (1, "binary", "record_format = 'binary' \\(results.bin\\) was "
+                                                             "replaced by 'arrow'")])
 def test_bad_recording_options_are_refused(root, every, fmt, match):
     sc = load_scenario(root / "scenarios" / "maccepa_fig5.toml", stop_time=0.1)
     with pytest.raises(ScenarioError, match=match):
@@ -60,14 +65,14 @@ def test_bad_recording_options_are_refused(root, every, fmt, match):
 
 
 def test_scenario_file_sets_the_recording(root, tmp_path):
-    """[experiment] record_every = 5, record_format = "binary" are read from the file."""
+    """[experiment] record_every = 5, record_format = "arrow" are read from the file."""
     text = (root / "scenarios" / "maccepa_fig5.toml").read_text()
     text = text.replace('system = "../systems/maccepa.ssd"', f'system = "{(root / "systems" / "maccepa.ssd").as_posix()}"')
-    text = text.replace('record = "all"', 'record = "all"\nrecord_every = 5\nrecord_format = "binary"')
+    text = text.replace('record = "all"', 'record = "all"\nrecord_every = 5\nrecord_format = "arrow"')
     path = tmp_path / "decimated.toml"
     path.write_text(text)
     sc = load_scenario(path)
-    assert (sc.record_every, sc.record_format) == (5, "binary")
+    assert (sc.record_every, sc.record_format) == (5, "arrow")
 
 
 def test_ctrl_c_between_a_row_write_and_its_bookkeeping_still_counts_the_row(tmp_path, monkeypatch):

@@ -153,8 +153,11 @@ def test_fmu_swap_option_is_checked(built_fmus, root, tmp_path):
     with pytest.raises(ScenarioError, match=r"--fmu plant: write --fmu component=path/to/file.fmu"):
         load_scenario(path, fmus=["plant"])
     sc = load_scenario(path, fmus=[f"plnt={built_fmus['plant_maccepa']}"])
-    with pytest.raises(ScenarioError, match=r"\[fmus\] plnt = \.\.\.: the system has no component 'plnt'; components are plant"):
+    with pytest.raises(ScenarioError, match=r"^--fmu plnt=\S+plant_maccepa\.fmu: the system maccepa\.ssd has no "
+                                            r"component 'plnt'; did you mean 'plant'\?; components are plant"):
         Master(sc)
     sc = load_scenario(path, fmus=[f"plant={built_fmus['observer_maccepa']}"])
-    with pytest.raises(WiringError, match=r"observer_maccepa"):
+    with pytest.raises(WiringError, match=r"^--fmu plant=\S+observer_maccepa\.fmu: observer_maccepa\.fmu \(model "
+                                          r"'observer_maccepa'\) does not fit component 'plant'") as info:
         Master(sc)
+    assert "fix the connector name in the .ssd" not in str(info.value)  # the user chose the FMU, not the .ssd

@@ -22,8 +22,10 @@ import numpy as np
 
 from ..errors import ScenarioError
 from ..engine.master import Master
-from .metrics import column, interaction_deviation_rms
-from .plotting import read_results
+from ..engine.results_io import results_in
+from .streaming import Rms, chunks, decimated, strided
+
+DEVIATION_COLUMNS = ("scenario.tau_int", "scenario.phi_o_d", "plant.phi_o")
 from ..system.scenario import load_scenario
 from .stability_check import check_scenario
 
@@ -46,8 +48,9 @@ class LeverRun:
     out_dir: Path
     step: float
     spectral_radius: float
-    rms_before: float
-    rms_after: float
+    rms_before: float | None  # None: not computed (the window is empty)
+    rms_after: float | None
+    stop_time: float | None = None
 
     @property
     def name(self) -> str:
@@ -78,14 +81,31 @@ def run_one(figure: str, shaping: str, friction: bool, out_dir, stop_time=None, 
     radius = check_scenario(master).worst.spectral_radius
     k_int_d = float(master.parameters["controller"]["k_int_d"])
     name = f"{figure}_shaping_{shaping}_friction_{'on' if friction else 'off'}"
-    run = LeverRun(figure, k_int_d, shaping, friction, Path(out_dir) / name, sc.step, radius, math.nan, math.nan)
+    run = LeverRun(figure, k_int_d, shaping, friction, Path(out_dir) / name, sc.step, radius, None, None, sc.stop_time)
     master.run(run.out_dir, progress=progress)
-    columns, data = read_results(run.out_dir / "results.csv")
     before, after = windows(sc.stop_time)
-    run.rms_before = interaction_deviation_rms(columns, data, k_int_d, *before)
-    if after is not None:
-        run.rms_after = interaction_deviation_rms(columns, data, k_int_d, *after)
+    sums = [Rms(*before)] + ([Rms(*after)] if after is not None else [])
+    for t, cols in chunks(results_in(run.out_dir, purpose="no lever metrics"), DEVIATION_COLUMNS):
+        dev = cols["scenario.tau_int"] - k_int_d * (cols["scenario.phi_o_d"] - cols["plant.phi_o"])
+        for s in sums:
+            s.add(t, dev)
+    run.rms_before = sums[0].value
+    run.rms_after = sums[1].value if after is not None else None
     return run
+
+
+def not_computed(stop_time: float) -> str:
+    """Why the after-fault RMS of a run that ends at ``stop_time`` [s] is missing."""
+    return (f"not computed: the run ends at {stop_time:g} s, before the fault at {FAULT_TIME:g} s and the "
+            f"{SETTLE:g} s after it; run for more than {FAULT_TIME + SETTLE:g} s")
+
+
+def _scaled(line, f):
+    return line[0], f(line[1])
+
+
+def _num(x, digits: int) -> str:
+    return "n/a" if x is None else f"{x:.{digits}f}"
 
 
 def run_lever(out_dir, figures=tuple(FIGURES), stop_time=None, step=None, overrides=(), progress: bool = False,
@@ -93,13 +113,17 @@ def run_lever(out_dir, figures=tuple(FIGURES), stop_time=None, step=None, overri
     """Run every figure x shaping x friction combination; write metrics and figures into ``out_dir``."""
     out_dir = Path(out_dir)
     runs = []
+    stop = load_scenario(scenario_path(figures[0], VARIANTS[0]), (), stop_time, step).stop_time if figures else None
+    if stop is not None and stop <= FAULT_TIME + SETTLE:
+        log(f"warning: lever: {not_computed(stop)}")
     for figure in figures:
         for shaping in VARIANTS:
             for friction in (True, False):
                 run = run_one(figure, shaping, friction, out_dir, stop_time, step, overrides, progress)
                 verdict = "" if run.spectral_radius < 1.0 else " (UNSTABLE: see docs, 'Why not d_c = 0')"
                 log(f"{run.name}: step {run.step * 1e3:g} ms, spectral radius {run.spectral_radius:.6f}{verdict}, "
-                    f"RMS(tau_int - k_int,d phi~_o) before fault {run.rms_before:.4f} N m, after {run.rms_after:.4f} N m")
+                    f"RMS(tau_int - k_int,d phi~_o) before fault {_num(run.rms_before, 4)} N m, after "
+                    + (f"{run.rms_after:.4f} N m" if run.rms_after is not None else "the fault: not computed"))
                 runs.append(run)
         log(f"figure: {plot_lever(out_dir, figure, [r for r in runs if r.figure == figure])}")
     write_metrics(out_dir, runs)
@@ -116,7 +140,7 @@ def write_metrics(out_dir, runs) -> tuple:
         w.writerow(fields)
         for r in runs:
             w.writerow((r.figure, r.k_int_d, r.shaping, "on" if r.friction else "off", r.step,
-                        f"{r.spectral_radius:.6f}", f"{r.rms_before:.5f}", f"{r.rms_after:.5f}"))
+                        f"{r.spectral_radius:.6f}", _num(r.rms_before, 5), _num(r.rms_after, 5)))
     lines = ["| k_int,d [N m/rad] | unmodelled friction | step [ms] | rho, shaping off / on | RMS before fault, off / on [N m] | RMS after fault, off / on [N m] |",
              "|---|---|---|---|---|---|"]
     for figure in dict.fromkeys(r.figure for r in runs):
@@ -126,8 +150,11 @@ def write_metrics(out_dir, runs) -> tuple:
                 continue
             off, on = pair["off"], pair["on"]
             lines.append(f"| {off.k_int_d:g} | {'on' if friction else 'off'} | {off.step * 1e3:g} / {on.step * 1e3:g} | "
-                         f"{off.spectral_radius:.6f} / {on.spectral_radius:.6f} | {off.rms_before:.3f} / {on.rms_before:.3f} | "
-                         f"{off.rms_after:.3f} / {on.rms_after:.3f} |")
+                         f"{off.spectral_radius:.6f} / {on.spectral_radius:.6f} | {_num(off.rms_before, 3)} / "
+                         f"{_num(on.rms_before, 3)} | {_num(off.rms_after, 3)} / {_num(on.rms_after, 3)} |")
+    missing = [r for r in runs if r.rms_after is None]
+    if missing:
+        lines.append(f"\nn/a: {not_computed(missing[0].stop_time)}")
     (out_dir / "metrics.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
     return out_dir / "metrics.csv", out_dir / "metrics.md"
 
@@ -147,28 +174,28 @@ def plot_lever(out_dir, figure: str, runs) -> Path:
         run = by.get((shaping, True)) or by.get((shaping, False))
         if run is None:
             continue
-        c, d = read_results(run.out_dir / "results.csv")
-        t = d[:, 0]
         k = run.k_int_d
-        phi_o, phi_d = column(c, d, "plant.phi_o"), column(c, d, "scenario.phi_o_d")
+        path = results_in(run.out_dir, purpose="nothing to plot")
+        lines = decimated(path, ("scenario.phi_o_d", "plant.phi_o", "controller.alpha_d", "plant.alpha", "scenario.P",
+                                 "observer.P_hat", "scenario.tau_int"), 2000,
+                          {"expected": (("scenario.phi_o_d", "plant.phi_o"), lambda ref, phi: k * (ref - phi))})
         ax = axes[0, col]
-        ax.plot(t, deg(phi_d), "k--", lw=1.0, label="reference $\\varphi_{o,d}$")
-        ax.plot(t, deg(phi_o), "C0-", lw=0.9, label="lever $\\varphi_o$")
+        ax.plot(*_scaled(lines["scenario.phi_o_d"], deg), "k--", lw=1.0, label="reference $\\varphi_{o,d}$")
+        ax.plot(*_scaled(lines["plant.phi_o"], deg), "C0-", lw=0.9, label="lever $\\varphi_o$")
         ax.set_ylabel("lever [deg]")
         ax.set_title(f"({'ab'[col]}) inertia shaping {shaping}: $J_{{i,d}}$ = {'$J_i$' if shaping == 'off' else '0.5 $J_i$'}, "
                      f"$k_{{int,d}}$ = {k:g} N m/rad, step {run.step * 1e3:g} ms", fontsize=9)
         ax = axes[1, col]
-        ax.plot(t, deg(column(c, d, "controller.alpha_d")), "k--", lw=1.0, label="reference $\\alpha_d$")
-        ax.plot(t, deg(column(c, d, "plant.alpha")), "C0-", lw=0.9, label="deflection $\\varphi_i-\\varphi_o$")
+        ax.plot(*_scaled(lines["controller.alpha_d"], deg), "k--", lw=1.0, label="reference $\\alpha_d$")
+        ax.plot(*_scaled(lines["plant.alpha"], deg), "C0-", lw=0.9, label="deflection $\\varphi_i-\\varphi_o$")
         ax.set_ylabel("deflection [deg]")
         ax = axes[2, col]
-        ax.plot(t, column(c, d, "scenario.P") * 1e3, "k--", lw=1.0, label="true $P$")
-        ax.plot(t, column(c, d, "observer.P_hat") * 1e3, "C1-", lw=0.9, label="estimate $\\hat P$")
+        ax.plot(*_scaled(lines["scenario.P"], lambda y: y * 1e3), "k--", lw=1.0, label="true $P$")
+        ax.plot(*_scaled(lines["observer.P_hat"], lambda y: y * 1e3), "C1-", lw=0.9, label="estimate $\\hat P$")
         ax.set_ylabel("pretension [mm]")
         ax = axes[3, col]
-        tau = column(c, d, "scenario.tau_int")
-        ax.plot(t, k * (phi_d - phi_o), "k--", lw=1.0, label="expected $k_{int,d}\\tilde\\varphi_o$")
-        ax.plot(t, tau, "C2-", lw=0.9, label="$\\tau_{int}$")
+        ax.plot(*lines["expected"], "k--", lw=1.0, label="expected $k_{int,d}\\tilde\\varphi_o$")
+        ax.plot(*lines["scenario.tau_int"], "C2-", lw=0.9, label="$\\tau_{int}$")
         ax.set_ylabel("torque [N m]")
         ax.set_xlabel("time [s]")
         for row in range(4):
@@ -181,12 +208,12 @@ def plot_lever(out_dir, figure: str, runs) -> Path:
             r = by.get((shaping, friction))
             if r is None:
                 continue
-            c2, d2 = read_results(r.out_dir / "results.csv")
-            m = d2[:, 0] >= SETTLE
-            x = k * (column(c2, d2, "scenario.phi_o_d") - column(c2, d2, "plant.phi_o"))[m]
-            y = column(c2, d2, "scenario.tau_int")[m]
+            t2, cols = strided(results_in(r.out_dir, purpose="nothing to plot"), DEVIATION_COLUMNS, 20000)
+            m = t2 >= SETTLE
+            x = k * (cols["scenario.phi_o_d"] - cols["plant.phi_o"])[m]
+            y = cols["scenario.tau_int"][m]
             ax.plot(x, y, **style, label=f"friction {'on' if friction else 'off'}: RMS dev. "
-                    f"{r.rms_before:.3f} / {r.rms_after:.3f} N m (before / after fault)")
+                    f"{_num(r.rms_before, 3)} / {_num(r.rms_after, 3)} N m (before / after fault)")
         lim = 1.1 * max(abs(v) for v in ax.get_xlim() + ax.get_ylim())
         ax.plot([-lim, lim], [-lim, lim], "k--", lw=1.0, label="$\\tau_{int} = k_{int,d}\\tilde\\varphi_o$")
         ax.set_xlim(-lim, lim)

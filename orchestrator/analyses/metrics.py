@@ -23,8 +23,9 @@ def _window(t, start, end):
 
 
 def rms(x) -> float:
+    """``sqrt(x . x / n)`` (NaN for no value), the same sum as the chunked :class:`~.streaming.Rms`."""
     x = np.asarray(x, dtype=float)
-    return float(np.sqrt(np.mean(x * x))) if x.size else math.nan
+    return math.sqrt(float(np.dot(x, x)) / x.size) if x.size else math.nan
 
 
 def tracking_rms_deg(columns, data, start: float, end: float = math.inf,

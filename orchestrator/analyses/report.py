@@ -55,13 +55,14 @@ def _run_scenarios(paths, out: Path, quick: bool, workers: int, progress: bool) 
 
 def _evaluate(stem: str, run_dir: Path, row: dict) -> tuple:
     """(figure path or None, metrics dict, [(claim, text, met or None)])."""
-    from .plotting import plot_run, read_results
+    from ..engine.results_io import read_results, results_in
+    from .plotting import plot_run
 
     if row.get("status") != "completed":
         return None, {}, [(c, f"run failed: {row.get('error')}", False) for c in claims_for(stem)]
     figure = plot_run(run_dir)
     metrics = json.loads((run_dir / "metrics.json").read_text(encoding="utf-8"))
-    columns, data = read_results(run_dir / "results.csv")
+    columns, data = read_results(results_in(run_dir))  # the claims need the recorded signals at full rate
     run = Run(columns, data, metrics)
     results = []
     for c in claims_for(stem):

@@ -211,11 +211,11 @@ def measure(actuator: str, k_int_values=(20.0, 50.0, 100.0), timeline: Timeline 
             if on_unstable is not None:
                 on_unstable(report.summary_line())
         if loop == "master":
-            from .plotting import read_results
+            from ..engine.results_io import read_results, results_in
 
             run_dir = Path(out_dir or "runs/stiffness") / f"{actuator}_k{k_int_d:g}"
             master.run(run_dir, progress=False)
-            c, d = read_results(run_dir / "results.csv")
+            c, d = read_results(results_in(run_dir))
         else:
             c, d = run_in_process(master)
         table.rows += _rows(actuator, master, c, d, k_int_d, timeline, fault_value, saturated)

@@ -20,10 +20,12 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 import time as _time
 from pathlib import Path
 
 from .campaign import KNOBS, base_values, load_campaign, run_overrides, toml_value
+from ..engine.recorder import RESULT_FILES
 from ..errors import OutputError, ScenarioError
 
 # What a sweep run records (enough for metrics.json); other outputs are not written.
@@ -63,6 +65,8 @@ def metrics_row(metrics: dict) -> dict:
     windows = metrics.get("tracking_rms_deg_windows") or []
     row["tracking_rms_deg_after_fault"] = windows[-1]["rms_deg"] if faults and windows else None
     row["faults"] = len(faults)
+    notes = metrics.get("not_computed", {})
+    row["not_computed"] = "; ".join(f"{k}: {v}" for k, v in notes.items()) if notes else None
     if faults:
         row["true_severity"] = faults[0]["true_severity"]
         row["estimated_severity"] = faults[0]["estimated_severity_at_end"]
@@ -100,8 +104,9 @@ def simulate(index: int, scenario_path: str, overrides: list, stop_time, run_dir
         row.update(error=f"{type(exc).__name__}: {exc}", time_reached=getattr(exc, "time", None))
     finally:
         row["wall_time"] = _time.perf_counter() - wall0
-        if not keep_results and (out / "results.csv").is_file():
-            (out / "results.csv").unlink()
+        if not keep_results:
+            for name in RESULT_FILES.values():
+                (out / name).unlink(missing_ok=True)
     return row
 
 
@@ -146,8 +151,11 @@ def _client(scheduler, workers: int):
 
 def run_sweep(campaign_path, out_dir, scheduler=None, workers: int = 2, runs: int | None = None,
               stop_time: float | None = None, progress: bool = True, keep_results: bool = False,
-              plot: bool = True) -> dict:
-    """Run a campaign; return ``{"table": path, "figure": path or None, "rows": [...], "wall_time": s}``."""
+              plot: bool = True, log=None) -> dict:
+    """Run a campaign; return ``{"table": path, "figure": path or None, "rows": [...], "wall_time": s}``.
+
+    ``log`` (default: standard error) gets the warning of a stop time before the scheduled faults.
+    """
     from ..engine.master import Master
     from ..system.scenario import load_scenario
 
@@ -158,7 +166,12 @@ def run_sweep(campaign_path, out_dir, scheduler=None, workers: int = 2, runs: in
     except OSError as exc:
         raise OutputError(f"cannot create {out}: {exc.strerror or exc}; choose a writable folder with --out") from None
     fixed_sets = [f"{k}={toml_value(v)}" for k, v in campaign.fixed.items() if k not in KNOBS]
-    base = base_values(Master(load_scenario(campaign.scenario, fixed_sets)))
+    base_master = Master(load_scenario(campaign.scenario, fixed_sets, campaign.stop_time,
+                                       origins={"stop_time": f"{campaign.path}: stop_time (or sweep --stop-time)"}))
+    base = base_values(base_master)
+    from ..analyses.event_windows import warn_missed_events
+
+    warn_missed_events(base_master, log or (lambda line: print(f"warning: sweep: {line}", file=sys.stderr)))
     tasks = []
     for i, run in enumerate(campaign.runs):
         tasks.append((i, run, run_overrides(campaign, run, base)))

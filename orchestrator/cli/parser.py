@@ -3,12 +3,15 @@
 Commands
 --------
 run SCENARIO --out DIR     co-simulate a scenario (.toml) or an SSP archive (.ssp), write DIR/results.csv,
-                           DIR/summary.json, DIR/metrics.json (--fmu COMPONENT=PATH swaps a component's FMU)
+                           DIR/summary.json, DIR/metrics.json (--fmu COMPONENT=PATH swaps a component's FMU;
+                           a DIR with results is refused unless --overwrite)
 export-ssp SCENARIO --out FILE.ssp   write the scenario as a standard SSP archive (SSD, FMUs, parameter bindings, 1 ms step)
 export-fmu SCENARIO --out FILE.fmu   write the closed loop as one co-simulation FMU (fmpy container FMU)
 sweep SWEEP.toml           Monte-Carlo / grid campaign of co-simulations on Dask, one table row per run
 report OUT                 run every paper scenario, write OUT/report.md: figures, metrics, paper's claims
-plot DIR                   figures in the style of the paper from DIR/results.csv
+plot DIR                   figures in the style of the paper from DIR/results.csv (or .arrows)
+metrics DIR                DIR/metrics.json again from the run's results
+export DIR                 the run's results as Parquet (DIR/results.parquet)
 demo [--out DIR]           build the FMUs, run the default MACCEPA fault experiment (Fig. 5), plot it
 build [--out DIR]          build the FMUs (same as python build_fmus.py)
 stability SCENARIO         sampled-data eigenvalue check of the MACCEPA or +SPEA loop a scenario configures
@@ -53,8 +56,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--plot", action="store_true", help="also write DIR/figure.png")
     p.add_argument("--record-every", type=int, metavar="N", help="write a row every N steps (default: the scenario's, 1)")
-    p.add_argument("--record-format", choices=("csv", "binary"),
-                   help="results.csv (default) or results.bin (float64 rows, faster); both readable by `plot`")
+    p.add_argument("--record-format", metavar="{csv,arrow}",
+                   help="results.csv (default) or results.arrows (an Apache Arrow stream, faster, read by pandas, "
+                        "polars, DuckDB); `plot`, `metrics`, `report` and `sweep` read both")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace the results of an earlier run in --out (without it such a folder is refused)")
     p.add_argument("--profile", action="store_true",
                    help="time doStep and get/set per component and the master itself; printed and in summary.json")
     p.set_defaults(func=running.run)
@@ -96,6 +102,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("dir", type=Path)
     p.add_argument("--output", type=Path, help="figure file (default DIR/figure.png)")
     p.set_defaults(func=running.plot)
+
+    p = sub.add_parser("metrics", help="compute DIR/metrics.json again from a run's results")
+    p.add_argument("dir", type=Path)
+    p.set_defaults(func=running.metrics)
+
+    p = sub.add_parser("export", help="write a run's results as Parquet (DIR/results.parquet)")
+    p.add_argument("dir", type=Path)
+    p.add_argument("--to", default="parquet", help="format to write (parquet)")
+    p.add_argument("--output", type=Path, help="file to write (default DIR/results.parquet)")
+    p.set_defaults(func=running.export)
 
     p = sub.add_parser("demo", help="build the FMUs, run the Fig. 5 fault experiment and plot it")
     p.add_argument("--out", type=Path, default=Path("runs/maccepa_fig5"), help="results folder (default runs/maccepa_fig5)")
@@ -148,12 +164,18 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
+    """Run one command; its exit code: 0, 1 (a check that found a problem), 2 (an error), 130 (Ctrl-C)."""
     try:
+        args = build_parser().parse_args(argv)
         return args.func(args)
     except SftcError as exc:
         results = getattr(exc, "results", None)
         print(f"error: {exc}", file=sys.stderr)
+        if type(exc).__name__ == "Interrupted":  # one line; the message names the results
+            return 130
         if results is not None:
             print(f"results up to the failure are in {results}", file=sys.stderr)
-        return 130 if type(exc).__name__ == "Interrupted" else 2
+        return 2
+    except KeyboardInterrupt:
+        print("error: interrupted (Ctrl-C)", file=sys.stderr)
+        return 130

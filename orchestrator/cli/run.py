@@ -1,9 +1,17 @@
-"""``run``, ``demo`` and ``plot``: co-simulate a scenario or an SSP archive and look at the results."""
+"""``run``, ``demo``, ``plot``, ``metrics`` and ``export``: co-simulate a scenario or an SSP archive and look at the results.
+
+``run`` refuses a folder that holds results unless ``--overwrite`` (which
+removes them first), and writes ``summary.json`` before it loads anything, so
+that whatever stops it -- a bad input, a failing FMU, Ctrl-C at any moment --
+the summary ends ``completed``, ``failed`` or ``interrupted``.
+"""
 from __future__ import annotations
 
 import argparse
 import sys
 from pathlib import Path
+
+from ..errors import Interrupted, ScenarioError
 
 ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_SCENARIO = ROOT / "scenarios" / "maccepa_fig5.toml"
@@ -20,6 +28,7 @@ def load(args):
         for text in getattr(args, "fmu", None) or ():
             component, fmu = parse_fmu_override(text)
             scenario.fmus[component] = fmu
+            scenario.fmu_origins[component] = f"--fmu {text}"
         return scenario
     from ..system.scenario import load_scenario
 
@@ -28,20 +37,50 @@ def load(args):
 
 
 def run(args) -> int:
+    from ..engine.run_folder import end_summary, refuse_earlier_results, start_summary
+
+    refuse_earlier_results(args.out, getattr(args, "overwrite", False))
+    start_summary(args.out, args.scenario)
+    try:
+        return _run(args)
+    except KeyboardInterrupt:
+        summary = end_summary(args.out, "interrupted", "interrupted by the user (Ctrl-C)", "Interrupted")
+        raise Interrupted(interrupted_message(args.out, summary)) from None
+    except BaseException as exc:
+        status = "interrupted" if isinstance(exc, Interrupted) else "failed"
+        end_summary(args.out, status, str(exc), type(exc).__name__)
+        raise
+
+
+def interrupted_message(out, summary) -> str:
+    """The one line for a Ctrl-C the master did not report itself (before the first step, or after the run)."""
+    if summary is not None and summary.get("status") == "completed":
+        return (f"interrupted after the run completed; its results are in {summary.get('results')} "
+                f"(metrics.json or the figure may be missing: python -m orchestrator metrics {out})")
+    return f"interrupted before the first step; nothing was simulated (summary in {Path(out) / 'summary.json'})"
+
+
+def _run(args) -> int:
     from ..engine.master import Master
 
     scenario = load(args)
     if getattr(args, "record_every", None) is not None or getattr(args, "record_format", None) is not None:
         from ..system.scenario import set_recording
 
+        flags = [f for f, v in (("--record-every", args.record_every), ("--record-format", args.record_format))
+                 if v is not None]
         set_recording(scenario, args.record_every if args.record_every is not None else scenario.record_every,
-                      args.record_format or scenario.record_format, "--record-every/--record-format")
+                      args.record_format or scenario.record_format, "/".join(flags))
     master = Master(scenario)
     for component, path in scenario.fmus.items():
         print(f"component {component!r} uses {path}")
     warn_if_unstable(master)
+    from ..analyses.event_windows import warn_missed_events
+
+    warn_missed_events(master, lambda line: print(f"warning: {line}", file=sys.stderr))
     print(f"running {scenario.path.name}: {scenario.stop_time - scenario.start_time:g} s at {scenario.step * 1e3:g} ms, "
-          f"{scenario.algorithm} ({' -> '.join(master.samplers + master.others) if scenario.algorithm == 'gauss-seidel' else 'all at once'})")
+          f"{scenario.algorithm} ({' -> '.join(master.samplers + master.others) if scenario.algorithm == 'gauss-seidel' else 'all at once'})",
+          flush=True)
     result = master.run(args.out, progress=not args.quiet, profile=getattr(args, "profile", False))
     s = result.summary
     print(f"done: {s['time_reached'] - s['start_time']:g} s simulated in {s['wall_time']:.1f} s wall, "
@@ -76,10 +115,27 @@ def plot(args) -> int:
     return 0
 
 
+def metrics(args) -> int:
+    from ..analyses.run_metrics import summary_line, write_metrics
+
+    path = write_metrics(args.dir)
+    print(f"metrics: {summary_line(path)}; {path}")
+    return 0
+
+
+def export(args) -> int:
+    from ..engine.results_io import export_parquet, results_in
+
+    if args.to != "parquet":
+        raise ScenarioError(f"--to {args.to}: export writes parquet")
+    print(export_parquet(results_in(args.dir, min_rows=1, purpose="nothing to export"), args.output))
+    return 0
+
+
 def demo(args) -> int:
     import build_fmus
 
     build_fmus.build(build_fmus.DEFAULT_OUT)
     ns = argparse.Namespace(scenario=DEFAULT_SCENARIO, out=args.out, set=None, stop_time=None, step=None,
-                            algorithm=None, fmu=None, quiet=False, plot=True)
+                            algorithm=None, fmu=None, quiet=False, plot=True, overwrite=True)
     return run(ns)

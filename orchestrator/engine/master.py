@@ -22,6 +22,7 @@ import operator
 from pathlib import Path
 
 from ..errors import DivergenceError, ScenarioError, SimulationError
+from ..system.fit import check_replacements, suggest
 from ..system.ssd import read_system
 from ..system.wiring import check_connections, check_inputs_driven, check_parameters, recorded_outputs
 from .fmu import FmuInstance, load_model_description
@@ -49,15 +50,19 @@ class Master:
     def __init__(self, scenario) -> None:
         self.scenario = scenario
         self.system = read_system(scenario.system)
+        origins = getattr(scenario, "fmu_origins", {})
         for comp, path in scenario.fmus.items():
             if comp not in self.system.components:
-                raise ScenarioError(f"{scenario.path}: [fmus] {comp} = ...: the system has no component {comp!r}; "
-                                    f"components are {', '.join(self.system.components)}")
+                origin = origins.get(comp, f"{scenario.path}: [fmus] {comp} = ...")
+                raise ScenarioError(f"{origin}: the system {self.system.path.name} has no component {comp!r}"
+                                    f"{suggest(comp, self.system.components)}; components are "
+                                    f"{', '.join(self.system.components)}")
             self.system.components[comp].source = Path(path)
         self.components = list(self.system.components)
         self.fmus = {}
         for name, comp in self.system.components.items():
             self.fmus[name] = FmuInstance(name, comp.source, load_model_description(comp.source, name))
+        check_replacements(self.system, self.fmus, {c: o for c, o in origins.items() if c in scenario.fmus})
         self.links = check_connections(self.system, self.fmus)
         connected = {(l.dst, l.dst_var.name) for l in self.links}
         self.parameters = check_parameters(scenario, self.system, self.fmus, connected)
@@ -173,6 +178,8 @@ class Master:
         names = [v.name for v in inst.md.modelVariables if v.valueReference in batch.vrs and v.type == batch.type]
         by_vr = {inst.variables[n].valueReference: n for n in names}
         bad = [by_vr[vr] for vr, x in zip(batch.vrs, vals) if not math.isfinite(x)]
+        if not bad:  # finite values whose sum overflowed the quick check: nothing diverged
+            return
         raise DivergenceError(
             f"divergence at t = {t:.6g} s: {inst.component}.{bad[0]} is {vals[batch.vrs.index(inst.variables[bad[0]].valueReference)]!r}"
             f"{' (also ' + ', '.join(bad[1:]) + ')' if len(bad) > 1 else ''}, an output of {inst.path.name}; the closed "
@@ -190,14 +197,16 @@ class Master:
         out_dir = results_folder(out_dir)
         ports, n_signals, columns, record_idx = self._plan()
         buf = [0.0] * n_signals
-        run = RunRecord(self, out_dir, columns, record_idx, flush_every, profile)
+        run = RunRecord(self, out_dir, columns, record_idx, flush_every, profile)  # summary.json "running"
         calls = self._step_calls(ports, run.timer)
         guard = InterruptGuard()
-        guard.install()
-        run.start_clock()
         try:
-            self._instantiate_all()
-            self._initialize(ports, buf)
+            guard.install()
+            run.start_clock()
+            with guard.deferred():  # a Ctrl-C here takes effect between these calls, never inside one
+                run.open_results()
+                self._instantiate_all()
+                self._initialize(ports, buf)
             run.start_stepping(progress, self.scenario.n_steps, self.scenario.path.stem)
             if self.scenario.algorithm == "jacobi":
                 self._step_jacobi(calls, buf, run)
@@ -213,14 +222,17 @@ class Master:
             raise run.interrupted() from None
         except OSError as exc:
             raise run.output_failed(exc) from None
-        except Exception as exc:
+        except BaseException as exc:
             if guard.requested:  # Ctrl-C inside an FMU while it was being set up
                 raise run.interrupted() from None
             run.summary.update(status="failed", error=str(exc), error_type=type(exc).__name__)
             raise
         finally:
+            with guard.deferred(then_raise=False):  # the final summary.json is always written
+                run.close(self.fmus.values())  # fmi2Terminate, fmi2FreeInstance; the final summary.json
             guard.restore()
-            run.close(self.fmus.values())  # fmi2Terminate, fmi2FreeInstance; the final summary.json
+        if guard.requested:  # Ctrl-C while the completed run was closing: its summary says "completed"
+            raise KeyboardInterrupt
         return RunResult(out_dir, run.results, run.summary)
 
     def _step_calls(self, ports, timer) -> dict:

@@ -1,4 +1,4 @@
-"""Streaming results: one row per recorded macro step, written as it is made, and a run summary.
+"""Streaming results: rows written as the run goes, as CSV (default) or as an Apache Arrow IPC stream.
 
 ``results.csv`` columns: ``time`` [s], then ``<component>.<port>`` in the
 port's unit. Row ``k`` holds, at ``t_k = k h``, the plant and scenario
@@ -12,29 +12,34 @@ so a crash, Ctrl-C or SIGKILL of the process loses no completed step and
 leaves no partial row (a kill cannot split a single write to a regular file).
 If a write fails (disk full, I/O error), the file is truncated back to the
 last complete row before the error is raised, so a partial row can never be
-mistaken for data. Only a power loss can cut the last row; :func:`read_results`
-drops a partial last row.
+mistaken for data. Only a power loss can cut the last row; the readers
+(:mod:`.results_io`) drop a partial last row.
 
-Formatting a row of 25 floats with ``repr`` (exact round trip) costs about as
-much as the MACCEPA plant's step, so two cheaper options exist:
-
-* ``record_every = N``: a row every N steps (decimation);
-* ``record_format = "binary"``: ``results.bin``, the CSV header line after a
-  magic line, then each row as little-endian float64 (one ``os.write`` per
-  row, so just as durable). :func:`read_results` reads both formats.
+``record_format = "arrow"`` writes ``results.arrows``, an Arrow IPC stream
+(typed columns: Real float64, Integer int32, Boolean bool; each field's
+metadata holds its unit) that pandas, polars, DuckDB and MATLAB read. Rows
+are gathered into record batches of at most 100 ms of simulated time
+(:func:`batch_rows`), each written with one ``write(2)`` like a CSV row, so a
+kill loses at most the last 100 ms and never leaves half a batch; the
+end-of-stream marker is written at close. Formatting a CSV row costs about as
+much as the MACCEPA plant's step; an Arrow batch costs a fraction of that
+per row (``benchmarks/bench_recording.py``). ``record_every = N`` writes a row
+every N steps in either format.
 """
 from __future__ import annotations
 
-import json
+import math
 import os
-import struct
 from pathlib import Path
 
 from ..errors import OutputError
+from .run_folder import write_summary  # noqa: F401  (kept importable from here)
 
-BINARY_MAGIC = b"sftc-results float64-le\n"
-RECORD_FORMATS = ("csv", "binary")
-RESULT_FILES = {"csv": "results.csv", "binary": "results.bin"}
+RECORD_FORMATS = ("csv", "arrow")
+RESULT_FILES = {"csv": "results.csv", "arrow": "results.arrows"}
+#: the longest span of simulated time [s] a kill may lose from an Arrow stream
+ARROW_BATCH_SPAN = 0.1
+_ARROW_EOS = b"\xff\xff\xff\xff\x00\x00\x00\x00"
 
 
 class _Recorder:
@@ -118,13 +123,19 @@ class _Recorder:
         except OSError:
             pass
 
+    def _trailer(self) -> bytes:
+        return b""
+
     def close(self) -> None:
-        """Write what is pending (errors ignored: the file keeps its complete rows), sync and close."""
+        """Write what is pending and the trailer (errors ignored: the file keeps its complete rows), sync, close."""
         if self._fd is None:
             return
         self._settle_inflight()
         try:
             self.flush()
+            trailer = self._trailer()
+            if trailer:
+                self._write_all(trailer, 0)
         except OSError:
             pass
         fd, self._fd = self._fd, None
@@ -145,74 +156,65 @@ class CsvRecorder(_Recorder):
         self._write((",".join(map(repr, values)) + "\n").encode("ascii"))
 
 
-class BinaryRecorder(_Recorder):
-    """Like :class:`CsvRecorder`, rows as float64 (integers and booleans are exact in float64)."""
+def arrow_schema(header, types=None, units=None):
+    """The Arrow schema of the results: ``time`` float64, then each column by its FMI type, its unit in the metadata."""
+    import pyarrow as pa
 
-    def __init__(self, path: Path, header, flush_every: int = 1) -> None:
-        super().__init__(path, BINARY_MAGIC + (",".join(header) + "\n").encode("ascii"), flush_every)
-        self._pack = struct.Struct(f"<{len(header)}d").pack
+    kinds = {"Real": pa.float64(), "Integer": pa.int32(), "Boolean": pa.bool_()}
+    types = types or ["Real"] * len(header)
+    units = units or [""] * len(header)
+    fields = [pa.field(name, kinds[t], nullable=False, metadata={"unit": u or ""})
+              for name, t, u in zip(header, types, units)]
+    return pa.schema(fields, metadata={"format": "sftc-cosim results", "version": "1"})
+
+
+class ArrowRecorder(_Recorder):
+    """Rows gathered into record batches of ``batch`` rows, each batch written as one IPC message, one write."""
+
+    def __init__(self, path: Path, header, types=None, units=None, batch: int = 100) -> None:
+        import numpy as np
+        import pyarrow as pa
+
+        self._np, self._pa = np, pa
+        self.schema = arrow_schema(header, types, units)
+        self._casts = [None if f.type == pa.float64() else (np.int32 if f.type == pa.int32() else np.bool_)
+                       for f in self.schema]
+        self.batch = max(1, int(batch))
+        self._rows = []
+        super().__init__(path, self.schema.serialize().to_pybytes(), 1)
 
     def row(self, values) -> None:
-        self._write(self._pack(*values))
+        rows = self._rows
+        rows.append(values)
+        if len(rows) >= self.batch:
+            self.flush()
+
+    def flush(self) -> None:
+        """Write the gathered rows as one record batch (one ``os.write``)."""
+        rows = self._rows
+        if not rows:
+            return
+        np, pa = self._np, self._pa
+        table = np.array(rows, dtype=np.float64).T.copy()
+        n = len(rows)
+        rows.clear()
+        arrays = [pa.array(col if cast is None else col.astype(cast)) for col, cast in zip(table, self._casts)]
+        data = pa.record_batch(arrays, schema=self.schema).serialize().to_pybytes()
+        self._write_all(data, n)
+
+    def _trailer(self) -> bytes:
+        return _ARROW_EOS
 
 
-def make_recorder(out_dir: Path, record_format: str, header, flush_every: int = 1):
-    """The recorder for ``record_format`` ("csv" or "binary") writing ``out_dir/results.{csv,bin}``."""
-    cls = BinaryRecorder if record_format == "binary" else CsvRecorder
-    return cls(Path(out_dir) / RESULT_FILES[record_format], header, flush_every)
+def batch_rows(step: float, record_every: int = 1, span: float = ARROW_BATCH_SPAN) -> int:
+    """Rows per Arrow batch so that a batch spans at most ``span`` [s] of simulated time (at least one row)."""
+    return max(1, int(math.floor(span / (step * record_every) + 1e-9)))
 
 
-def results_in(run_dir, min_rows: int = 2, purpose: str = "no metrics") -> tuple:
-    """``(path, columns, array)`` of a run folder's ``results.csv``, or its ``results.bin`` when the run
-    recorded binary; :class:`OutputError` (ending with ``purpose``) if it holds fewer than ``min_rows`` rows."""
-    run_dir = Path(run_dir)
-    path = run_dir / RESULT_FILES["csv"]
-    if not path.is_file() and (run_dir / RESULT_FILES["binary"]).is_file():
-        path = run_dir / RESULT_FILES["binary"]
-    columns, data = read_results(path)
-    if data.shape[0] < min_rows:
-        raise OutputError(f"{path}: fewer than {'two' if min_rows == 2 else min_rows} rows; {purpose}")
-    return path, columns, data
-
-
-def read_results(path) -> tuple:
-    """``(columns, array)`` of a ``results.csv`` or ``results.bin`` (a partial last row of a killed run is dropped)."""
-    import numpy as np
-
-    path = Path(path)
-    if not path.is_file():
-        raise OutputError(f"{path}: no results here; run a scenario first (python -m orchestrator run SCENARIO --out DIR)")
-    with open(path, "rb") as f:
-        first = f.readline()
-        if first == BINARY_MAGIC:
-            columns = f.readline().decode("ascii").strip().split(",")
-            raw = f.read()
-            n = len(raw) // (8 * len(columns))
-            data = np.frombuffer(raw[:n * 8 * len(columns)], dtype="<f8").reshape(n, len(columns))
-            return columns, data.copy()
-        body = f.read()
-    columns = first.decode("ascii").strip().split(",")
-    if body and not body.endswith(b"\n"):
-        body = body[:body.rfind(b"\n") + 1]
-    data = np.loadtxt(body.decode("ascii").splitlines(), delimiter=",", ndmin=2) if body else np.empty((0, len(columns)))
-    return columns, data
-
-
-def write_summary(path: Path, summary: dict) -> None:
-    """Write ``summary.json`` atomically (a temporary file renamed over the old one).
-
-    On a full disk the temporary file cannot be created; then the old summary is
-    overwritten in place (truncating it frees its blocks first). Never raises.
-    """
-    path = Path(path)
-    tmp = path.with_suffix(".json.tmp")
-    text = json.dumps(summary, indent=2, sort_keys=True) + "\n"
-    try:
-        tmp.write_text(text, encoding="utf-8")
-        os.replace(tmp, path)
-    except OSError:
-        try:
-            tmp.unlink(missing_ok=True)
-            path.write_text(text, encoding="utf-8")
-        except OSError:
-            pass
+def make_recorder(out_dir: Path, record_format: str, header, flush_every: int = 1, types=None, units=None,
+                  batch: int = 100):
+    """The recorder for ``record_format`` ("csv" or "arrow") writing ``out_dir/results.{csv,arrows}``."""
+    path = Path(out_dir) / RESULT_FILES[record_format]
+    if record_format == "arrow":
+        return ArrowRecorder(path, header, types, units, batch)
+    return CsvRecorder(path, header, flush_every)

@@ -16,7 +16,8 @@ from pathlib import Path
 
 from ..errors import Interrupted, OutputError
 from .profiling import StepProfile
-from .recorder import RESULT_FILES, make_recorder, write_summary
+from .recorder import RESULT_FILES, batch_rows, make_recorder
+from .run_folder import results_folder, write_summary  # noqa: F401  (results_folder: the master's import)
 
 
 @dataclass
@@ -32,15 +33,10 @@ class RunResult:
         return self.summary["real_time_factor"]
 
 
-def results_folder(out_dir) -> Path:
-    """``out_dir`` created, or :class:`OutputError` naming it and the fix."""
-    out_dir = Path(out_dir)
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise OutputError(f"cannot create the results folder {out_dir}: {exc.strerror or exc}; choose a writable "
-                          "folder with --out") from None
-    return out_dir
+def _unit(v) -> str:
+    """A Real variable's unit (its own or its declared type's), '' for others."""
+    declared = getattr(v, "declaredType", None)
+    return (v.unit or (declared.unit if declared is not None else None) or "") if v.type == "Real" else ""
 
 
 class RunRecord:
@@ -58,7 +54,13 @@ class RunRecord:
             "order": list(master.samplers) + list(master.others) if sc.algorithm == "gauss-seidel" else list(master.components),
         }
         write_summary(out_dir / "summary.json", self.summary)
-        self.recorder = make_recorder(out_dir, sc.record_format, columns, flush_every)
+        recorded = list(master.recorded)
+        types = ["Real"] + [v.type for _, v in recorded]
+        units = ["s"] + [_unit(v) for _, v in recorded]
+        self._recorder_args = (out_dir, sc.record_format, columns, flush_every, types, units,
+                               batch_rows(sc.step, sc.record_every))
+        #: the results file's recorder, from :meth:`open_results` on (inside the run's ``try``)
+        self.recorder = None
         #: the recorded values of a signal buffer, as a tuple
         self.record = operator.itemgetter(*record_idx) if len(record_idx) > 1 else (lambda b: (b[record_idx[0]],))
         self.timer = StepProfile(master.components) if profile else None
@@ -67,7 +69,11 @@ class RunRecord:
         #: steps done and time reached [s], set by the stepping loops when they end
         self.k = 0
         self.t = sc.start_time
-        self.wall0 = self.loop0 = None
+        self.wall0 = self.loop0 = _time.perf_counter()  # reset by start_clock and start_stepping
+
+    def open_results(self) -> None:
+        """Create the results file (an :class:`OutputError` is then recorded like any failure of the run)."""
+        self.recorder = make_recorder(*self._recorder_args)
 
     def start_clock(self) -> None:
         """Wall time from here (instantiation included)."""
@@ -103,7 +109,8 @@ class RunRecord:
     def output_failed(self, exc: OSError) -> OutputError:
         """Writing the results failed: the summary says so; the :class:`OutputError` to raise."""
         t = self.t
-        msg = (f"writing {self.results} failed at t = {t:.6g} s: {exc.strerror or exc}; the {self.recorder.rows} rows "
+        rows = self.recorder.rows if self.recorder is not None else 0
+        msg = (f"writing {self.results} failed at t = {t:.6g} s: {exc.strerror or exc}; the {rows} rows "
                "written before are kept (no partial row); free space or choose another folder with --out")
         self.summary.update(status="failed", error=msg, error_type="OutputError", failure_time=t)
         return OutputError(msg)
@@ -118,10 +125,12 @@ class RunRecord:
             summary["profile"] = self.timer.summary(wall_end - self.loop0, self.k)
         if self.bar is not None:
             self.bar.close()
-        self.recorder.close()
+        if self.recorder is not None:
+            self.recorder.close()
         for inst in fmus:
             inst.close()
         t = self.t
-        summary.update(time_reached=t, steps=self.k, rows=self.recorder.rows, wall_time=wall,
+        rows = self.recorder.rows if self.recorder is not None else 0
+        summary.update(time_reached=t, steps=self.k, rows=rows, wall_time=wall,
                        real_time_factor=wall / max(t - self.t0, 1e-12))
         write_summary(self.out_dir / "summary.json", summary)

@@ -34,7 +34,7 @@ from ..errors import ScenarioError
 ALGORITHMS = ("gauss-seidel", "jacobi")
 TOP_KEYS = ("description", "system", "experiment", "fmus", "parameters")
 EXPERIMENT_KEYS = ("stop_time", "step", "algorithm", "seed", "record", "start_time", "record_every", "record_format")
-RECORD_FORMATS = ("csv", "binary")
+RECORD_FORMATS = ("csv", "arrow")
 
 
 @dataclass(frozen=True)
@@ -63,6 +63,8 @@ class Scenario:
     record_format: str = "csv"
     fmus: dict = field(default_factory=dict)
     parameters: dict = field(default_factory=dict)
+    #: per replaced component, where its FMU was given (``--fmu plant=x.fmu`` or the file's ``[fmus]``)
+    fmu_origins: dict = field(default_factory=dict)
 
     @property
     def n_steps(self) -> int:
@@ -74,13 +76,19 @@ def _where(path: Path, key: str) -> str:
     return f"{path}: [{key}]" if key else str(path)
 
 
-def _number(path: Path, key: str, value, positive: bool = False) -> float:
+def _number(where: str, key: str, value, positive: bool = False) -> float:
+    """``value`` as seconds; ``where`` is the file's ``[experiment]`` or the flag (``--stop-time``) it came from."""
+    said = f"{where}: {key} = {value!r}" if not where.startswith("--") else f"{where} {value!r}"
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ScenarioError(f"{_where(path, 'experiment')}: {key} = {value!r} must be a number of seconds")
+        raise ScenarioError(f"{said} must be a number of seconds")
     v = float(value)
     if not math.isfinite(v) or (positive and v <= 0.0):
-        raise ScenarioError(f"{_where(path, 'experiment')}: {key} = {value!r} must be a finite number{' > 0' if positive else ''}")
+        raise ScenarioError(f"{said}: give a finite number of seconds{' > 0' if positive else ''}")
     return v
+
+
+#: where a value given to :func:`load_scenario` besides the file came from, for messages (the command line's flags)
+FLAGS = {"stop_time": "--stop-time", "step": "--step", "algorithm": "--algorithm"}
 
 
 def _parameter(path: Path, component: str, name: str, raw) -> ParameterValue:
@@ -108,13 +116,16 @@ def read_toml(path: Path, kind: str, what: str) -> dict:
         raise ScenarioError(f"{path}: not a UTF-8 text file; a {kind} is a TOML text file") from None
 
 
-def load_scenario(path, overrides=(), stop_time=None, step=None, algorithm=None, fmus=()) -> Scenario:
+def load_scenario(path, overrides=(), stop_time=None, step=None, algorithm=None, fmus=(), origins=None) -> Scenario:
     """Read and check a scenario file.
 
     ``overrides`` are ``component.param=value`` strings (``--set``); ``fmus`` are
     ``component=path.fmu`` strings (``--fmu``, paths relative to the current
     folder) that replace a component's FMU, after the file's ``[fmus]`` table.
+    ``stop_time``, ``step`` and ``algorithm`` replace the file's; an error in one
+    of them names its flag (:data:`FLAGS`), or ``origins[name]`` (a campaign file).
     """
+    flags = {**FLAGS, **(origins or {})}
     path = Path(path)
     data = read_toml(path, "scenario", "a .toml scenario (see scenarios/)")
     unknown = sorted(set(data) - set(TOP_KEYS))
@@ -130,9 +141,10 @@ def load_scenario(path, overrides=(), stop_time=None, step=None, algorithm=None,
     if unknown:
         raise ScenarioError(f"{_where(path, 'experiment')}: unknown key(s) {', '.join(unknown)}; allowed: {', '.join(EXPERIMENT_KEYS)}")
     sc = Scenario(path=path.resolve(), system=system, description=str(data.get("description", "")))
-    sc.start_time = _number(path, "start_time", exp.get("start_time", 0.0))
-    sc.stop_time = _number(path, "stop_time", exp.get("stop_time", sc.stop_time), positive=True)
-    sc.step = _number(path, "step", exp.get("step", sc.step), positive=True)
+    exp_where = _where(path, "experiment")
+    sc.start_time = _number(exp_where, "start_time", exp.get("start_time", 0.0))
+    sc.stop_time = _number(exp_where, "stop_time", exp.get("stop_time", sc.stop_time), positive=True)
+    sc.step = _number(exp_where, "step", exp.get("step", sc.step), positive=True)
     sc.algorithm = exp.get("algorithm", sc.algorithm)
     if "seed" in exp:
         if isinstance(exp["seed"], bool) or not isinstance(exp["seed"], int):
@@ -146,9 +158,11 @@ def load_scenario(path, overrides=(), stop_time=None, step=None, algorithm=None,
     if not isinstance(data_fmus, dict) or not all(isinstance(v, str) for v in data_fmus.values()):
         raise ScenarioError(f"{path}: [fmus] maps a component name to an FMU path, e.g. plant = \"my_plant.fmu\"")
     sc.fmus = {k: (path.parent / v).resolve() for k, v in data_fmus.items()}
+    sc.fmu_origins = {k: f"{path}: [fmus] {k}" for k in data_fmus}
     for text in fmus:
         component, fmu = parse_fmu_override(text)
         sc.fmus[component] = fmu
+        sc.fmu_origins[component] = f"--fmu {text}"
     params = data.get("parameters", {})
     if not isinstance(params, dict) or not all(isinstance(v, dict) for v in params.values()):
         raise ScenarioError(f"{path}: parameters go in tables [parameters.<component>]")
@@ -156,22 +170,37 @@ def load_scenario(path, overrides=(), stop_time=None, step=None, algorithm=None,
     for text in overrides:
         component, name, value = parse_override(text)
         sc.parameters.setdefault(component, {})[name] = value
+    said = {"stop_time": exp_where, "step": exp_where, "algorithm": exp_where}
     if stop_time is not None:
-        sc.stop_time = _number(path, "stop_time", stop_time, positive=True)
+        sc.stop_time, said["stop_time"] = _number(flags["stop_time"], "stop_time", stop_time, positive=True), flags["stop_time"]
     if step is not None:
-        sc.step = _number(path, "step", step, positive=True)
+        sc.step, said["step"] = _number(flags["step"], "step", step, positive=True), flags["step"]
     if algorithm is not None:
-        sc.algorithm = algorithm
+        sc.algorithm, said["algorithm"] = algorithm, flags["algorithm"]
+    check_times(sc, said)
+    return sc
+
+
+def _blame(said: dict, *keys) -> str:
+    """Who gave the values ``keys``: the flags among them first, else the file's ``[experiment]``."""
+    named = [said[k] for k in keys if said[k].startswith("--") or not said[k].endswith("[experiment]")]
+    return " and ".join(dict.fromkeys(named)) if named else said[keys[0]]
+
+
+def check_times(sc: Scenario, said: dict) -> None:
+    """Algorithm, start/stop time and step consistent; ``said`` maps each to where it came from (messages)."""
     if sc.algorithm not in ALGORITHMS:
-        raise ScenarioError(f"{_where(path, 'experiment')}: algorithm = {sc.algorithm!r}; use one of {', '.join(ALGORITHMS)}")
+        raise ScenarioError(f"{said['algorithm']}: algorithm = {sc.algorithm!r}; use one of {', '.join(ALGORITHMS)}")
     if sc.stop_time <= sc.start_time:
-        raise ScenarioError(f"{_where(path, 'experiment')}: stop_time {sc.stop_time} s must exceed start_time {sc.start_time} s")
+        raise ScenarioError(f"{_blame(said, 'stop_time')}: stop_time {sc.stop_time} s must exceed start_time "
+                            f"{sc.start_time} s")
     if sc.step > sc.stop_time - sc.start_time:
-        raise ScenarioError(f"{_where(path, 'experiment')}: step {sc.step} s is longer than the run; shorten the step")
+        raise ScenarioError(f"{_blame(said, 'step', 'stop_time')}: step {sc.step} s is longer than the run "
+                            f"({sc.stop_time - sc.start_time:g} s); shorten the step or lengthen the run")
     ratio = (sc.stop_time - sc.start_time) / sc.step
     if abs(ratio - round(ratio)) > 1e-6 * max(1.0, ratio):
         raise ScenarioError(
-            f"{_where(path, 'experiment')}: the run ({sc.stop_time - sc.start_time} s) is not a whole number of "
+            f"{_blame(said, 'stop_time', 'step')}: the run ({sc.stop_time - sc.start_time} s) is not a whole number of "
             f"steps of {sc.step} s; choose stop_time as a multiple of the step"
         )
     return sc
@@ -186,9 +215,13 @@ def parse_fmu_override(text: str):
 
 
 def set_recording(sc: Scenario, record_every, record_format, where: str) -> None:
-    """Check and set ``record_every`` (a row every N steps, N >= 1) and ``record_format`` ("csv" or "binary")."""
+    """Check and set ``record_every`` (a row every N steps, N >= 1) and ``record_format`` ("csv" or "arrow")."""
     if isinstance(record_every, bool) or not isinstance(record_every, int) or record_every < 1:
         raise ScenarioError(f"{where}: record_every = {record_every!r} must be an integer >= 1 (1 records every step)")
+    if record_format == "binary":
+        raise ScenarioError(f"{where}: record_format = 'binary' (results.bin) was replaced by 'arrow': an Apache "
+                            "Arrow stream, results.arrows, as fast and read by pandas, polars and DuckDB; write "
+                            "record_format = \"arrow\" (or --record-format arrow)")
     if record_format not in RECORD_FORMATS:
         raise ScenarioError(f"{where}: record_format = {record_format!r}; use one of {', '.join(RECORD_FORMATS)}")
     sc.record_every = record_every

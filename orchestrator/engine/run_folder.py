@@ -1,0 +1,104 @@
+"""The results folder of a run: which files a run writes, refusing or clearing earlier ones, the summary's first and last word.
+
+A run writes only the files in :data:`RUN_FILES`. :func:`results_folder`
+(called by :meth:`Master.run <orchestrator.engine.master.Master.run>`) removes
+every earlier one before the run starts, so metrics and plots always come
+from the file this run wrote, never from an older run in another record
+format. The command line first refuses a folder that holds results unless
+``--overwrite`` is given (:func:`refuse_earlier_results`).
+
+``summary.json`` is written before anything is loaded (:func:`start_summary`,
+status ``running``) and, if the master never took it over -- a Ctrl-C or an
+error while the scenario, the FMUs' descriptions or the stability check load
+-- ended by :func:`end_summary` with ``failed`` or ``interrupted``.
+"""
+from __future__ import annotations
+
+import json
+import os
+import time as _time
+from pathlib import Path
+
+from ..errors import OutputError
+
+#: every file a run (and its metrics and figure) writes into its folder; results.bin is the retired binary format
+RUN_FILES = ("results.csv", "results.arrows", "results.parquet", "results.bin", "summary.json", "summary.json.tmp",
+             "metrics.json", "figure.png")
+FINAL_STATUSES = ("completed", "failed", "interrupted")
+
+
+def earlier_results(out_dir) -> list:
+    """The files of :data:`RUN_FILES` that ``out_dir`` holds (sorted names)."""
+    out_dir = Path(out_dir)
+    return sorted(name for name in RUN_FILES if (out_dir / name).is_file() or (out_dir / name).is_symlink())
+
+
+def refuse_earlier_results(out_dir, overwrite: bool, flag: str = "--out") -> None:
+    """:class:`OutputError` if ``out_dir`` holds results and not ``overwrite`` (the flag named in the message)."""
+    found = earlier_results(out_dir)
+    if found and not overwrite:
+        raise OutputError(f"{flag} {out_dir}: the folder holds the results of an earlier run ({', '.join(found)}); "
+                          "give a new folder, or add --overwrite to replace them")
+
+
+def results_folder(out_dir) -> Path:
+    """``out_dir`` created and cleared of earlier run files (``summary.json`` is replaced by the run's own), or
+    :class:`OutputError` naming it and the fix."""
+    out_dir = Path(out_dir)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        for name in earlier_results(out_dir):
+            if name != "summary.json":  # replaced atomically by the run's first summary: one is always there
+                (out_dir / name).unlink()
+    except OSError as exc:
+        raise OutputError(f"cannot create the results folder {out_dir}: {exc.strerror or exc}; choose a writable "
+                          "folder with --out") from None
+    return out_dir
+
+
+def write_summary(path: Path, summary: dict) -> None:
+    """Write ``summary.json`` atomically (a temporary file renamed over the old one).
+
+    On a full disk the temporary file cannot be created; then the old summary is
+    overwritten in place (truncating it frees its blocks first). Never raises.
+    """
+    path = Path(path)
+    tmp = path.with_suffix(".json.tmp")
+    text = json.dumps(summary, indent=2, sort_keys=True) + "\n"
+    try:
+        tmp.write_text(text, encoding="utf-8")
+        os.replace(tmp, path)
+    except OSError:
+        try:
+            tmp.unlink(missing_ok=True)
+            path.write_text(text, encoding="utf-8")
+        except OSError:
+            pass
+
+
+def start_summary(out_dir, scenario) -> Path:
+    """``out_dir/summary.json`` saying ``running`` (nothing loaded yet); the folder is created and cleared."""
+    out_dir = results_folder(out_dir)
+    write_summary(out_dir / "summary.json", {"scenario": str(scenario), "status": "running", "phase": "loading",
+                                              "steps": 0, "rows": 0, "results": None, "started": _time.time()})
+    return out_dir / "summary.json"
+
+
+def read_summary(out_dir) -> dict | None:
+    """The folder's ``summary.json``, or None if it is missing or unreadable."""
+    try:
+        return json.loads((Path(out_dir) / "summary.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+
+
+def end_summary(out_dir, status: str, error: str, error_type: str) -> dict | None:
+    """End a summary the master did not take over (still ``running``) with ``status``; return the final summary."""
+    summary = read_summary(out_dir)
+    if summary is not None and summary.get("status") in FINAL_STATUSES:
+        return summary
+    summary = summary or {"steps": 0, "rows": 0, "results": None}
+    summary.update(status=status, error=error, error_type=error_type)
+    summary.pop("phase", None)
+    write_summary(Path(out_dir) / "summary.json", summary)
+    return summary

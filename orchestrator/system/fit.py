@@ -1,0 +1,43 @@
+"""Does a replacement FMU fit the place it was given for (``--fmu`` or the scenario's ``[fmus]``)?
+
+Checked before the connections, so that an FMU given for the wrong component
+(the observer as the plant) is reported as the user's choice of FMU, naming
+the flag or table entry that chose it, and not as a connector to fix in the
+``.ssd`` the user never touched.
+"""
+from __future__ import annotations
+
+from ..errors import WiringError
+
+
+def check_replacements(system, fmus: dict, origins: dict) -> None:
+    """Every replaced component's FMU has the connectors the system wires to it, with their causality."""
+    for component, origin in origins.items():
+        comp = system.components.get(component)
+        if comp is None:
+            continue
+        fmu = fmus[component]
+        missing = [c.name for c in comp.connectors.values() if c.name not in fmu.variables]
+        wrong = [f"{c.name} (an {fmu.variables[c.name].causality} there, the system needs an {c.kind})"
+                 for c in comp.connectors.values() if c.name in fmu.variables and c.kind in ("input", "output")
+                 and fmu.variables[c.name].causality != c.kind]
+        if not missing and not wrong:
+            continue
+        problems = []
+        if missing:
+            problems.append(f"it has no port {', '.join(missing[:6])}{' ...' if len(missing) > 6 else ''}")
+        if wrong:
+            problems.append(", ".join(wrong[:4]))
+        raise WiringError(
+            f"{origin}: {fmu.path.name} (model {fmu.md.modelName!r}) does not fit component {component!r} of "
+            f"{system.path.name}: {'; '.join(problems)} of the {len(comp.connectors)} connectors the system wires "
+            f"to {component!r}; give an FMU made for that place (python -m orchestrator check-fmu CONTRACT FMU "
+            "compares an FMU with one of ours)")
+
+
+def suggest(name: str, candidates) -> str:
+    """'; did you mean 'x'?' for the close matches of a misspelt name ('' if none)."""
+    import difflib
+
+    close = difflib.get_close_matches(name, list(candidates), n=3, cutoff=0.5)
+    return f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
