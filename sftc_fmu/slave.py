@@ -12,7 +12,7 @@ from xml.etree.ElementTree import SubElement
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
 
-from .units import unit_definitions_element
+from .units import list_parameters_element, unit_definitions_element
 
 CONFIG_FILE = "fmu_config.json"
 
@@ -268,6 +268,9 @@ class BlockSlave(Fmi2Slave):
         cosim_index = next(i for i, c in enumerate(children) if c.tag == "CoSimulation")
         if units:
             root.insert(cosim_index + 1, unit_definitions_element(units))
+        lists = list_parameters_element(self.block.ports)
+        if lists is not None:  # FMI 2.0 order: ... DefaultExperiment, VendorAnnotations, ModelVariables
+            root.insert(list(root).index(root.find("ModelVariables")), lists)
         inputs, outputs = [], []
         for index, sv in enumerate(root.find("ModelVariables"), start=1):
             port = ports[sv.get("name")]

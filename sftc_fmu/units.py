@@ -7,7 +7,13 @@ uses the display units to accept scenario values such as ``3.8 mm`` or ``30 deg`
 from __future__ import annotations
 
 import math
-from xml.etree.ElementTree import Element, SubElement
+from xml.etree.ElementTree import Element, SubElement, register_namespace
+
+#: the ``VendorAnnotations`` tool under which an FMU states the element unit and range of its list parameters,
+#: and the XML namespace of that annotation (FMI 2.0 allows one element of another namespace per tool)
+LIST_TOOL = "sftc-cosim"
+LIST_NS = "urn:sftc-cosim:list-parameters"
+register_namespace("sftc", LIST_NS)
 
 #: name -> (base-unit exponents, {display unit: (factor, offset)})
 UNITS: dict = {
@@ -55,4 +61,23 @@ def unit_definitions_element(names) -> Element:
             if offset:
                 attrs["offset"] = repr(offset)
             SubElement(unit, "DisplayUnit", attrs)
+    return root
+
+
+def list_parameters_element(ports):
+    """``<VendorAnnotations><Tool name="sftc-cosim"><Lists xmlns="urn:..."><ListParameter name= unit= min= max=/>``
+    for the String parameters that hold lists of numbers with a unit or a range (FMI 2.0 has no arrays), or None."""
+    lists = [p for p in ports if p.type == "String" and p.causality == "parameter"
+             and (p.unit or p.min is not None or p.max is not None)]
+    if not lists:
+        return None
+    root = Element("VendorAnnotations")
+    tool = SubElement(SubElement(root, "Tool", {"name": LIST_TOOL}), f"{{{LIST_NS}}}Lists")
+    for p in lists:
+        attrs = {"name": p.name, "unit": p.unit or ""}
+        if p.min is not None:
+            attrs["min"] = repr(float(p.min))
+        if p.max is not None:
+            attrs["max"] = repr(float(p.max))
+        SubElement(tool, f"{{{LIST_NS}}}ListParameter", attrs)
     return root

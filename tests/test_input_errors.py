@@ -136,9 +136,19 @@ def test_zero_inertia_is_refused_at_initialisation(built_fmus, root, tmp_path):
         Master(load_scenario(path)).run(tmp_path / "out", progress=False)
 
 
-@pytest.mark.parametrize("P", [0.0, -1e-3])
+def test_pretension_outside_its_declared_range(built_fmus, root, tmp_path):
+    """P_initial < 0 is outside the range the scenario FMU declares ([0, 0.05] m, the plant input's): refused by the
+    master before anything is instantiated."""
+    path = _scenario(tmp_path, root, "[parameters.scenario]\nP_initial = -1e-3\n")
+    with pytest.raises(WiringError, match=r"scenario\.toml: \[parameters\.scenario\] P_initial: scenario\.P_initial = "
+                                          r"-0\.001 m is outside its range \[0\.0, 0\.05\] m"):
+        Master(load_scenario(path))
+
+
+@pytest.mark.parametrize("P", [0.0])
 def test_pretension_not_positive(built_fmus, root, tmp_path, P):
-    """P <= 0 in the fault schedule is refused before the first step (the scenario FMU's initialisation)."""
+    """P = 0 (inside the declared range) in the fault schedule is refused before the first step (the scenario FMU's
+    initialisation, Eq. (18) needs P > 0)."""
     path = _scenario(tmp_path, root, f"[parameters.scenario]\nP_initial = {P}\n")
     with pytest.raises(FmuError, match=rf"component 'scenario' \(scenario_maccepa\.fmu\): fmi2ExitInitializationMode .*"
                                        rf"scenario_maccepa: P_initial = {P!r} m, P_step_values = \[\] m: "

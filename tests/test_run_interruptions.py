@@ -21,6 +21,7 @@ import pandas as pd
 import pytest
 
 import orchestrator.engine.recorder as recorder_module
+import orchestrator.engine.run_folder as run_folder
 from orchestrator.cli import main
 from orchestrator.errors import OutputError
 from orchestrator.engine.master import Master
@@ -104,13 +105,17 @@ def _fig5(root, tmp_path, stop_time=5.0):
     return Master(load_scenario(root / "scenarios" / "maccepa_fig5.toml", stop_time=stop_time))
 
 
-def test_full_disk_before_the_first_row(built_fmus, root, tmp_path):
+def test_full_disk_before_the_first_row(built_fmus, root, tmp_path, monkeypatch):
     out = tmp_path / "out"
     out.mkdir()
     (out / "results.csv").symlink_to("/dev/full")
+    # a run removes an earlier results.csv before it starts: keep this one, the full disk
+    monkeypatch.setattr(run_folder, "RUN_FILES", tuple(f for f in run_folder.RUN_FILES if f != "results.csv"))
     with pytest.raises(OutputError, match=r"cannot write results to .*results\.csv: No space left on device; choose a "
                                           r"writable folder with --out \(and free space\)"):
         _fig5(root, tmp_path).run(out, progress=False)
+    summary = json.loads((out / "summary.json").read_text())  # the recorder is opened inside the run's try
+    assert (summary["status"], summary["error_type"], summary["rows"]) == ("failed", "OutputError", 0)
 
 
 def test_full_disk_during_the_run_leaves_no_partial_row(built_fmus, root, tmp_path, monkeypatch):

@@ -29,6 +29,7 @@ from pathlib import Path
 
 from sftc_core.errors import SftcError
 
+from ..system.scenario import CommandLineSet
 from . import analyses, interop, maintenance
 from . import run as running
 
@@ -44,8 +45,9 @@ def build_parser() -> argparse.ArgumentParser:
             p.add_argument("--stop-time", type=float, help="override the scenario's stop time [s]")
         p.add_argument("--step", type=float, help="communication step [s] (default: the scenario's, 1 ms)")
         p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), help="override the scenario's algorithm")
-        p.add_argument("--set", action="append", metavar="COMPONENT.PARAM=VALUE",
-                       help="override a parameter, e.g. --set controller.d_c=1.5 or --set 'scenario.P_initial=3.5 mm'")
+        p.add_argument("--set", action="append", metavar="COMPONENT.PARAM=VALUE", type=CommandLineSet,
+                       help="override a parameter, e.g. --set controller.d_c=1.5 or --set scenario.P_initial=3.5mm "
+                            "(a port with display units needs its unit: mm or m, deg or rad, ms or s)")
         p.add_argument("--fmu", action="append", metavar="COMPONENT=PATH",
                        help="replace a component's FMU (swap a part), e.g. --fmu plant=build/fmus/plant_maccepa_c.fmu")
 
@@ -131,7 +133,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--figure", action="append", choices=("fig11", "fig12"), help="only this figure (repeatable; default both)")
     p.add_argument("--stop-time", type=float, help="override the scenarios' stop time [s] (30 s; the fault is at 15 s)")
     p.add_argument("--step", type=float, help="override the scenarios' communication step [s] (1 ms)")
-    p.add_argument("--set", action="append", metavar="COMPONENT.PARAM=VALUE",
+    p.add_argument("--set", action="append", metavar="COMPONENT.PARAM=VALUE", type=CommandLineSet,
                    help="override a parameter in every run, e.g. --set controller.d_c=0 or --set plant.stribeck_neg=0.6")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=analyses.lever)
@@ -146,7 +148,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run a k_int,d outside the Eq. (12) bound and measure the documented saturation")
     p.add_argument("--cosim", action="store_true", help="co-simulate the built FMUs through the master instead of the in-process loop")
     p.add_argument("--out", type=Path, help="results folder with --cosim (default runs/stiffness)")
-    p.add_argument("--set", action="append", metavar="COMPONENT.PARAM=VALUE", help="override a parameter")
+    p.add_argument("--set", action="append", metavar="COMPONENT.PARAM=VALUE", type=CommandLineSet,
+                   help="override a parameter")
     p.set_defaults(func=analyses.stiffness)
 
     p = sub.add_parser("write-ssd", help="regenerate systems/*.ssd from the built FMUs")

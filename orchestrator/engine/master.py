@@ -42,6 +42,33 @@ class _Port:
         self.inputs = []  # (batch, getter of source buffer values)
         self.ranges = []  # (buffer index, lo, hi) of each output with a declared range
         self.range_names = {}  # buffer index -> (variable name, unit), for the error message
+        self.input_ranges = []  # (buffer index, lo, hi, link) of each input whose range its source may leave
+
+
+def _range(v) -> tuple:
+    lo = float(v.min) if getattr(v, "min", None) is not None else -math.inf
+    hi = float(v.max) if getattr(v, "max", None) is not None else math.inf
+    return lo, hi
+
+
+def _narrower_range(link):
+    """The destination input's declared range if the source output's declared range does not lie inside it."""
+    if link.type != "Real":
+        return None
+    lo, hi = _range(link.dst_var)
+    if not (math.isfinite(lo) or math.isfinite(hi)):
+        return None
+    src_lo, src_hi = _range(link.src_var)
+    return None if lo <= src_lo and src_hi <= hi else (lo, hi)
+
+
+def _report_input_range(link, x, lo, hi, t, port):
+    unit = link.dst_var.unit or ""
+    raise DivergenceError(
+        f"input out of range at t = {t:.6g} s: {link.dst}.{link.dst_var.name} = {x:.6g} {unit} is outside the range "
+        f"[{lo:.6g}, {hi:.6g}] {unit} that {port.inst.path.name} declares for this input; it comes from "
+        f"{link.src}.{link.src_var.name}: check the parameters that set it",
+        time=t, component=link.dst, signal=link.dst_var.name)
 
 
 class Master:
@@ -112,6 +139,7 @@ class Master:
                     idx = [slot[(l.src, l.src_var.name)] for l in links]
                     getter = operator.itemgetter(*idx) if len(idx) > 1 else (lambda buf, _i=idx[0]: (buf[_i],))
                     ports[c].inputs.append((batch, getter))
+                    ports[c].input_ranges += [(i, *r, l) for i, l in zip(idx, links) if (r := _narrower_range(l))]
         columns = ["time"] + [f"{c}.{v.name}" for c, v in self.recorded]
         record_idx = [slot[(c, v.name)] for c, v in self.recorded]
         return ports, n, columns, record_idx
@@ -145,6 +173,9 @@ class Master:
     @staticmethod
     def _set_inputs(port, buf, t) -> None:
         inst = port.inst
+        for i, lo, hi, link in port.input_ranges:  # before the first step (initialisation) and at every step
+            if not lo <= buf[i] <= hi:
+                _report_input_range(link, buf[i], lo, hi, t, port)
         for batch, getter in port.inputs:
             batch.values[:] = getter(buf)
             inst.set(batch, t)

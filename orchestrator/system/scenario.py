@@ -19,7 +19,10 @@ A scenario is a TOML file::
     ref_amplitude = { value = 30, unit = "deg" }  # any unit or display unit of the port
     P_step_times = [33.0, 68.0]                   # lists become String parameters
 
-Values without a unit are in the port's own (SI) unit.
+Values without a unit are in the port's own (SI) unit; a list takes one unit for
+all its elements (``P_step_values = { value = [2.8, 1.7], unit = "mm" }``). On
+the command line ``--set`` needs the unit for a port that has display units
+(``--set scenario.P_initial=3.5mm``; a bare ``3.5`` is refused as ambiguous).
 """
 from __future__ import annotations
 
@@ -39,11 +42,18 @@ RECORD_FORMATS = ("csv", "arrow")
 
 @dataclass(frozen=True)
 class ParameterValue:
-    """A parameter value from a scenario: ``value`` in ``unit`` ("" = the port's unit); ``origin`` for messages."""
+    """A parameter value from a scenario: ``value`` in ``unit`` ("" = the port's unit); ``origin`` for messages;
+    ``command_line``: typed by the user after ``--set`` (a bare number is then refused for a port with display
+    units, :mod:`orchestrator.system.values`)."""
 
     value: object
     unit: str = ""
     origin: str = ""
+    command_line: bool = False
+
+
+class CommandLineSet(str):
+    """A ``--set`` text the user typed (argparse's ``type``); plain strings are overrides made by code (campaigns)."""
 
 
 @dataclass
@@ -228,24 +238,36 @@ def set_recording(sc: Scenario, record_every, record_format, where: str) -> None
     sc.record_format = record_format
 
 
-_WITH_UNIT = re.compile(r"^\s*([-+0-9.eE]+)\s+([A-Za-z][A-Za-z0-9./]*)\s*$")
+_NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
+_UNIT = r"[A-Za-z%][A-Za-z0-9./]*"
+_WITH_UNIT = re.compile(rf"^\s*({_NUMBER})\s*({_UNIT})\s*$")  # "3.5 mm" and "3.5mm"
+_LIST_WITH_UNIT = re.compile(rf"^\s*(\[[^\]]*\])\s*({_UNIT})\s*$")  # "[1.8, 3.5] mm"
 
 
 def parse_override(text: str):
-    """Parse ``component.param=value`` (value in TOML syntax, or ``number unit``) into ``(component, name, ParameterValue)``."""
+    """Parse ``component.param=value`` (value in TOML syntax, ``number unit``, ``numberunit`` or
+    ``[numbers] unit``) into ``(component, name, ParameterValue)``."""
     origin = f"--set {text}"
+    cli = isinstance(text, CommandLineSet)
     if "=" not in text or "." not in text.split("=", 1)[0]:
         raise ScenarioError(f"{origin}: write --set component.parameter=value, e.g. --set controller.d_c=1.5")
-    key, raw = text.split("=", 1)
+    key, raw = str(text).split("=", 1)
     component, name = key.strip().split(".", 1)
     m = _WITH_UNIT.match(raw)
     if m:
         try:
-            return component, name, ParameterValue(float(m.group(1)), m.group(2), origin)
+            return component, name, ParameterValue(float(m.group(1)), m.group(2), origin, cli)
         except ValueError:
+            pass
+    m = _LIST_WITH_UNIT.match(raw)
+    if m:
+        try:
+            value = tomllib.loads(f"v = {m.group(1)}")["v"]
+            return component, name, ParameterValue(value, m.group(2), origin, cli)
+        except tomllib.TOMLDecodeError:
             pass
     try:
         value = tomllib.loads(f"v = {raw}")["v"]
     except tomllib.TOMLDecodeError:
         value = raw  # a bare word: a string
-    return component, name, ParameterValue(value, "", origin)
+    return component, name, ParameterValue(value, "", origin, cli)

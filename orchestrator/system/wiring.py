@@ -10,6 +10,7 @@ import math
 from dataclasses import dataclass
 
 from ..errors import WiringError
+from .values import check_range, from_unit, list_parameters, list_value, refuse_bare_number
 
 
 def _suggest(name: str, candidates) -> str:
@@ -79,15 +80,6 @@ def check_connections(system, fmus: dict) -> list:
     return links
 
 
-def _display_factor(md, unit_name: str, display: str):
-    for u in md.unitDefinitions:
-        if u.name == unit_name:
-            for d in u.displayUnits:
-                if d.name == display:
-                    return d.factor, d.offset
-    return None
-
-
 def convert_parameter(component: str, fmu, name: str, pv, scenario_path) -> object:
     """Check a scenario parameter against the FMU and return the value to set (in the variable's unit)."""
     v = fmu.variables.get(name)
@@ -100,11 +92,10 @@ def convert_parameter(component: str, fmu, name: str, pv, scenario_path) -> obje
         raise WiringError(f"{origin}: {component}.{name} is {v.causality} ({v.variability}); only parameters and "
                           "inputs take values from a scenario")
     value = pv.value
+    cli = getattr(pv, "command_line", False)
     if v.type == "String":
-        if isinstance(value, list):
-            if not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in value):
-                raise WiringError(f"{origin}: a list for the String parameter {component}.{name} must hold numbers")
-            return " ".join(repr(float(x)) for x in value)
+        if isinstance(value, list) or (name in list_parameters(fmu.path) and isinstance(value, str)):
+            return list_value(fmu, name, value, pv.unit, origin, f"{component}.{name}", cli)
         if not isinstance(value, str):
             raise WiringError(f"{origin}: {component}.{name} is a String parameter; give a string or a list of numbers")
         return value
@@ -122,19 +113,10 @@ def convert_parameter(component: str, fmu, name: str, pv, scenario_path) -> obje
     if not math.isfinite(value):
         raise WiringError(f"{origin}: {component}.{name} = {value!r} is not finite; give a finite number")
     unit = _unit(v)
-    if pv.unit and pv.unit != unit:
-        conv = _display_factor(fmu.md, unit, pv.unit)
-        if conv is None:
-            displays = [d.name for u in fmu.md.unitDefinitions if u.name == unit for d in u.displayUnits]
-            allowed = ", ".join([repr(unit)] + [repr(d) for d in displays]) if unit else "none (dimensionless)"
-            raise WiringError(f"{origin}: unit {pv.unit!r} does not fit {component}.{name} [{unit or '1'}]; "
-                              f"allowed units: {allowed}")
-        factor, offset = conv
-        value = (value - offset) / factor
-    lo, hi = getattr(v, "min", None), getattr(v, "max", None)
-    if lo is not None and value < float(lo) or hi is not None and value > float(hi):
-        raise WiringError(f"{origin}: {component}.{name} = {value!r} {unit} is outside its range "
-                          f"[{lo if lo is not None else '-inf'}, {hi if hi is not None else 'inf'}] {unit}")
+    if cli and not pv.unit:
+        refuse_bare_number(fmu.md, unit, value, origin, f"{component}.{name}")
+    value = from_unit(fmu.md, unit, pv.unit, value, origin, f"{component}.{name}")
+    check_range(value, getattr(v, "min", None), getattr(v, "max", None), origin, f"{component}.{name}", unit)
     return value
 
 
@@ -143,7 +125,9 @@ def check_parameters(scenario, system, fmus: dict, connected_inputs: set) -> dic
     out = {}
     for component, table in scenario.parameters.items():
         if component not in system.components:
-            raise WiringError(f"{scenario.path}: [parameters.{component}]: the system {system.path.name} has no "
+            typed = [pv.origin for pv in table.values() if pv.origin.startswith("--set")]
+            where = typed[0] if typed and len(typed) == len(table) else f"{scenario.path}: [parameters.{component}]"
+            raise WiringError(f"{where}: the system {system.path.name} has no "
                               f"component {component!r}{_suggest(component, system.components)}; components are "
                               f"{', '.join(system.components)}")
         fmu = fmus[component]

@@ -38,12 +38,14 @@ class FmuSpec:
 
 
 def _fault_dicts(faults) -> list:
-    return [dict(name=f.name, unit=f.unit, initial=f.initial, description=f.description) for f in faults]
+    return [dict(name=f.name, unit=f.unit, initial=f.initial, description=f.description, min=f.min, max=f.max)
+            for f in faults]
 
 
 def spea_faults(q: int) -> tuple:
     """Fault channels ``k_1 ... k_{q-1}`` [N.m/rad] of the +SPEA scenario."""
-    return tuple(FaultChannel(f"k_{j}", "N.m/rad", nominal_stiffness(j), f"true stiffness of spring {j} (fault schedule)")
+    return tuple(FaultChannel(f"k_{j}", "N.m/rad", nominal_stiffness(j), f"true stiffness of spring {j} (fault schedule)",
+                              0.0, 1000.0)
                  for j in range(1, q))
 
 

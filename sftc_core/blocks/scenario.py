@@ -5,7 +5,10 @@ torque ``tau_int`` and one piecewise-constant output per fault channel (the
 MACCEPA's pretension ``P``; the +SPEA's spring stiffnesses ``k_1``...). Lists
 (step times and values, push times and amplitudes) are String parameters of
 whitespace- or comma-separated numbers, because FMI 2.0 has no array type;
-the master converts TOML arrays to that form.
+the master converts TOML arrays to that form. A list port's ``unit``, ``min``
+and ``max`` are those of each element; the FMU states them in its model
+description's ``VendorAnnotations`` (:mod:`sftc_fmu.slave`), and the master
+converts and range-checks each element like a scalar.
 """
 from __future__ import annotations
 
@@ -21,22 +24,25 @@ _I = Interaction()
 
 @dataclass(frozen=True)
 class FaultChannel:
-    """One fault output: ``name`` (port name), ``unit``, nominal ``initial`` value, ``description``."""
+    """One fault output: ``name`` (port name), ``unit``, nominal ``initial`` value, ``description``, and the range
+    [``min``, ``max``] of its values (the range of the plant input it drives; None: unbounded)."""
 
     name: str
     unit: str
     initial: float
     description: str
+    min: float | None = None
+    max: float | None = None
 
 
-MACCEPA_FAULTS = (FaultChannel("P", "m", 3.8e-3, "true spring pretension P [m] (fault schedule)"),)
+MACCEPA_FAULTS = (FaultChannel("P", "m", 3.8e-3, "true spring pretension P [m] (fault schedule)", 0.0, 0.05),)
 
 
 def spea_faults(q: int, initial=(7.4, 7.8)) -> tuple:
     """Fault channels ``k_1 ... k_{q-1}`` [N.m/rad] of the +SPEA."""
     return tuple(
         FaultChannel(f"k_{j}", "N.m/rad", initial[j - 1] if j - 1 < len(initial) else initial[-1],
-                     f"true stiffness k_{j} of elastic unit {j} [N.m/rad] (fault schedule)")
+                     f"true stiffness k_{j} of elastic unit {j} [N.m/rad] (fault schedule)", 0.0, 1000.0)
         for j in range(1, q)
     )
 
@@ -51,9 +57,12 @@ class ScenarioBlock(Block):
         fault_ports = []
         for f in self.faults:
             fault_ports += [
-                parameter(f"{f.name}_initial", f.initial, f.unit, f"value of {f.name} before the first step"),
-                parameter(f"{f.name}_step_times", "", "", f"times [s] at which {f.name} steps (list of numbers)"),
-                parameter(f"{f.name}_step_values", "", "", f"values of {f.name} from each step time on, in {f.unit} (list of numbers)"),
+                parameter(f"{f.name}_initial", f.initial, f.unit, f"value of {f.name} before the first step",
+                          min=f.min, max=f.max),
+                parameter(f"{f.name}_step_times", "", "s", f"times [s] at which {f.name} steps (list of numbers in s)",
+                          min=0.0),
+                parameter(f"{f.name}_step_values", "", f.unit, f"values of {f.name} from each step time on "
+                          f"(list of numbers in {f.unit})", min=f.min, max=f.max),
                 real(f.name, "output", f.initial, f.unit, f.description),
             ]
         self.ports = (
@@ -66,15 +75,15 @@ class ScenarioBlock(Block):
             parameter("ref_end", _R.end, "rad", "sigmoid end value"),
             parameter("ref_center", _R.center, "s", "sigmoid mid-point time"),
             parameter("ref_time_constant", _R.time_constant, "s", "sigmoid time constant", min=0.0),
-            parameter("push_times", "", "", "start times [s] of the interaction pushes (list of numbers)"),
-            parameter("push_amplitudes", "", "", "peak torque [N.m] of each push, or one value for all (list of numbers)"),
+            parameter("push_times", "", "s", "start times [s] of the interaction pushes (list of numbers in s)", min=0.0),
+            parameter("push_amplitudes", "", "N.m", "peak torque [N.m] of each push, or one value for all (list of numbers in N.m)"),
             parameter("push_duration", _I.push_duration, "s", "duration of each sin^2 push", min=0.0),
             parameter("tau_sine_amplitude", _I.sine_amplitude, "N.m", "amplitude of a sinusoidal interaction torque"),
             parameter("tau_sine_frequency", _I.sine_frequency, "Hz", "frequency of the sinusoidal interaction torque", min=0.0),
             parameter("tau_sine_start", _I.sine_start, "s", "start time of the sinusoidal interaction torque"),
             parameter("tau_sine_stop", _I.sine_stop, "s", "stop time of the sinusoidal interaction torque"),
-            parameter("tau_level_times", "", "", "times [s] at which a constant interaction torque level starts to blend in (list of numbers)"),
-            parameter("tau_level_values", "", "", "constant interaction torque [N.m] from each level time on (list of numbers)"),
+            parameter("tau_level_times", "", "s", "times [s] at which a constant interaction torque level starts to blend in (list of numbers in s)", min=0.0),
+            parameter("tau_level_values", "", "N.m", "constant interaction torque [N.m] from each level time on (list of numbers in N.m)"),
             parameter("tau_level_ramp", _I.level_ramp, "s", "duration of the smooth blend between torque levels", min=0.0),
             *fault_ports,
             real("phi_o_d", "output", 0.0, "rad", "output reference phi_o,d"),
