@@ -166,15 +166,16 @@ def run_sweep(campaign_path, out_dir, scheduler=None, workers: int = 2, runs: in
     except OSError as exc:
         raise OutputError(f"cannot create {out}: {exc.strerror or exc}; choose a writable folder with --out") from None
     fixed_sets = [f"{k}={toml_value(v)}" for k, v in campaign.fixed.items() if k not in KNOBS]
-    base_master = Master(load_scenario(campaign.scenario, fixed_sets, campaign.stop_time,
-                                       origins={"stop_time": f"{campaign.path}: stop_time (or sweep --stop-time)"}))
-    base = base_values(base_master)
-    from ..analyses.event_windows import warn_missed_events
-
-    warn_missed_events(base_master, log or (lambda line: print(f"warning: sweep: {line}", file=sys.stderr)))
+    origins = {"stop_time": f"{campaign.path}: stop_time (or sweep --stop-time)"}
+    base = base_values(Master(load_scenario(campaign.scenario, fixed_sets, campaign.stop_time, origins=origins)))
     tasks = []
     for i, run in enumerate(campaign.runs):
         tasks.append((i, run, run_overrides(campaign, run, base)))
+    if tasks:  # the first run's schedule (knobs such as fault.time applied) against the stop time
+        from ..analyses.event_windows import warn_missed_events
+
+        first = Master(load_scenario(campaign.scenario, tasks[0][2], campaign.stop_time, origins=origins))
+        warn_missed_events(first, log or (lambda line: print(f"warning: sweep: {line}", file=sys.stderr)))
     client, cluster = _client(scheduler, workers)
     wall0 = _time.perf_counter()
     rows = []

@@ -34,8 +34,13 @@ def earlier_results(out_dir) -> list:
 
 
 def refuse_earlier_results(out_dir, overwrite: bool, flag: str = "--out") -> None:
-    """:class:`OutputError` if ``out_dir`` holds results and not ``overwrite`` (the flag named in the message)."""
+    """:class:`OutputError` if ``out_dir`` holds results and not ``overwrite`` (the flag named in the message).
+
+    A summary alone of a run that recorded no row (refused input, Ctrl-C while loading) is not results.
+    """
     found = earlier_results(out_dir)
+    if set(found) <= {"summary.json", "summary.json.tmp"} and (read_summary(out_dir) or {}).get("rows", 0) == 0:
+        found = []
     if found and not overwrite:
         raise OutputError(f"{flag} {out_dir}: the folder holds the results of an earlier run ({', '.join(found)}); "
                           "give a new folder, or add --overwrite to replace them")
