@@ -22,7 +22,9 @@ def test_run_warns_when_it_ends_before_the_faults_and_metrics_say_why(built_fmus
         "warning: the run ends at 0.2 s, before the faults at 33, 68 s (scenario.P_step_times); nothing after them is "
         "simulated, so the metrics after a fault are empty (lengthen --stop-time or move the events)")
     m = json.loads((tmp_path / "metrics.json").read_text())
-    assert m["faults"] == [] and m["not_computed"]["faults"].startswith("no step of scenario.P between 0 and 0.2")
+    assert m["faults"] == [] and m["not_computed"]["faults"] == (
+        f"no step of scenario.P between 0 and {m['end_time']:g} s: the run ends before the scheduled faults, or none "
+        "is scheduled")
     assert m["not_computed"]["static_interaction_stiffness"].startswith("no sample at rest under a load")
     assert "faults: not computed (no step of scenario.P" in captured.out
     assert "nan" not in captured.out

@@ -121,3 +121,18 @@ def test_nan_in_the_outputs_of_a_block_is_refused_by_the_next_block(fault_system
     plant.tau_int = math.nan
     with pytest.raises(ParameterError, match=r"plant_maccepa input tau_int is not finite at t = 0\.25 s"):
         plant.do_step(0.25, H)
+
+
+def test_finite_outputs_whose_sum_overflows_are_not_a_divergence(fault_system, tmp_path):
+    """rel_fault's two outputs are 1e308 each: finite, but their sum (the master's quick non-finite check) is inf.
+    The master used to look for the non-finite one, found none and crashed with IndexError, leaving the summary
+    "running"; now the values pass, and the run fails where something really diverges: the plant, driven by
+    1e308 N m."""
+    from orchestrator.errors import SimulationError
+
+    path = fault_system("none", "amplitude = 1e308\nlength_before = 1e308\nlength_after = 1e308\n")
+    with pytest.raises(SimulationError) as info:
+        _run(path, tmp_path / "out")
+    assert info.value.component == "plant", info.value
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["status"] == "failed" and summary["error_type"] in ("DivergenceError", "FmuStepError")

@@ -179,6 +179,9 @@ def main(argv=None) -> int:
         if results is not None:
             print(f"results up to the failure are in {results}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
+    except KeyboardInterrupt:  # before a command took over (parsing) or in a command without its own handling
+        from ..early_interrupt import end_summary
+
+        end_summary(sys.argv[1:] if argv is None else argv)
         print("error: interrupted (Ctrl-C)", file=sys.stderr)
         return 130
