@@ -1,14 +1,17 @@
-"""Benchmark: memory of a long run stays flat (resident set size against simulated time).
+"""Benchmark: memory of a long run stays flat over the whole process (resident set size against simulated time).
 
-    python benchmarks/bench_memory.py [--stop-time 3600] [--every 5]
+    python benchmarks/bench_memory.py [--stop-time 3600] [--every 1] [--compiled-plant]
 
 Runs the Fig. 5 system (noise, UKF, two faults) for ``--stop-time`` simulated
 seconds at 1 ms through ``python -m orchestrator run`` in a child process,
 recording two signals only (a 1-hour run of every port would be a 1.4 GB CSV).
 Every ``--every`` wall seconds it samples the child's RSS (/proc/PID/statm)
-and the simulated time of the last complete CSV row. It prints the samples,
-the RSS at 10 min and at the end, their ratio, and writes
-benchmarks/latest_memory.txt.
+and the simulated time of the last complete CSV row; when the child exits,
+its peak RSS over its whole life (``ru_maxrss`` from ``wait4``) covers the end
+of the run too -- the end-of-run metrics and everything after the last sample.
+It prints the samples, the RSS at 10 min, the end and the whole-life peak,
+and writes benchmarks/latest_memory.txt. ``--compiled-plant`` swaps in the C
+plant (``plant_maccepa_c.fmu``), which runs the hour in about half the time.
 """
 from __future__ import annotations
 
@@ -48,29 +51,34 @@ def last_time(csv: Path) -> float:
     return 0.0
 
 
-def measure(stop_time: float, every: float, out_dir: Path) -> list:
-    """Run and sample; return ``[(wall s, simulated s, RSS MiB), ...]``."""
+def measure(stop_time: float, every: float, out_dir: Path, compiled_plant: bool = False) -> tuple:
+    """Run and sample; return ``([(wall s, simulated s, RSS MiB), ...], whole-life peak RSS MiB)``."""
     scenario = (ROOT / "scenarios" / "maccepa_fig5.toml").read_text()
     scenario = scenario.replace('system = "../systems/maccepa.ssd"', f'system = "{ROOT / "systems" / "maccepa.ssd"}"')
     scenario = scenario.replace('record = "all"', 'record = ["plant.phi_o", "observer.P_hat"]')
     path = out_dir / "long.toml"
     path.write_text(scenario)
     csv = out_dir / "run" / "results.csv"
+    swap = ["--fmu", f"plant={ROOT / 'build' / 'fmus' / 'plant_maccepa_c.fmu'}"] if compiled_plant else []
     proc = subprocess.Popen([sys.executable, "-m", "orchestrator", "run", str(path), "--out", str(out_dir / "run"),
-                             "--stop-time", repr(stop_time), "--quiet"], cwd=ROOT, stdout=subprocess.DEVNULL,
+                             "--stop-time", repr(stop_time), "--quiet", *swap], cwd=ROOT, stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, text=True)
     samples = []
     t0 = time.monotonic()
-    while proc.poll() is None:
+    while True:
+        pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
+        if pid:
+            break
         try:
             samples.append((time.monotonic() - t0, last_time(csv), rss_mib(proc.pid)))
         except OSError:
-            break
+            pass
         time.sleep(every)
-    _, err = proc.communicate()
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    err = proc.stderr.read()
     if proc.returncode != 0:
         raise RuntimeError(f"the run failed: {err}")
-    return samples
+    return samples, usage.ru_maxrss / 1024.0  # KiB on Linux
 
 
 def at(samples: list, t_sim: float) -> float:
@@ -81,20 +89,23 @@ def at(samples: list, t_sim: float) -> float:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--stop-time", type=float, default=3600.0, help="simulated time [s]")
-    ap.add_argument("--every", type=float, default=5.0, help="sampling period [wall s]")
+    ap.add_argument("--every", type=float, default=1.0, help="sampling period [wall s]")
+    ap.add_argument("--compiled-plant", action="store_true", help="the C plant FMU instead of the Python one")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        samples = measure(args.stop_time, args.every, Path(tmp))
+        samples, peak = measure(args.stop_time, args.every, Path(tmp), args.compiled_plant)
     mark = min(600.0, args.stop_time / 6.0)  # 10 min simulated of a 1-hour run
     early = at(samples, mark)
     late = samples[-1][2]
-    lines = [f"machine: {platform.machine()}, Python {platform.python_version()}, Linux {platform.release()}",
-             f"Fig. 5 system, {args.stop_time:g} s simulated at 1 ms, RSS sampled every {args.every:g} s",
+    lines = [f"machine: {platform.machine()}, Python {platform.python_version()}, Linux {platform.release()}, "
+             f"load average {os.getloadavg()[0]:.1f} at the end",
+             f"Fig. 5 system{' with the compiled plant' if args.compiled_plant else ''}, {args.stop_time:g} s "
+             f"simulated at 1 ms, RSS sampled every {args.every:g} s",
              "wall [s]   simulated [s]   RSS [MiB]"]
     step = max(1, len(samples) // 12)
     lines += [f"{w:8.0f}   {t:13.1f}   {r:9.1f}" for w, t, r in samples[::step]]
-    lines += [f"RSS at {mark:g} s: {early:.1f} MiB, at the end "
-              f"({samples[-1][1]:.0f} s): {late:.1f} MiB, ratio {late / early:.4f}"]
+    lines += [f"RSS at {mark:g} s: {early:.1f} MiB, at the last sample ({samples[-1][1]:.0f} s): {late:.1f} MiB, "
+              f"whole-life peak (end of run and metrics included): {peak:.1f} MiB, peak / 10 min {peak / early:.4f}"]
     text = "\n".join(lines)
     print(text)
     if args.stop_time >= 3600.0:

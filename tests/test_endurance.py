@@ -58,12 +58,15 @@ def test_1000_instantiate_free_cycles_of_every_fmu(root, built_fmus):
 
 @pytest.mark.long
 def test_one_hour_simulated_keeps_memory_flat(root, built_fmus, tmp_path):
-    """RSS at 10 min and at 60 min simulated (Fig. 5 system, 1 ms) within 10 %."""
+    """RSS at 10 min simulated against the peak over the process's whole life (Fig. 5 system with the compiled
+    plant, 1 ms, 1 h): within 10 %. The peak is the child's ``ru_maxrss`` from ``wait4``, so it covers the end
+    of the run -- the metrics that used to load the whole file (716 MiB at 3600 s) -- which a sampler can miss."""
     sys.path.insert(0, str(root / "benchmarks"))
     from bench_memory import at, measure
 
-    samples = measure(3600.0, 10.0, tmp_path)
-    early, late = at(samples, 600.0), samples[-1][2]
-    assert samples[-1][1] >= 3500.0  # the last sample, taken every 10 s wall, falls in the run's last minutes
-    print(f"RSS at 600 s: {early:.1f} MiB, at {samples[-1][1]:.0f} s: {late:.1f} MiB")
-    assert abs(late - early) <= 0.10 * early
+    samples, peak = measure(3600.0, 1.0, tmp_path, compiled_plant=True)
+    early = at(samples, 600.0)
+    assert samples[-1][1] >= 3500.0  # sampled to the run's last minutes
+    print(f"RSS at 600 s: {early:.1f} MiB, at {samples[-1][1]:.0f} s: {samples[-1][2]:.1f} MiB, whole-life peak "
+          f"{peak:.1f} MiB")
+    assert peak - early <= 0.10 * early

@@ -125,7 +125,8 @@ def iter_chunks(path, columns=None, rows: int = CHUNK_ROWS):
     pending, n_pending = [], 0
     for part in source:
         if kind == "arrow":
-            block = np.column_stack([part.column(i).to_numpy(zero_copy_only=False).astype(np.float64) for i in idx]) \
+            block = np.column_stack([part.column(i).to_numpy(zero_copy_only=False).astype(np.float64, copy=False)
+                                     for i in idx]) \
                 if part.num_rows else np.empty((0, len(idx)))
         else:
             lines = part.decode("ascii").splitlines()
