@@ -5,13 +5,13 @@ import copy
 import json
 import operator
 import os
-import pickle
 import traceback
 from xml.etree.ElementTree import SubElement
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
 
+from . import state as state_format
 from .units import list_parameters_element, unit_definitions_element
 
 CONFIG_FILE = "fmu_config.json"
@@ -169,13 +169,21 @@ class BlockSlave(Fmi2Slave):
         self._in_initialization = state["in_initialization"]
         self._initial_outputs_stale = True
 
-    @staticmethod
-    def _fmu_state_to_bytes(state) -> bytes:
-        return pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+    # fmi2SerializeFMUstate / fmi2DeSerializeFMUstate: the block's numbers in typed, versioned JSON, never pickle
+    # (sftc_fmu.state); bytes that are not a state of this FMU raise StateError, reported as fmi2Error
+    def _fmu_state_to_bytes(self, state) -> bytes:
+        return state_format.encode(state["block"], self.modelName, {k: v for k, v in state.items() if k != "block"})
+
+    def _fmu_state_from_bytes(self, data):
+        block, flags = state_format.decode(bytes(data), self.modelName, lambda: self.make_block(self.config),
+                                           self._initialize_restored)
+        return {"block": block, **flags}
 
     @staticmethod
-    def _fmu_state_from_bytes(state: bytes):
-        return pickle.loads(state)
+    def _initialize_restored(block, flags) -> None:
+        """Build what initialisation builds (filters, integrator) in a block rebuilt from a serialized state."""
+        block.check_parameters()
+        block.initialize(flags.get("start_time", 0.0))
 
     # Batched value transfer ----------------------------------------------------
     # pythonfmu's get_real/set_real look every reference up and call a getter or

@@ -161,3 +161,82 @@ def test_slave_class_state_round_trips_in_process(root, name, tmp_path):
     fresh._set_fmu_state(fresh._fmu_state_from_bytes(blob))
     run_c = run(fresh, inputs, outputs, K1, K2)
     assert run_b == run_a and run_c == run_a
+
+
+class _Opens:
+    """A pickle payload: unpickling it calls open(path, "w") -- code run by whoever unpickles the bytes."""
+
+    def __init__(self, path):
+        self.path = str(path)
+
+    def __reduce__(self):
+        return (open, (self.path, "w"))
+
+
+def _instance(built_fmus, name):
+    from orchestrator.engine.fmu import FmuInstance
+
+    inst = FmuInstance(name, built_fmus[name])
+    inst.instantiate()
+    inst.setup(0.0, 1.0)
+    inst.enter_initialization()
+    inst.exit_initialization()
+    return inst
+
+
+def _refused(inst, blob):
+    """fmi2DeSerializeFMUstate of ``blob``: the FMI status it failed with and the FMU's log since."""
+    from fmpy.fmi1 import FMICallException
+
+    inst.log.clear()
+    with pytest.raises(FMICallException) as info:
+        inst.fmu.deSerializeFMUstate(blob)
+    return info.value.status, " | ".join(text for _, text in inst.log)
+
+
+@pytest.mark.parametrize("name", ["observer_maccepa", "plant_spea"])
+def test_a_pickle_payload_is_refused_with_fmi2error_and_never_run(built_fmus, name, tmp_path):
+    import pickle
+
+    marker = tmp_path / "created_by_the_payload"
+    inst = _instance(built_fmus, name)
+    try:
+        status, log = _refused(inst, pickle.dumps(_Opens(marker)))
+        assert status == 3  # fmi2Error
+        assert f"are not a serialized state of {name} (not the JSON state format 'sftc-fmu-state')" in log
+        assert not marker.exists()  # the old pickle.loads would have created it
+        inst.do_step(0.0, H)  # the instance is unharmed
+    finally:
+        inst.close()
+
+
+def test_corrupt_foreign_and_tampered_states_are_refused_with_a_reason(built_fmus, tmp_path):
+    import json
+
+    inst = _instance(built_fmus, "observer_maccepa")
+    other = _instance(built_fmus, "plant_maccepa")
+    try:
+        good = inst.fmu.serializeFMUstate(inst.fmu.getFMUstate())
+        doc = json.loads(bytes(good))
+        assert (doc["format"], doc["version"], doc["model"]) == ("sftc-fmu-state", 1, "observer_maccepa")
+        cases = {
+            bytes(good)[:-7]: "corrupt state of observer_maccepa: not valid JSON",
+            bytes(other.fmu.serializeFMUstate(other.fmu.getFMUstate())): "a state of the FMU 'plant_maccepa', not of "
+                                                                          "'observer_maccepa'",
+            json.dumps({**doc, "version": 99}).encode(): "a state of format version 99; this FMU reads version 1",
+        }
+        tampered = json.loads(bytes(good))
+        tampered["block"]["v"]["ukf"] = {"t": "float", "v": "0x1.0p+0"}  # a number where the filter object lives
+        cases[json.dumps(tampered).encode()] = "block.ukf: the state holds a float where this FMU has a "
+        extra = json.loads(bytes(good))
+        extra["block"]["v"]["__class__"] = {"t": "str", "v": "os.system"}
+        cases[json.dumps(extra).encode()] = "the state's attributes do not fit this FMU"
+        for blob, reason in cases.items():
+            status, log = _refused(inst, blob)
+            assert status == 3 and reason in log, (reason, log)
+        restored = inst.fmu.deSerializeFMUstate(good)  # the genuine state still restores
+        inst.fmu.setFMUstate(restored)
+        inst.fmu.freeFMUstate(restored)
+    finally:
+        inst.close()
+        other.close()
