@@ -47,7 +47,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--scenario", type=Path, default=ROOT / "scenarios" / "maccepa_fig5.toml")
     ap.add_argument("--seconds", type=float, nargs=2, default=(120.0, 3600.0), metavar=("SHORT", "LONG"))
-    ap.add_argument("--record-format", choices=("csv", "binary"), default="csv")
+    ap.add_argument("--record-format", choices=("csv", "arrow"), default="csv")
     args = ap.parse_args(argv)
     rows = []
     for seconds in args.seconds:

@@ -10,11 +10,11 @@ comparison runs in the same process invocation with the contenders alternating
 repeats is reported and the ratios are of medians. Rows:
 
 0. The full-length targets: 120 s of Fig. 5 and Fig. 8, wall time including
-   instantiation, CSV and binary results, with the Python plant and (when it
+   instantiation, CSV and Arrow results, with the Python plant and (when it
    was built) the compiled plant FMU.
 1. Fig. 5 MACCEPA and Fig. 8 +SPEA at 1 ms (Gauss-Seidel): the in-process
    loop of the same blocks (the floor for Python code), our master writing
-   CSV, writing binary, and writing binary with the compiled plant FMU: wall time, real-time factor, us per macro step;
+   CSV, writing Arrow, and writing Arrow with the compiled plant FMU: wall time, real-time factor, us per macro step;
    then one profiled run with the split per FMU (doStep, get/set) and the master.
 2. The same systems in Jacobi against libcosim and fmpy.ssp on the exported
    ``.ssp`` (needs ``orchestrator export-ssp``; skipped with that reason until
@@ -128,23 +128,23 @@ def real_systems(seconds: float, repeats: int, others: bool) -> list:
     for title, system, scen in SYSTEMS:
         scenario = ROOT / "scenarios" / scen
         csv = _timed(lambda: _master_run(scenario, seconds), "loop_time")
-        binary = _timed(lambda: _master_run(scenario, seconds, record_format="binary"), "loop_time")
+        arrow = _timed(lambda: _master_run(scenario, seconds, record_format="arrow"), "loop_time")
         contenders = {
             "in-process loop (same blocks, no FMI)": lambda: _inprocess_wall(scenario, seconds),
             "our master, results.csv": csv,
-            "our master, results.bin": binary,
+            "our master, results.arrows": arrow,
         }
         native = native_plant(system)
         if native:
-            contenders["our master, results.bin, compiled plant FMU"] = _timed(
-                lambda: _master_run(scenario, seconds, record_format="binary", fmus=native), "loop_time")
+            contenders["our master, results.arrows, compiled plant FMU"] = _timed(
+                lambda: _master_run(scenario, seconds, record_format="arrow", fmus=native), "loop_time")
         med = alternate(contenders, repeats)
         ref = med["in-process loop (same blocks, no FMI)"][0]
         lines += [f"### {title}, {seconds:g} s simulated at 1 ms, Gauss-Seidel", "",
                   "Stepping loop only; the master's wall time with instantiation (FMU extraction, "
                   "interpreter start-up in each FMU) is "
-                  f"{statistics.median(csv.totals):.2f} s (CSV) and {statistics.median(binary.totals):.2f} s (binary), "
-                  f"RTF {statistics.median(csv.totals) / seconds:.3f} and {statistics.median(binary.totals) / seconds:.3f}.", "",
+                  f"{statistics.median(csv.totals):.2f} s (CSV) and {statistics.median(arrow.totals):.2f} s (Arrow), "
+                  f"RTF {statistics.median(csv.totals) / seconds:.3f} and {statistics.median(arrow.totals) / seconds:.3f}.", "",
                   "| loop | stepping [s] | RTF | us/step | / in-process |", "|---|---|---|---|---|"]
         lines += [_row(name, w, seconds, steps, ref, why) for name, (w, why) in med.items()]
         if native:
@@ -165,10 +165,10 @@ def target_runs(seconds: float) -> list:
              "| experiment | results | plant | wall [s] | RTF | target |", "|---|---|---|---|---|---|"]
     for title, system, scen in SYSTEMS:
         scenario = ROOT / "scenarios" / scen
-        variants = [("results.csv", "Python", "csv", ()), ("results.bin", "Python", "binary", ())]
+        variants = [("results.csv", "Python", "csv", ()), ("results.arrows", "Python", "arrow", ())]
         native = native_plant(system)
         if native:
-            variants += [("results.csv", "compiled", "csv", native), ("results.bin", "compiled", "binary", native)]
+            variants += [("results.csv", "compiled", "csv", native), ("results.arrows", "compiled", "arrow", native)]
         for results, plant, fmt, fmus in variants:
             wall = _master_run(scenario, seconds, record_format=fmt, fmus=fmus)["total_wall"]
             rtf = wall / seconds
@@ -185,7 +185,7 @@ def jacobi_against_others(title: str, scenario: Path, seconds: float, repeats: i
         except Unavailable as exc:
             return [f"{title} against libcosim and fmpy.ssp (Jacobi, same .ssp): skipped, {exc}.", ""]
         med = alternate({
-            "our master (Jacobi)": lambda: _master_run(scenario, seconds, "jacobi", "binary")["loop_time"],
+            "our master (Jacobi)": lambda: _master_run(scenario, seconds, "jacobi", "arrow")["loop_time"],
             "libcosim": lambda: libcosim_wall(ssp, steps, 1e-3),
             "fmpy.ssp": lambda: fmpy_ssp_wall(ssp, steps, 1e-3),
         }, repeats)
@@ -211,7 +211,7 @@ def trivial_systems(seconds: float, repeats: int, others: bool) -> list:
             profiled = {"fmu": [], "own": []}
 
             def ours():
-                prof = _master_run(triv["scenario"], seconds, "jacobi", "binary", record_every=steps,
+                prof = _master_run(triv["scenario"], seconds, "jacobi", "arrow", record_every=steps,
                                    profile=True)["profile"]
                 profiled["fmu"].append(sum(v["do_step_us"] + v["get_set_us"] for v in prof["components"].values()))
                 profiled["own"].append(prof["master_us"])

@@ -1,4 +1,4 @@
-"""docs/errors.md cannot rot: every test its catalogue names exists, and the catalogue has at least 25 cases."""
+"""docs/errors.md cannot rot: every test its catalogue names exists, and the catalogue has at least 76 cases."""
 import ast
 import re
 
@@ -11,7 +11,7 @@ def _catalogue(root):
 
 def test_every_catalogued_test_exists(root):
     rows = _catalogue(root)
-    assert len(rows) >= 25
+    assert len(rows) >= 76  # 53 before issue 15's cases, which added 24 (one test each)
     defined = {}
     for _, path, name in rows:
         if path not in defined:
@@ -23,4 +23,4 @@ def test_every_catalogued_test_exists(root):
 def test_catalogue_cases_are_distinct(root):
     cases = [case for case, _, _ in _catalogue(root)]
     assert len(cases) == len(set(cases))
-    assert len(set(cases)) >= 25
+    assert len(set(cases)) >= 76
