@@ -100,3 +100,16 @@ def test_ctrl_c_between_a_row_write_and_its_bookkeeping_still_counts_the_row(tmp
     columns, data = read_results(tmp_path / "results.csv")
     assert columns == ["time", "x"]
     assert data.shape == (3, 2) and r.rows == 3
+
+
+@pytest.mark.parametrize("algorithm, every", [("gauss-seidel", 1), ("jacobi", 1), ("gauss-seidel", 7)])
+def test_the_state_at_the_stop_time_is_the_last_row(built_fmus, root, tmp_path, algorithm, every):
+    """0.21 s = 210 steps: rows t_0 ... t_210 (211; every 7th: 31 rows), the last at t_stop = 0.21 s. Before, the
+    state at t_stop was never recorded (a 100 s run's last row was 99.999 s)."""
+    sc = load_scenario(root / "scenarios" / "maccepa_fig5.toml", stop_time=0.21, algorithm=algorithm)
+    set_recording(sc, every, "csv", "test")
+    result = Master(sc).run(tmp_path, progress=False)
+    _, data = read_results(result.results)
+    assert data[-1, 0] == 0.21 and result.summary["steps"] == 210
+    assert data.shape[0] == result.summary["rows"] == 210 // every + 1
+    assert list(data[:, 0]) == [k * every * 1e-3 for k in range(210 // every + 1)]

@@ -66,7 +66,7 @@ def _evaluate(stem: str, run_dir: Path, row: dict) -> tuple:
     run = Run(columns, data, metrics)
     results = []
     for c in claims_for(stem):
-        reached = run.end + (run.t[1] - run.t[0] if len(run.t) > 1 else 0.0)  # the last row is t_stop - h
+        reached = run.end  # the last row is the state at t_stop
         if reached + 1e-9 < c.needs:
             results.append((c, f"not evaluated: needs {c.needs:g} s, the run stopped at {reached:.0f} s", None))
             continue

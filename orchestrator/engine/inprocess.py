@@ -44,7 +44,7 @@ def run_in_process(master) -> tuple:
     h = sc.step
     t0 = sc.start_time
     n = sc.n_steps
-    out = np.empty((n, len(columns)))
+    out = np.empty((n + 1, len(columns)))  # rows t_0 ... t_n = t_stop, as the master records them
 
     def transfer(c):
         dst = blocks[c]
@@ -71,4 +71,8 @@ def run_in_process(master) -> tuple:
                 transfer(c)
             for c in master.others:
                 blocks[c].do_step(t, h)
+    if not jacobi:
+        for c in master.samplers:  # the master sets their inputs of t_stop; they take no step
+            transfer(c)
+    out[n] = (t0 + n * h, *(float(getattr(b, name)) for b, name in recorded))
     return columns, out

@@ -243,6 +243,7 @@ class Master:
                 self._step_jacobi(calls, buf, run)
             else:
                 self._step_gauss_seidel(calls, buf, run)
+            self._final_row(calls, buf, run)
             run.completed(self.scenario.n_steps, self.scenario.step)
         except SimulationError as exc:
             if guard.requested:  # Ctrl-C raised inside an FMU, which reported it as its own failure
@@ -265,6 +266,20 @@ class Master:
         if guard.requested:  # Ctrl-C while the completed run was closing: its summary says "completed"
             raise KeyboardInterrupt
         return RunResult(out_dir, run.results, run.summary)
+
+    def _final_row(self, calls, buf, run) -> None:
+        """The row of ``t_stop = t_0 + n h`` (when it is on the recording grid): the outputs at ``t_stop``; under
+        Gauss-Seidel the feedthrough components first get their inputs of ``t_stop`` (set, get: nothing steps)."""
+        sc = self.scenario
+        if sc.n_steps % sc.record_every:
+            return
+        t = sc.start_time + sc.n_steps * sc.step
+        if sc.algorithm != "jacobi":
+            for c in self.samplers:
+                set_inputs, _, get_outputs = calls[c]
+                set_inputs(buf, t)
+                get_outputs(buf, t)
+        run.recorder.row((t, *run.record(buf)))
 
     def _step_calls(self, ports, timer) -> dict:
         """Per component its three per-step calls (set inputs, doStep, get outputs), resolved once."""
