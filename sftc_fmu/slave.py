@@ -182,8 +182,12 @@ class BlockSlave(Fmi2Slave):
     @staticmethod
     def _initialize_restored(block, flags) -> None:
         """Build what initialisation builds (filters, integrator) in a block rebuilt from a serialized state."""
-        block.check_parameters()
-        block.initialize(flags.get("start_time", 0.0))
+        start = getattr(block, "start", None)  # a block that starts itself (parameter check, initialise, outputs)
+        if start is not None:
+            start(flags.get("start_time", 0.0))
+        else:
+            block.check_parameters()
+            block.initialize(flags.get("start_time", 0.0))
 
     # Batched value transfer ----------------------------------------------------
     # pythonfmu's get_real/set_real look every reference up and call a getter or

@@ -41,12 +41,12 @@ def _exported_outputs(master) -> list:
 
 
 def _assert_equal_to_ours(result, n, columns, ours, master):
-    assert np.array_equal(result["time"][:n], ours[:, 0])
+    assert np.array_equal(result["time"], ours[:, 0])  # t_0 ... t_n: both record the state at t_stop
     compared = [c for c in columns[1:] if c in result.dtype.names]
     # every Real, Integer and Boolean output of every component is a container output (and a column of ours)
     assert sorted(compared) == sorted(_exported_outputs(master))
     for c in compared:  # Booleans: fmpy's True/False against our 1.0/0.0
-        assert np.array_equal(result[c][:n].astype(float), ours[:, columns.index(c)]), c
+        assert np.array_equal(result[c].astype(float), ours[:, columns.index(c)]), c
 
 
 @pytest.fixture(scope="module")
@@ -80,7 +80,7 @@ def test_container_is_jacobi_not_gauss_seidel(interop_runs, root, tmp_path):
     result, n = _container_run(master, tmp_path / "loop.fmu", 2.0)
     gs = Master(load_scenario(root / "scenarios" / "maccepa_fig5.toml", stop_time=2.0, algorithm="gauss-seidel"))
     gs_columns, gs_table = results_table(gs.run(tmp_path / "gs", progress=False).results)
-    diff = np.max(np.abs(result["plant.phi_o"][:n] - gs_table[:, gs_columns.index("plant.phi_o")]))
+    diff = np.max(np.abs(result["plant.phi_o"] - gs_table[:, gs_columns.index("plant.phi_o")]))
     # the extra step of delay on observer -> controller -> plant moves the output angle by more than 1e-6 rad
     assert diff > 1e-6
 
@@ -225,7 +225,7 @@ def test_an_input_the_scenario_sets_is_an_input_of_the_container(built_fmus, roo
     result = simulate_fmu(str(fmu), stop_time=0.2, output_interval=1e-3)
     n = master.scenario.n_steps
     for c in ("plant.phi_o", "controller.tau_i", "observer.P_hat"):
-        assert np.array_equal(result[c][:n], ours[:, columns.index(c)]), c
+        assert np.array_equal(result[c][:n], ours[:n, columns.index(c)]), c
 
 
 def test_fault_alarm_is_exported_and_equals_ours(alarm_run, tmp_path):

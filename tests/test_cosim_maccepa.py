@@ -57,7 +57,7 @@ def test_fig5_writes_summary_and_plot(fig5):
     out, (c, d) = fig5
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "completed"
-    assert summary["steps"] == 100_000 == d.shape[0]
+    assert summary["steps"] == 100_000 and summary["rows"] == 100_001 == d.shape[0]  # rows t_0 ... t_stop
     assert summary["order"] == ["observer", "controller", "plant", "scenario"]
     assert plot_run(out).stat().st_size > 10_000
 

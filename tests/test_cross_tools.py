@@ -59,6 +59,9 @@ def _aligned(ours, theirs):
     cols_a, a = ours
     cols_b, b = theirs
     common = [c for c in cols_a if c != "time" and c in cols_b]
+    n = min(len(a), len(b))  # our results end with the state at t_stop; a tool may stop sampling a step before
+    assert len(a) - n <= 1 and len(b) - n <= 1
+    a, b = a[:n], b[:n]
     assert np.array_equal(a[:, 0], b[:, 0]), "the runs are not sampled at the same times"
     return common, a[:, [cols_a.index(c) for c in common]], b[:, [cols_b.index(c) for c in common]]
 

@@ -28,7 +28,7 @@ def test_rerun_with_the_same_seed_is_bit_identical(built_fmus, root, tmp_path, s
     second = _run_here(root, scenario, stop, tmp_path / "second")
     third = _run_here(root, scenario, stop, tmp_path / "third")
     assert first == second == third
-    assert first.count(b"\n") == 301  # header + t = 0 .. 0.299 s
+    assert first.count(b"\n") == 302  # header + t = 0 .. 0.3 s
     # the noise is really seeded: another seed changes the measured signals
     other = _run_here(root, scenario, stop, tmp_path / "seed2", "--set", "plant.seed=2")
     assert other != first
@@ -49,6 +49,6 @@ def test_component_order_in_the_ssd_does_not_change_the_results(built_fmus, root
     a = pd.read_csv(tmp_path / "normal" / "results.csv", dtype=str)
     b = pd.read_csv(tmp_path / "rev" / "results.csv", dtype=str)
     assert sorted(a.columns) == sorted(b.columns) and list(a.columns) != list(b.columns)
-    assert len(a) == 300
+    assert len(a) == 301
     # compared as the written text: bit-identical values, column by column
     assert a.equals(b[a.columns])

@@ -181,7 +181,7 @@ def test_lever_writes_figures_and_metrics(short_lever):
     for figure in FIGURES:
         assert (out / f"{figure}.png").stat().st_size > 50_000
     table = (out / "metrics.md").read_text()
-    assert table.count("\n") == 2 + 4  # header, rule, 2 figures x friction on/off
+    assert sum(line.startswith("|") for line in table.splitlines()) == 2 + 4  # header, rule, 2 figures x friction
     # the metric is the RMS of tau_int - k_int,d (phi_o,d - phi_o): recompute one from the run's CSV
     from orchestrator.analyses.plotting import read_results
 

@@ -57,7 +57,7 @@ def test_run_writes_metrics_json(root, built_fmus, tmp_path, capsys):
     assert main(["run", str(root / "scenarios" / "maccepa_fig5.toml"), "--out", str(tmp_path), "--stop-time", "2",
                  "--quiet"]) == 0
     m = json.loads((tmp_path / "metrics.json").read_text())
-    assert m["end_time"] == pytest.approx(1.999) and m["faults"] == [] and m["false_alarms"] == 0
+    assert m["end_time"] == 2.0 and m["faults"] == [] and m["false_alarms"] == 0  # the last row is t_stop
     assert m["tracking_rms_deg"] > 0 and m["peak_motor_torque"] > 0
     assert "metrics: tracking RMS" in capsys.readouterr().out
 

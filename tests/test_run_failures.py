@@ -63,10 +63,10 @@ def test_python_exception_in_an_fmu_step_is_reported_and_the_process_survives(fa
                                            r"\"[^\"]*sftc_rel_fault_\w+\.py\", line \d+, in do_step"):
         _run(fault_system("raise"), tmp_path / "out")
     check_results_complete(tmp_path / "out", expected_rows=6)
-    # the same process runs the next simulation to its end (20 steps of 1 ms)
+    # the same process runs the next simulation to its end (20 steps of 1 ms: rows t = 0 ... 20 ms)
     result = _run(fault_system("none"), tmp_path / "again")
     assert result.summary["status"] == "completed"
-    check_results_complete(tmp_path / "again", expected_rows=20)
+    check_results_complete(tmp_path / "again", expected_rows=21)
 
 
 def test_fmu_returning_error_stops_the_run(error_system, tmp_path):

@@ -55,7 +55,7 @@ def test_the_master_runs_the_archive_bit_identical_to_the_scenario(interop_runs,
     run = master.run(tmp_path / "from_toml", progress=False)
     columns_toml, from_toml = results_table(run.results)
     assert columns == columns_toml
-    assert from_ssp.shape == (2000, len(columns))
+    assert from_ssp.shape == (2001, len(columns))  # t_0 ... t_stop
     assert np.array_equal(from_ssp, from_toml)
 
 
@@ -67,7 +67,7 @@ def test_cli_exports_and_runs_an_archive(built_fmus, root, tmp_path, capsys):
     text = capsys.readouterr().out
     assert "wrote" in text and "0.05 s at 1 ms, gauss-seidel" in text  # the scenario's order travels in the archive
     _, table = results_table(tmp_path / "run" / "results.csv")
-    assert table.shape[0] == 50
+    assert table.shape[0] == 51  # t = 0 ... 0.05 s
 
 
 def test_a_file_that_is_not_an_archive_is_reported(tmp_path):

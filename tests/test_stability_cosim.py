@@ -86,7 +86,10 @@ def test_overdamped_spea_is_called_unstable_and_diverges(built_fmus, root, tmp_p
     report = check_scenario(master)
     assert not report.stable and report.worst.point.c_o != report.worst.point.controller_branch
     assert np.max(report.worst.paper.real) < 0.0  # Eq. (9) is stable for any d_c > 0
-    with pytest.raises(DivergenceError, match=r"divergence at t = [0-9.e-]+ s: plant\.\w+ .*left its physical range"):
+    # the first step's current command (321 A) already leaves the plant's declared input range [-50, 50] A,
+    # which the master checks at every step (before: the plant took it and left its output range later)
+    with pytest.raises(DivergenceError, match=r"input out of range at t = 0 s: plant\.I_q = [0-9.]+ A is outside the "
+                                              r"range \[-50, 50\] A that plant_spea\.fmu declares"):
         master.run(tmp_path, progress=False)
 
 
