@@ -115,6 +115,7 @@ def recorded_run(scenario: str, component: str = "controller", stop_time: float 
     """
     master = Master(load_scenario(ROOT / "scenarios" / f"{scenario}.toml", stop_time=stop_time))
     columns, data = run_in_process(master)
+    data = data[:-1]  # the last row is the state at t_stop, where no step is taken
     index = {c: i for i, c in enumerate(columns)}
     links = [(l.dst_var.name, f"{l.src}.{l.src_var.name}") for l in master.links if l.dst == component]
     input_names = [name for name, _ in links]

@@ -246,7 +246,7 @@ def test_container_runs_in_the_plain_c_host(alarm_run, built_fmus, c_host, tmp_p
 
     master, columns, ours = alarm_run
     fmu = export_container(master, tmp_path / "loop.fmu")
-    steps = master.scenario.n_steps - 1  # our last row is t_(n-1)
+    steps = master.scenario.n_steps  # our last row is t_n = t_stop
     outputs = _exported_outputs(master)
     proc, rows = run_host(c_host, fmu, {}, steps, outputs, tmp_path)
     assert proc.returncode == 0, proc.stderr[-3000:]

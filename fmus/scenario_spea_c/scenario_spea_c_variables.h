@@ -19,23 +19,23 @@
     VARIABLE(ref_end, 6, REAL, PARAMETER, 1.0471975511965976, "", -INFINITY, INFINITY, "rad", "sigmoid end value") \
     VARIABLE(ref_center, 7, REAL, PARAMETER, 20.0, "", -INFINITY, INFINITY, "s", "sigmoid mid-point time") \
     VARIABLE(ref_time_constant, 8, REAL, PARAMETER, 1.0, "", 0.0, INFINITY, "s", "sigmoid time constant") \
-    VARIABLE(push_times, 9, STRING, PARAMETER, 0.0, "", -INFINITY, INFINITY, "", "start times [s] of the interaction pushes (list of numbers)") \
-    VARIABLE(push_amplitudes, 10, STRING, PARAMETER, 0.0, "", -INFINITY, INFINITY, "", "peak torque [N.m] of each push, or one value for all (list of numbers)") \
+    VARIABLE(push_times, 9, STRING, PARAMETER, 0.0, "", 0.0, INFINITY, "s", "start times [s] of the interaction pushes (list of numbers in s)") \
+    VARIABLE(push_amplitudes, 10, STRING, PARAMETER, 0.0, "", -INFINITY, INFINITY, "N.m", "peak torque [N.m] of each push, or one value for all (list of numbers in N.m)") \
     VARIABLE(push_duration, 11, REAL, PARAMETER, 1.5, "", 0.0, INFINITY, "s", "duration of each sin^2 push") \
     VARIABLE(tau_sine_amplitude, 12, REAL, PARAMETER, 0.0, "", -INFINITY, INFINITY, "N.m", "amplitude of a sinusoidal interaction torque") \
     VARIABLE(tau_sine_frequency, 13, REAL, PARAMETER, 0.4, "", 0.0, INFINITY, "Hz", "frequency of the sinusoidal interaction torque") \
     VARIABLE(tau_sine_start, 14, REAL, PARAMETER, 0.0, "", -INFINITY, INFINITY, "s", "start time of the sinusoidal interaction torque") \
     VARIABLE(tau_sine_stop, 15, REAL, PARAMETER, 0.0, "", -INFINITY, INFINITY, "s", "stop time of the sinusoidal interaction torque") \
-    VARIABLE(tau_level_times, 16, STRING, PARAMETER, 0.0, "", -INFINITY, INFINITY, "", "times [s] at which a constant interaction torque level starts to blend in (list of numbers)") \
-    VARIABLE(tau_level_values, 17, STRING, PARAMETER, 0.0, "", -INFINITY, INFINITY, "", "constant interaction torque [N.m] from each level time on (list of numbers)") \
+    VARIABLE(tau_level_times, 16, STRING, PARAMETER, 0.0, "", 0.0, INFINITY, "s", "times [s] at which a constant interaction torque level starts to blend in (list of numbers in s)") \
+    VARIABLE(tau_level_values, 17, STRING, PARAMETER, 0.0, "", -INFINITY, INFINITY, "N.m", "constant interaction torque [N.m] from each level time on (list of numbers in N.m)") \
     VARIABLE(tau_level_ramp, 18, REAL, PARAMETER, 1.0, "", 0.0, INFINITY, "s", "duration of the smooth blend between torque levels") \
-    VARIABLE(k_1_initial, 19, REAL, PARAMETER, 7.4, "", -INFINITY, INFINITY, "N.m/rad", "value of k_1 before the first step") \
-    VARIABLE(k_1_step_times, 20, STRING, PARAMETER, 0.0, "", -INFINITY, INFINITY, "", "times [s] at which k_1 steps (list of numbers)") \
-    VARIABLE(k_1_step_values, 21, STRING, PARAMETER, 0.0, "", -INFINITY, INFINITY, "", "values of k_1 from each step time on, in N.m/rad (list of numbers)") \
+    VARIABLE(k_1_initial, 19, REAL, PARAMETER, 7.4, "", 0.0, 1000.0, "N.m/rad", "value of k_1 before the first step") \
+    VARIABLE(k_1_step_times, 20, STRING, PARAMETER, 0.0, "", 0.0, INFINITY, "s", "times [s] at which k_1 steps (list of numbers in s)") \
+    VARIABLE(k_1_step_values, 21, STRING, PARAMETER, 0.0, "", 0.0, 1000.0, "N.m/rad", "values of k_1 from each step time on (list of numbers in N.m/rad)") \
     VARIABLE(k_1, 22, REAL, OUTPUT, 7.4, "", -INFINITY, INFINITY, "N.m/rad", "true stiffness of spring 1 (fault schedule)") \
-    VARIABLE(k_2_initial, 23, REAL, PARAMETER, 7.8, "", -INFINITY, INFINITY, "N.m/rad", "value of k_2 before the first step") \
-    VARIABLE(k_2_step_times, 24, STRING, PARAMETER, 0.0, "", -INFINITY, INFINITY, "", "times [s] at which k_2 steps (list of numbers)") \
-    VARIABLE(k_2_step_values, 25, STRING, PARAMETER, 0.0, "", -INFINITY, INFINITY, "", "values of k_2 from each step time on, in N.m/rad (list of numbers)") \
+    VARIABLE(k_2_initial, 23, REAL, PARAMETER, 7.8, "", 0.0, 1000.0, "N.m/rad", "value of k_2 before the first step") \
+    VARIABLE(k_2_step_times, 24, STRING, PARAMETER, 0.0, "", 0.0, INFINITY, "s", "times [s] at which k_2 steps (list of numbers in s)") \
+    VARIABLE(k_2_step_values, 25, STRING, PARAMETER, 0.0, "", 0.0, 1000.0, "N.m/rad", "values of k_2 from each step time on (list of numbers in N.m/rad)") \
     VARIABLE(k_2, 26, REAL, OUTPUT, 7.8, "", -INFINITY, INFINITY, "N.m/rad", "true stiffness of spring 2 (fault schedule)") \
     VARIABLE(phi_o_d, 27, REAL, OUTPUT, 0.0, "", -INFINITY, INFINITY, "rad", "output reference phi_o,d") \
     VARIABLE(dphi_o_d, 28, REAL, OUTPUT, 0.0, "", -INFINITY, INFINITY, "rad/s", "first time derivative of the reference") \
