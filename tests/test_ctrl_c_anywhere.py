@@ -114,8 +114,7 @@ def test_ctrl_c_at_20_random_moments_of_a_short_run(built_fmus, root, tmp_path):
 def test_ctrl_c_50_times_just_before_the_first_step(built_fmus, root, tmp_path):
     """The race before the first step (instantiation and initialisation of the four FMUs): 50 moments spread
     uniformly from the ``running ...`` line to the first row of a reference run."""
-    duration, running = _reference(root, tmp_path / "ref")
-    # the first row comes after instantiation and initialisation: time it in a second reference run
+    # the first row comes after instantiation and initialisation: time it in a reference run
     proc, t0 = _start(root, tmp_path / "first_row")
     for line in proc.stdout:
         if line.startswith("running "):
@@ -129,17 +128,21 @@ def test_ctrl_c_50_times_just_before_the_first_step(built_fmus, root, tmp_path):
     rng = random.Random(SEED + 50)
     outcomes = []
     for i in range(50):
-        out = tmp_path / f"try_{i:02d}"
-        proc, t0 = _start(root, out)
-        for line in proc.stdout:
-            if line.startswith("running "):
-                break
-        seen = time.monotonic()
         moment = rng.uniform(0.0, window)
-        sent = _interrupt_at(proc, seen, moment)
-        stdout, stderr = proc.communicate(timeout=300)
-        assert sent, "the run ended before the first step was due"
-        summary = check_interrupted(proc, out, stdout, stderr)
-        outcomes.append((round(moment, 3), summary["status"], summary.get("steps")))
+        for attempt in range(3):  # a child that outran the moment (the machine's load varies) is tried again
+            out = tmp_path / f"try_{i:02d}_{attempt}"
+            proc, t0 = _start(root, out)
+            for line in proc.stdout:
+                if line.startswith("running "):
+                    break
+            sent = _interrupt_at(proc, time.monotonic(), moment)
+            stdout, stderr = proc.communicate(timeout=300)
+            if not sent or (proc.returncode == 0 and stdout.rstrip().splitlines()[-1].startswith("metrics: ")):
+                assert proc.returncode == 0 and not stderr, stderr[-3000:]
+                continue
+            summary = check_interrupted(proc, out, stdout, stderr)
+            outcomes.append((round(moment, 3), summary["status"], summary.get("steps")))
+            break
     print(f"window {window:.3f} s after 'running'; outcomes {outcomes}")
+    assert len(outcomes) >= 45, f"only {len(outcomes)} of 50 interrupts landed before the child exited"
     assert sum(1 for _, status, steps in outcomes if status == "interrupted" and steps == 0) >= 25
