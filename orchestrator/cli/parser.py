@@ -3,12 +3,15 @@
 Commands
 --------
 run SCENARIO --out DIR     co-simulate a scenario (.toml) or an SSP archive (.ssp), write DIR/results.csv,
-                           DIR/summary.json, DIR/metrics.json (--fmu COMPONENT=PATH swaps a component's FMU)
+                           DIR/summary.json, DIR/metrics.json (--fmu COMPONENT=PATH swaps a component's FMU;
+                           a DIR with results is refused unless --overwrite)
 export-ssp SCENARIO --out FILE.ssp   write the scenario as a standard SSP archive (SSD, FMUs, parameter bindings, 1 ms step)
 export-fmu SCENARIO --out FILE.fmu   write the closed loop as one co-simulation FMU (fmpy container FMU)
 sweep SWEEP.toml           Monte-Carlo / grid campaign of co-simulations on Dask, one table row per run
 report OUT                 run every paper scenario, write OUT/report.md: figures, metrics, paper's claims
-plot DIR                   figures in the style of the paper from DIR/results.csv
+plot DIR                   figures in the style of the paper from DIR/results.csv (or .arrows)
+metrics DIR                DIR/metrics.json again from the run's results
+export DIR                 the run's results as Parquet (DIR/results.parquet)
 demo [--out DIR]           build the FMUs, run the default MACCEPA fault experiment (Fig. 5), plot it
 build [--out DIR]          build the FMUs (same as python build_fmus.py)
 stability SCENARIO         sampled-data eigenvalue check of the MACCEPA or +SPEA loop a scenario configures
@@ -26,6 +29,7 @@ from pathlib import Path
 
 from sftc_core.errors import SftcError
 
+from ..system.scenario import CommandLineSet
 from . import analyses, interop, maintenance
 from . import run as running
 
@@ -41,8 +45,9 @@ def build_parser() -> argparse.ArgumentParser:
             p.add_argument("--stop-time", type=float, help="override the scenario's stop time [s]")
         p.add_argument("--step", type=float, help="communication step [s] (default: the scenario's, 1 ms)")
         p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), help="override the scenario's algorithm")
-        p.add_argument("--set", action="append", metavar="COMPONENT.PARAM=VALUE",
-                       help="override a parameter, e.g. --set controller.d_c=1.5 or --set 'scenario.P_initial=3.5 mm'")
+        p.add_argument("--set", action="append", metavar="COMPONENT.PARAM=VALUE", type=CommandLineSet,
+                       help="override a parameter, e.g. --set controller.d_c=1.5 or --set scenario.P_initial=3.5mm "
+                            "(a port with display units needs its unit: mm or m, deg or rad, ms or s)")
         p.add_argument("--fmu", action="append", metavar="COMPONENT=PATH",
                        help="replace a component's FMU (swap a part), e.g. --fmu plant=build/fmus/plant_maccepa_c.fmu")
 
@@ -53,8 +58,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--plot", action="store_true", help="also write DIR/figure.png")
     p.add_argument("--record-every", type=int, metavar="N", help="write a row every N steps (default: the scenario's, 1)")
-    p.add_argument("--record-format", choices=("csv", "binary"),
-                   help="results.csv (default) or results.bin (float64 rows, faster); both readable by `plot`")
+    p.add_argument("--record-format", metavar="{csv,arrow}",
+                   help="results.csv (default) or results.arrows (an Apache Arrow stream, faster, read by pandas, "
+                        "polars, DuckDB); `plot`, `metrics`, `report` and `sweep` read both")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace the results of an earlier run in --out (without it such a folder is refused)")
     p.add_argument("--profile", action="store_true",
                    help="time doStep and get/set per component and the master itself; printed and in summary.json")
     p.set_defaults(func=running.run)
@@ -97,6 +105,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--output", type=Path, help="figure file (default DIR/figure.png)")
     p.set_defaults(func=running.plot)
 
+    p = sub.add_parser("metrics", help="compute DIR/metrics.json again from a run's results")
+    p.add_argument("dir", type=Path)
+    p.set_defaults(func=running.metrics)
+
+    p = sub.add_parser("export", help="write a run's results as Parquet (DIR/results.parquet)")
+    p.add_argument("dir", type=Path)
+    p.add_argument("--to", default="parquet", help="format to write (parquet)")
+    p.add_argument("--output", type=Path, help="file to write (default DIR/results.parquet)")
+    p.set_defaults(func=running.export)
+
     p = sub.add_parser("demo", help="build the FMUs, run the Fig. 5 fault experiment and plot it")
     p.add_argument("--out", type=Path, default=Path("runs/maccepa_fig5"), help="results folder (default runs/maccepa_fig5)")
     p.set_defaults(func=running.demo)
@@ -115,7 +133,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--figure", action="append", choices=("fig11", "fig12"), help="only this figure (repeatable; default both)")
     p.add_argument("--stop-time", type=float, help="override the scenarios' stop time [s] (30 s; the fault is at 15 s)")
     p.add_argument("--step", type=float, help="override the scenarios' communication step [s] (1 ms)")
-    p.add_argument("--set", action="append", metavar="COMPONENT.PARAM=VALUE",
+    p.add_argument("--set", action="append", metavar="COMPONENT.PARAM=VALUE", type=CommandLineSet,
                    help="override a parameter in every run, e.g. --set controller.d_c=0 or --set plant.stribeck_neg=0.6")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=analyses.lever)
@@ -130,7 +148,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run a k_int,d outside the Eq. (12) bound and measure the documented saturation")
     p.add_argument("--cosim", action="store_true", help="co-simulate the built FMUs through the master instead of the in-process loop")
     p.add_argument("--out", type=Path, help="results folder with --cosim (default runs/stiffness)")
-    p.add_argument("--set", action="append", metavar="COMPONENT.PARAM=VALUE", help="override a parameter")
+    p.add_argument("--set", action="append", metavar="COMPONENT.PARAM=VALUE", type=CommandLineSet,
+                   help="override a parameter")
     p.set_defaults(func=analyses.stiffness)
 
     p = sub.add_parser("write-ssd", help="regenerate systems/*.ssd from the built FMUs")
@@ -148,12 +167,21 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
+    """Run one command; its exit code: 0, 1 (a check that found a problem), 2 (an error), 130 (Ctrl-C)."""
     try:
+        args = build_parser().parse_args(argv)
         return args.func(args)
     except SftcError as exc:
         results = getattr(exc, "results", None)
         print(f"error: {exc}", file=sys.stderr)
+        if type(exc).__name__ == "Interrupted":  # one line; the message names the results
+            return 130
         if results is not None:
             print(f"results up to the failure are in {results}", file=sys.stderr)
-        return 130 if type(exc).__name__ == "Interrupted" else 2
+        return 2
+    except KeyboardInterrupt:  # before a command took over (parsing) or in a command without its own handling
+        from ..early_interrupt import end_summary
+
+        end_summary(sys.argv[1:] if argv is None else argv)
+        print("error: interrupted (Ctrl-C)", file=sys.stderr)
+        return 130

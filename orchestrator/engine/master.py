@@ -23,6 +23,7 @@ import operator
 from pathlib import Path
 
 from ..errors import DivergenceError, ScenarioError, SimulationError
+from ..system.fit import check_replacements, suggest
 from ..system.ssd import read_system
 from ..system.wiring import check_connections, check_inputs_driven, check_parameters, recorded_outputs
 from .fmu import FmuInstance, load_model_description
@@ -42,6 +43,33 @@ class _Port:
         self.inputs = []  # (batch, getter of source buffer values)
         self.ranges = []  # (buffer index, lo, hi) of each output with a declared range
         self.range_names = {}  # buffer index -> (variable name, unit), for the error message
+        self.input_ranges = []  # (buffer index, lo, hi, link) of each input whose range its source may leave
+
+
+def _range(v) -> tuple:
+    lo = float(v.min) if getattr(v, "min", None) is not None else -math.inf
+    hi = float(v.max) if getattr(v, "max", None) is not None else math.inf
+    return lo, hi
+
+
+def _narrower_range(link):
+    """The destination input's declared range if the source output's declared range does not lie inside it."""
+    if link.type != "Real":
+        return None
+    lo, hi = _range(link.dst_var)
+    if not (math.isfinite(lo) or math.isfinite(hi)):
+        return None
+    src_lo, src_hi = _range(link.src_var)
+    return None if lo <= src_lo and src_hi <= hi else (lo, hi)
+
+
+def _report_input_range(link, x, lo, hi, t, port):
+    unit = link.dst_var.unit or ""
+    raise DivergenceError(
+        f"input out of range at t = {t:.6g} s: {link.dst}.{link.dst_var.name} = {x:.6g} {unit} is outside the range "
+        f"[{lo:.6g}, {hi:.6g}] {unit} that {port.inst.path.name} declares for this input; it comes from "
+        f"{link.src}.{link.src_var.name}: check the parameters that set it",
+        time=t, component=link.dst, signal=link.dst_var.name)
 
 
 class Master:
@@ -50,15 +78,19 @@ class Master:
     def __init__(self, scenario) -> None:
         self.scenario = scenario
         self.system = read_system(scenario.system)
+        origins = getattr(scenario, "fmu_origins", {})
         for comp, path in scenario.fmus.items():
             if comp not in self.system.components:
-                raise ScenarioError(f"{scenario.path}: [fmus] {comp} = ...: the system has no component {comp!r}; "
-                                    f"components are {', '.join(self.system.components)}")
+                origin = origins.get(comp, f"{scenario.path}: [fmus] {comp} = ...")
+                raise ScenarioError(f"{origin}: the system {self.system.path.name} has no component {comp!r}"
+                                    f"{suggest(comp, self.system.components)}; components are "
+                                    f"{', '.join(self.system.components)}")
             self.system.components[comp].source = Path(path)
         self.components = list(self.system.components)
         self.fmus = {}
         for name, comp in self.system.components.items():
             self.fmus[name] = FmuInstance(name, comp.source, load_model_description(comp.source, name))
+        check_replacements(self.system, self.fmus, {c: o for c, o in origins.items() if c in scenario.fmus})
         self.links = check_connections(self.system, self.fmus)
         connected = {(l.dst, l.dst_var.name) for l in self.links}
         self.parameters = check_parameters(scenario, self.system, self.fmus, connected)
@@ -108,6 +140,7 @@ class Master:
                     idx = [slot[(l.src, l.src_var.name)] for l in links]
                     getter = operator.itemgetter(*idx) if len(idx) > 1 else (lambda buf, _i=idx[0]: (buf[_i],))
                     ports[c].inputs.append((batch, getter))
+                    ports[c].input_ranges += [(i, *r, l) for i, l in zip(idx, links) if (r := _narrower_range(l))]
         columns = ["time"] + [f"{c}.{v.name}" for c, v in self.recorded]
         record_idx = [slot[(c, v.name)] for c, v in self.recorded]
         return ports, n, columns, record_idx
@@ -147,6 +180,9 @@ class Master:
     @staticmethod
     def _set_inputs(port, buf, t) -> None:
         inst = port.inst
+        for i, lo, hi, link in port.input_ranges:  # before the first step (initialisation) and at every step
+            if not lo <= buf[i] <= hi:
+                _report_input_range(link, buf[i], lo, hi, t, port)
         for batch, getter in port.inputs:
             batch.values[:] = getter(buf)
             inst.set(batch, t)
@@ -180,6 +216,8 @@ class Master:
         names = [v.name for v in inst.md.modelVariables if v.valueReference in batch.vrs and v.type == batch.type]
         by_vr = {inst.variables[n].valueReference: n for n in names}
         bad = [by_vr[vr] for vr, x in zip(batch.vrs, vals) if not math.isfinite(x)]
+        if not bad:  # finite values whose sum overflowed the quick check: nothing diverged
+            return
         raise DivergenceError(
             f"divergence at t = {t:.6g} s: {inst.component}.{bad[0]} is {vals[batch.vrs.index(inst.variables[bad[0]].valueReference)]!r}"
             f"{' (also ' + ', '.join(bad[1:]) + ')' if len(bad) > 1 else ''}, an output of {inst.path.name}; the closed "
@@ -197,19 +235,22 @@ class Master:
         out_dir = results_folder(out_dir)
         ports, n_signals, columns, record_idx = self._plan()
         buf = [0.0] * n_signals
-        run = RunRecord(self, out_dir, columns, record_idx, flush_every, profile)
+        run = RunRecord(self, out_dir, columns, record_idx, flush_every, profile)  # summary.json "running"
         calls = self._step_calls(ports, run.timer)
         guard = InterruptGuard()
-        guard.install()
-        run.start_clock()
         try:
-            self._instantiate_all()
-            self._initialize(ports, buf)
+            guard.install()
+            run.start_clock()
+            with guard.deferred():  # a Ctrl-C here takes effect between these calls, never inside one
+                run.open_results()
+                self._instantiate_all()
+                self._initialize(ports, buf)
             run.start_stepping(progress, self.scenario.n_steps, self.scenario.path.stem)
             if self.scenario.algorithm == "jacobi":
                 self._step_jacobi(calls, buf, run)
             else:
                 self._step_gauss_seidel(calls, buf, run)
+            self._final_row(calls, buf, run)
             run.completed(self.scenario.n_steps, self.scenario.step)
         except SimulationError as exc:
             if guard.requested:  # Ctrl-C raised inside an FMU, which reported it as its own failure
@@ -220,15 +261,32 @@ class Master:
             raise run.interrupted() from None
         except OSError as exc:
             raise run.output_failed(exc) from None
-        except Exception as exc:
+        except BaseException as exc:
             if guard.requested:  # Ctrl-C inside an FMU while it was being set up
                 raise run.interrupted() from None
             run.summary.update(status="failed", error=str(exc), error_type=type(exc).__name__)
             raise
         finally:
+            with guard.deferred(then_raise=False):  # the final summary.json is always written
+                run.close(self.fmus.values())  # fmi2Terminate, fmi2FreeInstance; the final summary.json
             guard.restore()
-            run.close(self.fmus.values())  # fmi2Terminate, fmi2FreeInstance; the final summary.json
+        if guard.requested:  # Ctrl-C while the completed run was closing: its summary says "completed"
+            raise KeyboardInterrupt
         return RunResult(out_dir, run.results, run.summary)
+
+    def _final_row(self, calls, buf, run) -> None:
+        """The row of ``t_stop = t_0 + n h`` (when it is on the recording grid): the outputs at ``t_stop``; under
+        Gauss-Seidel the feedthrough components first get their inputs of ``t_stop`` (set, get: nothing steps)."""
+        sc = self.scenario
+        if sc.n_steps % sc.record_every:
+            return
+        t = sc.start_time + sc.n_steps * sc.step
+        if sc.algorithm != "jacobi":
+            for c in self.samplers:
+                set_inputs, _, get_outputs = calls[c]
+                set_inputs(buf, t)
+                get_outputs(buf, t)
+        run.recorder.row((t, *run.record(buf)))
 
     def _step_calls(self, ports, timer) -> dict:
         """Per component its three per-step calls (set inputs, doStep, get outputs), resolved once."""
