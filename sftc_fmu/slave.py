@@ -5,14 +5,14 @@ import copy
 import json
 import operator
 import os
-import pickle
 import traceback
 from xml.etree.ElementTree import SubElement
 
 from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
 
-from .units import unit_definitions_element
+from . import state as state_format
+from .units import list_parameters_element, unit_definitions_element
 
 CONFIG_FILE = "fmu_config.json"
 STEP_SIZE = 1e-3  # [s] the communication step every FMU is designed and tested at (DefaultExperiment)
@@ -191,13 +191,25 @@ class BlockSlave(Fmi2Slave):
         self._started = state["started"]
         self._initial_outputs_stale = True
 
-    @staticmethod
-    def _fmu_state_to_bytes(state) -> bytes:
-        return pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+    # fmi2SerializeFMUstate / fmi2DeSerializeFMUstate: the block's numbers in typed, versioned JSON, never pickle
+    # (sftc_fmu.state); bytes that are not a state of this FMU raise StateError, reported as fmi2Error
+    def _fmu_state_to_bytes(self, state) -> bytes:
+        return state_format.encode(state["block"], self.modelName, {k: v for k, v in state.items() if k != "block"})
+
+    def _fmu_state_from_bytes(self, data):
+        block, flags = state_format.decode(bytes(data), self.modelName, lambda: self.make_block(self.config),
+                                           self._initialize_restored)
+        return {"block": block, **flags}
 
     @staticmethod
-    def _fmu_state_from_bytes(state: bytes):
-        return pickle.loads(state)
+    def _initialize_restored(block, flags) -> None:
+        """Build what initialisation builds (filters, integrator) in a block rebuilt from a serialized state."""
+        start = getattr(block, "start", None)  # a block that starts itself (parameter check, initialise, outputs)
+        if start is not None:
+            start(flags.get("start_time", 0.0))
+        else:
+            block.check_parameters()
+            block.initialize(flags.get("start_time", 0.0))
 
     # Batched value transfer ----------------------------------------------------
     # pythonfmu's get_real/set_real look every reference up and call a getter or
@@ -289,6 +301,9 @@ class BlockSlave(Fmi2Slave):
         cosim_index = next(i for i, c in enumerate(children) if c.tag == "CoSimulation")
         if units:
             root.insert(cosim_index + 1, unit_definitions_element(units))
+        lists = list_parameters_element(self.block.ports)
+        if lists is not None:  # FMI 2.0 order: ... DefaultExperiment, VendorAnnotations, ModelVariables
+            root.insert(list(root).index(root.find("ModelVariables")), lists)
         inputs, outputs = [], []
         for index, sv in enumerate(root.find("ModelVariables"), start=1):
             port = ports[sv.get("name")]

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from orchestrator.engine.master import Master
-from orchestrator.engine.recorder import read_results
+from orchestrator.engine.results_io import read_results
 from orchestrator.errors import LoopNotConverged, ScenarioError
 from orchestrator.system.scenario import load_scenario
 from orchestrator.system.ssd_writer import write_ssd
@@ -39,14 +39,17 @@ def test_a_contracting_loop_reaches_its_fixed_point(gain_loop, tmp_path):
     result = master.run(tmp_path / "out", progress=False)
     c, d = read_results(result.results)
     assert np.all(np.abs(d[:, c.index("gain.y")] - 2.0) <= 3e-10)
-    # every step starts at the previous fixed point: two passes, the second confirming the first
+    # every step starts at the previous fixed point: two passes, the second confirming the first; solved at the
+    # 20 steps t_0 ... t_19 and once more for the row of t_stop
+    assert d.shape[0] == 21
     assert result.summary["loop_iterations"] == {"mean": 2.0, "max": 2, "loops": [
-        {"loop": ["gain"], "steps": 20, "mean": 2.0, "max": 2}]}
+        {"loop": ["gain"], "steps": 21, "mean": 2.0, "max": 2}]}
 
 
 def test_iterations_are_counted_where_the_loop_moves(gain_loop, tmp_path):
     """From t = 0.01 s the gain is 0.8: the fixed point moves from 2 to 5; the first step after needs
-    n passes with 0.8^n 3 / 6 <= 1e-10, n ~ 100 (so a limit of 200), every later step 2."""
+    n passes with 0.8^n 3 / 6 <= 1e-10, n ~ 100 (so a limit of 200), every later instant 2 (the 19 other
+    steps and the row of t_stop)."""
     sc = gain_loop("gain = 0.5\ngain_after = 0.8\nswitch_time = 0.01\noffset = 1.0\n", "loop_max_iterations = 200")
     result = Master(sc).run(tmp_path / "out", progress=False)
     c, d = read_results(result.results)
@@ -54,7 +57,7 @@ def test_iterations_are_counted_where_the_loop_moves(gain_loop, tmp_path):
     assert np.all(np.abs(y[:10] - 2.0) <= 3e-10) and np.all(np.abs(y[10:] - 5.0) <= 4 * 6e-10)  # 0.8/0.2 = 4
     it = result.summary["loop_iterations"]
     print(it)
-    assert 90 <= it["max"] <= 200 and it["mean"] == pytest.approx((19 * 2 + it["max"]) / 20)
+    assert 90 <= it["max"] <= 200 and it["mean"] == pytest.approx((20 * 2 + it["max"]) / 21)
 
 
 def test_a_loop_that_does_not_converge_stops_the_run_with_results_on_disk(gain_loop, tmp_path):

@@ -45,12 +45,12 @@ def _exported_outputs(master) -> list:
 
 
 def _assert_equal_to_ours(result, n, columns, ours, master):
-    assert np.array_equal(result["time"][:n], ours[:, 0])
+    assert np.array_equal(result["time"], ours[:, 0])  # t_0 ... t_n: both record the state at t_stop
     compared = [c for c in columns[1:] if c in result.dtype.names]
     # every Real, Integer and Boolean output of every component is a container output (and a column of ours)
     assert sorted(compared) == sorted(_exported_outputs(master))
     for c in compared:  # Booleans: fmpy's True/False against our 1.0/0.0
-        assert np.array_equal(result[c][:n].astype(float), ours[:, columns.index(c)]), c
+        assert np.array_equal(result[c].astype(float), ours[:, columns.index(c)]), c
 
 
 @pytest.fixture(scope="module")
@@ -98,7 +98,7 @@ def test_container_fmu_matches_our_gauss_seidel_mode_bit_for_bit(interop_runs, g
 def test_container_is_gauss_seidel_not_jacobi(interop_runs, tmp_path):
     master, _, (columns, jacobi) = interop_runs("maccepa_fig5", 2.0)
     result, n = _container_run(master, tmp_path / "loop.fmu", 2.0)
-    diff = np.max(np.abs(result["plant.phi_o"][:n] - jacobi[:, columns.index("plant.phi_o")]))
+    diff = np.max(np.abs(result["plant.phi_o"] - jacobi[:, columns.index("plant.phi_o")]))
     # the extra step of delay on observer -> controller -> plant moves the output angle by more than 1e-6 rad
     assert diff > 1e-6
 
@@ -243,7 +243,7 @@ def test_an_input_the_scenario_sets_is_an_input_of_the_container(built_fmus, roo
     result = simulate_fmu(str(fmu), stop_time=0.2, output_interval=1e-3)
     n = master.scenario.n_steps
     for c in ("plant.phi_o", "controller.tau_i", "observer.P_hat"):
-        assert np.array_equal(result[c][:n], ours[:, columns.index(c)]), c
+        assert np.array_equal(result[c][:n], ours[:n, columns.index(c)]), c
 
 
 def test_fault_alarm_is_exported_and_equals_ours(alarm_run, tmp_path):
@@ -264,7 +264,7 @@ def test_container_runs_in_the_plain_c_host(alarm_run, built_fmus, c_host, tmp_p
 
     master, columns, ours = alarm_run
     fmu = export_container(master, tmp_path / "loop.fmu")
-    steps = master.scenario.n_steps - 1  # our last row is t_(n-1)
+    steps = master.scenario.n_steps  # our last row is t_n = t_stop
     outputs = _exported_outputs(master)
     proc, rows = run_host(c_host, fmu, {}, steps, outputs, tmp_path)
     assert proc.returncode == 0, proc.stderr[-3000:]

@@ -23,7 +23,7 @@ import pytest
 from orchestrator.analyses.metrics import column, rms, tracking_rms_deg
 from orchestrator.cli.parser import main
 from orchestrator.engine.master import Master
-from orchestrator.engine.recorder import read_results
+from orchestrator.engine.results_io import read_results
 from orchestrator.errors import RealtimeOverrun, ScenarioError
 from orchestrator.system.scenario import load_scenario
 

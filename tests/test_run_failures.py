@@ -81,10 +81,10 @@ def test_python_exception_in_an_fmu_step_is_reported_and_the_process_survives(fa
                                            r"\"[^\"]*sftc_rel_fault_\w+\.py\", line \d+, in do_step"):
         _run(fault_system("raise"), tmp_path / "out")
     check_results_complete(tmp_path / "out", expected_rows=6)
-    # the same process runs the next simulation to its end (20 steps of 1 ms)
+    # the same process runs the next simulation to its end (20 steps of 1 ms: rows t = 0 ... 20 ms)
     result = _run(fault_system("none"), tmp_path / "again")
     assert result.summary["status"] == "completed"
-    check_results_complete(tmp_path / "again", expected_rows=20)
+    check_results_complete(tmp_path / "again", expected_rows=21)
 
 
 def test_fmu_returning_error_stops_the_run(error_system, tmp_path):
@@ -139,3 +139,18 @@ def test_nan_in_the_outputs_of_a_block_is_refused_by_the_next_block(fault_system
     plant.tau_int = math.nan
     with pytest.raises(ParameterError, match=r"plant_maccepa input tau_int is not finite at t = 0\.25 s"):
         plant.do_step(0.25, H)
+
+
+def test_finite_outputs_whose_sum_overflows_are_not_a_divergence(fault_system, tmp_path):
+    """rel_fault's two outputs are 1e308 each: finite, but their sum (the master's quick non-finite check) is inf.
+    The master used to look for the non-finite one, found none and crashed with IndexError, leaving the summary
+    "running"; now the values pass, and the run fails where something really diverges: the plant, driven by
+    1e308 N m."""
+    from orchestrator.errors import SimulationError
+
+    path = fault_system("none", "amplitude = 1e308\nlength_before = 1e308\nlength_after = 1e308\n")
+    with pytest.raises(SimulationError) as info:
+        _run(path, tmp_path / "out")
+    assert info.value.component == "plant", info.value
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["status"] == "failed" and summary["error_type"] in ("DivergenceError", "FmuStepError")

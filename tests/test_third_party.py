@@ -19,7 +19,7 @@ import pytest
 from orchestrator.analyses.run_metrics import compute_metrics
 from orchestrator.cli.parser import main
 from orchestrator.engine.master import Master
-from orchestrator.engine.recorder import read_results
+from orchestrator.engine.results_io import read_results
 from orchestrator.errors import WiringError
 from orchestrator.system.contract import check_fmu
 from orchestrator.system.scenario import load_scenario

@@ -22,6 +22,7 @@ import math
 from pathlib import Path
 
 from ..errors import DivergenceError, ScenarioError, SimulationError
+from ..system.fit import check_replacements, suggest
 from ..system.ssd import read_system
 from ..system.units import column_units
 from ..system.capabilities import check_once_per_process, check_rates, feedthrough_overrides
@@ -34,7 +35,7 @@ from .pacing import Pacer
 from .run_record import RunRecord, RunResult, results_folder
 from .schedule import feedthrough_outputs, gauss_seidel_order
 from .stepping import InputMean, step_general
-from .transfer import plan
+from .transfer import input_range, plan
 
 
 class Master:
@@ -43,15 +44,19 @@ class Master:
     def __init__(self, scenario) -> None:
         self.scenario = scenario
         self.system = read_system(scenario.system)
+        origins = getattr(scenario, "fmu_origins", {})
         for comp, path in scenario.fmus.items():
             if comp not in self.system.components:
-                raise ScenarioError(f"{scenario.path}: [fmus] {comp} = ...: the system has no component {comp!r}; "
-                                    f"components are {', '.join(self.system.components)}")
+                origin = origins.get(comp, f"{scenario.path}: [fmus] {comp} = ...")
+                raise ScenarioError(f"{origin}: the system {self.system.path.name} has no component {comp!r}"
+                                    f"{suggest(comp, self.system.components)}; components are "
+                                    f"{', '.join(self.system.components)}")
             self.system.components[comp].source = Path(path)
         self.components = list(self.system.components)
         self.fmus = {}
         for name, comp in self.system.components.items():
             self.fmus[name] = FmuInstance(name, comp.source, load_model_description(comp.source, name))
+        check_replacements(self.system, self.fmus, {c: o for c, o in origins.items() if c in scenario.fmus})
         check_once_per_process(self.system, self.fmus)
         #: what the master accepts but says at start-up, ``(kind, text)``: "warning", "note" or "conversion"
         self.notes = []
@@ -117,6 +122,9 @@ class Master:
     @staticmethod
     def _set_inputs(port, buf, t) -> None:
         inst = port.inst
+        for i, lo, hi, link in port.input_ranges:  # before the first step (initialisation) and at every step
+            if not lo <= buf[i] <= hi:
+                Master._report_input_range(link, buf[i], t, port)
         for batch, getter in port.inputs:
             batch.values[:] = getter(buf)
             inst.set(batch, t)
@@ -136,6 +144,17 @@ class Master:
                     self._report_range(port, i, lo, hi, buf[i], t)
 
     @staticmethod
+    def _report_input_range(link, x, t, port):
+        x = link.scale * x + link.offset  # in the input's unit
+        lo, hi = input_range(link)
+        unit = link.dst_var.unit or ""
+        raise DivergenceError(
+            f"input out of range at t = {t:.6g} s: {link.dst}.{link.dst_var.name} = {x:.6g} {unit} is outside the "
+            f"range [{lo:.6g}, {hi:.6g}] {unit} that {port.inst.path.name} declares for this input; it comes from "
+            f"{link.src}.{link.src_var.name}: check the parameters that set it",
+            time=t, component=link.dst, signal=link.dst_var.name)
+
+    @staticmethod
     def _report_range(port, i, lo, hi, x, t):
         inst = port.inst
         name, unit = port.range_names[i]
@@ -150,6 +169,8 @@ class Master:
         names = [v.name for v in inst.md.modelVariables if v.valueReference in batch.vrs and v.type == batch.type]
         by_vr = {inst.variables[n].valueReference: n for n in names}
         bad = [by_vr[vr] for vr, x in zip(batch.vrs, vals) if not math.isfinite(x)]
+        if not bad:  # finite values whose sum overflowed the quick check: nothing diverged
+            return
         raise DivergenceError(
             f"divergence at t = {t:.6g} s: {inst.component}.{bad[0]} is {vals[batch.vrs.index(inst.variables[bad[0]].valueReference)]!r}"
             f"{' (also ' + ', '.join(bad[1:]) + ')' if len(bad) > 1 else ''}, an output of {inst.path.name}; the closed "
@@ -159,7 +180,7 @@ class Master:
     # ------------------------------------------------------------------------------
     def run(self, out_dir, progress: bool = True, flush_every: int = 1, profile: bool = False,
             realtime: float | None = None, realtime_policy: str = "count") -> RunResult:
-        """Run the scenario, writing ``out_dir/results.csv`` (or ``.bin``) and ``out_dir/summary.json``.
+        """Run the scenario, writing ``out_dir/results.csv`` (or ``.arrows``) and ``out_dir/summary.json``.
 
         ``profile=True`` times every component's doStep and get/set and the
         master's own work (:mod:`orchestrator.engine.profiling`); the split is in
@@ -174,30 +195,24 @@ class Master:
             inst.messages = self.messages
         ports, n_signals, columns, record_idx = plan(self.components, self.fmus, self.links, self.recorded)
         buf = [0.0] * n_signals
-        run = RunRecord(self, out_dir, columns, record_idx, flush_every, profile)
+        run = RunRecord(self, out_dir, columns, record_idx, flush_every, profile)  # summary.json "running"
         run.summary["notes"] = [f"{kind}: {text}" for kind, text in self.notes]
         run.summary["units"], run.summary["to_si"] = column_units(self.recorded, self.fmus)
         calls = self._step_calls(ports, run.timer)
         solvers = loop_solvers(self, ports, calls)
+        means = {c: InputMean(ports[c]) for c, mode in sc.rate_inputs.items() if mode == "mean"}
         guard = InterruptGuard()
-        guard.install()
-        run.start_clock()
         try:
-            self._instantiate_all()
-            self._initialize(ports, buf, loop_solvers(self, ports, {
-                c: (functools.partial(self._set_inputs, ports[c]), None,
-                    functools.partial(self._get_outputs, ports[c], check=False)) for c in self.components}))
-            run.start_stepping(progress, self.scenario.n_steps, self.scenario.path.stem)
-            if pacer is not None or any(n > 1 for n in self.rates.values()):
-                if pacer is not None:
-                    pacer.start()
-                means = {c: InputMean(ports[c]) for c, mode in sc.rate_inputs.items() if mode == "mean"}
-                step_general(self, calls, buf, run, self.rates, pacer, means, solvers)
-            elif self.scenario.algorithm == "jacobi":
-                self._step_jacobi(calls, buf, run)
-            else:
-                self._step_gauss_seidel(calls, buf, run, solvers)
-            run.completed(self.scenario.n_steps, self.scenario.step)
+            guard.install()
+            run.start_clock()
+            with guard.deferred():  # a Ctrl-C here takes effect between these calls, never inside one
+                run.open_results()
+                self._instantiate_all()
+                self._initialize(ports, buf, loop_solvers(self, ports, self._initial_calls(ports)))
+            run.start_stepping(progress, sc.n_steps, sc.path.stem)
+            self._step_all(calls, buf, run, solvers, pacer, means)
+            self._final_row(calls, buf, run, solvers, means)
+            run.completed(sc.n_steps, sc.step)
         except SimulationError as exc:
             if guard.requested:  # Ctrl-C raised inside an FMU, which reported it as its own failure
                 raise run.interrupted() from None
@@ -207,20 +222,66 @@ class Master:
             raise run.interrupted() from None
         except OSError as exc:
             raise run.output_failed(exc) from None
-        except Exception as exc:
+        except BaseException as exc:
             if guard.requested:  # Ctrl-C inside an FMU while it was being set up
                 raise run.interrupted() from None
             run.summary.update(status="failed", error=str(exc), error_type=type(exc).__name__)
             raise
         finally:
+            with guard.deferred(then_raise=False):  # the final summary.json is always written
+                self._summarise(run, pacer, solvers)
+                run.close(self.fmus.values())  # fmi2Terminate, fmi2FreeInstance; the final summary.json
             guard.restore()
-            if pacer is not None:
-                run.summary["realtime"] = pacer.summary(run.t - sc.start_time)
-            run.summary["fmu_warnings"] = self.messages.summary()
-            if sc.algorithm != "jacobi" and solvers:
-                run.summary["loop_iterations"] = iteration_summary(solvers.values())
-            run.close(self.fmus.values())  # fmi2Terminate, fmi2FreeInstance; the final summary.json
+        if guard.requested:  # Ctrl-C while the completed run was closing: its summary says "completed"
+            raise KeyboardInterrupt
         return RunResult(out_dir, run.results, run.summary)
+
+    def _initial_calls(self, ports) -> dict:
+        """Per component (set inputs, None, get outputs unchecked): the calls of initialisation mode."""
+        return {c: (functools.partial(self._set_inputs, ports[c]), None,
+                    functools.partial(self._get_outputs, ports[c], check=False)) for c in self.components}
+
+    def _step_all(self, calls, buf, run, solvers, pacer, means) -> None:
+        """Every macro step: the general loop for rates or pacing (:mod:`.stepping`), else the plain ones."""
+        if pacer is not None or any(n > 1 for n in self.rates.values()):
+            if pacer is not None:
+                pacer.start()
+            step_general(self, calls, buf, run, self.rates, pacer, means, solvers)
+        elif self.scenario.algorithm == "jacobi":
+            self._step_jacobi(calls, buf, run)
+        else:
+            self._step_gauss_seidel(calls, buf, run, solvers)
+
+    def _summarise(self, run, pacer, solvers) -> None:
+        """Pacing, the FMUs' warnings and the loop iterations into the summary (before it is closed)."""
+        sc = self.scenario
+        if pacer is not None:
+            run.summary["realtime"] = pacer.summary(run.t - sc.start_time)
+        run.summary["fmu_warnings"] = self.messages.summary()
+        if sc.algorithm != "jacobi" and solvers:
+            run.summary["loop_iterations"] = iteration_summary(solvers.values())
+
+    def _final_row(self, calls, buf, run, solvers, means) -> None:
+        """The row of ``t_stop = t_0 + n h`` (when it is on the recording grid): the outputs at ``t_stop``; under
+        Gauss-Seidel the feedthrough components first get their inputs of ``t_stop`` (set, get: nothing steps;
+        a loop solved once more; a decimated component only if ``t_stop`` is one of its communication points)."""
+        sc = self.scenario
+        if sc.n_steps % sc.record_every:
+            return
+        t = sc.start_time + sc.n_steps * sc.step
+        if sc.algorithm != "jacobi":
+            members = {c for solver in solvers.values() for c in solver.members}
+            for c in self.samplers:
+                set_inputs, _, get_outputs = calls[c]
+                if c in solvers:
+                    solvers[c](buf, t)
+                elif c not in members and sc.n_steps % self.rates[c] == 0:
+                    if c in means:
+                        means[c].add(buf)
+                        set_inputs = means[c].set_inputs
+                    set_inputs(buf, t)
+                    get_outputs(buf, t)
+        run.recorder.row((t, *run.record(buf)))
 
     def _step_calls(self, ports, timer) -> dict:
         """Per component its three per-step calls (set inputs, doStep, get outputs), resolved once."""

@@ -9,7 +9,9 @@ signal buffer (a Python list). Per component, :func:`plan` builds
   units of one quantity (checked and resolved in :mod:`orchestrator.system.wiring`)
   applies its ``scale * x + offset`` there, and only the batches holding such a
   connection pay for it;
-* the declared ranges of its Real outputs, checked after every get.
+* the declared ranges of its Real outputs, checked after every get, and of
+  its Real inputs whose source's declared range does not lie inside them
+  (``input_ranges``), checked before every set.
 """
 from __future__ import annotations
 
@@ -29,6 +31,35 @@ class Port:
         self.ranges = []  # (buffer index, lo, hi) of each output with a declared range
         self.range_names = {}  # buffer index -> (variable name, unit), for the error message
         self.slots = {}  # output name -> buffer index
+        #: (buffer index, lo, hi, link) of each input whose range its source may leave; lo, hi in the source's
+        #: unit (the connection's conversion undone), so the check reads the buffer as it is
+        self.input_ranges = []
+
+
+def input_range(link) -> tuple:
+    """``(lo, hi)`` the destination input of ``link`` declares (infinite where it declares none)."""
+    return _range(link.dst_var)
+
+
+def _range(v) -> tuple:
+    lo = float(v.min) if getattr(v, "min", None) is not None else -math.inf
+    hi = float(v.max) if getattr(v, "max", None) is not None else math.inf
+    return lo, hi
+
+
+def _narrower_range(link):
+    """``(lo, hi)``, the destination input's declared range in the source's unit, if the source output's declared
+    range does not lie inside it (None: nothing to check)."""
+    if link.type != "Real":
+        return None
+    lo, hi = _range(link.dst_var)
+    if not (math.isfinite(lo) or math.isfinite(hi)):
+        return None
+    scale, offset = link.scale, link.offset
+    if (scale, offset) != (1.0, 0.0):  # dst = scale * src + offset
+        lo, hi = sorted(((lo - offset) / scale, (hi - offset) / scale))
+    src_lo, src_hi = _range(link.src_var)
+    return None if lo <= src_lo and src_hi <= hi else (lo, hi)
 
 
 def _gather(idx: list, links: list):
@@ -84,7 +115,9 @@ def plan(components, fmus: dict, links, recorded) -> tuple:
             into = [l for l in links if l.dst == c and l.type == t]
             if into:
                 batch = fmus[c].batch(t, [l.dst_var.name for l in into])
-                ports[c].inputs.append((batch, _gather([slot[(l.src, l.src_var.name)] for l in into], into)))
+                idx = [slot[(l.src, l.src_var.name)] for l in into]
+                ports[c].inputs.append((batch, _gather(idx, into)))
+                ports[c].input_ranges += [(i, *r, l) for i, l in zip(idx, into) if (r := _narrower_range(l))]
     columns = ["time"] + [f"{c}.{v.name}" for c, v in recorded]
     record_idx = [slot[(c, v.name)] for c, v in recorded]
     return ports, n, columns, record_idx

@@ -158,19 +158,28 @@ def column_units(recorded, fmus: dict) -> tuple:
     return units, to_si
 
 
-def results_in_si(run_dir, columns, data):
-    """``data`` with every column the run's ``summary.json`` lists under ``to_si`` converted to SI base units."""
+def to_si_of(run_dir) -> dict:
+    """``{column: (factor, offset)}`` of the run in ``run_dir`` (its ``summary.json``'s ``to_si``; {} if none)."""
     import json
     from pathlib import Path
 
     try:
-        to_si = json.loads((Path(run_dir) / "summary.json").read_text(encoding="utf-8")).get("to_si", {})
-    except (OSError, ValueError):
-        return data
-    if to_si:
-        data = data.copy()
-        for column, (factor, offset) in to_si.items():
-            if column in columns:
-                j = columns.index(column)
-                data[:, j] = factor * data[:, j] + offset
-    return data
+        return json.loads((Path(run_dir) / "summary.json").read_text(encoding="utf-8")).get("to_si", {}) or {}
+    except (OSError, ValueError, AttributeError):
+        return {}
+
+
+def block_in_si(block, names, to_si: dict):
+    """``block`` (rows x ``names``) with the columns of ``to_si`` in SI base units (a copy if any is scaled)."""
+    scaled = [(j, to_si[n]) for j, n in enumerate(names) if n in to_si]
+    if not scaled:
+        return block
+    block = block.copy()
+    for j, (factor, offset) in scaled:
+        block[:, j] = factor * block[:, j] + offset
+    return block
+
+
+def results_in_si(run_dir, columns, data):
+    """``data`` with every column the run's ``summary.json`` lists under ``to_si`` converted to SI base units."""
+    return block_in_si(data, list(columns), to_si_of(run_dir))
