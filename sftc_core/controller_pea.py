@@ -7,10 +7,12 @@ One call of :meth:`SpeaController.compute` is one control sample:
 2. Allocation of ``T`` to the elastic units' equilibria ``Phi_d``:
 
    * ``least-squares`` -- Eq. (34) with the sign that makes the springs carry the
-     load: ``Phi_d = 1 phi_o,d + k^+ T`` (NOTES.md: with ``f_s`` of Eq. (22) opposing
-     ``phi_o`` in Eq. (8), the printed minus sign makes the springs *add* the load);
+     load: ``Phi_d = 1 phi_o,d + k^+ T`` (``f_s`` of Eq. (22) enters Eq. (8) as a torque opposing
+     ``phi_o``, so with the printed minus sign the springs *add* the load);
    * ``equal`` -- each spring provides ``T/(q-1)``: ``phi_d,j = phi_o,d + T / ((q-1) k_j)``;
-   * ``none`` -- springs held undeflected, ``Phi_d = 1 phi_o,d`` (the baseline).
+   * ``none`` -- springs held undeflected, ``Phi_d = 1 phi_o,d`` (the baseline);
+   * ``printed`` -- Eq. (34) exactly as printed, ``Phi_d = 1 phi_o,d - k^+ T``: the springs then add
+     the load to the rigid unit's instead of carrying it (kept to reproduce that comparison).
 
 3. Stiffness adaptation, Eq. (17) PEA branch, ``k_c = k_int,d - k_s`` with ``k_s = sum k-hat_j``.
 4. Impedance law, Eq. (1), with ``tau_c = f_s(phi_o) + tau_int`` and
@@ -27,7 +29,7 @@ from .errors import ParameterError, require_nonnegative, require_positive
 from .impedance import adapt_pea, control_input, impedance_torque
 from .spea import SpeaParams
 
-ALLOCATIONS = ("least-squares", "equal", "none")
+ALLOCATIONS = ("least-squares", "equal", "none", "printed")
 
 
 @dataclass(frozen=True)
@@ -37,7 +39,7 @@ class PeaControlSettings:
     desired_inertia : J_i,d [kg m^2], ``None`` = J_i (no inertia shaping; needs no tau_int measurement)
     damping : d_c [N m s/rad]
     interaction_stiffness : k_int,d [N m/rad]; Eq. (12) needs k_int,d > k_s
-    allocation : "least-squares", "equal" or "none"
+    allocation : "least-squares", "equal", "none" or "printed" (Eq. 34's printed sign)
     nominal_stiffness : k_j used when ``use_estimates`` is False [N m/rad]
     use_estimates : feed k-hat_j back
     min_virtual_stiffness : k_c floor when Eq. (12) is violated [N m/rad]
@@ -71,14 +73,15 @@ def allocate(method: str, stiffness, phi_o_d: float, torque: float) -> list:
     ``k_j = 0`` (least-squares) or some ``k_j <= 0`` (equal shares).
     """
     n = len(stiffness)
-    if method == "least-squares":
+    if method in ("least-squares", "printed"):
+        sign = 1.0 if method == "least-squares" else -1.0
         kk = sum(k * k for k in stiffness)
         if kk == 0.0:  # the Moore-Penrose pseudo-inverse of k = 0 is 0: no spring takes load, the rigid unit does
             return [phi_o_d] * n
         if not math.isfinite(kk):
-            raise ParameterError(f"allocation 'least-squares' (Eq. 34) needs finite k_j, got {list(stiffness)} "
+            raise ParameterError(f"allocation {method!r} (Eq. 34) needs finite k_j, got {list(stiffness)} "
                                  "N m/rad; the stiffness estimates (or k_nominal_j) have diverged: check the observers")
-        return [phi_o_d + k * torque / kk for k in stiffness]  # Eq. (34), k^+ = k^T / (k k^T), plus sign
+        return [phi_o_d + sign * k * torque / kk for k in stiffness]  # Eq. (34), k^+ = k^T / (k k^T)
     if method == "equal":
         if not all(k > 0.0 for k in stiffness):
             raise ParameterError(f"allocation 'equal' needs every k_j > 0, got {list(stiffness)} N m/rad; the stiffness "

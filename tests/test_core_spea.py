@@ -47,6 +47,16 @@ def test_allocation_makes_the_springs_carry_the_load(method):
     assert allocate("none", k, 0.4, torque) == [0.4] * 3
 
 
+def test_printed_sign_of_eq_34_makes_the_springs_add_the_load():
+    """``printed``: Eq. (34) with its printed minus sign, the mirror image of the least-squares split about phi_o,d."""
+    k = [7.4, 5.55, 8.0]
+    phi_d = allocate("printed", k, 0.4, 12.3)
+    assert spring_torque(k, 0.4, phi_d) == pytest.approx(12.3, rel=1e-12)  # +T: the springs push with the load
+    mirrored = [0.8 - p for p in allocate("least-squares", k, 0.4, 12.3)]
+    assert phi_d == pytest.approx(mirrored, rel=1e-15)
+    assert allocate("printed", [0.0, 0.0], 0.3, 2.0) == [0.3, 0.3]
+
+
 def test_stiffer_unit_takes_more_load_after_a_fault():
     before = np.array(allocate("least-squares", [7.4, 7.8], 0.0, 10.0))
     after = np.array(allocate("least-squares", [5.55, 7.8], 0.0, 10.0))

@@ -75,13 +75,28 @@ def test_fig8_fast_tuning_converges_within_seconds(built_fmus, root, tmp_path_fa
     assert tracking_rms_deg(c, d, 5.0, output=OUT) <= 0.5
 
 
-def test_least_squares_allocation_unloads_the_rigid_unit(built_fmus, root, tmp_path_factory):
-    torques = {}
-    for method in ("least-squares", "equal", "none"):
-        _, (c, d) = _run(root, tmp_path_factory, "spea_fig8", f'controller.allocation="{method}"', stop_time=20.0)
+#: README's allocation figures (Fig. 8 system, the first 15 s: before the fault, healthy springs): the rigid
+#: unit's RMS torque [N m] and the tracking RMS [deg], both over [5 s, 15 s], per allocation
+ALLOCATION_FIGURES = {"printed": (9.72, 2.51), "none": (4.83, 1.33), "least-squares": (0.349, 0.062)}
+
+
+def test_allocation_figures_of_readme_and_the_printed_sign(built_fmus, root, tmp_path_factory):
+    """Eq. (34) as printed (``allocation = "printed"``) makes the springs add the load: the rigid unit carries
+    about twice the torque it carries with the springs held undeflected, and tracks worse; with the
+    load-carrying sign it carries 7 % of that. Each figure within 5 % of README's (the run is deterministic:
+    seeded noise; 5 % leaves room for a change of the drive model or the filters that keeps the effect)."""
+    torques, tracking = {}, {}
+    for method in ("printed", "none", "least-squares", "equal"):
+        _, (c, d) = _run(root, tmp_path_factory, "spea_fig8", f'controller.allocation="{method}"', stop_time=15.0)
         torques[method] = rms(column(c, d, "controller.tau_i")[d[:, 0] >= 5.0])
-    print("rigid-unit RMS torque [N m]:", torques)
+        tracking[method] = tracking_rms_deg(c, d, 5.0, output=OUT)
+    print("rigid-unit RMS torque [N m]:", torques, "tracking RMS [deg]:", tracking)
+    for method, (torque, track) in ALLOCATION_FIGURES.items():
+        assert torques[method] == pytest.approx(torque, rel=0.05), method
+        assert tracking[method] == pytest.approx(track, rel=0.05), method
+    assert torques["printed"] > 1.5 * torques["none"]
     assert torques["least-squares"] <= 0.10 * torques["none"]
+    # equal shares are the least-squares split while the springs are alike (7.4 vs 7.8 N m/rad): the same sum
     assert torques["equal"] <= 0.10 * torques["none"]
 
 

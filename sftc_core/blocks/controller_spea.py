@@ -35,7 +35,7 @@ class SpeaControllerBlock(Block):
             parameter("J_i_d", 0.0, "kg.m2", "desired inertia J_i,d, Eq. (1); 0 means J_i,d = J_i (no inertia shaping, the paper's setting)", min=0.0),
             parameter("d_c", _S.damping, "N.m.s/rad", "virtual damping d_c, Eq. (2)", min=0.0),
             parameter("k_int_d", _S.interaction_stiffness, "N.m/rad", "desired interaction stiffness k_int,d; Eq. (12) needs k_int,d > sum k_j", min=0.0),
-            parameter("allocation", _S.allocation, "", f"control allocation: {', '.join(repr(a) for a in ALLOCATIONS)} (Eq. 34 with the load-carrying sign)"),
+            parameter("allocation", _S.allocation, "", f"control allocation: {', '.join(repr(a) for a in ALLOCATIONS)} (least-squares: Eq. 34 with the load-carrying sign; printed: Eq. 34's printed sign)"),
             parameter("use_estimates", True, "", "feed k-hat_j back (fault tolerance on); false uses k_nominal_j"),
             *(parameter(f"k_nominal_{j}", nominal_stiffness(j), "N.m/rad", f"stiffness of spring {j} used when use_estimates is false", min=0.0) for j in units),
             parameter("k_c_min", _S.min_virtual_stiffness, "N.m/rad", "floor of k_c = k_int,d - k_s when Eq. (12) is violated", min=0.0),
