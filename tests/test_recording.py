@@ -95,3 +95,23 @@ def test_ctrl_c_between_a_row_write_and_its_bookkeeping_still_counts_the_row(tmp
     columns, data = read_results(tmp_path / "results.csv")
     assert columns == ["time", "x"]
     assert data.shape == (3, 2) and r.rows == 3
+
+
+def test_summary_records_overrides_fmu_files_and_package_versions(built_fmus, root, tmp_path):
+    """What reproduces a run: every parameter with its origin, the --set overrides as given, each FMU's SHA-256."""
+    import hashlib
+    from importlib import metadata
+
+    sc = load_scenario(root / "scenarios" / "maccepa_fig5.toml", ["controller.k_int_d=40", "scenario.P_initial=3.5 mm"],
+                       stop_time=0.01, fmus=[f"plant={built_fmus['plant_maccepa']}"])
+    Master(sc).run(tmp_path, progress=False)
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert sorted(s["overrides"]) == ["controller.k_int_d=40", "scenario.P_initial=3.5 mm"]
+    assert s["parameters"]["scenario"]["P_initial"] == {"value": 3.5e-3, "origin": "--set scenario.P_initial=3.5 mm"}
+    assert s["parameters"]["controller"]["d_c"]["origin"].endswith("maccepa_fig5.toml: [parameters.controller] d_c")
+    assert sorted(s["fmus"]) == ["controller", "observer", "plant", "scenario"]
+    for component, entry in s["fmus"].items():
+        assert entry["sha256"] == hashlib.sha256(open(entry["path"], "rb").read()).hexdigest(), component
+    assert s["fmus"]["plant"]["model"] == "plant_maccepa"
+    assert s["packages"]["fmpy"] == metadata.version("fmpy") and s["packages"]["numpy"] == metadata.version("numpy")
+    assert s["seed"] == 1

@@ -9,9 +9,12 @@ or :meth:`~RunRecord.output_failed` with the time reached.
 """
 from __future__ import annotations
 
+import hashlib
 import operator
+import platform
 import time as _time
 from dataclasses import dataclass
+from importlib import metadata
 from pathlib import Path
 
 from ..errors import Interrupted, OutputError
@@ -43,6 +46,53 @@ def results_folder(out_dir) -> Path:
     return out_dir
 
 
+PACKAGES = ("sftc-cosim", "numpy", "scipy", "filterpy", "fmpy", "pythonfmu", "lxml")
+_HASHES: dict = {}  # (path, size, mtime_ns) -> SHA-256: a sweep hashes each FMU file once per process
+
+
+def _sha256(path: Path) -> str:
+    st = path.stat()
+    key = (str(path), st.st_size, st.st_mtime_ns)
+    if key not in _HASHES:
+        h = hashlib.sha256()
+        with open(path, "rb") as f:
+            for chunk in iter(lambda: f.read(1 << 20), b""):
+                h.update(chunk)
+        _HASHES[key] = h.hexdigest()
+    return _HASHES[key]
+
+
+def _json_value(v):
+    return v if isinstance(v, (bool, int, float, str)) or v is None else str(v)
+
+
+def provenance(master) -> dict:
+    """What makes a run reproducible, for ``summary.json``: every parameter the scenario sets (value in the
+    port's SI unit, where it came from), the ``--set`` overrides as given, every FMU file with its
+    SHA-256, and the versions of Python and the packages that ran."""
+    sc = master.scenario
+    parameters, overrides = {}, []
+    for component, table in sc.parameters.items():
+        for name, pv in table.items():
+            value = master.parameters.get(component, {}).get(name, pv.value)
+            parameters.setdefault(component, {})[name] = {"value": _json_value(value), "origin": pv.origin}
+            if pv.origin.startswith("--set "):
+                overrides.append(pv.origin[len("--set "):])
+    fmus = {}
+    for c in master.components:
+        path = Path(master.fmus[c].path)
+        fmus[c] = {"path": str(path.resolve()), "sha256": _sha256(path) if path.is_file() else None,
+                   "model": master.fmus[c].md.modelName}
+    packages = {"python": platform.python_version()}
+    for name in PACKAGES:
+        try:
+            packages[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            packages[name] = None
+    return {"overrides": overrides, "parameters": parameters, "fmus": fmus, "packages": packages,
+            "seed": sc.seed}
+
+
 class RunRecord:
     """The results file, ``summary.json``, the profile and the clocks of one run of ``master``."""
 
@@ -56,6 +106,7 @@ class RunRecord:
             "time_reached": sc.start_time, "steps": 0, "results": str(self.results),
             "record_every": sc.record_every, "record_format": sc.record_format,
             "order": list(master.samplers) + list(master.others) if sc.algorithm == "gauss-seidel" else list(master.components),
+            **provenance(master),
         }
         write_summary(out_dir / "summary.json", self.summary)
         self.recorder = make_recorder(out_dir, sc.record_format, columns, flush_every)
