@@ -190,8 +190,9 @@ class MaccepaPlant:
     measures the error against a tight-tolerance Radau solution.
 
     Inputs are held constant over a step (zero-order hold). The strain-gauge
-    measurement ``tau_i_meas`` is the torque applied over the last step plus
-    seeded Gaussian noise of variance ``noise_variance`` [N^2 m^2].
+    measurement ``tau_i_meas`` is the torque applied over the last step plus a
+    constant sensor bias ``measurement_bias`` [N m] plus seeded Gaussian noise of
+    variance ``noise_variance`` [N^2 m^2].
     """
 
     def __init__(
@@ -201,6 +202,7 @@ class MaccepaPlant:
         substeps: int = 20,
         noise_variance: float = 0.0,
         seed: int = 0,
+        measurement_bias: float = 0.0,
     ) -> None:
         if int(substeps) < 1:
             raise ParameterError(f"substeps = {substeps!r} must be an integer >= 1")
@@ -211,6 +213,7 @@ class MaccepaPlant:
         self.substeps = int(substeps)
         self.noise_std = math.sqrt(require_nonnegative("noise variance", noise_variance, "N^2 m^2"))
         self._rng = random.Random(int(seed))
+        self.bias = require_finite("torque-sensor bias", measurement_bias)
         self.tau_applied = 0.0
         self.tau_i_meas = self._measure(0.0)
         geo, load, fric = params.geometry, params.load, params.friction
@@ -224,6 +227,7 @@ class MaccepaPlant:
         )
 
     def _measure(self, tau: float) -> float:
+        tau = tau + self.bias  # + 0.0 leaves every value as it is
         if self.noise_std > 0.0:
             return tau + self._rng.gauss(0.0, self.noise_std)
         return tau

@@ -83,6 +83,17 @@ def test_open_loop_same_substeps_agrees_to_rounding(plants):
     assert np.max(np.abs(a[:, :5] - b[:, :5])) <= 1e-12
 
 
+def test_torque_sensor_bias_is_added_to_the_measurement_in_both_plants(plants):
+    """``tau_meas_bias`` (a model mismatch the observer does not know) shifts tau_i_meas by exactly the bias and
+    leaves the motion untouched (noise off: the measurement is the applied torque plus the bias, one addition)."""
+    ours, native = plants
+    ref = open_loop(ours, 1000, pendulum_inputs)
+    for fmu in (ours, native):
+        biased = open_loop(fmu, 1000, pendulum_inputs, {"tau_meas_bias": 0.25})
+        assert np.array_equal(biased[:, :5], ref[:, :5] if fmu == ours else open_loop(native, 1000, pendulum_inputs)[:, :5])
+        assert np.array_equal(biased[:, 5], ref[:, 5] + 0.25)
+
+
 def test_open_loop_agrees_within_the_integrator_tolerance(plants):
     """Ours at 20 RK4 sub-steps (50 us) against the C plant converged at 200 and 400 sub-steps.
 

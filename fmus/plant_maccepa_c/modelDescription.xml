@@ -101,8 +101,10 @@
 			<Real unit="rad/s" min="-200.0" max="200.0"/></ScalarVariable>
 		<ScalarVariable name="alpha" valueReference="31" causality="output" variability="continuous" description="deflection alpha = phi_i - phi_o, Eq. (4)">
 			<Real unit="rad"/></ScalarVariable>
-		<ScalarVariable name="tau_i_meas" valueReference="32" causality="output" variability="continuous" description="strain-gauge measurement of the torque applied over the last step, with noise">
+		<ScalarVariable name="tau_i_meas" valueReference="32" causality="output" variability="continuous" description="strain-gauge measurement of the torque applied over the last step, with bias and noise">
 			<Real unit="N.m"/></ScalarVariable>
+		<ScalarVariable name="tau_meas_bias" valueReference="33" causality="parameter" variability="fixed" description="constant bias of the torque sensor, added to tau_i_meas (a model mismatch the observer does not know)">
+			<Real start="0" unit="N.m"/></ScalarVariable>
 	</ModelVariables>
 	<ModelStructure>
 		<Outputs>

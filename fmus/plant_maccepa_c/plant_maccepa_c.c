@@ -29,8 +29,8 @@
  * Inputs are held over each communication step (zero-order hold); the state is
  * integrated with `substeps` classical Runge-Kutta (RK4) steps per step.
  * Outputs after fmi2DoStep(t, h) are the state at t + h (no direct feedthrough).
- * tau_i_meas is the torque applied over the last step plus zero-mean Gaussian
- * noise of variance noise_variance, drawn from this file's own generator
+ * tau_i_meas is the torque applied over the last step plus the constant sensor
+ * bias tau_meas_bias plus zero-mean Gaussian noise of variance noise_variance, drawn from this file's own generator
  * (splitmix64 + Box-Muller, seeded by `seed`): the same statistics as the Python
  * plant, a different sequence.
  */
@@ -59,7 +59,8 @@ enum {
     VR_SEED = 21, VR_SUBSTEPS = 22,     /* Integer */
     VR_PHI_O_0 = 23, VR_PHI_I_0 = 24, VR_DPHI_O_0 = 25, VR_DPHI_I_0 = 26,
     VR_PHI_O = 27, VR_PHI_I = 28, VR_DPHI_O = 29, VR_DPHI_I = 30, VR_ALPHA = 31, VR_TAU_I_MEAS = 32,
-    N_VR = 33
+    VR_TAU_MEAS_BIAS = 33,
+    N_VR = 34
 };
 
 enum { MODE_INSTANTIATED, MODE_INITIALIZATION, MODE_STEPPING, MODE_TERMINATED, MODE_ERROR };
@@ -93,7 +94,7 @@ static const double DEFAULTS[N_VR] = {
     /* unmodelled Stribeck friction (Section 5.3): F_+, F_-, v_s, S_u, sigma_u */
     [VR_STRIBECK_POS] = 0.1, [VR_STRIBECK_NEG] = 0.4, [VR_STRIBECK_SPEED] = 0.5, [VR_STRIBECK_SHAPE] = 10.0,
     [VR_STRIBECK_VISCOUS] = 0.6,
-    [VR_NOISE_VARIANCE] = 0.0,
+    [VR_NOISE_VARIANCE] = 0.0, [VR_TAU_MEAS_BIAS] = 0.0,
 };
 
 #define MODEL_NAME "plant_maccepa_c"
@@ -131,6 +132,7 @@ static double gauss(Plant *p) {
 
 static double measure(Plant *p, double tau) {
     double var = p->r[VR_NOISE_VARIANCE];
+    tau = tau + p->r[VR_TAU_MEAS_BIAS];  /* + 0.0 leaves every value as it is */
     return var > 0.0 ? tau + sqrt(var) * gauss(p) : tau;
 }
 
@@ -232,6 +234,8 @@ static fmi2Status initialise(Plant *p) {
         logf_(p, fmi2Error, "logStatusError", "plant_maccepa_c: parameter load = \"%s\" is unknown; use \"pendulum\" (Eq. 20) or \"lever\" (Eq. 51)", p->load);
         return fmi2Error;
     }
+    if (!isfinite(p->r[VR_TAU_MEAS_BIAS]))
+        return fail(p, "parameter %s = %g must be a finite number", "tau_meas_bias [N.m]", p->r[VR_TAU_MEAS_BIAS]);
     for (i = 0; i < 4; ++i) {
         if (!isfinite(p->r[initial[i]])) return fail(p, "initial state %s = %g is not finite", "phi_o_0/phi_i_0/dphi_o_0/dphi_i_0", p->r[initial[i]]);
         p->x[i] = p->r[initial[i]];
@@ -251,7 +255,7 @@ static int is_real_vr(fmi2ValueReference vr) {
     return vr < N_VR && vr != VR_LOAD && vr != VR_UNMODELLED_FRICTION && vr != VR_SEED && vr != VR_SUBSTEPS;
 }
 
-static int is_parameter(fmi2ValueReference vr) { return vr >= VR_J_I && vr <= VR_DPHI_I_0; }
+static int is_parameter(fmi2ValueReference vr) { return (vr >= VR_J_I && vr <= VR_DPHI_I_0) || vr == VR_TAU_MEAS_BIAS; }
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
     PLANT(c)->mode = MODE_INITIALIZATION;
@@ -317,7 +321,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
     Plant *p = PLANT(c);
     size_t i;
     for (i = 0; i < n; ++i) {
-        if (!is_real_vr(vr[i]) || vr[i] >= VR_PHI_O)
+        if (!is_real_vr(vr[i]) || (vr[i] >= VR_PHI_O && vr[i] <= VR_TAU_I_MEAS))
             return fail(p, "fmi2SetReal: %s %g is not a Real input or parameter", "value reference", (double)vr[i]);
         if (is_parameter(vr[i]) && p->mode == MODE_STEPPING)
             return fail(p, "fmi2SetReal: %s %g is a fixed parameter; set it before fmi2ExitInitializationMode", "value reference", (double)vr[i]);

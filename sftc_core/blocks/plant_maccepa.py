@@ -55,7 +55,9 @@ class MaccepaPlantBlock(Block):
         real("dphi_o", "output", 0.0, "rad/s", "output speed", -SPEED_LIMIT, SPEED_LIMIT),
         real("dphi_i", "output", 0.0, "rad/s", "input speed", -SPEED_LIMIT, SPEED_LIMIT),
         real("alpha", "output", 0.0, "rad", "deflection alpha = phi_i - phi_o, Eq. (4)"),
-        real("tau_i_meas", "output", 0.0, "N.m", "strain-gauge measurement of the torque applied over the last step, with noise"),
+        real("tau_i_meas", "output", 0.0, "N.m", "strain-gauge measurement of the torque applied over the last step, with bias and noise"),
+        # last, so that every other value reference stays as the native plant numbers it
+        parameter("tau_meas_bias", 0.0, "N.m", "constant bias of the torque sensor, added to tau_i_meas (a model mismatch the observer does not know)"),
     )
 
     def initialize(self, start_time: float) -> None:
@@ -65,6 +67,7 @@ class MaccepaPlantBlock(Block):
             self.substeps,
             self.noise_variance,
             self.seed,
+            self.tau_meas_bias,
         )
         self._publish()
 
