@@ -31,7 +31,7 @@ SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 #: figure -> desired interaction stiffness k_int,d [N m/rad] (Section 5.3)
 FIGURES = {"fig11": 20.0, "fig12": 50.0}
 VARIANTS = ("off", "on")  # inertia shaping
-FAULT_TIME = 15.0  # s, pretension 3.5 -> 1.8 mm (the scenario files)
+FAULT_TIME = 15.0  # s, pretension 3.5 -> 1.8 mm in the scenario files (read from each scenario's P_step_times)
 SETTLE = 2.0  # s left out after the start and after the fault
 
 
@@ -59,12 +59,20 @@ def scenario_path(figure: str, shaping: str) -> Path:
     return SCENARIOS / f"maccepa_{figure}_shaping_{shaping}.toml"
 
 
-def windows(stop_time: float) -> tuple:
-    """``(before, after)`` metric windows [s]: ``[2, 15)`` and ``[17, stop)``; ``after`` is None for short runs."""
-    if stop_time <= FAULT_TIME:
+def windows(stop_time: float, fault_time: float = FAULT_TIME) -> tuple:
+    """``(before, after)`` metric windows [s]: ``[2, t_f)`` and ``[t_f + 2, stop)``; ``after`` is None for short runs."""
+    if stop_time <= fault_time:
         return (SETTLE, stop_time), None
-    after = (FAULT_TIME + SETTLE, stop_time) if stop_time > FAULT_TIME + SETTLE else None
-    return (SETTLE, FAULT_TIME), after
+    after = (fault_time + SETTLE, stop_time) if stop_time > fault_time + SETTLE else None
+    return (SETTLE, fault_time), after
+
+
+def fault_time_of(master) -> float:
+    """The scenario's first pretension fault [s] (``scenario.P_step_times``), or the stop time without one."""
+    from sftc_core.stimuli import parse_numbers
+
+    times = parse_numbers("P_step_times", master.parameters.get("scenario", {}).get("P_step_times", ""))
+    return float(times[0]) if times else master.scenario.stop_time
 
 
 def run_one(figure: str, shaping: str, friction: bool, out_dir, stop_time=None, step=None, overrides=(),
@@ -81,7 +89,7 @@ def run_one(figure: str, shaping: str, friction: bool, out_dir, stop_time=None, 
     run = LeverRun(figure, k_int_d, shaping, friction, Path(out_dir) / name, sc.step, radius, math.nan, math.nan)
     master.run(run.out_dir, progress=progress)
     columns, data = read_results(run.out_dir / "results.csv")
-    before, after = windows(sc.stop_time)
+    before, after = windows(sc.stop_time, fault_time_of(master))
     run.rms_before = interaction_deviation_rms(columns, data, k_int_d, *before)
     if after is not None:
         run.rms_after = interaction_deviation_rms(columns, data, k_int_d, *after)
@@ -91,11 +99,17 @@ def run_one(figure: str, shaping: str, friction: bool, out_dir, stop_time=None, 
 def run_lever(out_dir, figures=tuple(FIGURES), stop_time=None, step=None, overrides=(), progress: bool = False,
               log=print) -> list:
     """Run every figure x shaping x friction combination; write metrics and figures into ``out_dir``."""
+    from .lever_plot import plot_lever
+
     out_dir = Path(out_dir)
     runs = []
+    total = len(figures) * len(VARIANTS) * 2
     for figure in figures:
         for shaping in VARIANTS:
             for friction in (True, False):
+                if progress:
+                    log(f"[{len(runs) + 1}/{total}] {figure}: inertia shaping {shaping}, unmodelled friction "
+                        f"{'on' if friction else 'off'} ...")
                 run = run_one(figure, shaping, friction, out_dir, stop_time, step, overrides, progress)
                 verdict = "" if run.spectral_radius < 1.0 else " (UNSTABLE: see docs, 'Why not d_c = 0')"
                 log(f"{run.name}: step {run.step * 1e3:g} ms, spectral radius {run.spectral_radius:.6f}{verdict}, "
@@ -130,75 +144,3 @@ def write_metrics(out_dir, runs) -> tuple:
                          f"{off.rms_after:.3f} / {on.rms_after:.3f} |")
     (out_dir / "metrics.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
     return out_dir / "metrics.csv", out_dir / "metrics.md"
-
-
-def plot_lever(out_dir, figure: str, runs) -> Path:
-    """``out_dir/<figure>.png``: shaping off (a) and on (b) side by side, friction-on runs, with the friction-off
-    runs in grey in the bottom row (``tau_int`` against ``k_int,d phi~_o``)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    by = {(r.shaping, r.friction): r for r in runs}
-    fig, axes = plt.subplots(5, 2, figsize=(11, 12))
-    deg = np.degrees
-    for col, shaping in enumerate(VARIANTS):
-        run = by.get((shaping, True)) or by.get((shaping, False))
-        if run is None:
-            continue
-        c, d = read_results(run.out_dir / "results.csv")
-        t = d[:, 0]
-        k = run.k_int_d
-        phi_o, phi_d = column(c, d, "plant.phi_o"), column(c, d, "scenario.phi_o_d")
-        ax = axes[0, col]
-        ax.plot(t, deg(phi_d), "k--", lw=1.0, label="reference $\\varphi_{o,d}$")
-        ax.plot(t, deg(phi_o), "C0-", lw=0.9, label="lever $\\varphi_o$")
-        ax.set_ylabel("lever [deg]")
-        ax.set_title(f"({'ab'[col]}) inertia shaping {shaping}: $J_{{i,d}}$ = {'$J_i$' if shaping == 'off' else '0.5 $J_i$'}, "
-                     f"$k_{{int,d}}$ = {k:g} N m/rad, step {run.step * 1e3:g} ms", fontsize=9)
-        ax = axes[1, col]
-        ax.plot(t, deg(column(c, d, "controller.alpha_d")), "k--", lw=1.0, label="reference $\\alpha_d$")
-        ax.plot(t, deg(column(c, d, "plant.alpha")), "C0-", lw=0.9, label="deflection $\\varphi_i-\\varphi_o$")
-        ax.set_ylabel("deflection [deg]")
-        ax = axes[2, col]
-        ax.plot(t, column(c, d, "scenario.P") * 1e3, "k--", lw=1.0, label="true $P$")
-        ax.plot(t, column(c, d, "observer.P_hat") * 1e3, "C1-", lw=0.9, label="estimate $\\hat P$")
-        ax.set_ylabel("pretension [mm]")
-        ax = axes[3, col]
-        tau = column(c, d, "scenario.tau_int")
-        ax.plot(t, k * (phi_d - phi_o), "k--", lw=1.0, label="expected $k_{int,d}\\tilde\\varphi_o$")
-        ax.plot(t, tau, "C2-", lw=0.9, label="$\\tau_{int}$")
-        ax.set_ylabel("torque [N m]")
-        ax.set_xlabel("time [s]")
-        for row in range(4):
-            a = axes[row, col]
-            a.axvline(FAULT_TIME, color="0.5", ls="-.", lw=0.9)
-            a.grid(alpha=0.3)
-            a.legend(loc="upper right", fontsize=7, ncol=2)
-        ax = axes[4, col]
-        for friction, style in ((False, dict(color="0.6", lw=0.6)), (True, dict(color="C3", lw=0.6))):
-            r = by.get((shaping, friction))
-            if r is None:
-                continue
-            c2, d2 = read_results(r.out_dir / "results.csv")
-            m = d2[:, 0] >= SETTLE
-            x = k * (column(c2, d2, "scenario.phi_o_d") - column(c2, d2, "plant.phi_o"))[m]
-            y = column(c2, d2, "scenario.tau_int")[m]
-            ax.plot(x, y, **style, label=f"friction {'on' if friction else 'off'}: RMS dev. "
-                    f"{r.rms_before:.3f} / {r.rms_after:.3f} N m (before / after fault)")
-        lim = 1.1 * max(abs(v) for v in ax.get_xlim() + ax.get_ylim())
-        ax.plot([-lim, lim], [-lim, lim], "k--", lw=1.0, label="$\\tau_{int} = k_{int,d}\\tilde\\varphi_o$")
-        ax.set_xlim(-lim, lim)
-        ax.set_ylim(-lim, lim)
-        ax.set_xlabel("$k_{int,d}\\tilde\\varphi_o$ [N m]")
-        ax.set_ylabel("$\\tau_{int}$ [N m]")
-        ax.grid(alpha=0.3)
-        ax.legend(loc="upper left", fontsize=7)
-    fig.tight_layout()
-    path = Path(out_dir) / f"{figure}.png"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
-
