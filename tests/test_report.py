@@ -5,8 +5,9 @@ import re
 import numpy as np
 import pytest
 
-from orchestrator.analyses.claims import CLAIMS, Run, claims_for
+from orchestrator.analyses.claims import CLAIMS, claims_for
 from orchestrator.analyses.run_metrics import compute_metrics
+from orchestrator.analyses.scenario_facts import Run
 
 pytest.importorskip("distributed")
 
@@ -41,10 +42,11 @@ def test_metrics_of_a_known_run():
 
 def test_claims_are_evaluated_on_a_run_and_every_claim_names_a_scenario_file(root):
     cols, data = _synthetic()
-    run = Run(cols, data, compute_metrics(cols, data))
+    values = {"scenario": {"P_initial": 3.8e-3, "P_step_times": "4.0", "P_step_values": "0.0028"}, "observer": {}}
+    run = Run(cols, data, compute_metrics(cols, data), values)
     (detect,) = [c for c in claims_for("maccepa_fig5") if c.what == "fault detection delay"]
     text, met = detect.evaluate(run)
-    assert text == "200 ms after the faults at 4 s" and met is True
+    assert text == "200 ms after the faults at 4 s (observer)" and met is True
     (false,) = [c for c in claims_for("maccepa_fig5") if c.what == "false alarms"]
     assert false.evaluate(run) == ("1 false alarm(s) (observer at 2.00 s)", False)
     stems = {p.stem for p in (root / "scenarios").glob("*.toml")}
@@ -62,18 +64,25 @@ def test_run_writes_metrics_json(root, built_fmus, tmp_path, capsys):
     assert "metrics: tracking RMS" in capsys.readouterr().out
 
 
-def test_report_quick_runs_every_scenario(root, built_fmus, tmp_path):
+def test_report_quick_runs_every_scenario(root, built_fmus, tmp_path, capsys):
     from orchestrator.cli import main
 
     assert main(["report", str(tmp_path), "--quick", "--quiet"]) == 0
     text = (tmp_path / "report.md").read_text()
+    # the claims table is printed, met or not, one line per claim
+    printed = capsys.readouterr().out
+    assert re.search(r"^(met    |NOT MET) maccepa_fig5 \[matched\] tracking: ", printed, flags=re.M)
+    assert re.search(r"^n/a     spea_fig8 \[matched\] k-hat_1 approaching the true value: not evaluated", printed, flags=re.M)
+    assert "| maccepa_fig11_shaping_off | mismatched" not in text  # no claims there; its section carries the label
+    assert "Model: mismatched (plant.unmodelled_friction = True (not modelled))." in text
     for stem in (p.stem for p in (root / "scenarios").glob("*.toml")):
         assert f"## {stem}" in text and f"![{stem}]({stem}/figure.png)" in text
         assert (tmp_path / stem / "figure.png").stat().st_size > 10_000
     # 10 s runs: the tracking claims are evaluated (met or not), those that need the faults are not
-    rows = [line for line in text.splitlines() if line.startswith("| maccepa_fig5 | tracking")]
+    rows = [line for line in text.splitlines() if line.startswith("| maccepa_fig5 | matched | tracking")]
     assert len(rows) == 1 and ("**met**" in rows[0] or "**not met**" in rows[0])
-    assert "| maccepa_fig5 | fault detection delay |" in text and "not evaluated: needs 70 s" in text
+    # the detection claim needs the last fault (68 s) + 0.5 s, read from the scenario
+    assert "| maccepa_fig5 | matched | fault detection delay |" in text and "not evaluated: needs 68.5 s" in text
 
 
 @pytest.mark.long

@@ -17,7 +17,6 @@ import platform
 import time as _time
 from pathlib import Path
 
-from .claims import Run, claims_for
 from ..errors import OutputError
 from ..system.scenario import load_scenario
 
@@ -27,9 +26,8 @@ QUICK_CAMPAIGN_STOP = 13.0  # s per campaign run with --quick (the fault is at 1
 TRACKING_BOUND = 0.5        # deg
 
 
-def _run_scenarios(paths, out: Path, quick: bool, workers: int, progress: bool) -> dict:
+def _run_scenarios(paths, out: Path, quick: bool, workers: int, log) -> dict:
     from distributed import Client, LocalCluster, as_completed
-    from tqdm import tqdm
 
     from ..campaigns.sweep import simulate
 
@@ -40,41 +38,41 @@ def _run_scenarios(paths, out: Path, quick: bool, workers: int, progress: bool) 
     try:
         futures = {}
         for p in paths:
-            stop = min(load_scenario(p).stop_time, QUICK_STOP) if quick else None
-            futures[client.submit(simulate, 0, str(p), [], stop, str(out / p.stem), True, True, pure=False)] = p
-        bar = tqdm(total=len(futures), unit="scenario", desc="report", disable=not progress)
+            stop = min(load_scenario(p).stop_time, QUICK_STOP) if quick else load_scenario(p).stop_time
+            futures[client.submit(simulate, 0, str(p), [], stop, str(out / p.stem), True, True, pure=False)] = (p, stop)
+        log(f"report: {len(futures)} scenarios on {workers} Dask worker(s), "
+            f"{sum(stop for _, stop in futures.values()):.0f} s simulated in all")
         for fut in as_completed(futures):
-            rows[futures[fut].stem] = fut.result()
-            bar.update(1)
-        bar.close()
+            p, stop = futures[fut]
+            row = rows[p.stem] = fut.result()
+            log(f"[{len(rows)}/{len(futures)}] {p.stem}: {row.get('status')} ({stop:g} s simulated in "
+                f"{row.get('wall_time', math.nan):.0f} s wall)" + (f": {row.get('error')}" if row.get("error") else ""))
     finally:
         client.close()
         cluster.close()
     return rows
 
 
-def _evaluate(stem: str, run_dir: Path, row: dict) -> tuple:
-    """(figure path or None, metrics dict, [(claim, text, met or None)])."""
+def _evaluate(path: Path, run_dir: Path, row: dict, stop: float) -> tuple:
+    """(figure path or None, metrics dict, model label, [(claim, text, met or None)])."""
+    from ..engine.master import Master
+    from .claims import claims_for, evaluate
     from .plotting import plot_run, read_results
+    from .scenario_facts import Run, initial_estimate_offsets, match_label, scenario_values
 
+    stem = path.stem
+    values = scenario_values(Master(load_scenario(path, stop_time=stop)))
+    label = match_label(values)
+    offsets = initial_estimate_offsets(values)
+    if offsets:
+        label += "; initial estimate " + ", ".join(offsets)
     if row.get("status") != "completed":
-        return None, {}, [(c, f"run failed: {row.get('error')}", False) for c in claims_for(stem)]
+        return None, {}, label, [(c, f"run failed: {row.get('error')}", False) for c in claims_for(stem)]
     figure = plot_run(run_dir)
     metrics = json.loads((run_dir / "metrics.json").read_text(encoding="utf-8"))
     columns, data = read_results(run_dir / "results.csv")
-    run = Run(columns, data, metrics)
-    results = []
-    for c in claims_for(stem):
-        reached = run.end + (run.t[1] - run.t[0] if len(run.t) > 1 else 0.0)  # the last row is t_stop - h
-        if reached + 1e-9 < c.needs:
-            results.append((c, f"not evaluated: needs {c.needs:g} s, the run stopped at {reached:.0f} s", None))
-            continue
-        try:
-            text, met = c.evaluate(run)
-        except (KeyError, ValueError, IndexError) as exc:
-            text, met = f"could not evaluate: {exc}", False
-        results.append((c, text, bool(met)))
-    return figure, metrics, results
+    run = Run(columns, data, metrics, values, stop)
+    return figure, metrics, label, [(c, *evaluate(c, run)) for c in claims_for(stem)]
 
 
 def _mark(met) -> str:
@@ -146,9 +144,30 @@ def _campaign_section(out: Path, quick: bool, workers: int, progress: bool) -> l
     return lines + [""]
 
 
+def claims_table(summary: list) -> list:
+    """Markdown rows ``| experiment | model | claim | paper | our bound | measured | |``."""
+    head = ["| experiment | model | claim | paper | our bound | measured | |", "|---|---|---|---|---|---|---|"]
+    return head + [f"| {stem} | {label.split(' (')[0].split(';')[0]} | {c.what} | {c.paper} | {c.bound} | {text} | "
+                   f"{_mark(met)} |" for stem, label, c, text, met in summary]
+
+
+def terminal_table(summary: list) -> str:
+    """The claims, one line each, met or not, for the terminal."""
+    lines = []
+    for stem, label, c, text, met in summary:
+        mark = "n/a    " if met is None else ("met    " if met else "NOT MET")
+        lines.append(f"{mark} {stem} [{label.split(' (')[0].split(';')[0]}] {c.what}: {text}")
+    return "\n".join(lines)
+
+
 def build_report(out, quick: bool = False, campaign: bool = False, workers: int = 2, scenarios=None,
-                 progress: bool = True) -> Path:
-    """Run the scenarios (and the campaign), write ``out/report.md``; return its path."""
+                 progress: bool = True, mismatch: bool = False, log=None) -> Path:
+    """Run the scenarios (and the campaigns), write ``out/report.md``; return its path.
+
+    ``log(line)`` (default ``print``) receives the progress lines (with ``progress``) and, at the end,
+    the claims table, met or not."""
+    log = log or print
+    say = log if progress else (lambda line: None)
     out = Path(out)
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -158,32 +177,43 @@ def build_report(out, quick: bool = False, campaign: bool = False, workers: int 
     if not paths:
         raise OutputError(f"no scenarios found in {ROOT / 'scenarios'}")
     wall0 = _time.perf_counter()
-    rows = _run_scenarios(paths, out, quick, workers, progress)
+    rows = _run_scenarios(paths, out, quick, workers, say)
     sections, summary = [], []
     for p in paths:
         stem = p.stem
-        figure, metrics, results = _evaluate(stem, out / stem, rows[stem])
+        stop = min(load_scenario(p).stop_time, QUICK_STOP) if quick else load_scenario(p).stop_time
+        figure, metrics, label, results = _evaluate(p, out / stem, rows[stem], stop)
         desc = " ".join(load_scenario(p).description.split())
-        sec = [f"## {stem}", "", desc, "", f"`python -m orchestrator run scenarios/{p.name} --out runs/{stem} --plot`", ""]
+        sec = [f"## {stem}", "", desc, "", f"Model: {label}.", "",
+               f"`python -m orchestrator run scenarios/{p.name} --out runs/{stem} --plot`", ""]
         if figure:
             sec += [f"![{stem}]({stem}/{figure.name})", ""]
         sec += _metrics_lines(metrics) if metrics else [f"- run failed: {rows[stem].get('error')}"]
         if results:
-            sec += ["", "| claim | paper | ours | |", "|---|---|---|---|"]
+            sec += ["", "| claim | paper | our bound | measured | |", "|---|---|---|---|---|"]
             for c, text, met in results:
-                sec.append(f"| {c.what} | {c.paper} | {text} | {_mark(met)} |")
-                summary.append(f"| {stem} | {c.what} | {c.paper} | {text} | {_mark(met)} |")
+                sec.append(f"| {c.what} | {c.paper} | {c.bound} | {text} | {_mark(met)} |")
+                summary.append((stem, label, c, text, met))
         sections.append("\n".join(sec) + "\n")
     camp = _campaign_section(out, quick, workers, progress) if campaign else []
+    if mismatch:
+        from .mismatch_report import mismatch_section
+
+        camp += mismatch_section(out, quick, workers, progress, say)
     wall = _time.perf_counter() - wall0
-    counted = [s for s in summary if not s.endswith("| n/a |")]
-    met = sum(1 for s in counted if s.endswith("| **met** |"))
+    counted = [r for r in summary if r[4] is not None]
+    met = sum(1 for r in counted if r[4])
+    extras = " and ".join(x for x, on in (("the fault-size campaign", campaign), ("the model-mismatch campaign", mismatch)) if on)
     head = ["# sftc-cosim report against the paper", "",
             f"{_dt.datetime.now(_dt.timezone.utc):%Y-%m-%d %H:%M} UTC, {platform.machine()}, Python "
             f"{platform.python_version()}; mode: {'quick (' + format(QUICK_STOP, 'g') + ' s per scenario: pipeline check, most claims not evaluated)' if quick else 'full'}; "
-            f"{len(paths)} scenarios{' and the fault-size campaign' if campaign else ''} in {wall:.0f} s wall.", "",
-            f"Claims met: {met} of {len(counted)} evaluated ({len(summary) - len(counted)} not evaluated).", "",
-            "| experiment | claim | paper | ours | |", "|---|---|---|---|---|", *summary, ""]
+            f"{len(paths)} scenarios{' and ' + extras if extras else ''} in {wall:.0f} s wall.", "",
+            f"Claims met: {met} of {len(counted)} evaluated ({len(summary) - len(counted)} not evaluated). "
+            "'paper' quotes the paper; 'our bound' is the number this project holds the claim to; 'model' says "
+            "whether the observers' and the controller's models equal the plant (matched) or not.", "",
+            *claims_table(summary), ""]
     path = out / "report.md"
     path.write_text("\n".join(head) + "\n" + "\n".join(sections) + "\n".join(camp), encoding="utf-8")
+    log(terminal_table(summary))
+    log(f"claims met: {met} of {len(counted)} evaluated ({len(summary) - len(counted)} not evaluated)")
     return path
