@@ -135,3 +135,30 @@ def test_unreachable_scheduler_is_reported_with_the_fix(tmp_path, root, built_fm
     monkeypatch.setattr(sweep, "CONNECT_TIMEOUT", "2s")
     with pytest.raises(ScenarioError, match="--scheduler tcp://127.0.0.1:9: cannot connect"):
         run_sweep(_campaign(tmp_path, root, FOUR_RUNS), tmp_path / "out", scheduler="tcp://127.0.0.1:9", progress=False)
+
+
+def test_mismatch_cases_run_on_dask_and_report_where_claims_stop(tmp_path, root, built_fmus):
+    """``sampling = "cases"``: a matched run and the spring constant k 10 % off in the observer and the controller
+    (10.5 s of Fig. 5 each: the tracking claim is evaluated, the fault claims are not); each row is labelled."""
+    from orchestrator.analyses.mismatch_report import mismatch_section
+    from orchestrator.campaigns.campaign import load_campaign
+
+    fig5 = (root / "scenarios" / "maccepa_fig5.toml").as_posix()
+    path = tmp_path / "mm.toml"
+    path.write_text(f'description = "k off"\nsampling = "cases"\nstop_time = 10.5\n'
+                    f'[[cases]]\nlabel = "matched"\nscenario = "{fig5}"\n'
+                    f'[[cases]]\nscenario = "{fig5}"\nmodels = ["k"]\npercent = [-10.0, 10.0]\n')
+    c = load_campaign(path)
+    assert [r["case"] for r in c.runs] == ["matched", "k -10 %", "k +10 %"]
+    (_, sets, _), = [t for r, t in zip(c.runs, c.tasks) if r["case"] == "k +10 %"]
+    assert sorted(sets) == ["controller.k=130130.00000000001", "observer.k=130130.00000000001"]  # 118300 x 1.1
+    lines = mismatch_section(tmp_path / "out", False, 2, False, lambda line: None, campaign=path)
+    text = "\n".join(lines)
+    assert "3 runs on Dask (2 workers)" in text and ", 0 failed" in text
+    rows = [line for line in lines if line.startswith("| k +10 % | maccepa_fig5 |")]
+    assert len(rows) == 1 and "mismatched (observer.k +10 %, controller.k +10 %)" in rows[0]
+    assert "| matched | maccepa_fig5 | matched | observer.P_hat_0 -100 % |" in text
+    assert "- tracking: holds with the matched model; stops holding with" in text
+    with pytest.raises(ScenarioError, match="models: 'kk' is not a Real parameter of the plant"):
+        path.write_text(f'sampling = "cases"\n[[cases]]\nscenario = "{fig5}"\nmodels = ["kk"]\npercent = [1.0]\n')
+        load_campaign(path)

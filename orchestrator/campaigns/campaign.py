@@ -45,7 +45,7 @@ from ..errors import ScenarioError
 from ..system.scenario import read_toml
 
 TOP_KEYS = ("description", "scenario", "stop_time", "sampling", "runs", "seed", "table", "mismatch_parameters",
-            "fixed", "parameters")
+            "fixed", "parameters", "cases")
 KNOBS = ("fault.size", "fault.time", "fault.unit", "mismatch.percent")
 DEFAULT_FAULT_SIZE = 0.25
 
@@ -64,6 +64,8 @@ class Campaign:
     fixed: dict = field(default_factory=dict)
     swept: tuple = ()
     runs: list = field(default_factory=list)
+    #: sampling = "cases": per run (scenario path, --set strings, --fmu strings), see :mod:`.cases`
+    tasks: list = field(default_factory=list)
 
 
 def toml_value(value) -> str:
@@ -122,6 +124,8 @@ def load_campaign(path, runs_override: int | None = None, stop_time: float | Non
     unknown = sorted(set(data) - set(TOP_KEYS))
     if unknown:
         raise ScenarioError(f"{path}: unknown key(s) {', '.join(unknown)}; allowed: {', '.join(TOP_KEYS)}")
+    if data.get("sampling") == "cases":
+        return _load_cases(path, data, runs_override, stop_time)
     if not isinstance(data.get("scenario"), str):
         raise ScenarioError(f"{path}: missing 'scenario = \"path/to/scenario.toml\"' (relative to the campaign file)")
     c = Campaign(path=path.resolve(), scenario=(path.parent / data["scenario"]).resolve(),
@@ -134,7 +138,7 @@ def load_campaign(path, runs_override: int | None = None, stop_time: float | Non
         raise ScenarioError(f"{path}: stop_time = {c.stop_time!r} must be a positive number of seconds")
     c.sampling = data.get("sampling", "grid")
     if c.sampling not in ("grid", "random"):
-        raise ScenarioError(f"{path}: sampling = {c.sampling!r}; use \"grid\" or \"random\"")
+        raise ScenarioError(f"{path}: sampling = {c.sampling!r}; use \"grid\", \"random\" or \"cases\"")
     c.table = data.get("table", "csv")
     if c.table not in ("csv", "parquet"):
         raise ScenarioError(f"{path}: table = {c.table!r}; use \"csv\" or \"parquet\"")
@@ -159,6 +163,29 @@ def load_campaign(path, runs_override: int | None = None, stop_time: float | Non
         c.runs = _random(path, params, n, int(data.get("seed", 1)))
     if c.sampling == "grid" and runs_override is not None:
         c.runs = c.runs[:runs_override]
+    return c
+
+
+def _stop_time(path: Path, value):
+    if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0):
+        raise ScenarioError(f"{path}: stop_time = {value!r} must be a positive number of seconds")
+    return value
+
+
+def _load_cases(path: Path, data: dict, runs_override, stop_time) -> Campaign:
+    from .cases import load_cases
+
+    tasks = load_cases(path, data)
+    if runs_override is not None:
+        tasks = tasks[:runs_override]
+    c = Campaign(path=path.resolve(), scenario=tasks[0][1], description=str(data.get("description", "")),
+                 sampling="cases", table=data.get("table", "csv"))
+    c.stop_time = _stop_time(path, stop_time if stop_time is not None else data.get("stop_time"))
+    if c.table not in ("csv", "parquet"):
+        raise ScenarioError(f"{path}: table = {c.table!r}; use \"csv\" or \"parquet\"")
+    c.runs = [row for row, _, _, _ in tasks]
+    c.tasks = [(scenario, sets, fmus) for _, scenario, sets, fmus in tasks]
+    c.swept = ("percent",)
     return c
 
 

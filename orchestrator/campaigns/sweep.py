@@ -72,10 +72,13 @@ def metrics_row(metrics: dict) -> dict:
 
 
 def simulate(index: int, scenario_path: str, overrides: list, stop_time, run_dir: str, keep_results: bool,
-             record_all: bool = False) -> dict:
+             record_all: bool = False, fmus=(), claims: bool = False) -> dict:
     """One campaign run (executed in a worker): co-simulate, write metrics.json, return the table row.
 
     Records only what the metrics need unless ``record_all``; removes ``results.csv`` unless ``keep_results``.
+    ``fmus``: ``component=path.fmu`` swaps. ``claims``: also evaluate the claims of the scenario's stem
+    (:mod:`orchestrator.analyses.claims`) and label the run's model matched or mismatched (row keys
+    ``claims`` -- ``{claim: [text, met]}`` -- and ``model``); records everything for that.
     """
     from ..engine import fmu
     from ..engine.master import Master
@@ -88,14 +91,16 @@ def simulate(index: int, scenario_path: str, overrides: list, stop_time, run_dir
     wall0 = _time.perf_counter()
     out = Path(run_dir)
     try:
-        sc = load_scenario(scenario_path, overrides, stop_time)
+        sc = load_scenario(scenario_path, overrides, stop_time, fmus=fmus)
         master = Master(sc)
-        if not record_all:
+        if not record_all and not claims:
             sc.record = _record_list(master)
             master.recorded = recorded_outputs(sc, master.fmus)
         result = master.run(out, progress=False)
         metrics = json.loads(write_metrics(out).read_text(encoding="utf-8"))
         row.update(metrics_row(metrics), status="completed", time_reached=result.summary["time_reached"])
+        if claims:
+            row.update(_claims_row(master, out, metrics))
     except Exception as exc:  # a failed run is a row, not the end of the campaign
         row.update(error=f"{type(exc).__name__}: {exc}", time_reached=getattr(exc, "time", None))
     finally:
@@ -103,6 +108,18 @@ def simulate(index: int, scenario_path: str, overrides: list, stop_time, run_dir
         if not keep_results and (out / "results.csv").is_file():
             (out / "results.csv").unlink()
     return row
+
+
+def _claims_row(master, out: Path, metrics: dict) -> dict:
+    from ..analyses.claims import claims_for, evaluate
+    from ..analyses.scenario_facts import Run, initial_estimate_offsets, match_label, scenario_values
+    from ..engine.recorder import results_in
+
+    _, columns, data = results_in(out, purpose="no claims")
+    values = scenario_values(master)
+    run = Run(columns, data, metrics, values, master.scenario.stop_time)
+    return {"model": match_label(values), "initial_estimate": ", ".join(initial_estimate_offsets(values)),
+            "claims": {c.what: list(evaluate(c, run)) for c in claims_for(Path(master.scenario.path).stem)}}
 
 
 try:
@@ -146,8 +163,10 @@ def _client(scheduler, workers: int):
 
 def run_sweep(campaign_path, out_dir, scheduler=None, workers: int = 2, runs: int | None = None,
               stop_time: float | None = None, progress: bool = True, keep_results: bool = False,
-              plot: bool = True) -> dict:
-    """Run a campaign; return ``{"table": path, "figure": path or None, "rows": [...], "wall_time": s}``."""
+              plot: bool = True, claims: bool = False) -> dict:
+    """Run a campaign; return ``{"table": path, "figure": path or None, "rows": [...], "wall_time": s}``.
+
+    ``claims``: evaluate each run's scenario claims in its worker (rows ``claims`` and ``model``)."""
     from ..engine.master import Master
     from ..system.scenario import load_scenario
 
@@ -157,19 +176,22 @@ def run_sweep(campaign_path, out_dir, scheduler=None, workers: int = 2, runs: in
         (out / "runs").mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise OutputError(f"cannot create {out}: {exc.strerror or exc}; choose a writable folder with --out") from None
-    fixed_sets = [f"{k}={toml_value(v)}" for k, v in campaign.fixed.items() if k not in KNOBS]
-    base = base_values(Master(load_scenario(campaign.scenario, fixed_sets)))
-    tasks = []
-    for i, run in enumerate(campaign.runs):
-        tasks.append((i, run, run_overrides(campaign, run, base)))
+    if campaign.tasks:  # sampling = "cases": each run its own scenario, overrides and FMUs
+        tasks = [(i, run, str(scenario), sets, fmus)
+                 for i, (run, (scenario, sets, fmus)) in enumerate(zip(campaign.runs, campaign.tasks))]
+    else:
+        fixed_sets = [f"{k}={toml_value(v)}" for k, v in campaign.fixed.items() if k not in KNOBS]
+        base = base_values(Master(load_scenario(campaign.scenario, fixed_sets)))
+        tasks = [(i, run, str(campaign.scenario), run_overrides(campaign, run, base), [])
+                 for i, run in enumerate(campaign.runs)]
     client, cluster = _client(scheduler, workers)
     wall0 = _time.perf_counter()
     rows = []
     try:
         client.register_plugin(_ReleasePlugin())
-        futures = {client.submit(simulate, i, str(campaign.scenario), sets, campaign.stop_time,
-                                 str(out / "runs" / f"run_{i:04d}"), keep_results, pure=False): (i, run)
-                   for i, run, sets in tasks}
+        futures = {client.submit(simulate, i, scenario, sets, campaign.stop_time, str(out / "runs" / f"run_{i:04d}"),
+                                 keep_results, False, fmus, claims, pure=False): (i, run)
+                   for i, run, scenario, sets, fmus in tasks}
         from distributed import as_completed
         from tqdm import tqdm
 
@@ -181,8 +203,9 @@ def run_sweep(campaign_path, out_dir, scheduler=None, workers: int = 2, runs: in
             except Exception as exc:  # the worker itself died
                 row = {"run": i, "status": "failed", "error": f"{type(exc).__name__}: {exc}"}
             rows.append({"run": i, **run, **{k: v for k, v in row.items() if k != "run"}})
+            # one refresh per finished run: the postfix is set without a redraw, the update draws once
+            bar.set_postfix(failed=sum(r["status"] != "completed" for r in rows), refresh=False)
             bar.update(1)
-            bar.set_postfix(failed=sum(r["status"] != "completed" for r in rows))
         bar.close()
     finally:
         client.close()
@@ -199,7 +222,7 @@ def write_table(rows: list, out: Path, kind: str = "csv") -> Path:
     """``out/table.csv`` or ``out/table.parquet`` from the rows (pandas)."""
     import pandas as pd
 
-    df = pd.DataFrame(rows)
+    df = pd.DataFrame([{k: json.dumps(v) if isinstance(v, (dict, list)) else v for k, v in r.items()} for r in rows])
     if kind == "parquet":
         path = out / "table.parquet"
         try:

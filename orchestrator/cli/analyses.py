@@ -62,6 +62,6 @@ def report(args) -> int:
     from ..analyses.report import build_report
 
     path = build_report(args.out, quick=args.quick, campaign=args.campaign, workers=args.workers,
-                        scenarios=args.scenario or None, progress=not args.quiet)
+                        scenarios=args.scenario or None, progress=not args.quiet, mismatch=args.mismatch)
     print(f"report: {path}")
     return 0

@@ -87,6 +87,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("out", type=Path, help="report folder (OUT/report.md and its figures)")
     p.add_argument("--quick", action="store_true", help="short stop times (CI): checks the pipeline, not the claims")
     p.add_argument("--campaign", action="store_true", help="also run the standard fault-size campaign")
+    p.add_argument("--mismatch", action="store_true",
+                   help="also run the model-mismatch campaign (campaigns/mismatch.toml) and its table")
     p.add_argument("--workers", type=int, default=2, help="Dask workers for the scenarios and the campaign")
     p.add_argument("--scenario", action="append", help="only this scenario file (repeatable)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
