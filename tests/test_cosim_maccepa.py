@@ -7,8 +7,11 @@ The paper's numbers these tests hold the project to (issue 2's acceptance):
   (an independent UKF-only check gave 1.3, 1.6, 2.4 %); tracking RMS over
   [5 s, end] within 0.5 deg (the paper: "accurately tracked").
 * Estimate feedback off: tracking after the last fault at least 2x worse.
-* Figs. 6, 7: after every interaction, estimate back within 3 % and tracking
-  back within 0.5 deg RMS (1 s window) before the next event.
+* Figs. 6, 7: within 5 s of the end of every interaction, estimate back within 3 % and
+  tracking back within 0.5 deg RMS (1 s window): the report's claim "recovery after pushes".
+
+The paper's claims are asserted through :mod:`orchestrator.analyses.claims`, the same code the report
+evaluates, with the times read from each scenario.
 """
 import json
 
@@ -18,16 +21,26 @@ import pytest
 from orchestrator.errors import DivergenceError
 from orchestrator.engine.inprocess import run_in_process
 from orchestrator.engine.master import Master
-from orchestrator.analyses.metrics import relative_estimate_rms, settling_time, tracking_rms_deg
+from orchestrator.analyses.claims import claim, evaluate, recovery_times
+from orchestrator.analyses.metrics import tracking_rms_deg
 from orchestrator.analyses.plotting import plot_run, read_results
+from orchestrator.analyses.scenario_facts import Run
 from orchestrator.system.scenario import load_scenario
 
 
 def _run(root, tmp_path_factory, name, *overrides, **kw):
     sc = load_scenario(root / "scenarios" / f"{name}.toml", overrides, **kw)
     out = tmp_path_factory.mktemp(name)
-    Master(sc).run(out, progress=False)
-    return out, read_results(out / "results.csv")
+    master = Master(sc)
+    master.run(out, progress=False)
+    results = read_results(out / "results.csv")
+    return out, results, Run.of(master, *results)
+
+
+def _assert_claim(run, stem, what):
+    text, met = evaluate(claim(stem, what), run)
+    print(f"{stem} {what}: {text}")
+    assert met is True, text
 
 
 @pytest.fixture(scope="module")
@@ -36,16 +49,13 @@ def fig5(built_fmus, root, tmp_path_factory):
 
 
 def test_fig5_pretension_estimates_within_paper_bounds(fig5):
-    _, (c, d) = fig5
-    windows = [(2.0, 33.0, 0.03), (35.0, 68.0, 0.03), (70.0, 100.0, 0.04)]
-    for start, end, bound in windows:
-        err = relative_estimate_rms(c, d, start, end, "scenario.P", "observer.P_hat")
-        assert err <= bound, f"P-hat RMS {err:.2%} over [{start}, {end}) s exceeds {bound:.0%}"
+    """3 % RMS over [2, 33) and [35, 68) s, 4 % over [70, 100) s (P = 1.7 mm), windows from the scenario's faults."""
+    _assert_claim(fig5[2], "maccepa_fig5", "pretension estimate")
 
 
 def test_fig5_tracks_within_half_a_degree(fig5):
-    _, (c, d) = fig5
-    assert tracking_rms_deg(c, d, 5.0) <= 0.5
+    _, (c, d), run = fig5
+    _assert_claim(run, "maccepa_fig5", "tracking")
     # the deflection grows after each fault to compensate the softer spring (Fig. 5's observation)
     alpha = d[:, c.index("plant.alpha")]
     t = d[:, 0]
@@ -54,7 +64,7 @@ def test_fig5_tracks_within_half_a_degree(fig5):
 
 
 def test_fig5_writes_summary_and_plot(fig5):
-    out, (c, d) = fig5
+    out, (c, d), _ = fig5
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "completed"
     assert summary["steps"] == 100_000 == d.shape[0]
@@ -63,29 +73,22 @@ def test_fig5_writes_summary_and_plot(fig5):
 
 
 def test_fig5_without_estimate_feedback_tracks_at_least_twice_worse(fig5, root, tmp_path_factory):
-    _, (c, d) = fig5
+    _, (c, d), _ = fig5
     adaptive = tracking_rms_deg(c, d, 70.0)
     try:
-        _, (c2, d2) = _run(root, tmp_path_factory, "maccepa_fig5", "controller.use_estimates=false")
+        _, (c2, d2), _ = _run(root, tmp_path_factory, "maccepa_fig5", "controller.use_estimates=false")
     except DivergenceError as exc:  # leaving the physical range is the extreme form of "worse"
         c2, d2 = read_results(exc.results)
     nominal = tracking_rms_deg(c2, d2, 70.0)
     assert nominal >= 2.0 * adaptive, (nominal, adaptive)
 
 
-@pytest.mark.parametrize("name, events", [
-    ("maccepa_fig6", [(16.0, 28.0), (28.0, 46.0), (76.0, 83.0), (83.0, 100.0)]),
-    ("maccepa_fig7", [(43.0, 49.0), (49.0, 79.0), (101.0, 105.0), (105.0, 120.0)]),
-])
-def test_interactions_settle_before_the_next_event(built_fmus, root, tmp_path_factory, name, events):
-    _, (c, d) = _run(root, tmp_path_factory, name)
-    push = 1.5  # push_duration in both scenarios
-    settled = []
-    for start, next_event in events:
-        s = settling_time(c, d, start + push, next_event, window=1.0)
-        assert s is not None, f"{name}: not settled between {start + push} s and {next_event} s"
-        settled.append(s)
-    print(f"{name}: settling times after each interaction [s]: {settled}")
+@pytest.mark.parametrize("name", ["maccepa_fig6", "maccepa_fig7"])
+def test_interactions_are_corrected_within_five_seconds(built_fmus, root, tmp_path_factory, name):
+    """After each push of the scenario ends: tracking and estimate back within bounds within 5 s (the claim)."""
+    _, _, run = _run(root, tmp_path_factory, name)
+    print(f"{name}: settling after each push [s]:", [s for _, s in recovery_times(run)])
+    _assert_claim(run, name, "recovery after pushes")
 
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])

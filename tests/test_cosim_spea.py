@@ -3,13 +3,19 @@
 Numbers held to, and why:
 
 * Fig. 8 with the paper's EKF tuning (Q_k = 5e-11): k-hat_1 55 s after the fault
-  within 3 % of the paper's reported 5.8 N m/rad (an EKF-only check gave 5.83;
-  the estimate is still converging towards the true 5.55), k-hat_2 within 3 %
-  RMS of 7.8 over [2 s, end], tracking RMS over [5 s, end] within 0.5 deg.
-* fast tuning: RMS of (k-hat_1 - k_1)/k_1 within 3 % over [fault + 10 s, end].
+  within 3 % of the paper's reported 5.8 N m/rad (an EKF-only check gave 5.83),
+  and still approaching the true 5.55 (its mean error falls in each of four
+  windows from fault + 5 s to the end: a k-hat_1 frozen at 5.8 fails), k-hat_2
+  within 3 % RMS of 7.8 over [2 s, end], tracking RMS over [5 s, end] within 0.5 deg.
+* fast tuning (Q_k = 5e-9), against the true 5.55: within 3 % within 10 s of the
+  fault and staying there, RMS error over the last 20 s within 1 %.
+* Fig. 9: after each push, tracking and both estimates back within bounds within 5 s.
 * allocation: the rigid unit's RMS torque with least squares at most 10 % of
   the run with the springs held at phi_o.
 * after the fault the stiffer unit 2 deflects more (the paper's Fig. 8 remark).
+
+The claims are asserted through :mod:`orchestrator.analyses.claims` (the report's code), with fault
+times, units and windows read from each scenario.
 """
 import math
 
@@ -18,8 +24,10 @@ import pytest
 
 from orchestrator.engine.inprocess import run_in_process
 from orchestrator.engine.master import Master
-from orchestrator.analyses.metrics import column, rms, settling_time, tracking_rms_deg
+from orchestrator.analyses.claims import claim, convergence, evaluate, recovery_times
+from orchestrator.analyses.metrics import column, rms, tracking_rms_deg
 from orchestrator.analyses.plotting import plot_run, read_results
+from orchestrator.analyses.scenario_facts import Run
 from orchestrator.system.scenario import load_scenario
 
 OUT = "plant.phi_o_true"
@@ -28,12 +36,16 @@ OUT = "plant.phi_o_true"
 def _run(root, tmp_path_factory, name, *overrides, **kw):
     sc = load_scenario(root / "scenarios" / f"{name}.toml", overrides, **kw)
     out = tmp_path_factory.mktemp(name)
-    Master(sc).run(out, progress=False)
-    return out, read_results(out / "results.csv")
+    master = Master(sc)
+    master.run(out, progress=False)
+    results = read_results(out / "results.csv")
+    return out, results, Run.of(master, *results)
 
 
-def _value_at(c, d, name, t):
-    return column(c, d, name)[int(round(t / 1e-3))]
+def _assert_claim(run, stem, what):
+    text, met = evaluate(claim(stem, what), run)
+    print(f"{stem} {what}: {text}")
+    assert met is True, text
 
 
 @pytest.fixture(scope="module")
@@ -42,10 +54,10 @@ def fig8(built_fmus, root, tmp_path_factory):
 
 
 def test_fig8_paper_tuning(fig8):
-    out, (c, d) = fig8
-    k1 = _value_at(c, d, "observer_1.k_hat", 45.0 + 55.0)
-    print(f"k_hat_1 at fault + 55 s: {k1:.3f} N m/rad")
-    assert k1 == pytest.approx(5.8, rel=0.03)
+    out, (c, d), run = fig8
+    _assert_claim(run, "spea_fig8", "k-hat_1 at the end of the paper's run")
+    _assert_claim(run, "spea_fig8", "k-hat_1 approaching the true value")
+    _assert_claim(run, "spea_fig8", "tracking")
     t = d[:, 0]
     m = t >= 2.0
     assert rms((column(c, d, "observer_2.k_hat")[m] - 7.8) / 7.8) <= 0.03
@@ -54,25 +66,16 @@ def test_fig8_paper_tuning(fig8):
 
 
 def test_fig8_stiffer_unit_takes_more_load_after_the_fault(fig8):
-    _, (c, d) = fig8
-    t = d[:, 0]
-    deflection = column(c, d, "plant.phi_2") - column(c, d, "plant.phi_o")
-    before = np.max(np.abs(deflection[(t >= 20) & (t < 45)]))
-    after = np.max(np.abs(deflection[(t >= 95) & (t < 120)]))
-    print(f"unit 2 deflection amplitude after/before the fault: {after / before:.3f}")
-    assert after > before
+    _assert_claim(fig8[2], "spea_fig8", "unit 2 deflection")
 
 
 def test_fig8_fast_tuning_converges_within_seconds(built_fmus, root, tmp_path_factory):
-    _, (c, d) = _run(root, tmp_path_factory, "spea_fig8_fast")
+    _, (c, d), run = _run(root, tmp_path_factory, "spea_fig8_fast")
     t = d[:, 0]
-    m = t >= 55.0
-    k1 = column(c, d, "observer_1.k_hat")[m]
-    true = column(c, d, "scenario.k_1")[m]
-    assert np.all(true == 5.55)
-    assert rms((k1 - true) / true) <= 0.03
+    print("fast tuning: converged (3 %) after [s], final RMS:", convergence(run))
+    _assert_claim(run, "spea_fig8_fast", "k-hat_1 against the true value")
     assert rms((column(c, d, "observer_2.k_hat")[t >= 2.0] - 7.8) / 7.8) <= 0.03
-    assert tracking_rms_deg(c, d, 5.0, output=OUT) <= 0.5
+    _assert_claim(run, "spea_fig8_fast", "tracking")
 
 
 #: README's allocation figures (Fig. 8 system, the first 15 s: before the fault, healthy springs): the rigid
@@ -87,7 +90,7 @@ def test_allocation_figures_of_readme_and_the_printed_sign(built_fmus, root, tmp
     seeded noise; 5 % leaves room for a change of the drive model or the filters that keeps the effect)."""
     torques, tracking = {}, {}
     for method in ("printed", "none", "least-squares", "equal"):
-        _, (c, d) = _run(root, tmp_path_factory, "spea_fig8", f'controller.allocation="{method}"', stop_time=15.0)
+        _, (c, d), _ = _run(root, tmp_path_factory, "spea_fig8", f'controller.allocation="{method}"', stop_time=15.0)
         torques[method] = rms(column(c, d, "controller.tau_i")[d[:, 0] >= 5.0])
         tracking[method] = tracking_rms_deg(c, d, 5.0, output=OUT)
     print("rigid-unit RMS torque [N m]:", torques, "tracking RMS [deg]:", tracking)
@@ -100,16 +103,10 @@ def test_allocation_figures_of_readme_and_the_printed_sign(built_fmus, root, tmp
     assert torques["equal"] <= 0.10 * torques["none"]
 
 
-def test_fig9_interactions_settle(built_fmus, root, tmp_path_factory):
-    _, (c, d) = _run(root, tmp_path_factory, "spea_fig9")
-    events = [(10.0, 41.0), (41.0, 73.0), (104.0, 130.0)]
-    settled = []
-    for start, nxt in events:
-        s = settling_time(c, d, start + 1.5, nxt, window=1.0, truth="scenario.k_1", estimate="observer_1.k_hat")
-        assert s is not None, f"not settled between {start + 1.5} and {nxt} s"
-        settled.append(s)
-        assert settling_time(c, d, start + 1.5, nxt, window=1.0, truth="scenario.k_2", estimate="observer_2.k_hat") is not None
-    print("fig9 settling times after each interaction [s]:", settled)
+def test_fig9_interactions_are_corrected_within_five_seconds(built_fmus, root, tmp_path_factory):
+    _, _, run = _run(root, tmp_path_factory, "spea_fig9")
+    print("fig9 settling after each push [s], unit 1:", [s for _, s in recovery_times(run, "scenario.k_1", "observer_1.k_hat")])
+    _assert_claim(run, "spea_fig9", "recovery after pushes")
 
 
 def test_spea_fmu_cosimulation_equals_in_process_loop(built_fmus, root, tmp_path):
