@@ -93,16 +93,15 @@ def test_interactions_are_corrected_within_five_seconds(built_fmus, root, tmp_pa
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
 def test_fmu_cosimulation_equals_in_process_loop(built_fmus, root, tmp_path, algorithm):
-    """Same blocks, same order, values passed through FMI instead of attributes: phi_o agrees to 1e-9 rad."""
+    """Same blocks, same order, values passed through FMI (doubles through pythonfmu's ctypes arrays, written
+    with ``repr``) instead of attributes: nothing rounds on the way, so every column is bit-identical."""
     sc = load_scenario(root / "scenarios" / "maccepa_fig5.toml", stop_time=3.0, algorithm=algorithm)
     master = Master(sc)
     cols, ref = run_in_process(master)
     master.run(tmp_path, progress=False)
     c, d = read_results(tmp_path / "results.csv")
     assert c == cols
-    i = c.index("plant.phi_o")
-    assert np.max(np.abs(d[:, i] - ref[:, i])) <= 1e-9
-    assert np.max(np.abs(d - ref)) <= 1e-9 * max(1.0, np.max(np.abs(ref)))
+    assert np.array_equal(d, ref), [name for name, j in zip(c, range(d.shape[1])) if not np.array_equal(d[:, j], ref[:, j])]
 
 
 def test_paper_configuration_diverges_at_1ms_with_a_clear_error(built_fmus, root, tmp_path):

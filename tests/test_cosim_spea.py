@@ -110,14 +110,14 @@ def test_fig9_interactions_are_corrected_within_five_seconds(built_fmus, root, t
 
 
 def test_spea_fmu_cosimulation_equals_in_process_loop(built_fmus, root, tmp_path):
+    """Values through FMI instead of attributes: nothing rounds on the way, every column is bit-identical."""
     sc = load_scenario(root / "scenarios" / "spea_fig8.toml", stop_time=2.0)
     master = Master(sc)
     cols, ref = run_in_process(master)
     master.run(tmp_path, progress=False)
     c, d = read_results(tmp_path / "results.csv")
     assert c == cols
-    assert np.max(np.abs(d[:, c.index(OUT)] - ref[:, c.index(OUT)])) <= 1e-9
-    assert np.max(np.abs(d - ref)) <= 1e-9 * max(1.0, np.max(np.abs(ref)))
+    assert np.array_equal(d, ref), [name for name, j in zip(c, range(d.shape[1])) if not np.array_equal(d[:, j], ref[:, j])]
 
 
 @pytest.mark.parametrize("q", [2, 4])

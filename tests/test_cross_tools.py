@@ -1,23 +1,26 @@
 """Cross-tool runs: the exported .ssp in libcosim (libcosimpy) and in fmpy.ssp against our master's Jacobi mode.
 
-Both engines step every FMU from the same inputs and exchange values after the
-step, as our Jacobi mode does. What remains, and is asserted here:
+Both engines step every FMU from the same inputs and exchange values after the step, as our Jacobi
+mode does. They differ from it in two conventions only, and with both reproduced the results are
+**bit-identical** (asserted with ``array_equal``, every recorded column, every row):
 
-* libcosim keeps time as integer nanoseconds, so its communication points
-  ``k * 10^6 ns / 10^9`` differ from our ``t_0 + k h`` in the last bit at some
-  steps (first at k = 9: 0.009 vs 0.009000000000000001). Up to then every
-  signal is bit-identical; the open-loop stimuli stay within rounding (1e-14)
-  of ours; the closed loop carries the last-bit differences on, measured
-  below 1e-9 rad on the output angle and 1e-8 of each signal's range.
-* fmpy.ssp starts every connector at 0.0 and does not read the FMUs' initial
-  outputs, so its first step sees zero inputs (pretension, reference,
-  estimates) where ours sees the initial values. Our master with the same
-  convention (:class:`~orchestrator.interop.cross_tools.ZeroStartMaster`) matches it:
-  bit-identical until fmpy's accumulated time (``time += h``) first differs
-  from ``t_0 + k h`` (k = 10), then within the same bounds as libcosim.
+* the clock. libcosim counts time in integer nanoseconds: it passes ``t_k = k h[ns] / 1e9`` and the
+  step ``t_(k+1) - t_k``; fmpy.ssp accumulates ``t += h``. Our master passes ``t_0 + k h`` and ``h``.
+  These agree until the first last-bit difference (libcosim k = 9: 0.009 vs 0.009000000000000001;
+  fmpy k = 10). :class:`~orchestrator.interop.cross_tools.ToolClockMaster` runs our Jacobi loop on the
+  tool's clock (:func:`~orchestrator.interop.cross_tools.libcosim_clock`, ``fmpy_clock``).
+* the start. fmpy.ssp starts every connector at 0.0 and does not read the FMUs' initial outputs, so
+  its first step sees zero inputs; ``ToolClockMaster(..., zero_start=True)`` does the same. fmpy has
+  no sample at t_0 (row 0 is NaN), so rows from 1 on are compared.
 
-The default suite runs 2 s of each system; ``-m long`` runs the 10 s of the
-acceptance test.
+What the clock difference alone does is then a property of our loop, checked against our own
+default run: identical up to the first differing time; the scenario's stimuli (sinusoids of angular
+frequency omega, or constants) within ``omega |dt| max|x|`` of the time offset plus the rounding of
+evaluating them (``ROUNDING`` relative, a few ulps of the sine's argument and product). The closed
+loop carries the last-bit differences on; how far depends on the loop's sensitivity, not on the
+tools, so it is printed, not bounded.
+
+The default suite runs 2 s of each system; ``-m long`` runs the 10 s of the acceptance test.
 """
 import numpy as np
 import pytest
@@ -26,119 +29,104 @@ from conftest import FMU_NAMES, results_table
 
 pytest.importorskip("libcosimpy", reason="libcosimpy (pip install libcosimpy) has no wheel for this platform")
 
-from orchestrator.interop.cross_tools import ZeroStartMaster, run_fmpy_ssp, run_libcosim  # noqa: E402
+from orchestrator.interop.cross_tools import (ToolClockMaster, fmpy_clock, libcosim_clock, run_fmpy_ssp,  # noqa: E402
+                                              run_libcosim)
 from orchestrator.system.ssp_archive import load_ssp  # noqa: E402
 
 SYSTEMS = ("maccepa_fig5", "spea_fig8")
-PHI_O_TOL = 1e-9  # rad, as for the FMU co-simulation vs the in-process loop
-RELATIVE_TOL = 1e-8  # of each signal's range over the run
-ROUNDING = 1e-14  # relative
+# relative rounding of a stimulus evaluated at two times: the argument 2 pi f t carries 1 ulp (2.2e-16) of
+# its size, sin and the product with the amplitude 1 ulp each: 3 ulps, 6.7e-16, bounded by 1e-15
+ROUNDING = 1e-15
 
 
-def _libcosim_times(sc):
-    step_ns = round(sc.step * 1e9)
-    return np.array([k * step_ns / 1e9 for k in range(sc.n_steps)])
+def _aligned(ours, theirs, same_times=True):
+    """Columns both runs have (Real outputs), as two arrays with the same column order.
 
-
-def _fmpy_times(sc):
-    times = [sc.start_time]
-    for _ in range(1, sc.n_steps):
-        times.append(times[-1] + sc.step)  # fmpy.ssp: time += step_size
-    return np.array(times)
-
-
-def _time_offsets(sc, times):
-    """(first k where the tool's t_k differs from t_0 + k h, largest |difference| [s])."""
-    ours = sc.start_time + np.arange(sc.n_steps) * sc.step
-    differ = np.nonzero(times != ours)[0]
-    return int(differ[0]), float(np.max(np.abs(times - ours)))
-
-
-def _aligned(ours, theirs):
-    """Columns both runs have (Real outputs), as two arrays with the same column order."""
+    ``same_times``: the time columns are equal. A run on a tool's clock records that clock, the tools'
+    tables carry ``t_0 + k h`` (built by run_libcosim / run_fmpy_ssp): then rows are matched by index."""
     cols_a, a = ours
     cols_b, b = theirs
     common = [c for c in cols_a if c != "time" and c in cols_b]
-    assert np.array_equal(a[:, 0], b[:, 0]), "the runs are not sampled at the same times"
+    assert a.shape[0] == b.shape[0], "the runs have different lengths"
+    if same_times:
+        assert np.array_equal(a[:, 0], b[:, 0]), "the runs are not sampled at the same times"
     return common, a[:, [cols_a.index(c) for c in common]], b[:, [cols_b.index(c) for c in common]]
 
 
-def _check_agreement(common, a, b, first_difference, time_offset, omega, label):
-    """Bit-identical before ``first_difference``; stimuli as their time offset explains; the loop within tolerance.
+def _first_clock_difference(sc, clock):
+    """(first k at which the tool's t_k differs from t_0 + k h, largest |difference| [s])."""
+    ours = sc.start_time + np.arange(sc.n_steps) * sc.step
+    theirs = np.array([clock(k)[0] for k in range(sc.n_steps)])
+    differ = np.nonzero(theirs != ours)[0]
+    return int(differ[0]), float(np.max(np.abs(theirs - ours)))
 
-    The scenario's outputs are sinusoids of angular frequency ``omega`` (or constants): a time offset dt
-    moves them by at most ``omega * dt * max|x|``, plus rounding.
 
-    A detector's ``fault_severity`` is ``1 - theta-hat / theta_healthy``: the difference of two
-    numbers near 1, so it carries the estimate's relative error (held to 1e-8 in the estimate's own
-    column) in absolute terms, and is compared against 1e-8 of max(1, its range). Its range alone
-    (0.071 over the first 10 s of Fig. 5) would ask the cancellation to gain a factor 14.
-    Its ``fault_statistic`` is a CUSUM, a running sum of normalised updates (Eq. D2): if every summand
-    agrees to 1e-8 of itself, the sum agrees to 1e-8 of the sum of the summands' magnitudes, which
-    the statistic's total variation over the run (sum of |g_k - g_(k-1)|) measures; it is compared
-    against 1e-8 of that. Measured over 10 s of Fig. 5 in libcosim: severity 1.1e-9, statistic
-    9.5e-8 against a total variation of 2709 (range 7.8); Fig. 8: 8e-14 and 1.9e-10 (variation 188-202).
-    """
+def _assert_identical(label, common, a, b):
+    diff = np.any(a != b, axis=0)
+    assert not diff.any(), f"{label}: {[c for c, d in zip(common, diff) if d]} differ (first row " \
+                           f"{int(np.nonzero(np.any(a != b, axis=1))[0][0])})"
+
+
+def _clock_effect(label, ours, on_clock, first_difference, time_offset, omega):
+    """Our default run against ours on the tool's clock: identical before the first clock difference; the
+    stimuli within their time offset's effect; the loop's response printed."""
+    common, a, b = _aligned(ours, on_clock, same_times=False)
     assert np.array_equal(a[:first_difference], b[:first_difference]), f"{label}: differs before step {first_difference}"
     diff = np.abs(a - b)
-    scale = np.maximum(np.max(np.abs(a), axis=0), 1e-300)
     for j, c in enumerate(common):
         if c.startswith("scenario."):
-            bound = (ROUNDING + omega * time_offset) * max(scale[j], 1.0)
+            bound = (ROUNDING + omega * time_offset) * max(float(np.max(np.abs(a[:, j]))), 1.0)
             assert diff[:, j].max() <= bound, f"{label}: {c} differs by {diff[:, j].max():.3g} > {bound:.3g}"
-        range_j = scale[j]
-        if c.endswith(".fault_severity"):
-            range_j = max(scale[j], 1.0)
-        elif c.endswith(".fault_statistic"):
-            range_j = max(scale[j], float(np.sum(np.abs(np.diff(a[:, j])))))
-        assert diff[:, j].max() <= RELATIVE_TOL * range_j, f"{label}: {c} differs by {diff[:, j].max():.3g}"
-    assert diff[:, common.index("plant.phi_o")].max() <= PHI_O_TOL
-    return {c: float(diff[:, j].max()) for j, c in enumerate(common)}
+    print(f"{label}: the clock's last-bit differences move plant.phi_o by {diff[:, common.index('plant.phi_o')].max():.3g} rad")
 
 
 def _omega(master):
     return 2.0 * np.pi * master.parameters["scenario"]["ref_frequency"]
 
 
-def _libcosim(interop_runs, name, stop):
+def _libcosim(interop_runs, name, stop, tmp_path):
     master, ssp, ours = interop_runs(name, stop)
-    common, a, b = _aligned(ours, run_libcosim(ssp))
+    theirs = run_libcosim(ssp)
+    sc = load_ssp(ssp)
+    on_clock = results_table(ToolClockMaster(sc, libcosim_clock(sc)).run(tmp_path / "libcosim_clock", progress=False).results)
+    common, a, b = _aligned(on_clock, theirs, same_times=False)
     assert len(common) >= 20 and "plant.phi_o" in common
-    k, offset = _time_offsets(master.scenario, _libcosim_times(master.scenario))
+    _assert_identical(f"{name} libcosim", common, a, b)
+    k, offset = _first_clock_difference(master.scenario, libcosim_clock(master.scenario))
     assert k == 9 and offset < 2e-15  # h = 1 ms: 0.009 vs 0.009000000000000001, never more than the last bit
-    _check_agreement(common, a, b, k, offset, _omega(master), f"{name} libcosim")
+    _clock_effect(f"{name} libcosim's clock", ours, on_clock, k, offset, _omega(master))
 
 
 def _fmpy(interop_runs, name, stop, tmp_path):
     master, ssp, ours = interop_runs(name, stop)
-    fmpy_run = run_fmpy_ssp(ssp)
+    theirs = run_fmpy_ssp(ssp)
     # against our Jacobi run the zero start shows: the output angle moves off by more than 1e-5 rad
-    _, a, b = _aligned(ours, fmpy_run)
-    phi = list(_aligned(ours, fmpy_run)[0]).index("plant.phi_o")
+    common, a, b = _aligned(ours, theirs)
+    phi = common.index("plant.phi_o")
     assert np.nanmax(np.abs(a[1:, phi] - b[1:, phi])) > 1e-5
-    zero = results_table(ZeroStartMaster(load_ssp(ssp)).run(tmp_path / "zero_start", progress=False).results)
-    common, a, b = _aligned(zero, fmpy_run)
-    k, offset = _time_offsets(master.scenario, _fmpy_times(master.scenario))
+    sc = load_ssp(ssp)
+    on_clock = results_table(ToolClockMaster(sc, fmpy_clock(sc), zero_start=True).run(tmp_path / "fmpy_clock",
+                                                                                     progress=False).results)
+    common, a, b = _aligned(on_clock, theirs, same_times=False)
+    _assert_identical(f"{name} fmpy.ssp", common, a[1:], b[1:])  # row 0: fmpy has no sample at t_0
+    k, _ = _first_clock_difference(master.scenario, fmpy_clock(master.scenario))
     assert k == 10  # h = 1 ms: the sum of ten 0.001 is 0.010000000000000002
-    # row 0: fmpy has no sample at t_0 (NaN); compare from row 1. fmpy's doStep at t_k gives row k + 1, so the
-    # first row computed from an offset time is row k + 1: rows 1..k are identical
-    _check_agreement(common, a[1:], b[1:], k, offset, _omega(master), f"{name} fmpy.ssp")
 
 
 @pytest.mark.parametrize("name", SYSTEMS)
-def test_libcosim_runs_the_archive_like_our_jacobi_mode(interop_runs, name):
-    _libcosim(interop_runs, name, 2.0)
+def test_libcosim_runs_the_archive_like_our_jacobi_mode_on_its_clock(interop_runs, name, tmp_path):
+    _libcosim(interop_runs, name, 2.0, tmp_path)
 
 
 @pytest.mark.parametrize("name", SYSTEMS)
-def test_fmpy_ssp_runs_the_archive_like_our_jacobi_mode_from_zero_inputs(interop_runs, name, tmp_path):
+def test_fmpy_ssp_runs_the_archive_like_our_jacobi_mode_on_its_clock_from_zero_inputs(interop_runs, name, tmp_path):
     _fmpy(interop_runs, name, 2.0, tmp_path)
 
 
 @pytest.mark.long
 @pytest.mark.parametrize("name", SYSTEMS)
 def test_ten_seconds_in_libcosim_and_fmpy_ssp(interop_runs, name, tmp_path):
-    _libcosim(interop_runs, name, 10.0)
+    _libcosim(interop_runs, name, 10.0, tmp_path)
     _fmpy(interop_runs, name, 10.0, tmp_path)
 
 

@@ -7,7 +7,10 @@ it to:
 
 * interface: ``check-fmu plant_maccepa`` finds no problem and no note;
 * open loop, noise off, the same 20 RK4 sub-steps: the same discretisation
-  of the same equations, so the two agree to rounding (1e-12 rad over 10 s);
+  of the same equations, and the C code evaluates each right-hand side, RK4
+  stage and sum in the same floating-point order as sftc_core/maccepa.py
+  with the same C library's sin, cos and sqrt, so the two are bit-identical
+  (asserted with ``array_equal``, every output, every step);
 * open loop with the C plant converged at 10x finer sub-steps: the
   difference is the Python integrator's own error (Richardson estimate from
   the C plant at 20 and 40 sub-steps), no more;
@@ -16,7 +19,7 @@ it to:
   F_+ / F_- the run is shown to depend on;
 * closed loop (Fig. 5 system, noise on, each plant with its own generator):
   tracking RMS within 0.1 deg of the run with our plant; noise off the two
-  loops agree to 1e-9 rad.
+  loops are bit-identical (the plants are, and the rest of the loop is the same).
 """
 import math
 
@@ -74,13 +77,12 @@ def test_open_loop_same_substeps_agrees_to_rounding(plants):
     a = open_loop(ours, 10_000, pendulum_inputs, {"phi_i_0": 0.05})
     b = open_loop(native, 10_000, pendulum_inputs, {"phi_i_0": 0.05})  # released from a 0.05 rad deflection
     assert np.ptp(a[:, 0]) > 0.5  # the pendulum really swings (over 0.5 rad peak to peak)
-    assert np.max(np.abs(a[:, :5] - b[:, :5])) <= 1e-12
-    assert np.max(np.abs(a[:, 5] - b[:, 5])) == 0.0  # noise off: tau_i_meas is the applied torque
+    assert np.array_equal(a, b)  # noise off: tau_i_meas is the applied torque in both
     lever = {"load": "lever", "m": 2.0, "l": 0.3}
     a = open_loop(ours, 1500, lambda t: (1.0, 0.0, 3.5e-3), lever)
     b = open_loop(native, 1500, lambda t: (1.0, 0.0, 3.5e-3), lever)
     assert a[-1, 0] < -0.5  # m g l cos(phi_o) pulls the horizontal lever down
-    assert np.max(np.abs(a[:, :5] - b[:, :5])) <= 1e-12
+    assert np.array_equal(a, b)
 
 
 def test_torque_sensor_bias_is_added_to_the_measurement_in_both_plants(plants):
@@ -123,7 +125,7 @@ FRICTION = {"unmodelled_friction": True}  # F_+ = 0.1, F_- = 0.4 N m, v_s = 0.5 
 
 
 def test_open_loop_with_unmodelled_friction_agrees_to_rounding(plants):
-    """Friction on, 10 s, 20 sub-steps each: the angles agree to 1e-12 rad, and the run depends on the friction.
+    """Friction on, 10 s, 20 sub-steps each: bit-identical, and the run depends on the friction.
 
     The input speed crosses zero in both directions (-10.4 to 2.5 rad/s), the
     friction moves phi_i by about 0.09 rad, and swapping F_+ and F_- moves the
@@ -142,8 +144,7 @@ def test_open_loop_with_unmodelled_friction_agrees_to_rounding(plants):
     assert np.min(a[:, 3]) < -1.0 and np.max(a[:, 3]) > 1.0  # through the Stribeck region both ways
     assert np.max(np.abs(b[:, 1] - off[:, 1])) > 0.05
     assert np.max(np.abs(b[:, :2] - swapped[:, :2])) > 1e-3
-    assert np.max(np.abs(a[:, :5] - b[:, :5])) <= 1e-12
-    assert np.max(np.abs(a[:, 5] - b[:, 5])) == 0.0
+    assert np.array_equal(a, b)
 
 
 def test_open_loop_with_unmodelled_friction_agrees_within_the_integrator_tolerance(plants):
@@ -231,13 +232,12 @@ def test_closed_loop_with_the_native_plant_tracks_as_with_ours(plants, root, tmp
 
 
 def test_closed_loop_without_noise_is_the_same_loop(plants, root, tmp_path):
-    """Noise off, 5 s: the loops with either plant agree to 1e-9 rad (same discrete plant, rounding only)."""
+    """Noise off, 5 s: the loops with either plant are bit-identical in every recorded column."""
     _, native = plants
     c1, d1 = _closed_loop(root, tmp_path / "ours", "plant.noise_variance=0", stop_time=5.0)
     c2, d2 = _closed_loop(root, tmp_path / "native", "plant.noise_variance=0", stop_time=5.0, fmus=[f"plant={native}"])
     assert c1 == c2
-    i = c1.index("plant.phi_o")
-    assert np.max(np.abs(d1[:, i] - d2[:, i])) <= 1e-9
+    assert np.array_equal(d1, d2), [c for j, c in enumerate(c1) if not np.array_equal(d1[:, j], d2[:, j])]
 
 
 def test_native_fmu_recompiles_from_its_sources(plants, tmp_path):

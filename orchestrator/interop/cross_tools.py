@@ -99,3 +99,63 @@ class ZeroStartMaster(Master):
     def _initialize(self, ports, buf) -> None:
         super()._initialize(ports, buf)
         buf[:] = [0.0] * len(buf)
+
+
+class ToolClockMaster(Master):
+    """Our Jacobi master on another engine's clock: ``clock(k) -> (t_k, h_k)`` are the communication point
+    and step size [s] that engine passes to ``fmi2DoStep`` at its step ``k`` (:func:`libcosim_clock`,
+    :func:`fmpy_clock`). With the same clock (and, for fmpy.ssp, the same zero start) an engine makes the
+    same FMI calls with the same arguments as ours, so its results equal ours bit for bit.
+    """
+
+    def __init__(self, scenario, clock, zero_start: bool = False) -> None:
+        super().__init__(scenario)
+        self.clock, self.zero_start = clock, zero_start
+
+    def _initialize(self, ports, buf) -> None:
+        super()._initialize(ports, buf)
+        if self.zero_start:
+            buf[:] = [0.0] * len(buf)
+
+    def _step_jacobi(self, calls, buf, run) -> None:
+        every = [calls[c] for c in self.components]
+        row, record, clock = run.recorder.row, run.record, self.clock
+        k, t = 0, self.scenario.start_time
+        try:
+            for k in range(self.scenario.n_steps):
+                t, h = clock(k)
+                row((t, *record(buf)))
+                for set_inputs, _, _ in every:
+                    set_inputs(buf, t)
+                for _, do_step, _ in every:
+                    do_step(t, h)
+                t_next = clock(k + 1)[0]
+                for _, _, get_outputs in every:
+                    get_outputs(buf, t_next)
+        finally:
+            run.k, run.t = k, t
+
+
+def libcosim_clock(scenario):
+    """libcosim counts time in integer nanoseconds: ``t_k = (t_0 + k h)[ns] / 1e9``, and passes the step as the
+    difference of the two converted points, ``h_k = t_{k+1} - t_k`` (which differs from ``h`` in the last bits)."""
+    step_ns = round(scenario.step * 1e9)
+    start_ns = round(scenario.start_time * 1e9)
+
+    def at(k):
+        t, t_next = (start_ns + k * step_ns) / 1e9, (start_ns + (k + 1) * step_ns) / 1e9
+        return t, t_next - t
+
+    return at
+
+
+def fmpy_clock(scenario):
+    """fmpy.ssp accumulates its time: ``t_{k+1} = t_k + h`` from ``t_0``, with the step ``h`` itself."""
+    cache = [scenario.start_time]
+
+    def at(k):
+        while len(cache) <= k:
+            cache.append(cache[-1] + scenario.step)
+        return cache[k], scenario.step
+
+    return at
