@@ -27,6 +27,7 @@ models predict is in :mod:`.stiffness_model`.
 from __future__ import annotations
 
 import math
+import time as _time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -184,17 +185,31 @@ def _eta_overrides(master, eta) -> list:
     return [f"{c}.eta={eta}" for c in master.components if master.fmus[c].md.modelName in models]
 
 
+LOOPS = ("master", "inprocess")
+
+
 def measure(actuator: str, k_int_values=(20.0, 50.0, 100.0), timeline: Timeline | None = None, overrides=(),
-            allow_saturation: bool = False, eta=None, fault_value=None, loop: str = "inprocess", out_dir=None,
-            on_unstable=None) -> StiffnessTable:
+            allow_saturation: bool = False, eta=None, fault_value=None, loop: str = "master", out_dir=None,
+            on_unstable=None, log=None) -> StiffnessTable:
     """Run the static experiment for every k_int,d and return the table.
 
-    ``loop``: 'inprocess' (the blocks without FMI, equal to the FMU co-simulation to 1e-9 rad) or
-    'master' (the FMUs through fmpy; writes ``out_dir/<actuator>_k<k_int_d>/results.csv``).
-    ``on_unstable(message)`` is called before a run the stability check finds unstable.
+    ``loop``: 'master' (the built FMUs co-simulated through the master; each run's results in
+    ``out_dir/<actuator>_k<k_int_d>/``, a temporary folder if ``out_dir`` is None) or 'inprocess'
+    (the same blocks without FMI, bit-identical to the co-simulation, faster).
+    ``on_unstable(message)`` is called before a run the stability check finds unstable;
+    ``log(line)`` receives a line as each run starts and ends.
     """
     if actuator not in SCENARIOS:
         raise ParameterError(f"actuator {actuator!r} is unknown; use 'maccepa' or 'spea'")
+    if loop not in LOOPS:
+        raise ParameterError(f"loop {loop!r} is unknown; use 'master' (the FMUs) or 'inprocess' (the blocks)")
+    if loop == "master" and out_dir is None:
+        import tempfile
+
+        with tempfile.TemporaryDirectory(prefix="sftc_stiffness_") as tmp:
+            return measure(actuator, k_int_values, timeline, overrides, allow_saturation, eta, fault_value, loop,
+                           tmp, on_unstable, log)
+    log = log or (lambda line: None)
     if timeline is None:
         timeline = Timeline() if actuator == "maccepa" else SPEA_TIMELINE
     fault_value = FAULTS[actuator][1] if fault_value is None else fault_value
@@ -210,15 +225,23 @@ def measure(actuator: str, k_int_values=(20.0, 50.0, 100.0), timeline: Timeline 
             table.unstable.append(report.summary_line())
             if on_unstable is not None:
                 on_unstable(report.summary_line())
+        i = list(k_int_values).index(k_int_d) + 1
+        log(f"[{i}/{len(k_int_values)}] k_int,d = {k_int_d:g} N m/rad: {timeline.stop_time:g} s "
+            + ("through the FMUs" if loop == "master" else "in-process") + " ...")
+        wall0 = _time.perf_counter()
         if loop == "master":
             from .plotting import read_results
 
-            run_dir = Path(out_dir or "runs/stiffness") / f"{actuator}_k{k_int_d:g}"
+            run_dir = Path(out_dir) / f"{actuator}_k{k_int_d:g}"
             master.run(run_dir, progress=False)
             c, d = read_results(run_dir / "results.csv")
         else:
             c, d = run_in_process(master)
-        table.rows += _rows(actuator, master, c, d, k_int_d, timeline, fault_value, saturated)
+        rows = _rows(actuator, master, c, d, k_int_d, timeline, fault_value, saturated)
+        table.rows += rows
+        log(f"[{i}/{len(k_int_values)}] k_int,d = {k_int_d:g} N m/rad: done in {_time.perf_counter() - wall0:.0f} s, "
+            f"largest error {100 * max(abs(r.error) for r in rows):.2f} %"
+            + (f"; results in {run_dir}" if loop == "master" else ""))
     return table
 
 

@@ -37,8 +37,10 @@ def stiffness(args) -> int:
         base = Timeline() if args.actuator == "maccepa" else SPEA_TIMELINE
         timeline = Timeline(tuple(args.torques or base.torques), args.hold or base.hold, base.ramp, base.settle)
     table = measure(args.actuator, args.k_int, timeline, args.set or (), args.allow_saturation, args.eta,
-                    loop="master" if args.cosim else "inprocess", out_dir=args.out,
-                    on_unstable=lambda line: print(f"warning: {line}", file=sys.stderr))
+                    loop="inprocess" if args.inprocess else "master",
+                    out_dir=args.out or Path("runs") / f"stiffness_{args.actuator}",
+                    on_unstable=lambda line: print(f"warning: {line}", file=sys.stderr),
+                    log=None if args.quiet else (lambda line: print(line, flush=True)))
     print(table.text())
     return 0
 

@@ -130,8 +130,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--eta", type=float, help="+SPEA: gear efficiency for plant, controller and observers (1 = lossless)")
     p.add_argument("--allow-saturation", action="store_true",
                    help="run a k_int,d outside the Eq. (12) bound and measure the documented saturation")
-    p.add_argument("--cosim", action="store_true", help="co-simulate the built FMUs through the master instead of the in-process loop")
-    p.add_argument("--out", type=Path, help="results folder with --cosim (default runs/stiffness)")
+    p.add_argument("--inprocess", action="store_true",
+                   help="run the blocks in-process instead of co-simulating the built FMUs (bit-identical, faster)")
+    p.add_argument("--out", type=Path, help="results folder of the co-simulations (default runs/stiffness_<actuator>)")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.add_argument("--set", action="append", metavar="COMPONENT.PARAM=VALUE", help="override a parameter")
     p.set_defaults(func=analyses.stiffness)
 
