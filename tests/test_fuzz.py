@@ -65,11 +65,9 @@ def test_random_inputs_give_finite_outputs_or_a_documented_error(name, data):
         if not ran:
             return  # a documented error; the block is not stepped again (the master stops the run)
         if all(math.isfinite(v) for v in values.values()):
+            # the step ran: every Real output is finite (a state driven past float range raises IntegrationError)
             bad = [p.name for p in _real_ports(block, "output") if not math.isfinite(getattr(block, p.name))]
-            # a finite but extreme input may drive the state past float range: the master's divergence check
-            # stops the run there; below 1e3 in every input the outputs must stay finite
-            if all(abs(v) <= 1e3 for v in values.values()) and name.startswith(("scenario", "observer", "controller")):
-                assert not bad, (values, bad)
+            assert not bad, (values, bad)
         else:
             pytest.fail(f"{name} accepted non-finite inputs {values} without an error")
 
@@ -91,7 +89,11 @@ def test_random_parameters_are_refused_or_give_a_working_block(name, data):
         return
     values = {p.name: getattr(block, p.name) for p in chosen}
     assert all(math.isfinite(v) for v in values.values()), f"{name} accepted non-finite parameters {values}"
-    _step(block, 0.0)
+    # a working block: the accepted parameters give a step with finite outputs, or a documented error
+    # (e.g. IntegrationError from a plant whose parameters make its integrator leave float range)
+    if _step(block, 0.0):
+        bad = [p.name for p in _real_ports(block, "output") if not math.isfinite(getattr(block, p.name))]
+        assert not bad, f"{name} with parameters {values} stepped to non-finite outputs {bad} without an error"
 
 
 @given(deflection=anything, pretension=anything)
