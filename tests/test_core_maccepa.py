@@ -16,7 +16,7 @@ PRETENSIONS = (1.0e-3, 1.7e-3, 2.8e-3, 3.8e-3, 4.5e-3)
 @pytest.mark.parametrize("pretension, expected", [(3.8e-3, 191.0), (2.8e-3, 141.0), (1.7e-3, 85.5), (1.0e-3, 50.3)])
 def test_stiffness_at_zero_deflection_matches_closed_form(pretension, expected):
     # At alpha = 0, L_CD = |L_D - L_C| = d, so Eq. (19) reduces to k L_C L_D P / d.
-    # The expected values are NOTES.md's 191, 141, 86 and 50 N m/rad.
+    # k L_C L_D P / d with Table 1's k, L_C, L_D: 191, 141, 86 and 50 N m/rad.
     closed = GEO.spring_stiffness * GEO.lever_arm * GEO.output_link * pretension / GEO.offset
     assert GEO.stiffness(0.0, pretension) == pytest.approx(closed, rel=1e-12)
     assert GEO.stiffness(0.0, pretension) == pytest.approx(expected, rel=0.01)

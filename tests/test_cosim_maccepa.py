@@ -105,7 +105,7 @@ def test_fmu_cosimulation_equals_in_process_loop(built_fmus, root, tmp_path, alg
 
 
 def test_paper_configuration_diverges_at_1ms_with_a_clear_error(built_fmus, root, tmp_path):
-    """Table 1 J_i with J_i,d = J_i and d_c = 2 (the paper's values) is unstable under 1 ms sampling (NOTES.md)."""
+    """Table 1 J_i with J_i,d = J_i and d_c = 2 (the paper's values) is unstable under 1 ms sampling (d_c h / J_i = 10.5)."""
     sc = load_scenario(root / "scenarios" / "maccepa_fig5.toml", ["controller.J_i_d=1.9e-4"], stop_time=2.0)
     with pytest.raises(DivergenceError, match=r"divergence at t = [0-9.e-]+ s: (plant|observer|controller)\.\w+") as info:
         Master(sc).run(tmp_path, progress=False)

@@ -1,7 +1,8 @@
 """The stability check's verdict and the co-simulation agree (issue: stability analysis acceptance).
 
-* Table 1 + d_c = 2 + J_i,d = J_i at 1 ms: the check says UNSTABLE (spectral radius 5.48 > 1, NOTES.md's
-  trap) and the co-simulation leaves the physical range within a few steps with a DivergenceError.
+* Table 1 + d_c = 2 + J_i,d = J_i at 1 ms: the check says UNSTABLE (spectral radius 5.48 > 1: the
+  damping term alone gives d_c h / J_i = 10.5, far above explicit velocity feedback's bound of about
+  2) and the co-simulation leaves the physical range within a few steps with a DivergenceError.
 * The default MACCEPA configuration (J_i,d = 5 J_i): stable (radius < 1) and the run tracks.
 * The default +SPEA configuration (Fig. 8): stable, and the run tracks.
 In continuous time both MACCEPA configurations are stable (Eq. 7 and the model's loop have Re(s) < 0):
