@@ -85,16 +85,18 @@ def plot_lever(out_dir, figure: str, runs) -> Path:
                 continue
             c2, d2 = read_results(r.out_dir / "results.csv")
             dev = column(c2, d2, "scenario.tau_int") - k * (column(c2, d2, "scenario.phi_o_d") - column(c2, d2, "plant.phi_o"))
-            ax.plot(d2[:, 0], dev, label=f"friction {'on' if friction else 'off'} (RMS {r.rms_before:.3f} / "
-                    f"{r.rms_after:.3f} N m before / after)", **style)
+            ax.plot(d2[:, 0], dev, label=f"unmodelled friction {'on' if friction else 'off'}", **style)
+        rms = [f"friction {'on' if f else 'off'} {by[(shaping, f)].rms_before:.3f} / {by[(shaping, f)].rms_after:.3f}"
+               for f in (True, False) if (shaping, f) in by]
+        ax.set_title("RMS before / after the fault [N m]:\n" + ", ".join(rms), fontsize=FONT, loc="left")
         ax.set_ylabel("$\\tau_{int}-k_{int,d}\\tilde\\varphi_o$ [N m]", fontsize=LABEL_FONT)
         ax.set_xlabel("time [s]", fontsize=LABEL_FONT)
         ax.set_xlim(t[0], t[-1])
         faults = fault_events(c, d)
         mark_events(axes[:5, col], faults, [], label_axis=axes[0, col])
         axes[0, col].set_title(f"({'ab'[col]}) inertia shaping {shaping}: $J_{{i,d}}$ = "
-                               f"{'$J_i$' if shaping == 'off' else '0.5 $J_i$'}, $k_{{int,d}}$ = {k:g} N m/rad, "
-                               f"step {run.step * 1e3:g} ms", fontsize=LABEL_FONT, pad=16)
+                               f"{'$J_i$' if shaping == 'off' else '0.5 $J_i$'}", fontsize=LABEL_FONT, pad=16)
+        step = run.step
         _scatter(axes[5, col], by, shaping, k)
         for row in range(6):
             axes[row, col].grid(alpha=0.3)
@@ -102,7 +104,7 @@ def plot_lever(out_dir, figure: str, runs) -> Path:
             if col == 1 or by.get(("on", True)) is None and by.get(("on", False)) is None:
                 legend_outside(axes[row, col])
     if title:
-        fig.suptitle("\n".join(textwrap.wrap(title, 130)), fontsize=TITLE_FONT)
+        fig.suptitle("\n".join(textwrap.wrap(f"{title} Step {step * 1e3:g} ms.", 130)), fontsize=TITLE_FONT)
     path = Path(out_dir) / f"{figure}.png"
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=100)
@@ -119,7 +121,7 @@ def _scatter(ax, by, shaping, k) -> None:
         c, d = read_results(r.out_dir / "results.csv")
         m = d[:, 0] >= SETTLE
         x = k * (column(c, d, "scenario.phi_o_d") - column(c, d, "plant.phi_o"))[m]
-        ax.plot(x, column(c, d, "scenario.tau_int")[m], label=f"friction {'on' if friction else 'off'}", **style)
+        ax.plot(x, column(c, d, "scenario.tau_int")[m], label=f"unmodelled friction {'on' if friction else 'off'}", **style)
     lim = 1.1 * max(abs(v) for v in ax.get_xlim() + ax.get_ylim())
     ax.plot([-lim, lim], [-lim, lim], label="$\\tau_{int} = k_{int,d}\\tilde\\varphi_o$", **dict(TRUTH, zorder=3))
     ax.set_xlim(-lim, lim)
