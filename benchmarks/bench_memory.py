@@ -48,8 +48,8 @@ def last_time(csv: Path) -> float:
     return 0.0
 
 
-def measure(stop_time: float, every: float, out_dir: Path) -> list:
-    """Run and sample; return ``[(wall s, simulated s, RSS MiB), ...]``."""
+def measure(stop_time: float, every: float, out_dir: Path, fmus=()) -> list:
+    """Run and sample; return ``[(wall s, simulated s, RSS MiB), ...]``. ``fmus``: ``component=path.fmu`` swaps."""
     scenario = (ROOT / "scenarios" / "maccepa_fig5.toml").read_text()
     scenario = scenario.replace('system = "../systems/maccepa.ssd"', f'system = "{ROOT / "systems" / "maccepa.ssd"}"')
     scenario = scenario.replace('record = "all"', 'record = ["plant.phi_o", "observer.P_hat"]')
@@ -57,7 +57,7 @@ def measure(stop_time: float, every: float, out_dir: Path) -> list:
     path.write_text(scenario)
     csv = out_dir / "run" / "results.csv"
     proc = subprocess.Popen([sys.executable, "-m", "orchestrator", "run", str(path), "--out", str(out_dir / "run"),
-                             "--stop-time", repr(stop_time), "--quiet"], cwd=ROOT, stdout=subprocess.DEVNULL,
+                             "--stop-time", repr(stop_time), "--quiet", *(a for f in fmus for a in ("--fmu", str(f)))], cwd=ROOT, stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, text=True)
     samples = []
     t0 = time.monotonic()

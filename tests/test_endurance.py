@@ -12,7 +12,11 @@ cycles, where RSS noise averages out) at most ``MAX_GROWTH_KIB`` = 12 KiB per
 cycle; leaking a block (a UKF or the +SPEA plant: tens of KiB) or a library
 (MiB) fails that.
 
-    python -m pytest -m long tests/test_endurance.py     # 1,000 cycles of each FMU, 1 hour simulated
+    python -m pytest -m long tests/test_endurance.py     # 1,000 cycles of each FMU, 20 min simulated
+
+The long run's memory (Fig. 5 system, 20 min simulated at 1 ms with the compiled plant, 1.2 million
+steps) is checked here; ``python3 benchmarks/bench_memory.py --stop-time 3600`` measures the full
+hour with the Python plant (README, "Long and repeated use").
 """
 import json
 import subprocess
@@ -56,14 +60,23 @@ def test_1000_instantiate_free_cycles_of_every_fmu(root, built_fmus):
     assert max(growth.values()) <= MAX_GROWTH_KIB, growth
 
 
+LONG_RUN = 1200.0  # s simulated: 1.2 million steps
+
+
 @pytest.mark.long
-def test_one_hour_simulated_keeps_memory_flat(root, built_fmus, tmp_path):
-    """RSS at 10 min and at 60 min simulated (Fig. 5 system, 1 ms) within 10 %."""
+def test_a_long_run_keeps_memory_flat(root, built_fmus, tmp_path):
+    """RSS at 200 s and at the end of 1200 s simulated (Fig. 5 system, 1 ms) within 10 %.
+
+    The compiled plant (when built) makes each step about 1.5x cheaper (benchmarks: 74 against 114 us); the
+    master, the recorder and the three Python FMUs run as always. 10 % of ~115 MiB over the million
+    steps after 200 s catches a leak of 12 bytes per step; the benchmark's hour found none.
+    """
     sys.path.insert(0, str(root / "benchmarks"))
     from bench_memory import at, measure
 
-    samples = measure(3600.0, 10.0, tmp_path)
-    early, late = at(samples, 600.0), samples[-1][2]
-    assert samples[-1][1] >= 3500.0  # the last sample, taken every 10 s wall, falls in the run's last minutes
-    print(f"RSS at 600 s: {early:.1f} MiB, at {samples[-1][1]:.0f} s: {late:.1f} MiB")
+    fmus = [f"plant={built_fmus['plant_maccepa_c']}"] if "plant_maccepa_c" in built_fmus else []
+    samples = measure(LONG_RUN, 5.0, tmp_path, fmus)
+    early, late = at(samples, LONG_RUN / 6.0), samples[-1][2]
+    assert samples[-1][1] >= LONG_RUN - 60.0  # the last sample, taken every 5 s wall, falls in the run's last minute
+    print(f"RSS at {LONG_RUN / 6.0:g} s: {early:.1f} MiB, at {samples[-1][1]:.0f} s: {late:.1f} MiB")
     assert abs(late - early) <= 0.10 * early
