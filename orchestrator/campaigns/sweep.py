@@ -214,7 +214,8 @@ def run_sweep(campaign_path, out_dir, scheduler=None, workers: int = 2, runs: in
     wall = _time.perf_counter() - wall0
     rows.sort(key=lambda r: r["run"])
     table = write_table(rows, out, campaign.table)
-    figure = plot_sweep(rows, campaign.swept, out / "sweep.png") if plot else None
+    first = " ".join(campaign.description.split()).split(". ")[0]
+    figure = plot_sweep(rows, campaign.swept, out / "sweep.png", first) if plot else None
     return {"table": table, "figure": figure, "rows": rows, "wall_time": wall, "campaign": campaign}
 
 
@@ -235,36 +236,58 @@ def write_table(rows: list, out: Path, kind: str = "csv") -> Path:
     return path
 
 
-def plot_sweep(rows: list, swept, path: Path):
-    """Every plotted metric against every numeric swept parameter (failed runs as red crosses at the bottom)."""
+LABELS = {"tracking_rms_deg": "tracking RMS [deg]", "max_detection_delay": "detection delay [s]",
+          "false_alarms": "false alarms", "peak_motor_torque": "peak motor torque [N m]",
+          "estimate_rms_final": "estimate RMS, last window", "adaptation_saturated_fraction": "Eq. (12) floor active"}
+
+
+def plot_sweep(rows: list, swept, path: Path, title: str = ""):
+    """Every plotted metric against the first numeric swept parameter, one series per value of the second
+    (legend outside, right); metrics that are the same in every run are left out (named in the title);
+    failed runs as red crosses at the bottom."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import textwrap
 
     numeric = [p for p in swept if all(isinstance(r.get(p), (int, float)) and not isinstance(r.get(p), bool) for r in rows)
                and len({r.get(p) for r in rows}) > 1]
-    metrics = [m for m in PLOTTED if any(isinstance(r.get(m), (int, float)) for r in rows)]
+    done = [r for r in rows if r["status"] == "completed"]
+    metrics, constant = [], []
+    for m in PLOTTED:
+        vals = [r[m] for r in done if isinstance(r.get(m), (int, float)) and math.isfinite(r[m])]
+        if vals and len(set(vals)) > 1:
+            metrics.append(m)
+        elif vals:
+            constant.append(f"{LABELS.get(m, m)} {vals[0]:g} in every run")
     if not numeric or not metrics:
         return None
-    fig, axes = plt.subplots(len(metrics), len(numeric), figsize=(3.6 * len(numeric), 2.2 * len(metrics)),
-                             squeeze=False, sharex="col")
-    for ci, p in enumerate(numeric):
-        for mi, m in enumerate(metrics):
-            ax = axes[mi][ci]
-            ok = [(r[p], r[m]) for r in rows if r["status"] == "completed" and isinstance(r.get(m), (int, float))]
-            bad = [r[p] for r in rows if r["status"] != "completed"]
-            if ok:
-                ax.plot(*zip(*ok), "o", ms=4)
-            if bad:
-                ax.plot(bad, [0.0] * len(bad), "rx", ms=6, label="failed")
-            if ci == 0:
-                ax.set_ylabel(m.replace("_", " "), fontsize=8)
-            if mi == len(metrics) - 1:
-                ax.set_xlabel(p)
-            ax.grid(alpha=0.3)
-            ax.tick_params(labelsize=7)
-    fig.tight_layout()
+    x, series = numeric[0], (numeric[1] if len(numeric) > 1 else None)
+    groups = sorted({r.get(series) for r in rows}) if series else [None]
+    fig, axes = plt.subplots(len(metrics), 1, figsize=(8.5, 1.9 * len(metrics) + 1.2), sharex=True,
+                             squeeze=False, layout="constrained")
+    for ax, m in zip(axes[:, 0], metrics):
+        for gi, g in enumerate(groups):
+            pts = sorted((r[x], r[m]) for r in done if (series is None or r.get(series) == g)
+                         and isinstance(r.get(m), (int, float)) and math.isfinite(r[m]))
+            if pts:
+                ax.plot(*zip(*pts), "o-", ms=4, lw=1.0, color=f"C{gi}", label=f"{series} = {g:g}" if series else None)
+        bad = [r[x] for r in rows if r["status"] != "completed"]
+        if bad:
+            ax.plot(bad, [ax.get_ylim()[0]] * len(bad), "rx", ms=7, label="failed run")
+        ax.set_ylabel(LABELS.get(m, m.replace("_", " ")), fontsize=10)
+        ax.tick_params(labelsize=9)
+        ax.grid(alpha=0.3)
+        handles, labels = ax.get_legend_handles_labels()
+        if handles and ax is axes[0, 0]:
+            ax.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9, frameon=False)
+    axes[-1, 0].set_xlabel(x, fontsize=10)
+    head = "\n".join(textwrap.wrap(title, 100)) if title else ""
+    if constant:
+        head += ("\n" if head else "") + "Not shown: " + "; ".join(constant)
+    if head:
+        fig.suptitle(head, fontsize=10)
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
