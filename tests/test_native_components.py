@@ -17,7 +17,7 @@ assert equality (stricter than the 1e-9 relative agreement, absolute floor
   in-process Fig. 5 / Fig. 8 run (recorded_run; the Python block fed them
   reproduces that run's controller outputs, which shows they are the inputs of
   the run), and for other parameters on the same inputs (estimates off, the
-  lever, the three allocations, inertia shaping), every output read after the
+  lever, the four allocations, inertia shaping), every output read after the
   set (feedthrough) and after fmi2DoStep equals the Python block's;
 * scenarios: every scenario file's stimuli over 20 s equal the Python block's;
 * feedthrough by the standard: outputs after fmi2ExitInitializationMode are
@@ -111,6 +111,7 @@ CONTROLLER_CASES = [
     ("controller_spea_c", {}, "the Fig. 8 tuning, least-squares allocation with the load-carrying sign"),
     ("controller_spea_c", {"allocation": "equal", "k_int_d": 12.0}, "equal shares; Eq. (12) violated, k_c at k_c_min"),
     ("controller_spea_c", {"allocation": "none", "J_i_d": 0.05}, "no allocation, inertia shaping with tau_int of Eq. (29)"),
+    ("controller_spea_c", {"allocation": "printed"}, "Eq. (34)'s printed sign: the springs add the load"),
     ("controller_spea_c", {"use_estimates": False, "J_i_d": 0.2}, "nominal stiffnesses, shaping"),
 ]
 

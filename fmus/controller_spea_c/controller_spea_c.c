@@ -17,7 +17,8 @@
  *   c_eta  = eta if tau_o dphi_o >= 0 else 1/eta                       Eq. (28), measured power flow
  *   J_i    = J_m r^2 c_eta + m l^2                                      Eq. (24)
  *   T      = m l^2 ddphi_o,d + m g l sin(phi_o,d) + B_m dphi_o,d r^2 c_eta   Eqs. (3), (25)
- *   phi_d  = 1 phi_o,d + k^+ T  (least-squares, Eq. 34 with the load-carrying sign; NOTES.md)
+ *   phi_d  = 1 phi_o,d + k^+ T  (least-squares, Eq. 34 with the load-carrying sign: f_s of Eq. 22 opposes
+ *                               phi_o in Eq. 8; 'printed' applies the printed minus sign)
  *            phi_o,d + T / ((q-1) k_j)  (equal),  1 phi_o,d  (none)
  *   k_s    = sum k_j, k_c = k_int,d - k_s (>= k_c_min)                  Eqs. (23), (17) PEA
  *   u      = J_i ddphi_o,d + sum k_j (phi_o,d - phi_d,j) + k_c (phi_o,d - phi_o) + d_c (dphi_o,d - dphi_o)   Eq. (2)
@@ -40,10 +41,10 @@
 #endif
 #include "controller_spea_c_variables.h"
 
-enum { LEAST_SQUARES, EQUAL, NONE };
+enum { LEAST_SQUARES, EQUAL, NONE, PRINTED };
 
 typedef struct {
-    int allocation;            /* LEAST_SQUARES, EQUAL or NONE */
+    int allocation;            /* LEAST_SQUARES, EQUAL, NONE or PRINTED */
     double j_o, mgl;           /* pendulum inertia m l^2 [kg m^2] and peak gravity torque m g l [N m] */
 } ModelData;
 #define MODEL_MEMORY(FIELD) /* none: the controller has no memory */
@@ -77,9 +78,10 @@ static fmi2Status model_derive(Instance *c) {
     if (strcmp(allocation, "least-squares") == 0) c->m.allocation = LEAST_SQUARES;
     else if (strcmp(allocation, "equal") == 0) c->m.allocation = EQUAL;
     else if (strcmp(allocation, "none") == 0) c->m.allocation = NONE;
+    else if (strcmp(allocation, "printed") == 0) c->m.allocation = PRINTED;
     else {
         py_repr_str(allocation, strlen(allocation), r, sizeof r);
-        return refuse(c, "allocation %s is unknown; use one of least-squares, equal, none", r);
+        return refuse(c, "allocation %s is unknown; use one of least-squares, equal, none, printed", r);
     }
     for (j = 0; j < N_ELASTIC; ++j)
         if (require_positive(c, "nominal stiffness k_j", x[VR_K_NOMINAL[j]], "N m/rad")) return fmi2Error;
@@ -116,15 +118,19 @@ static fmi2Status allocate(Instance *c, const double *k, double phi_o_d, double 
     double kk = 0.0;
     int j;
     for (j = 0; j < N_ELASTIC; ++j) phi_d[j] = phi_o_d;   /* none, and least-squares with k = 0 */
-    if (c->m.allocation == LEAST_SQUARES) {
+    if (c->m.allocation == LEAST_SQUARES || c->m.allocation == PRINTED) {
+        const double sign = c->m.allocation == LEAST_SQUARES ? 1.0 : -1.0;
         for (j = 0; j < N_ELASTIC; ++j) kk = kk + k[j] * k[j];
         if (kk == 0.0) return fmi2OK;   /* the pseudo-inverse of k = 0 is 0: no spring takes load, the rigid unit does */
         if (!isfinite(kk)) {
             py_list_repr(k, N_ELASTIC, list, sizeof list);
-            return refuse(c, "allocation 'least-squares' (Eq. 34) needs finite k_j, got %s N m/rad; the stiffness estimates "
-                          "(or k_nominal_j) have diverged: check the observers", list);
+            return refuse(c, c->m.allocation == LEAST_SQUARES
+                          ? "allocation 'least-squares' (Eq. 34) needs finite k_j, got %s N m/rad; the stiffness estimates "
+                            "(or k_nominal_j) have diverged: check the observers"
+                          : "allocation 'printed' (Eq. 34) needs finite k_j, got %s N m/rad; the stiffness estimates "
+                            "(or k_nominal_j) have diverged: check the observers", list);
         }
-        for (j = 0; j < N_ELASTIC; ++j) phi_d[j] = phi_o_d + k[j] * torque / kk;   /* k^+ = k^T / (k k^T), plus sign */
+        for (j = 0; j < N_ELASTIC; ++j) phi_d[j] = phi_o_d + sign * k[j] * torque / kk;   /* k^+ = k^T / (k k^T) */
     } else if (c->m.allocation == EQUAL) {
         for (j = 0; j < N_ELASTIC; ++j)
             if (!(k[j] > 0.0)) {

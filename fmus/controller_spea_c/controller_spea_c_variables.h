@@ -31,7 +31,7 @@
     VARIABLE(J_i_d, 18, REAL, PARAMETER, 0.0, "", 0.0, INFINITY, "kg.m2", "desired inertia J_i,d, Eq. (1); 0 means J_i,d = J_i (no inertia shaping, the paper's setting)") \
     VARIABLE(d_c, 19, REAL, PARAMETER, 1.0, "", 0.0, INFINITY, "N.m.s/rad", "virtual damping d_c, Eq. (2)") \
     VARIABLE(k_int_d, 20, REAL, PARAMETER, 100.0, "", 0.0, INFINITY, "N.m/rad", "desired interaction stiffness k_int,d; Eq. (12) needs k_int,d > sum k_j") \
-    VARIABLE(allocation, 21, STRING, PARAMETER, 0.0, "least-squares", -INFINITY, INFINITY, "", "control allocation: 'least-squares', 'equal', 'none' (Eq. 34 with the load-carrying sign)") \
+    VARIABLE(allocation, 21, STRING, PARAMETER, 0.0, "least-squares", -INFINITY, INFINITY, "", "control allocation: 'least-squares', 'equal', 'none', 'printed' (least-squares: Eq. 34 with the load-carrying sign; printed: Eq. 34's printed sign)") \
     VARIABLE(use_estimates, 22, BOOLEAN, PARAMETER, 1, "", -INFINITY, INFINITY, "", "feed k-hat_j back (fault tolerance on); false uses k_nominal_j") \
     VARIABLE(k_nominal_1, 23, REAL, PARAMETER, 7.4, "", 0.0, INFINITY, "N.m/rad", "stiffness of spring 1 used when use_estimates is false") \
     VARIABLE(k_nominal_2, 24, REAL, PARAMETER, 7.8, "", 0.0, INFINITY, "N.m/rad", "stiffness of spring 2 used when use_estimates is false") \

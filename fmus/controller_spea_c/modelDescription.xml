@@ -123,7 +123,7 @@
 		<ScalarVariable name="k_int_d" valueReference="20" description="desired interaction stiffness k_int,d; Eq. (12) needs k_int,d &gt; sum k_j" causality="parameter" variability="fixed">
 			<Real start="100" unit="N.m/rad" min="0.0" />
 		</ScalarVariable>
-		<ScalarVariable name="allocation" valueReference="21" description="control allocation: 'least-squares', 'equal', 'none' (Eq. 34 with the load-carrying sign)" causality="parameter" variability="fixed">
+		<ScalarVariable name="allocation" valueReference="21" description="control allocation: 'least-squares', 'equal', 'none', 'printed' (least-squares: Eq. 34 with the load-carrying sign; printed: Eq. 34's printed sign)" causality="parameter" variability="fixed">
 			<String start="least-squares" />
 		</ScalarVariable>
 		<ScalarVariable name="use_estimates" valueReference="22" description="feed k-hat_j back (fault tolerance on); false uses k_nominal_j" causality="parameter" variability="fixed">
