@@ -58,7 +58,10 @@ def test_random_inputs_give_finite_outputs_or_a_documented_error(name, data):
     block.initialize(0.0)
     inputs = _real_ports(block, "input")
     for k in range(3):
-        values = {p.name: data.draw(anything, label=p.name) for p in inputs}
+        # half the steps all-finite: with a quarter of each input non-finite, a block with a dozen inputs would
+        # almost never see a finite step (0.75^12 = 3 %), so the finite half of the contract would go untested
+        values_of = finite if data.draw(st.booleans(), label="all finite") else anything
+        values = {p.name: data.draw(values_of, label=p.name) for p in inputs}
         for n, v in values.items():
             setattr(block, n, v)
         ran = _step(block, k * H)
