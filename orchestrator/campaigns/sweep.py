@@ -166,11 +166,13 @@ def run_sweep(campaign_path, out_dir, scheduler=None, workers: int = 2, runs: in
               plot: bool = True, claims: bool = False) -> dict:
     """Run a campaign; return ``{"table": path, "figure": path or None, "rows": [...], "wall_time": s}``.
 
-    ``claims``: evaluate each run's scenario claims in its worker (rows ``claims`` and ``model``)."""
+    ``claims``: evaluate each run's scenario claims in its worker (rows ``claims`` and ``model``); always on
+    for a campaign of named cases (``sampling = "cases"``)."""
     from ..engine.master import Master
     from ..system.scenario import load_scenario
 
     campaign = load_campaign(campaign_path, runs, stop_time)
+    claims = claims or campaign.sampling == "cases"
     out = Path(out_dir)
     try:
         (out / "runs").mkdir(parents=True, exist_ok=True)
