@@ -57,6 +57,11 @@ def sweep(args) -> int:
           + (f"; figure: {res['figure']}" if res["figure"] else ""))
     for r in failed[:5]:
         print(f"  run {r['run']} failed: {r['error']}", file=sys.stderr)
+    for r in rows:  # a campaign of named cases: each run's claims, met or not
+        if r.get("claims"):
+            missed = [what for what, (_, met) in r["claims"].items() if met is False]
+            print(f"  {r['case']} [{r.get('model', '').split(' (')[0]}]: "
+                  + (f"claims not met: {', '.join(missed)}" if missed else "every evaluated claim met"))
     return 0
 
 
