@@ -55,6 +55,11 @@ def test_k1_still_approaching_the_true_value_passes_and_an_estimate_frozen_at_th
     text, met = evaluate(claim("spea_fig8", "k-hat_1 approaching the true value"), frozen)
     assert met is False, text
     assert approach_errors(frozen) == pytest.approx([0.25] * 4)
+    # broken: the paper-like estimate stops at 5.8 when it gets there (about fault + 55 s): the error no longer falls
+    stopped = _spea_run(lambda t: np.maximum(_paper_like(t), 5.8))
+    assert evaluate(claim("spea_fig8", "k-hat_1 at the end of the paper's run"), stopped)[1] is True
+    text, met = evaluate(claim("spea_fig8", "k-hat_1 approaching the true value"), stopped)
+    assert met is False, text
     # broken: converged at once to 5.55 (a filter far faster than the paper's): the paper's 5.8 is not met
     instant = _spea_run(lambda t: np.where(t < 45.0, 7.4, 5.55))
     assert evaluate(claim("spea_fig8", "k-hat_1 at the end of the paper's run"), instant)[1] is False

@@ -30,6 +30,8 @@ DETECTION_DELAY_MAX = 0.5  # s: our bound on the detector
 PAPER_K1 = 5.8         # N m/rad: the paper's k-hat_1 after the fault (Section 5.2.1)
 PAPER_K1_REL = 0.03    # our tolerance on it (issue 3's acceptance)
 PAPER_K1_AFTER = 55.0  # s after the fault: the end of the paper's Fig. 8
+APPROACH_FINAL_S = 5.0  # s: the end of the run, over which k-hat_1's error must have fallen further
+APPROACH_RATIO = 0.9    # ... below this fraction of its error at PAPER_K1_AFTER
 FAST_CONVERGED = 0.03  # relative: "converged" once |k-hat - k| / k stays below this
 FAST_CONVERGE_S = 10.0  # s: our bound on the fast tuning's convergence time
 FAST_FINAL_REL = 0.01  # relative RMS over the last FAST_FINAL_S: our bound on its final error
@@ -156,11 +158,18 @@ def approach_errors(run, windows: int = 4, skip: float = 5.0) -> list:
 
 
 def _k1_approaching(run):
+    """Still approaching the true value: the mean error falls in each of four windows from fault + 5 s to the end,
+    and over the last APPROACH_FINAL_S it is below APPROACH_RATIO of the error at the paper's evaluation time
+    (an estimate that stops at the paper's 5.8 keeps the error it had there)."""
     f = _first_k_fault(run)
     errs = approach_errors(run)
+    err = np.abs(run.col(f.estimate) - run.col(f.truth))
+    at_paper = float(err[min(int(np.searchsorted(run.t, f.time + PAPER_K1_AFTER - 1e-9)), len(run.t) - 1)])
+    final = float(np.mean(err[run.t >= run.stop_time - APPROACH_FINAL_S]))
     text = (f"mean |k-hat - {f.after:g}| over four windows from {f.time + 5:g} s: "
-            + ", ".join(f"{e:.3f}" for e in errs) + " N m/rad")
-    return text, all(b < a for a, b in zip(errs, errs[1:]))
+            + ", ".join(f"{e:.3f}" for e in errs) + f" N m/rad; over the last {APPROACH_FINAL_S:g} s {final:.3f}, "
+            f"{final / at_paper:.2f} of the {at_paper:.3f} at {f.time + PAPER_K1_AFTER:g} s")
+    return text, all(b < a for a, b in zip(errs, errs[1:])) and final <= APPROACH_RATIO * at_paper
 
 
 def convergence(run):
@@ -254,8 +263,9 @@ CLAIMS = (
           '"lowered approximately 22 %: k-hat_1 = 5.8 N m/rad"',
           f"within {100 * PAPER_K1_REL:g} % of 5.8 N m/rad {PAPER_K1_AFTER:g} s after the fault", _k1_eval, _k1_paper),
     Claim("spea_fig8", "k-hat_1 approaching the true value", "(the paper's 5.8 is 4.5 % above the true 5.55)",
-          "mean error falls in each of four windows from fault + 5 s to the end", _after_k_fault(PAPER_K1_AFTER),
-          _k1_approaching),
+          f"mean error falls in each of four windows from fault + 5 s to the end, and over the last "
+          f"{APPROACH_FINAL_S:g} s to <= {APPROACH_RATIO:g} of its value at fault + {PAPER_K1_AFTER:g} s",
+          _after_k_fault(PAPER_K1_AFTER + APPROACH_FINAL_S), _k1_approaching),
     Claim("spea_fig8", "unit 2 deflection", '"trajectory of both elastic units were affected by fault occurrence"',
           "the healthy unit deflects more after the fault", _after_k_fault(40.0), _unit2_deflection),
     Claim("spea_fig8", "fault detection delay", *_DETECT, _last_fault(DETECTION_DELAY_MAX), _detection),
