@@ -96,9 +96,9 @@ def fault_events(columns, data) -> list:
             for ts in event_times(t, x):
                 k = int(np.searchsorted(t, ts))
                 if name == "P":
-                    out.append((ts, f"fault: P {1e3 * x[k - 1]:.3g}$\\to${1e3 * x[k]:.3g} mm"))
+                    out.append((ts, f"fault {ts:g} s: P {1e3 * x[k - 1]:.3g}$\\to${1e3 * x[k]:.3g} mm"))
                 else:
-                    out.append((ts, f"fault: $k_{name[2:]}$ {x[k - 1]:.3g}$\\to${x[k]:.3g}"))
+                    out.append((ts, f"fault {ts:g} s: $k_{name[2:]}$ {x[k - 1]:.3g}$\\to${x[k]:.3g} N m/rad"))
     return sorted(out)
 
 
