@@ -16,7 +16,7 @@ mode does. They differ from it in two conventions only, and with both reproduced
 What the clock difference alone does is then a property of our loop, checked against our own
 default run: identical up to the first differing time; the scenario's stimuli (sinusoids of angular
 frequency omega, or constants) within ``omega |dt| max|x|`` of the time offset plus the rounding of
-evaluating them (``ROUNDING`` relative, a few ulps of the sine's argument and product). The closed
+evaluating them on either clock (:func:`stimulus_bound`, derived there). The closed
 loop carries the last-bit differences on; how far depends on the loop's sensitivity, not on the
 tools, so it is printed, not bounded.
 
@@ -34,9 +34,20 @@ from orchestrator.interop.cross_tools import (ToolClockMaster, fmpy_clock, libco
 from orchestrator.system.ssp_archive import load_ssp  # noqa: E402
 
 SYSTEMS = ("maccepa_fig5", "spea_fig8")
-# relative rounding of a stimulus evaluated at two times: the argument 2 pi f t carries 1 ulp (2.2e-16) of
-# its size, sin and the product with the amplitude 1 ulp each: 3 ulps, 6.7e-16, bounded by 1e-15
-ROUNDING = 1e-15
+EPS = float(np.finfo(float).eps)  # 2.2e-16, one ulp of 1
+
+
+def stimulus_bound(peak, omega, time_offset, t_end, phase=0.0):
+    """Largest difference [unit of the column] of a stimulus ``A w^n sin(w t + phase)`` (or its derivatives,
+    ``peak`` = A w^n its largest magnitude) evaluated on two clocks that differ by at most ``time_offset`` [s].
+
+    * the clocks: the exact values differ by at most ``peak w |dt|``; the FMU evaluates at ``t + h``, whose
+      sum rounds differently on the two clocks by up to an ulp of ``t_end`` each: ``|dt| + 2 eps t_end``;
+    * the rounding of each evaluation: the argument ``w t + phase`` carries an ulp of its size
+      (``eps (w t_end + |phase|)``), ``sin``/``cos`` one ulp, the products with ``A w^n`` (up to four
+      multiplications, half an ulp each) two: ``peak eps (w t_end + |phase| + 3)``, for each of the two runs.
+    """
+    return peak * (omega * (time_offset + 2.0 * EPS * t_end) + 2.0 * EPS * (omega * t_end + abs(phase) + 3.0))
 
 
 def _aligned(ours, theirs, same_times=True):
@@ -67,21 +78,26 @@ def _assert_identical(label, common, a, b):
                            f"{int(np.nonzero(np.any(a != b, axis=1))[0][0])})"
 
 
-def _clock_effect(label, ours, on_clock, first_difference, time_offset, omega):
+def _clock_effect(label, ours, on_clock, first_difference, time_offset, omega, phase):
     """Our default run against ours on the tool's clock: identical before the first clock difference; the
-    stimuli within their time offset's effect; the loop's response printed."""
+    stimuli (sinusoids of the reference, or constants) within :func:`stimulus_bound`; the loop's response printed."""
     common, a, b = _aligned(ours, on_clock, same_times=False)
     assert np.array_equal(a[:first_difference], b[:first_difference]), f"{label}: differs before step {first_difference}"
     diff = np.abs(a - b)
+    t_end = float(a[-1, 0]) + float(a[1, 0] - a[0, 0])
     for j, c in enumerate(common):
         if c.startswith("scenario."):
-            bound = (ROUNDING + omega * time_offset) * max(float(np.max(np.abs(a[:, j]))), 1.0)
+            bound = stimulus_bound(float(np.max(np.abs(a[:, j]))), omega, time_offset, t_end, phase)
             assert diff[:, j].max() <= bound, f"{label}: {c} differs by {diff[:, j].max():.3g} > {bound:.3g}"
     print(f"{label}: the clock's last-bit differences move plant.phi_o by {diff[:, common.index('plant.phi_o')].max():.3g} rad")
 
 
 def _omega(master):
     return 2.0 * np.pi * master.parameters["scenario"]["ref_frequency"]
+
+
+def _phase(master):
+    return float(master.parameters["scenario"].get("ref_phase", 0.0))
 
 
 def _libcosim(interop_runs, name, stop, tmp_path):
@@ -94,7 +110,7 @@ def _libcosim(interop_runs, name, stop, tmp_path):
     _assert_identical(f"{name} libcosim", common, a, b)
     k, offset = _first_clock_difference(master.scenario, libcosim_clock(master.scenario))
     assert k == 9 and offset < 2e-15  # h = 1 ms: 0.009 vs 0.009000000000000001, never more than the last bit
-    _clock_effect(f"{name} libcosim's clock", ours, on_clock, k, offset, _omega(master))
+    _clock_effect(f"{name} libcosim's clock", ours, on_clock, k, offset, _omega(master), _phase(master))
 
 
 def _fmpy(interop_runs, name, stop, tmp_path):
