@@ -18,22 +18,20 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
 from ..errors import ScenarioError
 from ..engine.master import Master
 from ..engine.results_io import results_in
-from .streaming import Rms, chunks, decimated, strided
-
-DEVIATION_COLUMNS = ("scenario.tau_int", "scenario.phi_o_d", "plant.phi_o")
 from ..system.scenario import load_scenario
 from .stability_check import check_scenario
+from .streaming import Rms, chunks
+
+DEVIATION_COLUMNS = ("scenario.tau_int", "scenario.phi_o_d", "plant.phi_o")
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 #: figure -> desired interaction stiffness k_int,d [N m/rad] (Section 5.3)
 FIGURES = {"fig11": 20.0, "fig12": 50.0}
 VARIANTS = ("off", "on")  # inertia shaping
-FAULT_TIME = 15.0  # s, pretension 3.5 -> 1.8 mm (the scenario files)
+FAULT_TIME = 15.0  # s, pretension 3.5 -> 1.8 mm in the scenario files (read from each scenario's P_step_times)
 SETTLE = 2.0  # s left out after the start and after the fault
 
 
@@ -62,12 +60,20 @@ def scenario_path(figure: str, shaping: str) -> Path:
     return SCENARIOS / f"maccepa_{figure}_shaping_{shaping}.toml"
 
 
-def windows(stop_time: float) -> tuple:
-    """``(before, after)`` metric windows [s]: ``[2, 15)`` and ``[17, stop)``; ``after`` is None for short runs."""
-    if stop_time <= FAULT_TIME:
+def windows(stop_time: float, fault_time: float = FAULT_TIME) -> tuple:
+    """``(before, after)`` metric windows [s]: ``[2, t_f)`` and ``[t_f + 2, stop)``; ``after`` is None for short runs."""
+    if stop_time <= fault_time:
         return (SETTLE, stop_time), None
-    after = (FAULT_TIME + SETTLE, stop_time) if stop_time > FAULT_TIME + SETTLE else None
-    return (SETTLE, FAULT_TIME), after
+    after = (fault_time + SETTLE, stop_time) if stop_time > fault_time + SETTLE else None
+    return (SETTLE, fault_time), after
+
+
+def fault_time_of(master) -> float:
+    """The scenario's first pretension fault [s] (``scenario.P_step_times``), or the stop time without one."""
+    from sftc_core.stimuli import parse_numbers
+
+    times = parse_numbers("P_step_times", master.parameters.get("scenario", {}).get("P_step_times", ""))
+    return float(times[0]) if times else master.scenario.stop_time
 
 
 def run_one(figure: str, shaping: str, friction: bool, out_dir, stop_time=None, step=None, overrides=(),
@@ -83,7 +89,7 @@ def run_one(figure: str, shaping: str, friction: bool, out_dir, stop_time=None, 
     name = f"{figure}_shaping_{shaping}_friction_{'on' if friction else 'off'}"
     run = LeverRun(figure, k_int_d, shaping, friction, Path(out_dir) / name, sc.step, radius, None, None, sc.stop_time)
     master.run(run.out_dir, progress=progress)
-    before, after = windows(sc.stop_time)
+    before, after = windows(sc.stop_time, fault_time_of(master))
     sums = [Rms(*before)] + ([Rms(*after)] if after is not None else [])
     for t, cols in chunks(results_in(run.out_dir, purpose="no lever metrics"), DEVIATION_COLUMNS):
         dev = cols["scenario.tau_int"] - k_int_d * (cols["scenario.phi_o_d"] - cols["plant.phi_o"])
@@ -100,10 +106,6 @@ def not_computed(stop_time: float) -> str:
             f"{SETTLE:g} s after it; run for more than {FAULT_TIME + SETTLE:g} s")
 
 
-def _scaled(line, f):
-    return line[0], f(line[1])
-
-
 def _num(x, digits: int) -> str:
     return "n/a" if x is None else f"{x:.{digits}f}"
 
@@ -111,14 +113,20 @@ def _num(x, digits: int) -> str:
 def run_lever(out_dir, figures=tuple(FIGURES), stop_time=None, step=None, overrides=(), progress: bool = False,
               log=print) -> list:
     """Run every figure x shaping x friction combination; write metrics and figures into ``out_dir``."""
+    from .lever_plot import plot_lever
+
     out_dir = Path(out_dir)
     runs = []
     stop = load_scenario(scenario_path(figures[0], VARIANTS[0]), (), stop_time, step).stop_time if figures else None
     if stop is not None and stop <= FAULT_TIME + SETTLE:
         log(f"warning: lever: {not_computed(stop)}")
+    total = len(figures) * len(VARIANTS) * 2
     for figure in figures:
         for shaping in VARIANTS:
             for friction in (True, False):
+                if progress:
+                    log(f"[{len(runs) + 1}/{total}] {figure}: inertia shaping {shaping}, unmodelled friction "
+                        f"{'on' if friction else 'off'} ...")
                 run = run_one(figure, shaping, friction, out_dir, stop_time, step, overrides, progress)
                 verdict = "" if run.spectral_radius < 1.0 else " (UNSTABLE: see docs, 'Why not d_c = 0')"
                 log(f"{run.name}: step {run.step * 1e3:g} ms, spectral radius {run.spectral_radius:.6f}{verdict}, "
@@ -157,75 +165,3 @@ def write_metrics(out_dir, runs) -> tuple:
         lines.append(f"\nn/a: {not_computed(missing[0].stop_time)}")
     (out_dir / "metrics.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
     return out_dir / "metrics.csv", out_dir / "metrics.md"
-
-
-def plot_lever(out_dir, figure: str, runs) -> Path:
-    """``out_dir/<figure>.png``: shaping off (a) and on (b) side by side, friction-on runs, with the friction-off
-    runs in grey in the bottom row (``tau_int`` against ``k_int,d phi~_o``)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    by = {(r.shaping, r.friction): r for r in runs}
-    fig, axes = plt.subplots(5, 2, figsize=(11, 12))
-    deg = np.degrees
-    for col, shaping in enumerate(VARIANTS):
-        run = by.get((shaping, True)) or by.get((shaping, False))
-        if run is None:
-            continue
-        k = run.k_int_d
-        path = results_in(run.out_dir, purpose="nothing to plot")
-        lines = decimated(path, ("scenario.phi_o_d", "plant.phi_o", "controller.alpha_d", "plant.alpha", "scenario.P",
-                                 "observer.P_hat", "scenario.tau_int"), 2000,
-                          {"expected": (("scenario.phi_o_d", "plant.phi_o"), lambda ref, phi: k * (ref - phi))})
-        ax = axes[0, col]
-        ax.plot(*_scaled(lines["scenario.phi_o_d"], deg), "k--", lw=1.0, label="reference $\\varphi_{o,d}$")
-        ax.plot(*_scaled(lines["plant.phi_o"], deg), "C0-", lw=0.9, label="lever $\\varphi_o$")
-        ax.set_ylabel("lever [deg]")
-        ax.set_title(f"({'ab'[col]}) inertia shaping {shaping}: $J_{{i,d}}$ = {'$J_i$' if shaping == 'off' else '0.5 $J_i$'}, "
-                     f"$k_{{int,d}}$ = {k:g} N m/rad, step {run.step * 1e3:g} ms", fontsize=9)
-        ax = axes[1, col]
-        ax.plot(*_scaled(lines["controller.alpha_d"], deg), "k--", lw=1.0, label="reference $\\alpha_d$")
-        ax.plot(*_scaled(lines["plant.alpha"], deg), "C0-", lw=0.9, label="deflection $\\varphi_i-\\varphi_o$")
-        ax.set_ylabel("deflection [deg]")
-        ax = axes[2, col]
-        ax.plot(*_scaled(lines["scenario.P"], lambda y: y * 1e3), "k--", lw=1.0, label="true $P$")
-        ax.plot(*_scaled(lines["observer.P_hat"], lambda y: y * 1e3), "C1-", lw=0.9, label="estimate $\\hat P$")
-        ax.set_ylabel("pretension [mm]")
-        ax = axes[3, col]
-        ax.plot(*lines["expected"], "k--", lw=1.0, label="expected $k_{int,d}\\tilde\\varphi_o$")
-        ax.plot(*lines["scenario.tau_int"], "C2-", lw=0.9, label="$\\tau_{int}$")
-        ax.set_ylabel("torque [N m]")
-        ax.set_xlabel("time [s]")
-        for row in range(4):
-            a = axes[row, col]
-            a.axvline(FAULT_TIME, color="0.5", ls="-.", lw=0.9)
-            a.grid(alpha=0.3)
-            a.legend(loc="upper right", fontsize=7, ncol=2)
-        ax = axes[4, col]
-        for friction, style in ((False, dict(color="0.6", lw=0.6)), (True, dict(color="C3", lw=0.6))):
-            r = by.get((shaping, friction))
-            if r is None:
-                continue
-            t2, cols = strided(results_in(r.out_dir, purpose="nothing to plot"), DEVIATION_COLUMNS, 20000)
-            m = t2 >= SETTLE
-            x = k * (cols["scenario.phi_o_d"] - cols["plant.phi_o"])[m]
-            y = cols["scenario.tau_int"][m]
-            ax.plot(x, y, **style, label=f"friction {'on' if friction else 'off'}: RMS dev. "
-                    f"{_num(r.rms_before, 3)} / {_num(r.rms_after, 3)} N m (before / after fault)")
-        lim = 1.1 * max(abs(v) for v in ax.get_xlim() + ax.get_ylim())
-        ax.plot([-lim, lim], [-lim, lim], "k--", lw=1.0, label="$\\tau_{int} = k_{int,d}\\tilde\\varphi_o$")
-        ax.set_xlim(-lim, lim)
-        ax.set_ylim(-lim, lim)
-        ax.set_xlabel("$k_{int,d}\\tilde\\varphi_o$ [N m]")
-        ax.set_ylabel("$\\tau_{int}$ [N m]")
-        ax.grid(alpha=0.3)
-        ax.legend(loc="upper left", fontsize=7)
-    fig.tight_layout()
-    path = Path(out_dir) / f"{figure}.png"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
-

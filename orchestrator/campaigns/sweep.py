@@ -76,10 +76,13 @@ def metrics_row(metrics: dict) -> dict:
 
 
 def simulate(index: int, scenario_path: str, overrides: list, stop_time, run_dir: str, keep_results: bool,
-             record_all: bool = False) -> dict:
+             record_all: bool = False, fmus=(), claims: bool = False) -> dict:
     """One campaign run (executed in a worker): co-simulate, write metrics.json, return the table row.
 
     Records only what the metrics need unless ``record_all``; removes ``results.csv`` unless ``keep_results``.
+    ``fmus``: ``component=path.fmu`` swaps. ``claims``: also evaluate the claims of the scenario's stem
+    (:mod:`orchestrator.analyses.claims`) and label the run's model matched or mismatched (row keys
+    ``claims`` -- ``{claim: [text, met]}`` -- and ``model``); records everything for that.
     """
     from ..engine import fmu
     from ..engine.master import Master
@@ -92,14 +95,16 @@ def simulate(index: int, scenario_path: str, overrides: list, stop_time, run_dir
     wall0 = _time.perf_counter()
     out = Path(run_dir)
     try:
-        sc = load_scenario(scenario_path, overrides, stop_time)
+        sc = load_scenario(scenario_path, overrides, stop_time, fmus=fmus)
         master = Master(sc)
-        if not record_all:
+        if not record_all and not claims:
             sc.record = _record_list(master)
             master.recorded = recorded_outputs(sc, master.fmus)
         result = master.run(out, progress=False)
         metrics = json.loads(write_metrics(out).read_text(encoding="utf-8"))
         row.update(metrics_row(metrics), status="completed", time_reached=result.summary["time_reached"])
+        if claims:
+            row.update(_claims_row(master, out, metrics))
     except Exception as exc:  # a failed run is a row, not the end of the campaign
         row.update(error=f"{type(exc).__name__}: {exc}", time_reached=getattr(exc, "time", None))
     finally:
@@ -108,6 +113,18 @@ def simulate(index: int, scenario_path: str, overrides: list, stop_time, run_dir
             for name in RESULT_FILES.values():
                 (out / name).unlink(missing_ok=True)
     return row
+
+
+def _claims_row(master, out: Path, metrics: dict) -> dict:
+    from ..analyses.claims import claims_for, evaluate
+    from ..analyses.scenario_facts import Run, initial_estimate_offsets, match_label, scenario_values
+    from ..engine.recorder import results_in
+
+    _, columns, data = results_in(out, purpose="no claims")
+    values = scenario_values(master)
+    run = Run(columns, data, metrics, values, master.scenario.stop_time)
+    return {"model": match_label(values), "initial_estimate": ", ".join(initial_estimate_offsets(values)),
+            "claims": {c.what: list(evaluate(c, run)) for c in claims_for(Path(master.scenario.path).stem)}}
 
 
 try:
@@ -151,39 +168,45 @@ def _client(scheduler, workers: int):
 
 def run_sweep(campaign_path, out_dir, scheduler=None, workers: int = 2, runs: int | None = None,
               stop_time: float | None = None, progress: bool = True, keep_results: bool = False,
-              plot: bool = True, log=None) -> dict:
+              plot: bool = True, claims: bool = False, log=None) -> dict:
     """Run a campaign; return ``{"table": path, "figure": path or None, "rows": [...], "wall_time": s}``.
 
-    ``log`` (default: standard error) gets the warning of a stop time before the scheduled faults.
+    ``claims``: evaluate each run's scenario claims in its worker (rows ``claims`` and ``model``); always on
+    for a campaign of named cases (``sampling = "cases"``). ``log`` (default: standard error) gets the warning
+    of a stop time before the scheduled faults.
     """
     from ..engine.master import Master
     from ..system.scenario import load_scenario
 
     campaign = load_campaign(campaign_path, runs, stop_time)
+    claims = claims or campaign.sampling == "cases"
     out = Path(out_dir)
     try:
         (out / "runs").mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise OutputError(f"cannot create {out}: {exc.strerror or exc}; choose a writable folder with --out") from None
-    fixed_sets = [f"{k}={toml_value(v)}" for k, v in campaign.fixed.items() if k not in KNOBS]
     origins = {"stop_time": f"{campaign.path}: stop_time (or sweep --stop-time)"}
-    base = base_values(Master(load_scenario(campaign.scenario, fixed_sets, campaign.stop_time, origins=origins)))
-    tasks = []
-    for i, run in enumerate(campaign.runs):
-        tasks.append((i, run, run_overrides(campaign, run, base)))
+    if campaign.tasks:  # sampling = "cases": each run its own scenario, overrides and FMUs
+        tasks = [(i, run, str(scenario), sets, fmus)
+                 for i, (run, (scenario, sets, fmus)) in enumerate(zip(campaign.runs, campaign.tasks))]
+    else:
+        fixed_sets = [f"{k}={toml_value(v)}" for k, v in campaign.fixed.items() if k not in KNOBS]
+        base = base_values(Master(load_scenario(campaign.scenario, fixed_sets, campaign.stop_time, origins=origins)))
+        tasks = [(i, run, str(campaign.scenario), run_overrides(campaign, run, base), [])
+                 for i, run in enumerate(campaign.runs)]
     if tasks:  # the first run's schedule (knobs such as fault.time applied) against the stop time
         from ..analyses.event_windows import warn_missed_events
 
-        first = Master(load_scenario(campaign.scenario, tasks[0][2], campaign.stop_time, origins=origins))
+        first = Master(load_scenario(tasks[0][2], tasks[0][3], campaign.stop_time, origins=origins))
         warn_missed_events(first, log or (lambda line: print(f"warning: sweep: {line}", file=sys.stderr)))
     client, cluster = _client(scheduler, workers)
     wall0 = _time.perf_counter()
     rows = []
     try:
         client.register_plugin(_ReleasePlugin())
-        futures = {client.submit(simulate, i, str(campaign.scenario), sets, campaign.stop_time,
-                                 str(out / "runs" / f"run_{i:04d}"), keep_results, pure=False): (i, run)
-                   for i, run, sets in tasks}
+        futures = {client.submit(simulate, i, scenario, sets, campaign.stop_time, str(out / "runs" / f"run_{i:04d}"),
+                                 keep_results, False, fmus, claims, pure=False): (i, run)
+                   for i, run, scenario, sets, fmus in tasks}
         from distributed import as_completed
         from tqdm import tqdm
 
@@ -195,8 +218,9 @@ def run_sweep(campaign_path, out_dir, scheduler=None, workers: int = 2, runs: in
             except Exception as exc:  # the worker itself died
                 row = {"run": i, "status": "failed", "error": f"{type(exc).__name__}: {exc}"}
             rows.append({"run": i, **run, **{k: v for k, v in row.items() if k != "run"}})
+            # one refresh per finished run: the postfix is set without a redraw, the update draws once
+            bar.set_postfix(failed=sum(r["status"] != "completed" for r in rows), refresh=False)
             bar.update(1)
-            bar.set_postfix(failed=sum(r["status"] != "completed" for r in rows))
         bar.close()
     finally:
         client.close()
@@ -205,7 +229,8 @@ def run_sweep(campaign_path, out_dir, scheduler=None, workers: int = 2, runs: in
     wall = _time.perf_counter() - wall0
     rows.sort(key=lambda r: r["run"])
     table = write_table(rows, out, campaign.table)
-    figure = plot_sweep(rows, campaign.swept, out / "sweep.png") if plot else None
+    first = " ".join(campaign.description.split()).split(". ")[0]
+    figure = plot_sweep(rows, campaign.swept, out / "sweep.png", first) if plot else None
     return {"table": table, "figure": figure, "rows": rows, "wall_time": wall, "campaign": campaign}
 
 
@@ -213,7 +238,7 @@ def write_table(rows: list, out: Path, kind: str = "csv") -> Path:
     """``out/table.csv`` or ``out/table.parquet`` from the rows (pandas)."""
     import pandas as pd
 
-    df = pd.DataFrame(rows)
+    df = pd.DataFrame([{k: json.dumps(v) if isinstance(v, (dict, list)) else v for k, v in r.items()} for r in rows])
     if kind == "parquet":
         path = out / "table.parquet"
         try:
@@ -226,36 +251,58 @@ def write_table(rows: list, out: Path, kind: str = "csv") -> Path:
     return path
 
 
-def plot_sweep(rows: list, swept, path: Path):
-    """Every plotted metric against every numeric swept parameter (failed runs as red crosses at the bottom)."""
+LABELS = {"tracking_rms_deg": "tracking RMS [deg]", "max_detection_delay": "detection delay [s]",
+          "false_alarms": "false alarms", "peak_motor_torque": "peak motor torque [N m]",
+          "estimate_rms_final": "estimate RMS, last window", "adaptation_saturated_fraction": "Eq. (12) floor active"}
+
+
+def plot_sweep(rows: list, swept, path: Path, title: str = ""):
+    """Every plotted metric against the first numeric swept parameter, one series per value of the second
+    (legend outside, right); metrics that are the same in every run are left out (named in the title);
+    failed runs as red crosses at the bottom."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import textwrap
 
     numeric = [p for p in swept if all(isinstance(r.get(p), (int, float)) and not isinstance(r.get(p), bool) for r in rows)
                and len({r.get(p) for r in rows}) > 1]
-    metrics = [m for m in PLOTTED if any(isinstance(r.get(m), (int, float)) for r in rows)]
+    done = [r for r in rows if r["status"] == "completed"]
+    metrics, constant = [], []
+    for m in PLOTTED:
+        vals = [r[m] for r in done if isinstance(r.get(m), (int, float)) and math.isfinite(r[m])]
+        if vals and len(set(vals)) > 1:
+            metrics.append(m)
+        elif vals:
+            constant.append(f"{LABELS.get(m, m)} {vals[0]:g} in every run")
     if not numeric or not metrics:
         return None
-    fig, axes = plt.subplots(len(metrics), len(numeric), figsize=(3.6 * len(numeric), 2.2 * len(metrics)),
-                             squeeze=False, sharex="col")
-    for ci, p in enumerate(numeric):
-        for mi, m in enumerate(metrics):
-            ax = axes[mi][ci]
-            ok = [(r[p], r[m]) for r in rows if r["status"] == "completed" and isinstance(r.get(m), (int, float))]
-            bad = [r[p] for r in rows if r["status"] != "completed"]
-            if ok:
-                ax.plot(*zip(*ok), "o", ms=4)
-            if bad:
-                ax.plot(bad, [0.0] * len(bad), "rx", ms=6, label="failed")
-            if ci == 0:
-                ax.set_ylabel(m.replace("_", " "), fontsize=8)
-            if mi == len(metrics) - 1:
-                ax.set_xlabel(p)
-            ax.grid(alpha=0.3)
-            ax.tick_params(labelsize=7)
-    fig.tight_layout()
+    x, series = numeric[0], (numeric[1] if len(numeric) > 1 else None)
+    groups = sorted({r.get(series) for r in rows}) if series else [None]
+    fig, axes = plt.subplots(len(metrics), 1, figsize=(8.5, 1.9 * len(metrics) + 1.2), sharex=True,
+                             squeeze=False, layout="constrained")
+    for ax, m in zip(axes[:, 0], metrics):
+        for gi, g in enumerate(groups):
+            pts = sorted((r[x], r[m]) for r in done if (series is None or r.get(series) == g)
+                         and isinstance(r.get(m), (int, float)) and math.isfinite(r[m]))
+            if pts:
+                ax.plot(*zip(*pts), "o-", ms=4, lw=1.0, color=f"C{gi}", label=f"{series} = {g:g}" if series else None)
+        bad = [r[x] for r in rows if r["status"] != "completed"]
+        if bad:
+            ax.plot(bad, [ax.get_ylim()[0]] * len(bad), "rx", ms=7, label="failed run")
+        ax.set_ylabel(LABELS.get(m, m.replace("_", " ")), fontsize=10)
+        ax.tick_params(labelsize=9)
+        ax.grid(alpha=0.3)
+        handles, labels = ax.get_legend_handles_labels()
+        if handles and ax is axes[0, 0]:
+            ax.legend(handles, labels, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9, frameon=False)
+    axes[-1, 0].set_xlabel(x, fontsize=10)
+    head = "\n".join(textwrap.wrap(title, 100)) if title else ""
+    if constant:
+        head += ("\n" if head else "") + "Not shown: " + "; ".join(constant)
+    if head:
+        fig.suptitle(head, fontsize=10)
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path

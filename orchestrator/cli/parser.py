@@ -95,6 +95,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("out", type=Path, help="report folder (OUT/report.md and its figures)")
     p.add_argument("--quick", action="store_true", help="short stop times (CI): checks the pipeline, not the claims")
     p.add_argument("--campaign", action="store_true", help="also run the standard fault-size campaign")
+    p.add_argument("--mismatch", action="store_true",
+                   help="also run the model-mismatch campaign (campaigns/mismatch.toml) and its table")
     p.add_argument("--workers", type=int, default=2, help="Dask workers for the scenarios and the campaign")
     p.add_argument("--scenario", action="append", help="only this scenario file (repeatable)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -146,8 +148,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--eta", type=float, help="+SPEA: gear efficiency for plant, controller and observers (1 = lossless)")
     p.add_argument("--allow-saturation", action="store_true",
                    help="run a k_int,d outside the Eq. (12) bound and measure the documented saturation")
-    p.add_argument("--cosim", action="store_true", help="co-simulate the built FMUs through the master instead of the in-process loop")
-    p.add_argument("--out", type=Path, help="results folder with --cosim (default runs/stiffness)")
+    p.add_argument("--inprocess", action="store_true",
+                   help="run the blocks in-process instead of co-simulating the built FMUs (bit-identical, faster)")
+    p.add_argument("--out", type=Path, help="results folder of the co-simulations (default runs/stiffness_<actuator>)")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.add_argument("--set", action="append", metavar="COMPONENT.PARAM=VALUE", type=CommandLineSet,
                    help="override a parameter")
     p.set_defaults(func=analyses.stiffness)
