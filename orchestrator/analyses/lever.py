@@ -14,7 +14,6 @@ friction (``plant.unmodelled_friction``) on and off, then writes
 from __future__ import annotations
 
 import csv
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
