@@ -12,9 +12,9 @@ cycles, where RSS noise averages out) at most ``MAX_GROWTH_KIB`` = 12 KiB per
 cycle; leaking a block (a UKF or the +SPEA plant: tens of KiB) or a library
 (MiB) fails that.
 
-    python -m pytest -m long tests/test_endurance.py     # 1,000 cycles of each FMU, 20 min simulated
+    python -m pytest -m long tests/test_endurance.py     # 1,000 cycles of each FMU, 1 h simulated
 
-The long run's memory (Fig. 5 system, 20 min simulated at 1 ms with the compiled plant, 1.2 million
+The long run's memory (Fig. 5 system, 1 h simulated at 1 ms with the compiled plant, 3.6 million
 steps) is checked here; ``python3 benchmarks/bench_memory.py --stop-time 3600`` measures the full
 hour with the Python plant (README, "Long and repeated use").
 """
@@ -60,16 +60,16 @@ def test_1000_instantiate_free_cycles_of_every_fmu(root, built_fmus):
     assert max(growth.values()) <= MAX_GROWTH_KIB, growth
 
 
-LONG_RUN = 1200.0  # s simulated: 1.2 million steps
+LONG_RUN = 3600.0  # s simulated: 3.6 million steps
 
 
 @pytest.mark.long
 def test_a_long_run_keeps_memory_flat(root, built_fmus, tmp_path):
-    """RSS at 200 s, at the end of 1200 s simulated (Fig. 5 system, 1 ms) and the whole-life peak within 10 %.
+    """RSS at 10 min, at the end of 1 h simulated (Fig. 5 system, 1 ms) and the whole-life peak within 10 %.
 
     The compiled plant (when built) makes each step about 1.5x cheaper (benchmarks: 74 against 114 us); the
-    master, the recorder and the three Python FMUs run as always. 10 % of ~115 MiB over the million
-    steps after 200 s catches a leak of 12 bytes per step; the benchmark's hour found none. The peak is the
+    master, the recorder and the three Python FMUs run as always. 10 % of ~115 MiB over the 3 million
+    steps after 10 min catches a leak of 4 bytes per step. The peak is the
     child's ``ru_maxrss`` from ``wait4``, so it covers the end of the run -- the metrics that once loaded the
     whole results file -- which a sampler can miss.
     """
