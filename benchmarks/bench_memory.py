@@ -51,17 +51,18 @@ def last_time(csv: Path) -> float:
     return 0.0
 
 
-def measure(stop_time: float, every: float, out_dir: Path, compiled_plant: bool = False) -> tuple:
-    """Run and sample; return ``([(wall s, simulated s, RSS MiB), ...], whole-life peak RSS MiB)``."""
+def measure(stop_time: float, every: float, out_dir: Path, fmus=()) -> tuple:
+    """Run and sample; return ``([(wall s, simulated s, RSS MiB), ...], whole-life peak RSS MiB)``. ``fmus``:
+    ``component=path.fmu`` swaps."""
     scenario = (ROOT / "scenarios" / "maccepa_fig5.toml").read_text()
     scenario = scenario.replace('system = "../systems/maccepa.ssd"', f'system = "{ROOT / "systems" / "maccepa.ssd"}"')
     scenario = scenario.replace('record = "all"', 'record = ["plant.phi_o", "observer.P_hat"]')
     path = out_dir / "long.toml"
     path.write_text(scenario)
     csv = out_dir / "run" / "results.csv"
-    swap = ["--fmu", f"plant={ROOT / 'build' / 'fmus' / 'plant_maccepa_c.fmu'}"] if compiled_plant else []
     proc = subprocess.Popen([sys.executable, "-m", "orchestrator", "run", str(path), "--out", str(out_dir / "run"),
-                             "--stop-time", repr(stop_time), "--quiet", *swap], cwd=ROOT, stdout=subprocess.DEVNULL,
+                             "--stop-time", repr(stop_time), "--quiet", *(a for f in fmus for a in ("--fmu", str(f)))],
+                            cwd=ROOT, stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, text=True)
     samples = []
     t0 = time.monotonic()
@@ -93,7 +94,8 @@ def main() -> int:
     ap.add_argument("--compiled-plant", action="store_true", help="the C plant FMU instead of the Python one")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        samples, peak = measure(args.stop_time, args.every, Path(tmp), args.compiled_plant)
+        fmus = [f"plant={ROOT / 'build' / 'fmus' / 'plant_maccepa_c.fmu'}"] if args.compiled_plant else []
+        samples, peak = measure(args.stop_time, args.every, Path(tmp), fmus)
     mark = min(600.0, args.stop_time / 6.0)  # 10 min simulated of a 1-hour run
     early = at(samples, mark)
     late = samples[-1][2]

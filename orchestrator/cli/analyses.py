@@ -37,8 +37,10 @@ def stiffness(args) -> int:
         base = Timeline() if args.actuator == "maccepa" else SPEA_TIMELINE
         timeline = Timeline(tuple(args.torques or base.torques), args.hold or base.hold, base.ramp, base.settle)
     table = measure(args.actuator, args.k_int, timeline, args.set or (), args.allow_saturation, args.eta,
-                    loop="master" if args.cosim else "inprocess", out_dir=args.out,
-                    on_unstable=lambda line: print(f"warning: {line}", file=sys.stderr))
+                    loop="inprocess" if args.inprocess else "master",
+                    out_dir=args.out or Path("runs") / f"stiffness_{args.actuator}",
+                    on_unstable=lambda line: print(f"warning: {line}", file=sys.stderr),
+                    log=None if args.quiet else (lambda line: print(line, flush=True)))
     print(table.text())
     return 0
 
@@ -55,6 +57,11 @@ def sweep(args) -> int:
           + (f"; figure: {res['figure']}" if res["figure"] else ""))
     for r in failed[:5]:
         print(f"  run {r['run']} failed: {r['error']}", file=sys.stderr)
+    for r in rows:  # a campaign of named cases: each run's claims, met or not
+        if r.get("claims"):
+            missed = [what for what, (_, met) in r["claims"].items() if met is False]
+            print(f"  {r['case']} [{r.get('model', '').split(' (')[0]}]: "
+                  + (f"claims not met: {', '.join(missed)}" if missed else "every evaluated claim met"))
     return 0
 
 
@@ -62,6 +69,6 @@ def report(args) -> int:
     from ..analyses.report import build_report
 
     path = build_report(args.out, quick=args.quick, campaign=args.campaign, workers=args.workers,
-                        scenarios=args.scenario or None, progress=not args.quiet)
+                        scenarios=args.scenario or None, progress=not args.quiet, mismatch=args.mismatch)
     print(f"report: {path}")
     return 0
