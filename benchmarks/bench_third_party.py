@@ -15,6 +15,7 @@ repeats:
 * this tree, the test fixture plant (tests/fixtures/third_party_plant.py, pythonfmu's
   defaults, ``dependencies=""``) without units and exporting deg, rpm and mm: the
   difference is the unit conversion on the plant's eight converted connections;
+* the in-process loop of the same blocks (no FMI) on Fig. 5, the machine's state in the same runs;
 * Fig. 8 with the EKFs tuned fast, every component at 1 ms, then both EKFs every 10
   steps with their inputs averaged (``[rates]``): the cost per step saved.
 
@@ -46,6 +47,17 @@ master = Master(load_scenario(scenario, stop_time=seconds, fmus=fmus))
 with tempfile.TemporaryDirectory() as out:
     s = master.run(out, progress=False).summary
 print(json.dumps({"loop_time": s["loop_time"], "steps": s["steps"], "iterations": s.get("loop_iterations")}))
+"""
+
+_IN_PROCESS = """
+import json, sys, time
+from orchestrator.engine.inprocess import run_in_process
+from orchestrator.engine.master import Master
+from orchestrator.system.scenario import load_scenario
+master = Master(load_scenario(sys.argv[1], stop_time=float(sys.argv[2])))
+t0 = time.perf_counter()
+run_in_process(master)
+print(json.dumps({"loop_time": time.perf_counter() - t0, "steps": master.scenario.n_steps, "iterations": None}))
 """
 
 
@@ -100,9 +112,9 @@ def rated(scenario: Path, out: Path) -> Path:
     return path
 
 
-def run(tree: Path, scenario: Path, seconds: float, fmus=()) -> dict:
+def run(tree: Path, scenario: Path, seconds: float, fmus=(), script: str = _RUN) -> dict:
     env = dict(os.environ, PYTHONPATH=str(tree))
-    proc = subprocess.run([sys.executable, "-c", _RUN, str(scenario), repr(seconds), *fmus], cwd=tree, env=env,
+    proc = subprocess.run([sys.executable, "-c", script, str(scenario), repr(seconds), *fmus], cwd=tree, env=env,
                           capture_output=True, text=True)
     if proc.returncode != 0:
         raise Unavailable(proc.stderr.strip().splitlines()[-1] if proc.stderr.strip() else f"exit {proc.returncode}")
@@ -161,6 +173,8 @@ def main(argv=None) -> int:
         plain, deg = fixture("none", tmp / "fixtures"), fixture("deg", tmp / "fixtures")
         med = alternate({
             "today's master, our FMUs": lambda: run(base, base / "scenarios" / fig5.name, s),
+            "in-process loop of our blocks (no FMI; the machine's state)": lambda: run(ROOT, fig5, s,
+                                                                                      script=_IN_PROCESS),
             "this master, our FMUs": lambda: run(ROOT, fig5, s),
             "this master, our plant without dependencies (loop iterated)": lambda: run(ROOT, fig5, s, [f"plant={bare}"]),
             "this master, fixture plant, no units": lambda: run(ROOT, fig5, s, [f"plant={plain}"]),
@@ -182,6 +196,7 @@ def main(argv=None) -> int:
         if a[0] and b[0]:
             lines += [f"Saved by the 10 ms EKFs: {(a[0] - b[0]) / a[1] * 1e6:.1f} us per 1 ms step "
                       f"({1 - b[0] / a[0]:.1%} of the step).", ""]
+    lines += [f"Load average at the end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}.", ""]
     text = "\n".join(lines)
     print(text)
     (ROOT / "benchmarks" / "latest_third_party.txt").write_text(text + "\n")
