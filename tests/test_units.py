@@ -50,3 +50,25 @@ def test_an_fmus_unit_definitions_take_precedence_over_the_expression():
     assert resolve("degree", None) is None
     scale, offset = conversion("degree", md, "rad", None)
     assert (scale, offset) == (math.pi / 180.0, 0.0)
+
+
+def test_an_input_range_across_a_converted_connection_is_checked_in_the_sources_unit():
+    """Source in m declared [0, 0.01], input in mm declared [0, 5], dst = 1000 src: the input's range is
+    [0, 0.005] m, narrower than the source's, so it is checked; with the input's range [0, 20] mm = [0, 0.02] m
+    the source stays inside and nothing is checked. 5 / 1000 is one rounding (half an ulp): equality to 1e-18."""
+    from orchestrator.engine.transfer import _narrower_range
+    from orchestrator.system.wiring import Link
+
+    src = SimpleNamespace(name="P", unit="m", min=0.0, max=0.01)
+
+    def link(hi_mm):
+        dst = SimpleNamespace(name="P", unit="mm", min=0.0, max=hi_mm)
+        return Link("scenario", src, "plant", dst, "Real", 1000.0, 0.0)
+
+    lo, hi = _narrower_range(link(5.0))
+    assert lo == 0.0 and abs(hi - 0.005) <= 1e-18
+    assert _narrower_range(link(20.0)) is None
+    # a conversion that turns the scale round (dst = -src) keeps lo <= hi
+    dst = SimpleNamespace(name="x", unit="", min=-1.0, max=2.0)
+    assert _narrower_range(Link("a", SimpleNamespace(name="y", unit="", min=None, max=None), "b", dst, "Real", -1.0,
+                                0.0)) == (-2.0, 1.0)
