@@ -19,7 +19,8 @@ repeats:
 * Fig. 8 with the EKFs tuned fast, every component at 1 ms, then both EKFs every 10
   steps with their inputs averaged (``[rates]``): the cost per step saved.
 
-Ratios are of medians. Results go to stdout and benchmarks/latest_third_party.txt.
+Ratios are of medians, and of minima (the least disturbed run of each, on a shared
+machine). Results go to stdout and benchmarks/latest_third_party.txt.
 """
 from __future__ import annotations
 
@@ -58,6 +59,25 @@ master = Master(load_scenario(sys.argv[1], stop_time=float(sys.argv[2])))
 t0 = time.perf_counter()
 run_in_process(master)
 print(json.dumps({"loop_time": time.perf_counter() - t0, "steps": master.scenario.n_steps, "iterations": None}))
+"""
+
+_GATHER = """
+import dataclasses, json, sys, timeit
+from orchestrator.engine.master import Master
+from orchestrator.engine.transfer import plan
+from orchestrator.system.scenario import load_scenario
+master = Master(load_scenario(sys.argv[1], stop_time=0.01, fmus=sys.argv[3:]))
+plain = [dataclasses.replace(l, scale=1.0, offset=0.0) for l in master.links]
+out = {}
+for name, links in (("converted", master.links), ("plain", plain)):
+    ports = plan(master.components, master.fmus, links, master.recorded)[0]
+    buf = [1.0] * plan(master.components, master.fmus, links, master.recorded)[1]
+    getters = [g for p in ports.values() for _, g in p.inputs]
+    def step():
+        for g in getters:
+            g(buf)
+    out[name] = min(timeit.repeat(step, number=20000, repeat=7)) / 20000
+print(json.dumps(out))
 """
 
 
@@ -121,6 +141,13 @@ def run(tree: Path, scenario: Path, seconds: float, fmus=(), script: str = _RUN)
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
+def gather_cost(scenario: Path, deg_fixture: Path):
+    """Seconds per step of every input gather of the deg/rpm/mm fixture's plan, converted and not (None if failed)."""
+    proc = subprocess.run([sys.executable, "-c", _GATHER, str(scenario), "0", f"plant={deg_fixture}"], cwd=ROOT,
+                          env=dict(os.environ, PYTHONPATH=str(ROOT)), capture_output=True, text=True)
+    return json.loads(proc.stdout.strip().splitlines()[-1]) if proc.returncode == 0 else None
+
+
 def alternate(contenders: dict, repeats: int) -> dict:
     results = {name: [] for name in contenders}
     reasons = {}
@@ -135,23 +162,25 @@ def alternate(contenders: dict, repeats: int) -> dict:
     for name, runs in results.items():
         if runs:
             out[name] = (statistics.median(r["loop_time"] for r in runs), runs[0]["steps"], runs[0].get("iterations"),
-                         None)
+                         None, min(r["loop_time"] for r in runs))
         else:
-            out[name] = (None, None, None, reasons.get(name))
+            out[name] = (None, None, None, reasons.get(name), None)
     return out
 
 
 def table(title: str, med: dict, ref_name: str) -> list:
     ref = med[ref_name][0]
-    lines = [f"### {title}", "", f"| run | stepping [s] | us/step | / {ref_name} | loop iterations mean / max |",
-             "|---|---|---|---|---|"]
-    for name, (wall, steps, iterations, why) in med.items():
+    ref_min = med[ref_name][4]
+    lines = [f"### {title}", "", f"| run | stepping [s] | us/step | / {ref_name} | min us/step | min / min | "
+             "loop iterations mean / max |", "|---|---|---|---|---|---|---|"]
+    for name, (wall, steps, iterations, why, fastest) in med.items():
         if wall is None:
-            lines.append(f"| {name} | - | - | - | not run: {why} |")
+            lines.append(f"| {name} | - | - | - | - | - | not run: {why} |")
             continue
         it = f"{iterations['mean']:.2f} / {iterations['max']}" if iterations else "-"
         ratio = f"{wall / ref:.3f}" if ref else "-"
-        lines.append(f"| {name} | {wall:.2f} | {wall / steps * 1e6:.0f} | {ratio} | {it} |")
+        lines.append(f"| {name} | {wall:.2f} | {wall / steps * 1e6:.0f} | {ratio} | {fastest / steps * 1e6:.0f} | "
+                     f"{fastest / ref_min:.3f} | {it} |")
     return lines + [""]
 
 
@@ -185,8 +214,18 @@ def main(argv=None) -> int:
             "this master, fixture plant in deg/rpm/mm (8 conversions)"][0]
         if plain_t and deg_t:
             steps = med["this master, fixture plant, no units"][1]
-            lines += [f"Unit conversion: {(deg_t - plain_t) / steps * 1e6:+.1f} us/step "
-                      f"({deg_t / plain_t:.3f} x the same fixture without units).", ""]
+            plain_m, deg_m = med["this master, fixture plant, no units"][4], med[
+                "this master, fixture plant in deg/rpm/mm (8 conversions)"][4]
+            lines += [f"Unit conversion, whole runs: {(deg_t - plain_t) / steps * 1e6:+.1f} us/step of medians "
+                      f"({deg_t / plain_t:.3f} x the same fixture without units), {(deg_m - plain_m) / steps * 1e6:+.1f} "
+                      f"us/step of minima ({deg_m / plain_m:.3f} x).", ""]
+        gather = gather_cost(fig5, deg)
+        if gather:
+            ref_m = med["today's master, our FMUs"][4] / med["today's master, our FMUs"][1]
+            extra = gather["converted"] - gather["plain"]
+            lines += [f"Unit conversion, the master's input gathers alone (every input batch of a step, best of 7 x "
+                      f"20,000): {gather['converted'] * 1e6:.2f} us converted against {gather['plain'] * 1e6:.2f} us "
+                      f"plain, {extra * 1e6:+.2f} us/step = {extra / ref_m:.2%} of today's fastest step.", ""]
         med = alternate({
             "this master, EKFs at 1 ms": lambda: run(ROOT, fig8, s),
             "this master, EKFs every 10 steps, inputs averaged": lambda: run(ROOT, rated(fig8, tmp), s),
@@ -195,7 +234,8 @@ def main(argv=None) -> int:
         a, b = med["this master, EKFs at 1 ms"], med["this master, EKFs every 10 steps, inputs averaged"]
         if a[0] and b[0]:
             lines += [f"Saved by the 10 ms EKFs: {(a[0] - b[0]) / a[1] * 1e6:.1f} us per 1 ms step "
-                      f"({1 - b[0] / a[0]:.1%} of the step).", ""]
+                      f"({1 - b[0] / a[0]:.1%} of the step; minima: {(a[4] - b[4]) / a[1] * 1e6:.1f} us, "
+                      f"{1 - b[4] / a[4]:.1%}).", ""]
     lines += [f"Load average at the end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}.", ""]
     text = "\n".join(lines)
     print(text)
