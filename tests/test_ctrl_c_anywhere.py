@@ -81,30 +81,35 @@ def _interrupt_at(proc, t0, moment):
 
 
 def _try(root, out, moment):
-    """One run interrupted ``moment`` s after ``started``: its summary's status, or None if the child had done
-    everything before the signal came (then it must have completed cleanly)."""
+    """One run interrupted ``moment`` s after ``started``: ``(status of its summary, wall time of the child)``,
+    the status None if the child had done everything before the signal came (then it must have completed
+    cleanly)."""
     proc, t0 = _start(root, out)
     sent = _interrupt_at(proc, t0, moment)
     stdout, stderr = proc.communicate(timeout=300)
+    elapsed = time.monotonic() - t0
     if not sent or (proc.returncode == 0 and stdout.rstrip().splitlines()[-1].startswith("metrics: ")):
         assert proc.returncode == 0 and not stderr, stderr[-3000:]
-        return None
-    return check_interrupted(proc, out, stdout, stderr)["status"]
+        return None, elapsed
+    return check_interrupted(proc, out, stdout, stderr)["status"], elapsed
 
 
 def test_ctrl_c_at_20_random_moments_of_a_short_run(built_fmus, root, tmp_path):
-    """The window is 90 % of the faster of two reference runs (the machine's load varies); a moment the child
-    outran is tried again, up to twice."""
+    """The window is 90 % of the faster of two reference runs. The machine's load varies: a moment the child
+    outran is tried again, up to three times, at the same fraction of the run as the child that outran it
+    took (so the end phase, writing the results, stays covered)."""
     duration = min(_reference(root, tmp_path / "r1")[0], _reference(root, tmp_path / "r2")[0])
     rng = random.Random(SEED)
-    moments = sorted(rng.uniform(0.0, 0.9 * duration) for _ in range(20))
+    fractions = sorted(rng.uniform(0.0, 0.9) for _ in range(20))
     outcomes = []
-    for i, moment in enumerate(moments):
-        for attempt in range(3):
-            status = _try(root, tmp_path / f"try_{i:02d}_{attempt}", moment)
+    for i, fraction in enumerate(fractions):
+        length = duration
+        for attempt in range(4):
+            status, elapsed = _try(root, tmp_path / f"try_{i:02d}_{attempt}", fraction * length)
             if status is not None:
-                outcomes.append((round(moment, 3), status))
+                outcomes.append((round(fraction * length, 3), status))
                 break
+            length = min(length, elapsed)
     print(f"reference run {duration:.2f} s; moments and outcomes: {outcomes}")
     assert len(outcomes) >= 18, f"only {len(outcomes)} of 20 interrupts landed before the child exited"
     assert sum(1 for _, s in outcomes if s == "interrupted") >= 15

@@ -172,10 +172,11 @@ def _ours(root, name, stop, tmp_path):
 
 def test_textbook_gauss_seidel_master_reproduces_ours_on_the_fig5_archive(built_fmus, root, tmp_path):
     ssp, sc, ours, times = _ours(root, "maccepa_fig5", 5.0, tmp_path)
-    n = len(ours)
-    assert n == 5000 and np.array_equal(times, sc.start_time + np.arange(n) * sc.step)
-    theirs = textbook_gauss_seidel(ssp, sc.start_time, sc.step, n, tmp_path)
-    assert np.array_equal(theirs, ours)  # the same calls, values and order: bit-identical (acceptance: 1e-9 rad)
+    n = len(ours) - 1  # steps; our rows are t_0 ... t_n, the last the state at t_stop
+    assert n == 5000 and np.array_equal(times, sc.start_time + np.arange(n + 1) * sc.step)
+    theirs = textbook_gauss_seidel(ssp, sc.start_time, sc.step, n, tmp_path)  # rows t_0 ... t_(n-1)
+    # the same calls, values and order: bit-identical (acceptance: 1e-9 rad)
+    assert len(theirs) == n and np.array_equal(theirs, ours[:n])
     assert np.ptp(ours) > math.radians(50.0)  # the pendulum swung (30 deg amplitude): the comparison is not of a rest
 
 

@@ -28,6 +28,11 @@ from .plotting import (FONT, LABEL_FONT, REFERENCE, SIGNAL, TITLE_FONT, TRUTH, f
 SETTLE = 2.0  # s left out of the scatter after the start
 
 
+def _rms(x) -> str:
+    """An RMS [N m] to 3 decimals, or "n/a" where its window is empty (a run that ends before the fault)."""
+    return "n/a" if x is None else f"{x:.3f}"
+
+
 def _title(run) -> str:
     """The shaping-off scenario's first sentence, worded for both columns."""
     text = scenario_title(run.out_dir, fallback=f"{run.out_dir.name}")
@@ -87,7 +92,7 @@ def plot_lever(out_dir, figure: str, runs) -> Path:
             c2, d2 = read_results(results_in(r.out_dir, purpose="nothing to plot"))
             dev = column(c2, d2, "scenario.tau_int") - k * (column(c2, d2, "scenario.phi_o_d") - column(c2, d2, "plant.phi_o"))
             ax.plot(d2[:, 0], dev, label=f"unmodelled friction {'on' if friction else 'off'}", **style)
-        rms = [f"friction {'on' if f else 'off'} {by[(shaping, f)].rms_before:.3f} / {by[(shaping, f)].rms_after:.3f}"
+        rms = [f"friction {'on' if f else 'off'} {_rms(by[(shaping, f)].rms_before)} / {_rms(by[(shaping, f)].rms_after)}"
                for f in (True, False) if (shaping, f) in by]
         ax.set_title("RMS before / after the fault [N m]:\n" + ", ".join(rms), fontsize=FONT, loc="left")
         ax.set_ylabel("$\\tau_{int}-k_{int,d}\\tilde\\varphi_o$ [N m]", fontsize=LABEL_FONT)

@@ -61,11 +61,18 @@ def results_folder(out_dir) -> Path:
     return out_dir
 
 
+#: the keys a shortened summary keeps when the disk is full: how the run ended and where its results are
+ESSENTIAL_KEYS = ("status", "error", "error_type", "phase", "steps", "rows", "results", "time_reached", "start_time",
+                  "stop_time", "step", "scenario", "algorithm")
+
+
 def write_summary(path: Path, summary: dict) -> None:
     """Write ``summary.json`` atomically (a temporary file renamed over the old one).
 
     On a full disk the temporary file cannot be created; then the old summary is
-    overwritten in place (truncating it frees its blocks first). Never raises.
+    overwritten in place (truncating it frees its blocks first), and if the whole
+    summary does not fit there, a shortened one (:data:`ESSENTIAL_KEYS`, marked
+    ``"shortened"``) that still says how the run ended. Never raises.
     """
     path = Path(path)
     tmp = path.with_suffix(".json.tmp")
@@ -73,12 +80,18 @@ def write_summary(path: Path, summary: dict) -> None:
     try:
         tmp.write_text(text, encoding="utf-8")
         os.replace(tmp, path)
+        return
     except OSError:
+        pass
+    short = {k: summary[k] for k in ESSENTIAL_KEYS if k in summary}
+    short["shortened"] = "the disk was full: the parameters, FMU files and package versions are left out"
+    for body in (text, json.dumps(short, sort_keys=True) + "\n"):
         try:
             tmp.unlink(missing_ok=True)
-            path.write_text(text, encoding="utf-8")
+            path.write_text(body, encoding="utf-8")
+            return
         except OSError:
-            pass
+            continue
 
 
 def start_summary(out_dir, scenario) -> Path:
