@@ -118,9 +118,9 @@ def simulate(index: int, scenario_path: str, overrides: list, stop_time, run_dir
 def _claims_row(master, out: Path, metrics: dict) -> dict:
     from ..analyses.claims import claims_for, evaluate
     from ..analyses.scenario_facts import Run, initial_estimate_offsets, match_label, scenario_values
-    from ..engine.recorder import results_in
+    from ..engine.results_io import read_results, results_in
 
-    _, columns, data = results_in(out, purpose="no claims")
+    columns, data = read_results(results_in(out, purpose="no claims"))
     values = scenario_values(master)
     run = Run(columns, data, metrics, values, master.scenario.stop_time)
     return {"model": match_label(values), "initial_estimate": ", ".join(initial_estimate_offsets(values)),

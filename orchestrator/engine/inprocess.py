@@ -86,7 +86,8 @@ def run_in_process(master) -> tuple:
             for c in master.components:
                 blocks[c].do_step(t, h)
     if not jacobi:
-        for c in master.samplers:  # the master sets their inputs of t_stop; they take no step
+        for c in master.samplers:  # the master sets their inputs of t_stop and reads their outputs; no step
             transfer(c)
+            blocks[c].update_outputs()
     out[n] = (t0 + n * h, *(float(getattr(b, name)) for b, name in recorded))
     return columns, out
