@@ -94,9 +94,11 @@ class Master:
             for name, value in self.parameters.get(c, {}).items():
                 inst.set_start_value(name, value)
 
-    def _initialize(self, ports, buf, solvers) -> None:
-        """``fmi2SetupExperiment``, initialization mode with connected values propagated once, first outputs."""
+    def _initialize(self, ports, buf) -> None:
+        """``fmi2SetupExperiment``, initialization mode with connected values propagated once (an algebraic loop
+        solved there too, with the unchecked gets of initialisation mode), first outputs."""
         sc = self.scenario
+        solvers = loop_solvers(self, ports, self._initial_calls(ports))
         for c in self.components:
             self.fmus[c].setup(sc.start_time, sc.stop_time)
         for c in self.components:
@@ -208,7 +210,7 @@ class Master:
             with guard.deferred():  # a Ctrl-C here takes effect between these calls, never inside one
                 run.open_results()
                 self._instantiate_all()
-                self._initialize(ports, buf, loop_solvers(self, ports, self._initial_calls(ports)))
+                self._initialize(ports, buf)
             run.start_stepping(progress, sc.n_steps, sc.path.stem)
             self._step_all(calls, buf, run, solvers, pacer, means)
             self._final_row(calls, buf, run, solvers, means)
