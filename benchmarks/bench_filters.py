@@ -7,12 +7,13 @@ Per sample, side by side in one process (the contenders alternate, medians of
 
 * pretension UKF (Section 4.4.1): filterpy's stock ``UnscentedKalmanFilter``
   (Cholesky sigma points, ``unscented_transform``, ``np.linalg.inv``, ``fx`` per
-  sigma point) against :class:`sftc_core.ukf_pretension.PretensionUKF` -- the
-  same results bit for bit (``tests/test_fast_paths.py``);
+  sigma point) against :class:`sftc_core.ukf_pretension.PretensionUKF`, whose
+  :class:`~sftc_core.ukf_pretension.ScalarUKF` is the same filter in Python
+  floats -- equal to the rounding of the unscented transform (``tests/test_filters.py``);
 * stiffness EKF (Section 4.4.2): filterpy's stock ``ExtendedKalmanFilter`` with
-  Eq. (48) as ``predict_x`` (``scipy.linalg.inv``, numpy Eq. (D1) and finiteness
-  check: the path before the linear update) against
-  :class:`sftc_core.ekf_stiffness.StiffnessEKF` -- equal to rounding.
+  Eq. (48) as ``predict_x``, driven directly, against
+  :class:`sftc_core.ekf_stiffness.StiffnessEKF` (the same filter with its checks
+  and Eq. (D1)) -- the same bits.
 
 Prints the table and writes it to ``benchmarks/latest_filters.txt``.
 """
@@ -20,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import platform
 import random
 import statistics
@@ -58,7 +60,7 @@ def _ekf_samples(n: int) -> list:
     x, out = np.array([0.0, 0.0, 0.0, 7.4]), []
     for k in range(n):
         current = 0.5 * math.sin(2e-3 * math.pi * k)
-        x = model._predict(x, [current])
+        x = model.transition(x, [current])
         x[0] = 0.5 * math.sin(2e-3 * math.pi * 0.2 * k)
         out.append((current, x[0] + rng.gauss(0, 1e-3), x[1] + rng.gauss(0, 1e-3)))
     return out
@@ -92,7 +94,7 @@ def stock_ekf_run(samples) -> float:
 
     class EulerEKF(ExtendedKalmanFilter):
         def predict_x(self, u=0):
-            self.x = ekf._predict(self.x, u)
+            self.x = ekf.transition(self.x, u)
 
     f = EulerEKF(dim_x=4, dim_z=2, dim_u=1)
     f.x, f.P, f.Q, f.R = ekf.filter.x.copy(), ekf.filter.P.copy(), ekf.filter.Q.copy(), ekf.filter.R.copy()
@@ -133,7 +135,8 @@ def main(argv=None) -> int:
             times[key].append((time.perf_counter() - t0) / args.steps * 1e6)
     med = {key: statistics.median(v) for key, v in times.items()}
     lines = [f"Filter cost per step, {args.steps} steps, median of {args.repeats} alternating repeats "
-             f"(Python {platform.python_version()}, numpy {np.__version__})",
+             f"(Python {platform.python_version()}, numpy {np.__version__}; {platform.machine()}, "
+             f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f} at the start)",
              f"{'filter':24s} {'us/step':>8s} {'vs stock':>9s}  final estimate"]
     for key in contenders:
         stock = med[(key[0], "stock filterpy UKF" if key[0] == "ukf" else "stock filterpy EKF")]

@@ -80,22 +80,6 @@ def normalised_update_scalar(gain: float, innovation: float, innovation_cov: flo
     return gain * innovation / math.sqrt(var) if var > 0.0 else 0.0
 
 
-def normalised_update_2(gain_row, innovation, innovation_cov) -> float:
-    """Eq. (D1) for a two-element measurement in Python floats: ``K_theta nu / sqrt(K_theta S K_theta^T)``.
-
-    ``gain_row`` ``[k0, k1]``, ``innovation`` ``[nu0, nu1]`` and ``innovation_cov``
-    ``[[s00, s01], [s10, s11]]`` as lists (``ndarray.tolist()``). The same
-    sums as :func:`normalised_update` (whose 2-term dot products numpy may
-    round with fused multiply-adds, so the two agree to rounding), in ~0.6 us
-    instead of ~2 us. Returns 0 when the update variance is zero.
-    """
-    k0, k1 = gain_row
-    (s00, s01), (s10, s11) = innovation_cov
-    delta = k0 * innovation[0] + k1 * innovation[1]
-    var = (k0 * s00 + k1 * s10) * k0 + (k0 * s01 + k1 * s11) * k1
-    return delta / math.sqrt(var) if var > 0.0 else 0.0
-
-
 class CusumDetector:
     """Two-sided CUSUM fault detector on the normalised parameter update, Eqs. (D1)-(D2).
 

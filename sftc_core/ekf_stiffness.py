@@ -12,22 +12,20 @@ Eq. (50) with its misprint fixed (``J_m r^2 c_eta,j``, not ``J_m^2 c_eta,j``):
 the Jacobian. The paper's tuning ``Q = diag(1e-9, 1e-9, 1e-9, 5e-11)``,
 ``R = diag(1e-6, 1e-6)``.
 
-Filter: filterpy. The measurement model Eq. (49) is linear (``H = [I 0]``), so
-the EKF's update is the linear Kalman update: filterpy's ``KalmanFilter.update``
-(the same operations as ``ExtendedKalmanFilter.update`` with a constant ``H``),
-with its ``inv`` hook set to the closed-form inverse of the 2x2 innovation
-covariance. The prediction is ``ExtendedKalmanFilter.predict``'s: Eq. (48) for
-the state, ``F P F^T + Q`` with the Jacobian ``F`` for the covariance.
-``tests/test_fast_paths.py`` pins this against filterpy's stock EKF.
+Filter: filterpy's ``ExtendedKalmanFilter`` as its documentation shows it:
+``predict_x`` overridden with Eq. (48) (filterpy's hook for a nonlinear
+prediction), ``F`` set to the Jacobian of Eq. (48) before ``predict(u)``, and
+``update(z, HJacobian, Hx)`` with the linear measurement model Eq. (49)
+(``H = [I 0]``, ``h(x) = (phi_o, phi_j)``).
 """
 from __future__ import annotations
 
 import math
 
 import numpy as np
-from filterpy.kalman import KalmanFilter
+from filterpy.kalman import ExtendedKalmanFilter
 
-from .detection import normalised_update_2
+from .detection import normalised_update
 from .errors import EstimatorError, require_finite, require_nonnegative, require_positive
 from .spea import SpeaParams
 
@@ -36,45 +34,25 @@ PAPER_R = (1e-6, 1e-6)
 _H = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0]])
 
 
-def inv_2x2(S):
-    """Inverse of a 2x2 matrix in closed form, ``[[d, -b], [-c, a]] / (a d - b c)``.
-
-    filterpy's ``inv`` hook for the innovation covariance ``S = H P H^T + R``
-    (symmetric positive definite, conditioned by ``R``): ~1 us against ~5.5 us for
-    ``scipy.linalg.inv`` (LAPACK LU, argument checks); it agrees with it to
-    rounding (``tests/test_fast_paths.py``). A singular ``S`` raises
-    ``ZeroDivisionError``.
-    """
-    (a, b), (c, d) = S.tolist()
-    det = a * d - b * c
-    return np.array([[d / det, -b / det], [-c / det, a / det]])
+def measurement_jacobian(x) -> np.ndarray:
+    """``dh/dx = [I 0]`` of Eq. (49) (the measurement is linear in the state)."""
+    return _H
 
 
-class _EulerEKF(KalmanFilter):
-    """filterpy's Kalman filter with the EKF prediction of Eq. (48).
+def measured_angles(x) -> np.ndarray:
+    """``h(x) = (phi_o, phi_j)``, Eq. (49) [rad]."""
+    return x[:2]
 
-    ``update`` is filterpy's linear ``KalmanFilter.update`` with ``H = [I 0]``
-    (Eq. 49) and :func:`inv_2x2` as its ``inv`` hook. ``predict`` does what
-    filterpy's ``ExtendedKalmanFilter.predict`` does with ``predict_x``
-    overridden: ``x = F(x, u)`` of Eq. (48) (not ``F x + B u``), then
-    ``P = F P F^T + Q`` with ``F`` the Jacobian set by the caller.
-    """
+
+class EulerEKF(ExtendedKalmanFilter):
+    """filterpy's EKF with the Euler prediction of Eq. (48): ``predict_x(u)`` is ``model(x, u)``, not ``F x + B u``."""
 
     def __init__(self, model) -> None:
         super().__init__(dim_x=4, dim_z=2, dim_u=1)
-        self._model = model
-        self.H = _H
-        self.inv = inv_2x2
+        self.model = model
 
-    def predict(self, u=0):
-        self.predict_to(self._model(self.x, u))  # Eq. (48)
-
-    def predict_to(self, x_next):
-        """The prediction with the predicted state ``x_next`` already formed (``F`` set by the caller)."""
-        self.x = x_next
-        self.P = np.dot(self.F, self.P).dot(self.F.T) + self.Q  # as ExtendedKalmanFilter.predict
-        self.x_prior = self.x.copy()
-        self.P_prior = self.P.copy()
+    def predict_x(self, u=0):
+        self.x = self.model(self.x, u)  # Eq. (48)
 
 
 class StiffnessEKF:
@@ -99,60 +77,35 @@ class StiffnessEKF:
         self._a_i = p.torque_constant / (p.ratio * p.motor_inertia)
         self._a_v = p.motor_damping / p.motor_inertia
         self._a_k = 1.0 / (p.motor_inertia * p.ratio * p.ratio)
-        f = _EulerEKF(self._predict)
+        f = EulerEKF(self.transition)
         f.x = np.array([require_finite("initial phi_o", initial_phi_o), require_finite("initial phi_j", initial_phi),
                         0.0, require_positive("initial stiffness estimate", initial_stiffness, "N m/rad")])
         f.P = np.diag([require_nonnegative("initial variance", v) for v in initial_variances])
         f.Q = np.diag([require_nonnegative("process noise Q", v) for v in process_noise])
         f.R = np.diag([require_positive("measurement noise R", v) for v in measurement_noise])
         self.filter = f
-        self._jac = np.eye(4)
-        self._z = np.zeros(2)
         self.k_hat = float(initial_stiffness)
         self.k_std = math.sqrt(f.P[3, 3])
         self.z_update = 0.0  # normalised update of k-hat, Eq. (D1) of sftc_core.detection
         self._current = 0.0  # I_j [A] of the last update, for the prediction that follows it
 
-    def _c_eta(self, x) -> float:
-        tau_j = x[3] * (x[1] - x[0])
-        return self.params.efficiency_factor(tau_j, x[2])  # Eq. (32)
-
-    def _predict(self, x, u):
-        """Eq. (48) with Eq. (50): ``x + dt * dx``."""
-        x0, x1, x2, x3 = x.tolist()
-        return self._predicted(x0, x1, x2, x3, self.params.efficiency_factor(x3 * (x1 - x0), x2), u[0])
-
-    def _predicted(self, x0, x1, x2, x3, c, current):
-        """Eq. (48) at the state ``(x0, x1, x2, x3)`` with ``c = c_eta,j`` of Eq. (32) and the current [A].
-
-        In Python floats (``x.tolist()``): the same IEEE operations as on numpy
-        scalars, so the same bits, at a third of the cost.
-        """
-        ddphi = self._a_i * current - self._a_v * x2 - self._a_k * x3 * (x1 - x0) / c
+    def transition(self, x, u) -> np.ndarray:
+        """Eq. (48) with Eq. (50): ``x + dt * dx`` at the state ``x`` with the current ``u[0]`` = I_j [A]."""
+        phi_o, phi, dphi, k = x.tolist()
+        c = self.params.efficiency_factor(k * (phi - phi_o), dphi)  # Eq. (32)
+        ddphi = self._a_i * u[0] - self._a_v * dphi - self._a_k * k * (phi - phi_o) / c  # Eq. (50), third row
         dt = self.dt
-        return np.array([x0, x1 + dt * x2, x2 + dt * ddphi, x3])
+        return np.array([phi_o, phi + dt * dphi, dphi + dt * ddphi, k])
 
     def jacobian(self, x) -> np.ndarray:
-        """``dF/dx`` of Eq. (48) at ``x`` (``c_eta,j`` held). The returned array is overwritten by the next call."""
-        x0, x1, x2, x3 = x.tolist()  # floats: the same bits as numpy scalars, cheaper
-        return self._jacobian_at(x0, x1, x2, x3, self.params.efficiency_factor(x3 * (x1 - x0), x2))
-
-    def _jacobian_at(self, x0, x1, x2, x3, c) -> np.ndarray:
-        """:meth:`jacobian` at the state ``(x0, x1, x2, x3)`` with ``c = c_eta,j`` of Eq. (32).
-
-        Written into one preallocated array (only its third row depends on ``x``):
-        building a new 4x4 array from nested lists each step cost more than the
-        arithmetic.
-        """
+        """``dF/dx`` of Eq. (48) at ``x``, with ``c_eta,j`` of Eq. (32) held at its value there."""
+        phi_o, phi, dphi, k = x.tolist()
         dt = self.dt
-        ak = self._a_k / c
-        jac = self._jac
-        jac[1, 2] = dt
-        jac[2, 0] = dt * ak * x3
-        jac[2, 1] = -dt * ak * x3
-        jac[2, 2] = 1.0 - dt * self._a_v
-        jac[2, 3] = -dt * ak * (x1 - x0)
-        return jac
+        ak = self._a_k / self.params.efficiency_factor(k * (phi - phi_o), dphi)
+        return np.array([[1.0, 0.0, 0.0, 0.0],
+                         [0.0, 1.0, dt, 0.0],
+                         [dt * ak * k, -dt * ak * k, 1.0 - dt * self._a_v, -dt * ak * (phi - phi_o)],
+                         [0.0, 0.0, 0.0, 1.0]])
 
     def step(self, current: float, phi_o: float, phi_j: float) -> float:
         """One update with the measurement at this sample, then the prediction to the next; returns k-hat [N m/rad].
@@ -172,40 +125,33 @@ class StiffnessEKF:
         """
         f = self.filter
         try:
-            z = self._z  # reused: filterpy keeps a deep copy, and an array copies and subtracts faster than a tuple
-            z[0] = phi_o
-            z[1] = phi_j
-            f.update(z, H=_H)  # Eq. (49); H given, so filterpy takes z as the (2,) vector it is, no reshape
+            f.update(np.array([phi_o, phi_j]), measurement_jacobian, measured_angles)  # Eq. (49)
         except (np.linalg.LinAlgError, ValueError, FloatingPointError, ZeroDivisionError) as exc:
             raise EstimatorError(
                 f"stiffness EKF lost its covariance ({exc}) with I_j = {current!r} A, phi_o = {phi_o!r} rad, "
                 f"phi_j = {phi_j!r} rad; check that the measurements are finite and that Q and R are positive") from None
         k_hat = float(f.x[3])
-        p = f.P.ravel().tolist()
-        var = p[15]
-        # a finite sum means every entry is finite (an inf or NaN propagates; the entries are far below overflow)
-        if not (math.isfinite(k_hat) and var > 0.0 and math.isfinite(sum(p))):
+        var = float(f.P[3, 3])
+        if not (math.isfinite(k_hat) and var > 0.0 and np.isfinite(f.P).all()):
             raise EstimatorError(
                 f"stiffness EKF lost its covariance (k-hat = {k_hat!r} N m/rad, variance = {var!r}) with "
                 f"I_j = {current!r} A, phi_o = {phi_o!r} rad, phi_j = {phi_j!r} rad; "
                 "check that the measurements are finite and that Q and R are positive")
         self.k_hat = k_hat
         self.k_std = math.sqrt(var)
-        self.z_update = normalised_update_2(f.K[3].tolist(), f.y.tolist(), f.S.tolist())  # nu projected on the k_j correction
+        self.z_update = normalised_update(f.K[3], f.y, f.S)  # nu projected on the k_j correction, Eq. (D1)
         self._current = current
         return k_hat
 
     def predict(self) -> None:
         """The prediction over ``dt`` from the posterior, Eq. (48), with the current of the last :meth:`update`."""
         f = self.filter
-        x0, x1, x2, x3 = f.x.tolist()
-        c = self.params.efficiency_factor(x3 * (x1 - x0), x2)  # Eq. (32), once for Eq. (48) and its Jacobian
-        f.F = self._jacobian_at(x0, x1, x2, x3, c)
-        f.predict_to(self._predicted(x0, x1, x2, x3, c, self._current))
+        f.F = self.jacobian(f.x)
+        f.predict(u=(self._current,))
 
     def save_state(self) -> tuple:
-        """What :meth:`update` changes: the filter's ``x`` and ``P`` (filterpy replaces them, never writes into
-        them, so references suffice), the estimate, its std, ``z_update`` and the current."""
+        """What :meth:`update` and :meth:`predict` change: the filter's ``x`` and ``P`` (filterpy replaces them,
+        never writes into them, so references suffice), the estimate, its std, ``z_update`` and the current."""
         f = self.filter
         return f.x, f.P, self.k_hat, self.k_std, self.z_update, self._current
 

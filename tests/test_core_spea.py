@@ -72,7 +72,7 @@ def test_ekf_jacobian_matches_finite_differences():
     for i in range(4):
         dx = np.zeros(4)
         dx[i] = h
-        fd = (ekf._predict(x + dx, u) - ekf._predict(x - dx, u)) / (2 * h)
+        fd = (ekf.transition(x + dx, u) - ekf.transition(x - dx, u)) / (2 * h)
         assert jac[:, i] == pytest.approx(fd, rel=1e-6, abs=1e-9)
 
 

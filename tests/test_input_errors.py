@@ -239,7 +239,7 @@ def test_filter_covariance_that_is_not_positive_definite():
     from sftc_core.ukf_pretension import PretensionUKF
 
     ukf = PretensionUKF(MaccepaGeometry(), InputFriction())
-    ukf.filter.P[0, 0] = -1e-6  # what round-off does to a collapsing covariance
+    ukf.filter.P = -1e-6  # what round-off does to a collapsing covariance
     with pytest.raises(EstimatorError, match=r"pretension UKF lost its covariance \(.*not positive definite; variance was "
                                              r"-1e-06 m\^2\) with deflection = 0\.1 rad.*check that the measurements are "
                                              r"finite and that Q and R are positive"):
