@@ -95,7 +95,6 @@ def _insert_requirement_check(source: str, suffix: str, fmu: str) -> str:
 def _requirements_text(spec) -> str:
     import pythonfmu
 
-    sys.path.insert(0, str(ROOT))
     from sftc_fmu.requirements import requirement_lines
 
     lines = requirement_lines(spec.requires, pythonfmu.__version__)
@@ -158,7 +157,6 @@ def _install_python_host(name: str, path: Path) -> None:
 
 def build(out_dir: Path = DEFAULT_OUT, only=None, quiet: bool = False, q: int = 3) -> list:
     """Build every FMU (or those named in ``only``) into ``out_dir``; ``q`` units for the +SPEA; return the paths."""
-    sys.path.insert(0, str(ROOT))
     from sftc_core.blocks.registry import fmu_specs
 
     if int(q) < 2:

@@ -198,7 +198,10 @@ def _fast_tuning(run):
 
 def _unit2_deflection(run, span=20.0):
     f = _first_k_fault(run)
-    other = next(j for j in run.units if f"observer_{j}" != f.observer)
+    healthy = [j for j in run.units if f"observer_{j}" != f.observer]
+    if not healthy:
+        raise ValueError(f"the system has no elastic unit besides the faulted {f.observer} (q = {len(run.units) + 1})")
+    other = healthy[0]
     d = run.col(f"plant.phi_{other}") - run.col("plant.phi_o")
     before = float(np.sqrt(np.mean(d[(run.t >= f.time - span) & (run.t < f.time)] ** 2)))
     after = float(np.sqrt(np.mean(d[run.t >= run.stop_time - span] ** 2)))

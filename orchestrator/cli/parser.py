@@ -13,11 +13,11 @@ plot DIR                   figures in the style of the paper from DIR/results.cs
 metrics DIR                DIR/metrics.json again from the run's results
 export DIR                 the run's results as Parquet (DIR/results.parquet)
 demo [--out DIR]           build the FMUs, run the default MACCEPA fault experiment (Fig. 5), plot it
-build [--out DIR]          build the FMUs (same as python build_fmus.py)
+build [--out DIR --q Q]     build the FMUs (same as python build_fmus.py)
 stability SCENARIO         sampled-data eigenvalue check of the MACCEPA or +SPEA loop a scenario configures
 lever [--out DIR]          Figs. 11-12: both inertia-shaping variants, unmodelled friction on/off, figures + RMS table
 stiffness --actuator A     measure the static interaction stiffness tau_int / phi~_o before and after a fault
-write-ssd                  regenerate systems/*.ssd from the built FMUs
+write-ssd [--q Q --out DIR] regenerate systems/*.ssd from the built FMUs (the +SPEA with q units, into DIR)
 docs                       regenerate the FMU port tables of README and docs/contract.md from the code
 check-fmu CONTRACT FMU     does FMU fit where our FMU CONTRACT sits (ports, causality, types, units)?
 """
@@ -123,6 +123,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("build", help="build the FMUs")
     p.add_argument("--out", type=Path, default=ROOT / "build" / "fmus")
+    p.add_argument("--q", type=int, default=3, help="number of +SPEA units, q >= 2 (default 3)")
     p.set_defaults(func=maintenance.build)
 
     p = sub.add_parser("stability", help="sampled-data stability check of a MACCEPA or +SPEA scenario")
@@ -158,6 +159,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("write-ssd", help="regenerate systems/*.ssd from the built FMUs")
     p.add_argument("--fmus", default=str(ROOT / "build" / "fmus"), help="folder of built FMUs")
+    p.add_argument("--q", type=int, default=3, help="number of +SPEA units of systems/spea.ssd, as the FMUs were built "
+                                                      "(build_fmus.py --q Q); default 3")
+    p.add_argument("--out", type=Path, help="folder for maccepa.ssd and spea.ssd (default the repository's systems/)")
     p.set_defaults(func=maintenance.write_ssd)
 
     p = sub.add_parser("docs", help="regenerate README's FMU port tables")

@@ -28,11 +28,38 @@ def check_replacements(system, fmus: dict, origins: dict) -> None:
             problems.append(f"it has no port {', '.join(missing[:6])}{' ...' if len(missing) > 6 else ''}")
         if wrong:
             problems.append(", ".join(wrong[:4]))
+        native = _native_q_note(fmu, comp)
+        if native:
+            raise WiringError(f"{origin}: {native}")
         raise WiringError(
             f"{origin}: {fmu.path.name} (model {fmu.md.modelName!r}) does not fit component {component!r} of "
             f"{system.path.name}: {'; '.join(problems)} of the {len(comp.connectors)} connectors the system wires "
             f"to {component!r}; give an FMU made for that place (python -m orchestrator check-fmu CONTRACT FMU "
             "compares an FMU with one of ours)")
+
+
+def _units_of(component) -> int | None:
+    """q of the +SPEA a system component is wired for: 1 + the highest unit index j of its ``k_j``,
+    ``k_hat_j`` or ``phi_d_j`` connectors (None when it has none)."""
+    import re
+
+    js = [int(m.group(1)) for name in component.connectors
+          if (m := re.fullmatch(r"(?:k|k_hat|phi_d|phi|I)_(\d+)", name))]
+    return max(js) + 1 if js else None
+
+
+def _native_q_note(fmu, component) -> str:
+    """For one of the project's native +SPEA FMUs, written for one q, in a system of another q: why it cannot fit."""
+    from build_native import NATIVE_SPEA_UNITS
+
+    cosim = getattr(fmu.md, "coSimulation", None)
+    ident = getattr(cosim, "modelIdentifier", None)
+    written_for, q = NATIVE_SPEA_UNITS.get(ident), _units_of(component)
+    if written_for is None or q is None or q == written_for:
+        return ""
+    return (f"{fmu.path.name} ({ident}) is the native +SPEA {fmu.md.modelName} for q = {written_for} units only; "
+            f"component {component.name!r} of this system is wired for q = {q}: run it with the Python "
+            f"{fmu.md.modelName}.fmu built for q = {q} (python3 build_fmus.py --q {q})")
 
 
 def suggest(name: str, candidates) -> str:

@@ -49,7 +49,9 @@ def spea_connections(q: int = 3) -> tuple:
     )
 
 
-SYSTEMS = {
-    "maccepa": (MACCEPA_COMPONENTS, MACCEPA_CONNECTIONS),
-    "spea": (spea_components(3), spea_connections(3)),
-}
+def systems(q: int = 3) -> dict:
+    """``{name: (components, connections)}`` of the shipped systems, the +SPEA with ``q`` units (q >= 2)."""
+    return {"maccepa": (MACCEPA_COMPONENTS, MACCEPA_CONNECTIONS), "spea": (spea_components(q), spea_connections(q))}
+
+
+SYSTEMS = systems(3)
