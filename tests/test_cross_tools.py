@@ -1,7 +1,7 @@
 """Cross-tool runs: the exported .ssp in libcosim (libcosimpy) and in fmpy.ssp against our master's Jacobi mode.
 
 Both engines step every FMU from the same inputs and exchange values after the step, as our Jacobi
-mode does. They differ from it in two conventions only, and with both reproduced the results are
+mode does. They differ from it in two conventions and one limitation only, and with those reproduced the results are
 **bit-identical** (asserted with ``array_equal``, every recorded column, every row):
 
 * the clock. libcosim counts time in integer nanoseconds: it passes ``t_k = k h[ns] / 1e9`` and the
@@ -9,6 +9,8 @@ mode does. They differ from it in two conventions only, and with both reproduced
   These agree until the first last-bit difference (libcosim k = 9: 0.009 vs 0.009000000000000001;
   fmpy k = 10). :class:`~orchestrator.interop.cross_tools.ToolClockMaster` runs our Jacobi loop on the
   tool's clock (:func:`~orchestrator.interop.cross_tools.libcosim_clock`, ``fmpy_clock``).
+* the parameters. fmpy.ssp sets no String parameter (the reference shape, the fault lists); both run the
+  archive without them, and the FMUs' defaults for them are the scenarios' values over the seconds compared.
 * the start. fmpy.ssp starts every connector at 0.0 and does not read the FMUs' initial outputs, so
   its first step sees zero inputs; ``ToolClockMaster(..., zero_start=True)`` does the same. fmpy has
   no sample at t_0 (row 0 is NaN), so rows from 1 on are compared.
@@ -31,6 +33,7 @@ pytest.importorskip("libcosimpy", reason="libcosimpy (pip install libcosimpy) ha
 
 from orchestrator.interop.cross_tools import (ToolClockMaster, fmpy_clock, libcosim_clock, run_fmpy_ssp,  # noqa: E402
                                               run_libcosim)
+from orchestrator.interop.fmpy_ssp import unsupported_bindings  # noqa: E402
 from orchestrator.system.ssp_archive import load_ssp  # noqa: E402
 
 SYSTEMS = ("maccepa_fig5", "spea_fig8")
@@ -123,6 +126,13 @@ def _fmpy(interop_runs, name, stop, tmp_path):
     phi = common.index("plant.phi_o")
     assert np.nanmax(np.abs(a[1:, phi] - b[1:, phi])) > 1e-5
     sc = load_ssp(ssp)
+    # fmpy.ssp cannot set String parameters (no public API; orchestrator/interop/fmpy_ssp.py): our run of the
+    # archive leaves the same ones out. They are the reference shape and the fault lists (whose defaults are
+    # "sine", the scenarios' own, and no fault: none falls within the compared seconds either)
+    skipped = unsupported_bindings(ssp)
+    assert {t for *_, t in skipped} == {"String"} and ("scenario", "reference", "String") in skipped
+    for component, parameter, _ in skipped:
+        del sc.parameters[component][parameter]
     on_clock = results_table(ToolClockMaster(sc, fmpy_clock(sc), zero_start=True).run(tmp_path / "fmpy_clock",
                                                                                      progress=False).results)
     common, a, b = _aligned(on_clock, theirs, same_times=False)

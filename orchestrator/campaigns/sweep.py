@@ -7,8 +7,9 @@ built (``python build_fmus.py``) where every worker can read them (same machine 
 * Cluster: an embedded ``LocalCluster`` (``--workers N`` processes, one thread each: the
   pythonfmu FMUs share their process's interpreter and GIL, so threads would not run in parallel),
   or an existing scheduler with ``--scheduler ADDRESS`` (its workers need this project importable).
-* Reuse: a worker keeps the parsed model descriptions and the extracted FMU folders for its later
-  runs (:func:`orchestrator.engine.fmu.reuse_across_runs`); FMU *instances* are fresh in every run, so no
+* Reuse: each worker owns an :class:`orchestrator.engine.fmu.FmuCache` (held by its worker plugin,
+  released when the worker closes) that keeps the parsed model descriptions and the extracted FMU folders
+  for its later runs, and passes it to each run's master; FMU *instances* are fresh in every run, so no
   filter, integrator or noise-generator state can leak from one run into another.
 * A run that fails (divergence, bad parameter, crash) is a row with ``status = "failed"`` and its
   error; the campaign goes on.
@@ -76,27 +77,26 @@ def metrics_row(metrics: dict) -> dict:
 
 
 def simulate(index: int, scenario_path: str, overrides: list, stop_time, run_dir: str, keep_results: bool,
-             record_all: bool = False, fmus=(), claims: bool = False) -> dict:
+             record_all: bool = False, fmus=(), claims: bool = False, cache=None) -> dict:
     """One campaign run (executed in a worker): co-simulate, write metrics.json, return the table row.
 
     Records only what the metrics need unless ``record_all``; removes ``results.csv`` unless ``keep_results``.
     ``fmus``: ``component=path.fmu`` swaps. ``claims``: also evaluate the claims of the scenario's stem
     (:mod:`orchestrator.analyses.claims`) and label the run's model matched or mismatched (row keys
     ``claims`` -- ``{claim: [text, met]}`` -- and ``model``); records everything for that.
+    ``cache``: the caller's :class:`~orchestrator.engine.fmu.FmuCache` to reuse across its runs, or None.
     """
-    from ..engine import fmu
     from ..engine.master import Master
     from ..analyses.run_metrics import write_metrics
     from ..system.scenario import load_scenario
     from ..system.wiring import recorded_outputs
 
-    fmu.reuse_across_runs(True)
     row = {"run": index, "status": "failed", "error": "", "wall_time": math.nan}
     wall0 = _time.perf_counter()
     out = Path(run_dir)
     try:
         sc = load_scenario(scenario_path, overrides, stop_time, fmus=fmus)
-        master = Master(sc)
+        master = Master(sc, cache)
         if not record_all and not claims:
             sc.record = _record_list(master)
             master.recorded = recorded_outputs(sc, master.fmus)
@@ -133,18 +133,26 @@ except ImportError:  # without Dask, run_sweep reports the missing package
     _WorkerPlugin = object
 
 
-class _ReleasePlugin(_WorkerPlugin):
-    """Worker plugin: remove the kept FMU extractions when the worker closes."""
+class _FmuCachePlugin(_WorkerPlugin):
+    """Worker plugin: the worker's :class:`~orchestrator.engine.fmu.FmuCache`, released when the worker closes."""
 
-    name = "sftc-release-fmus"
+    name = "sftc-fmu-cache"
 
     def setup(self, worker):
-        pass
+        from ..engine.fmu import FmuCache
+
+        self.cache = FmuCache()
 
     def teardown(self, worker):
-        from ..engine.fmu import release_reused
+        self.cache.release()
 
-        release_reused()
+
+def _simulate_in_worker(*args) -> dict:
+    """:func:`simulate` with the cache of the worker it runs in (its :class:`_FmuCachePlugin`)."""
+    from distributed import get_worker
+
+    plugin = get_worker().plugins.get(_FmuCachePlugin.name)
+    return simulate(*args, cache=getattr(plugin, "cache", None))
 
 
 def _client(scheduler, workers: int):
@@ -203,8 +211,8 @@ def run_sweep(campaign_path, out_dir, scheduler=None, workers: int = 2, runs: in
     wall0 = _time.perf_counter()
     rows = []
     try:
-        client.register_plugin(_ReleasePlugin())
-        futures = {client.submit(simulate, i, scenario, sets, campaign.stop_time, str(out / "runs" / f"run_{i:04d}"),
+        client.register_plugin(_FmuCachePlugin())
+        futures = {client.submit(_simulate_in_worker, i, scenario, sets, campaign.stop_time, str(out / "runs" / f"run_{i:04d}"),
                                  keep_results, False, fmus, claims, pure=False): (i, run)
                    for i, run, scenario, sets, fmus in tasks}
         from distributed import as_completed

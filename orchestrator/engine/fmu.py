@@ -25,34 +25,57 @@ _FIX = {None: "check the FMU's inputs and parameters at that time (the results f
         4: "the FMU's own code failed: see its message above, fix the FMU or its parameters and rerun"}
 
 
-# Reuse across runs in one process (campaign workers, :func:`reuse_across_runs`): the parsed model
-# description per FMU file and the extracted folder per (FMU file, component). Instances are never
-# reused: every run instantiates fresh ones, so no state leaks from one run into the next.
-_REUSE = {"on": False, "md": {}, "dirs": {}}
+class FmuCache:
+    """What runs in one process may share, kept by its owner (a campaign worker) and passed to each run's
+    :class:`~orchestrator.engine.master.Master`: the parsed model description per FMU file and the
+    extracted folder per (FMU file, component), both keyed by the file's path and modification time.
+
+    Instances are never shared: every run instantiates fresh ones, so no state leaks from one run into
+    the next. :meth:`release` removes the extracted folders (the owner calls it when it is done).
+    """
+
+    def __init__(self) -> None:
+        self._descriptions = {}
+        self._folders = {}
+
+    @staticmethod
+    def _key(path: Path) -> tuple:
+        return str(path.resolve()), path.stat().st_mtime_ns
+
+    def model_description(self, path, component: str):
+        path = Path(path)
+        if not path.is_file():
+            return _read_model_description(path, component)  # the error naming the component and the fix
+        key = self._key(path)
+        if key not in self._descriptions:
+            self._descriptions[key] = _read_model_description(path, component)
+        return self._descriptions[key]
+
+    def extracted(self, path: Path, component: str) -> Path:
+        key = (*self._key(path), component)
+        folder = self._folders.get(key)
+        if folder is None or not folder.is_dir():
+            folder = self._folders[key] = safe_extract(path, component)
+        return folder
+
+    def holds(self, folder: Path) -> bool:
+        """Is ``folder`` one of the kept extractions (so a run's close must leave it)?"""
+        return folder in self._folders.values()
+
+    def release(self) -> None:
+        """Forget the kept model descriptions and remove the kept extracted folders."""
+        for folder in self._folders.values():
+            shutil.rmtree(folder, ignore_errors=True)
+        self._folders.clear()
+        self._descriptions.clear()
 
 
-def reuse_across_runs(enabled: bool = True) -> None:
-    """Keep model descriptions and extracted FMU folders for later runs in this process (campaign workers)."""
-    _REUSE["on"] = bool(enabled)
-
-
-def release_reused() -> None:
-    """Forget the kept model descriptions and remove the kept extracted folders."""
-    for folder in _REUSE["dirs"].values():
-        shutil.rmtree(folder, ignore_errors=True)
-    _REUSE["dirs"].clear()
-    _REUSE["md"].clear()
-
-
-def load_model_description(path: Path, component: str):
-    """fmpy's model description of ``path``, or :class:`FmuError` naming the component and the fix."""
-    path = Path(path)
-    if _REUSE["on"] and path.is_file():
-        key = (str(path.resolve()), path.stat().st_mtime_ns)
-        if key not in _REUSE["md"]:
-            _REUSE["md"][key] = _read_model_description(path, component)
-        return _REUSE["md"][key]
-    return _read_model_description(path, component)
+def load_model_description(path: Path, component: str, cache: FmuCache | None = None):
+    """fmpy's model description of ``path`` (kept in ``cache`` if given), or :class:`FmuError` naming the
+    component and the fix."""
+    if cache is not None:
+        return cache.model_description(path, component)
+    return _read_model_description(Path(path), component)
 
 
 def _read_model_description(path: Path, component: str):
@@ -125,10 +148,11 @@ class Batch:
 class FmuInstance:
     """A loaded, extracted and (after :meth:`instantiate`) instantiated FMU."""
 
-    def __init__(self, component: str, path: Path, model_description=None) -> None:
+    def __init__(self, component: str, path: Path, model_description=None, cache: FmuCache | None = None) -> None:
         self.component = component
         self.path = Path(path)
-        self.md = model_description or load_model_description(self.path, component)
+        self.cache = cache
+        self.md = model_description or load_model_description(self.path, component, cache)
         self.variables = {v.name: v for v in self.md.modelVariables}
         self.unzip_dir = None
         self.fmu = None
@@ -201,13 +225,9 @@ class FmuInstance:
             batch.set_call = self._calls.setter(batch)
 
     def _extracted(self) -> Path:
-        if not _REUSE["on"]:
+        if self.cache is None:
             return safe_extract(self.path, self.component)
-        key = (str(self.path.resolve()), self.path.stat().st_mtime_ns, self.component)
-        folder = _REUSE["dirs"].get(key)
-        if folder is None or not folder.is_dir():
-            folder = _REUSE["dirs"][key] = safe_extract(self.path, self.component)
-        return folder
+        return self.cache.extracted(self.path, self.component)
 
     def last_log(self) -> str:
         """The FMU's most recent error/warning log message, formatted for an error message ('' if none)."""
@@ -319,6 +339,6 @@ class FmuInstance:
                 except Exception:
                     pass
         if self.unzip_dir is not None:
-            if self.unzip_dir not in _REUSE["dirs"].values():
+            if self.cache is None or not self.cache.holds(self.unzip_dir):
                 shutil.rmtree(self.unzip_dir, ignore_errors=True)
             self.unzip_dir = None

@@ -75,7 +75,8 @@ def _report_input_range(link, x, lo, hi, t, port):
 class Master:
     """A checked, ready-to-run co-simulation of one scenario."""
 
-    def __init__(self, scenario) -> None:
+    def __init__(self, scenario, cache=None) -> None:
+        """``cache``: an :class:`~orchestrator.engine.fmu.FmuCache` its owner keeps across runs (campaigns), or None."""
         self.scenario = scenario
         self.system = read_system(scenario.system)
         origins = getattr(scenario, "fmu_origins", {})
@@ -89,7 +90,7 @@ class Master:
         self.components = list(self.system.components)
         self.fmus = {}
         for name, comp in self.system.components.items():
-            self.fmus[name] = FmuInstance(name, comp.source, load_model_description(comp.source, name))
+            self.fmus[name] = FmuInstance(name, comp.source, load_model_description(comp.source, name, cache), cache)
         check_replacements(self.system, self.fmus, {c: o for c, o in origins.items() if c in scenario.fmus})
         self.links = check_connections(self.system, self.fmus)
         connected = {(l.dst, l.dst_var.name) for l in self.links}

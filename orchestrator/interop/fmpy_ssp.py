@@ -8,10 +8,15 @@ What fmpy.ssp (0.3.32) needs in its own form, and what this module gives it:
   the archive's bindings, with typed values (fmpy keeps the XML text, and its
   Boolean branch ``value != 0.0`` would turn the text ``"false"`` into true).
 * **String parameters** (``scenario.reference = "sine"``, the fault and push
-  lists): fmpy.ssp's ``set_value`` handles Real, Integer and Boolean only and
-  raises for String. :func:`simulate` adds the String branch
-  (``fmu.setString``) to ``fmpy.ssp.simulation.set_value`` for the duration of
-  the call and restores it after; nothing else of fmpy is changed.
+  lists, the +SPEA's ``controller.allocation``): fmpy.ssp's ``set_value``
+  handles Real, Integer, Enumeration and Boolean only and raises for String;
+  fmpy.ssp has no public way to set one. This is fmpy.ssp's limitation and is
+  not worked around: :func:`fmpy_parameter_set` leaves the String bindings out,
+  so the FMUs keep their String defaults (:func:`unsupported_bindings` lists
+  what fmpy.ssp does not apply), and a cross-check compares fmpy.ssp with a run
+  of the archive without them. With the shipped scenarios those defaults are
+  the scenarios' own values (``sine``, ``least-squares``) except the fault
+  lists, which are empty: fmpy.ssp runs the archives fault-free.
 * **Step and stop time.** fmpy.ssp does not read ``ssd:DefaultExperiment`` or
   the OSP step annotation (its defaults are a 1 s run at 10 ms); :func:`simulate`
   passes the archive's step. fmpy advances time by ``time += step_size`` and
@@ -22,8 +27,10 @@ The archive itself is used unmodified.
 """
 from __future__ import annotations
 
-import contextlib
 from pathlib import Path
+
+#: the variable types fmpy.ssp.simulation.set_value (0.3.32) sets
+FMPY_SSP_TYPES = ("Real", "Integer", "Enumeration", "Boolean")
 
 
 def _typed(parameter):
@@ -37,51 +44,43 @@ def _typed(parameter):
     return "" if raw is None else str(raw)
 
 
-def fmpy_parameter_set(ssp_path):
-    """One fmpy ``ParameterSet`` holding every component's bound parameters as ``component.name``."""
-    from fmpy.ssp.ssd import Parameter, ParameterSet, read_ssd
+def _bindings(ssp_path):
+    """``(component, Parameter)`` of every component's first parameter binding (as libcosim and our master apply it)."""
+    from fmpy.ssp.ssd import read_ssd
 
     ssd = read_ssd(str(ssp_path))
-    merged = ParameterSet(name=f"{Path(ssp_path).stem} (all components)")
     for component in ssd.system.elements:
-        for binding in getattr(component, "parameterBindings", []):
+        for binding in getattr(component, "parameterBindings", [])[:1]:
             for pset in binding.parameterValues[:1]:
                 for p in pset.parameters:
-                    merged.parameters.append(Parameter(name=f"{component.name}.{p.name}", type=p.type, value=_typed(p)))
-            break  # the first binding, as libcosim and our master apply it
+                    yield component.name, p
+
+
+def fmpy_parameter_set(ssp_path):
+    """One fmpy ``ParameterSet`` holding every component's bound parameters that fmpy.ssp can set, as
+    ``component.name`` (String bindings left out: :func:`unsupported_bindings`)."""
+    from fmpy.ssp.ssd import Parameter, ParameterSet
+
+    merged = ParameterSet(name=f"{Path(ssp_path).stem} (all components)")
+    for component, p in _bindings(ssp_path):
+        if p.type in FMPY_SSP_TYPES:
+            merged.parameters.append(Parameter(name=f"{component}.{p.name}", type=p.type, value=_typed(p)))
     return merged
 
 
-@contextlib.contextmanager
-def string_parameters():
-    """Let ``fmpy.ssp.simulation.set_value`` set String variables while the block runs."""
-    import fmpy.ssp.simulation as sim
-
-    original = sim.set_value
-
-    def set_value(component, name, value):
-        variable = component.variables[name]
-        if variable.type == "String":
-            component.fmu.setString([variable.valueReference], [str(value)])
-        else:
-            original(component, name, value)
-
-    sim.set_value = set_value
-    try:
-        yield
-    finally:
-        sim.set_value = original
+def unsupported_bindings(ssp_path) -> list:
+    """``[(component, name, type)]`` of the archive's parameter bindings fmpy.ssp cannot set (String)."""
+    return [(component, p.name, p.type) for component, p in _bindings(ssp_path) if p.type not in FMPY_SSP_TYPES]
 
 
 def simulate(ssp_path, start_time: float, n_steps: int, step: float):
-    """``fmpy.ssp.simulation.simulate_ssp`` over ``n_steps`` of ``step`` with the archive's parameters.
+    """``fmpy.ssp.simulation.simulate_ssp`` over ``n_steps`` of ``step`` with the archive's parameters
+    that fmpy.ssp can set (not the String ones).
 
     Returns fmpy's structured array: row ``k`` is time ``t_k`` as fmpy counts it
     and every connector's value after the step from ``t_k`` (at ``t_{k+1}``).
     """
     from fmpy.ssp.simulation import simulate_ssp
 
-    parameters = fmpy_parameter_set(ssp_path)
-    with string_parameters():
-        return simulate_ssp(str(ssp_path), start_time=start_time, stop_time=start_time + (n_steps - 0.5) * step,
-                            step_size=step, parameter_set=parameters)
+    return simulate_ssp(str(ssp_path), start_time=start_time, stop_time=start_time + (n_steps - 0.5) * step,
+                        step_size=step, parameter_set=fmpy_parameter_set(ssp_path))
