@@ -21,8 +21,8 @@ import sys
 
 REQUIREMENTS_FILE = "requirements.txt"
 
-#: Minimum versions of the packages the bundled code imports (the same as pyproject.toml's dependencies).
-MINIMUM_VERSIONS = {"numpy": "1.24", "scipy": "1.10", "filterpy": "1.4.5"}
+#: Minimum versions of the packages the bundled code imports (pyproject.toml's lower bounds; tests/test_dependency_bounds.py).
+MINIMUM_VERSIONS = {"numpy": "2.1.3", "scipy": "1.13.1", "filterpy": "2.0.0"}
 
 _SPEC = re.compile(r"^\s*([A-Za-z0-9][A-Za-z0-9._-]*)\s*((?:[<>=!]=?\s*[0-9][0-9A-Za-z.]*\s*,?\s*)*)$")
 _CLAUSE = re.compile(r"(>=|<=|==|!=|<|>)\s*([0-9][0-9A-Za-z.]*)")
@@ -64,10 +64,10 @@ def version_tuple(text: str) -> tuple:
 
 
 def parse_requirement(line: str):
-    """``"numpy>=1.24"`` -> ``("numpy", [(">=", "1.24")])``; ValueError on anything else."""
+    """``"numpy>=2.1.3"`` -> ``("numpy", [(">=", "1.24")])``; ValueError on anything else."""
     m = _SPEC.match(line)
     if not m:
-        raise ValueError(f"cannot read the requirement {line!r}; write e.g. numpy>=1.24")
+        raise ValueError(f"cannot read the requirement {line!r}; write e.g. numpy>=2.1.3")
     return m.group(1), _CLAUSE.findall(m.group(2))
 
 

@@ -207,7 +207,7 @@ def test_a_missing_requirement_is_an_instantiation_error_in_the_c_host(host, bui
     assert proc.returncode == 4, proc.stderr
     assert "fmi2_host: fmi2Instantiate returned NULL" in proc.stderr
     assert "[status 3] [logStatusError] fmi2Instantiate: importing the FMU's Python module" in proc.stderr
-    assert "observer_maccepa.fmu needs numpy>=1.24 but version 1.2.0 is installed" in proc.stderr
+    assert "observer_maccepa.fmu needs numpy>=2.1.3 but version 1.2.0 is installed" in proc.stderr
     assert "pythonfmu deploy -f observer_maccepa.fmu" in proc.stderr
 
 
@@ -254,7 +254,7 @@ def test_an_fmu_built_in_a_virtual_environment_finds_its_packages(host, built_fm
     (site / "numpy" / "__init__.py").write_text('__version__ = "1.2.0"\n')
     proc, _ = run_host(host, fmu, {}, 1, ("P_hat",), tmp_path)
     assert proc.returncode == 4, proc.stderr
-    assert f"needs numpy>=1.24 but version 1.2.0 is installed ({site / 'numpy' / '__init__.py'})" in proc.stderr
+    assert f"needs numpy>=2.1.3 but version 1.2.0 is installed ({site / 'numpy' / '__init__.py'})" in proc.stderr
     assert f"at {tmp_path / 'venv'} that runs it" in proc.stderr  # sys.prefix is the venv
 
 
@@ -270,7 +270,7 @@ def test_sftc_python_selects_another_python(host, built_fmus, python_host, tmp_p
     proc, _ = run_host(host, built_fmus["observer_maccepa"], {}, 1, ("P_hat",), tmp_path,
                        env=host_env(SFTC_PYTHON=str(python)))
     assert proc.returncode == 4, proc.stderr
-    assert "observer_maccepa.fmu needs numpy>=1.24 but it is not installed" in proc.stderr
+    assert "observer_maccepa.fmu needs numpy>=2.1.3 but it is not installed" in proc.stderr
     assert f"at {tmp_path / 'bare'} that runs it" in proc.stderr
 
 
@@ -329,7 +329,7 @@ def test_valgrind_finds_no_error_in_every_call_and_a_failed_instantiation(calls,
     (fake / "__init__.py").write_text('__version__ = "1.2.0"\n')
     proc = _valgrind(host_command(host, built_fmus["observer_maccepa"], {}, 1, ("P_hat",), tmp_path), tmp_path,
                      host_env(PYTHONPATH=str(fake.parent)))
-    assert proc.returncode == 4 and "needs numpy>=1.24 but version 1.2.0 is installed" in proc.stderr
+    assert proc.returncode == 4 and "needs numpy>=2.1.3 but version 1.2.0 is installed" in proc.stderr
 
 
 @pytest.mark.long

@@ -147,7 +147,7 @@ def test_a_missing_or_old_package_is_an_fmi_error_not_a_crash(built_fmus, tmp_pa
     out = json.loads(proc.stdout.strip().splitlines()[-1])
     assert out["outcome"] == "Failed to instantiate model"
     messages = " ".join(m for status, m in out["log"] if status >= 3)  # fmi2Error or fmi2Fatal
-    spec = {"filterpy": "filterpy>=1.4.5", "scipy": "scipy>=1.10"}[package]
+    spec = {"filterpy": "filterpy>=2.0.0", "scipy": "scipy>=1.13.1"}[package]
     assert f"observer_spea_unit.fmu needs {spec} but {found}" in messages
     assert "pythonfmu deploy -f observer_spea_unit.fmu" in messages
     assert f"-m pip install '{spec}'" in messages

@@ -15,7 +15,7 @@ import sys
 
 import pytest
 
-NEEDS = "observer_maccepa.fmu needs filterpy>=1.4.5 but version 1.0.0 is installed"
+NEEDS = "observer_maccepa.fmu needs filterpy>=2.0.0 but version 1.0.0 is installed"
 
 
 @pytest.fixture
