@@ -105,3 +105,14 @@ def _native_plant_is_refused(root, scenario, native, tmp_path, q):
             f"of this system is wired for q = {q}: run it with the Python plant_spea.fmu built for q = {q} "
             f"(python3 build_fmus.py --q {q})") in proc.stderr
     assert not (tmp_path / "native" / "results.csv").exists()
+
+
+def test_write_ssd_names_the_missing_fmus_and_the_build_command(root, tmp_path, capsys):
+    """write-ssd from a folder without the FMUs: exit 2, nothing written, the message names the files and the build."""
+    from orchestrator.cli.parser import main
+
+    assert main(["write-ssd", "--q", "4", "--fmus", str(tmp_path / "none"), "--out", str(tmp_path / "systems")]) == 2
+    assert not (tmp_path / "systems").exists()
+    assert (f"error: write-ssd --q 4: controller_maccepa.fmu, observer_maccepa.fmu, plant_maccepa.fmu, "
+            f"scenario_maccepa.fmu not in {tmp_path / 'none'}; build them with `python3 build_fmus.py --q 4 --out "
+            f"{tmp_path / 'none'}` (or pass --fmus FOLDER)") in capsys.readouterr().err
