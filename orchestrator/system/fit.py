@@ -17,6 +17,9 @@ def check_replacements(system, fmus: dict, origins: dict) -> None:
         if comp is None:
             continue
         fmu = fmus[component]
+        native = _native_q_note(fmu, comp)  # also when it has every port a smaller q wires
+        if native:
+            raise WiringError(f"{origin}: {native}")
         missing = [c.name for c in comp.connectors.values() if c.name not in fmu.variables]
         wrong = [f"{c.name} (an {fmu.variables[c.name].causality} there, the system needs an {c.kind})"
                  for c in comp.connectors.values() if c.name in fmu.variables and c.kind in ("input", "output")
@@ -28,9 +31,6 @@ def check_replacements(system, fmus: dict, origins: dict) -> None:
             problems.append(f"it has no port {', '.join(missing[:6])}{' ...' if len(missing) > 6 else ''}")
         if wrong:
             problems.append(", ".join(wrong[:4]))
-        native = _native_q_note(fmu, comp)
-        if native:
-            raise WiringError(f"{origin}: {native}")
         raise WiringError(
             f"{origin}: {fmu.path.name} (model {fmu.md.modelName!r}) does not fit component {component!r} of "
             f"{system.path.name}: {'; '.join(problems)} of the {len(comp.connectors)} connectors the system wires "
