@@ -70,21 +70,27 @@ def _requirements(fmu) -> dict:
     return dict(parse_requirement(line) for line in text.splitlines() if line and not line.startswith("#"))
 
 
-@pytest.mark.parametrize("name, expected", [
-    ("plant_maccepa", {"pythonfmu"}),
-    ("controller_maccepa", {"pythonfmu"}),
-    ("observer_maccepa", {"pythonfmu", "numpy", "filterpy"}),
-    ("observer_spea_unit", {"pythonfmu", "numpy", "filterpy"}),
+_FILTERS = {"pythonfmu", "numpy", "filterpy", "scipy"}
+
+
+@pytest.mark.parametrize("name, expected, declared", [
+    ("plant_maccepa", {"pythonfmu"}, {"pythonfmu"}),
+    ("controller_maccepa", {"pythonfmu"}, {"pythonfmu"}),
+    # the pretension UKF is the project's own (sftc_core/ukf_pretension.py) and imports no third-party package;
+    # the FMU still declares the filter packages (registry KALMAN_FILTER_PACKAGES), which the requirement-check
+    # tests use it for: a superset, never a missing one
+    ("observer_maccepa", {"pythonfmu"}, _FILTERS),
+    ("observer_spea_unit", {"pythonfmu", "numpy", "filterpy"}, _FILTERS),
 ])
-def test_requirements_txt_names_what_the_fmu_imports(built_fmus, tmp_path, name, expected):
-    """Imported directly: pythonfmu, and numpy + filterpy for the filters; scipy is listed because filterpy imports it."""
+def test_requirements_txt_names_what_the_fmu_imports(built_fmus, tmp_path, name, expected, declared):
+    """Imported directly: pythonfmu, and numpy + filterpy for the EKF; scipy is listed because filterpy imports it."""
     reqs = _requirements(built_fmus[name])
     proc = subprocess.run([PY, "-c", _IMPORTS, str(built_fmus[name])], capture_output=True, text=True, cwd=tmp_path,
                           timeout=120)
     assert proc.returncode == 0, proc.stderr
     direct = set(json.loads(proc.stdout.strip().splitlines()[-1]))
     assert direct == expected
-    assert set(reqs) == (expected | {"scipy"} if "filterpy" in expected else expected)
+    assert set(reqs) == declared
 
 
 def test_requirement_versions_are_pyprojects(root, built_fmus):
