@@ -98,7 +98,7 @@ def test_requirement_versions_are_pyprojects(root, built_fmus):
 
     deps = dict(parse_requirement(d) for d in tomllib.loads((root / "pyproject.toml").read_text())["project"]["dependencies"])
     for name, version in MINIMUM_VERSIONS.items():
-        assert deps[name] == [(">=", version)], name
+        assert deps[name][0] == (">=", version), name  # the lower bound (an upper bound may follow)
     import pythonfmu
 
     assert _requirements(built_fmus["observer_maccepa"])["pythonfmu"] == [(">=", pythonfmu.__version__), ("<", "0.8")]
