@@ -70,21 +70,27 @@ def _requirements(fmu) -> dict:
     return dict(parse_requirement(line) for line in text.splitlines() if line and not line.startswith("#"))
 
 
-@pytest.mark.parametrize("name, expected", [
-    ("plant_maccepa", {"pythonfmu"}),
-    ("controller_maccepa", {"pythonfmu"}),
-    ("observer_maccepa", {"pythonfmu", "numpy", "filterpy"}),
-    ("observer_spea_unit", {"pythonfmu", "numpy", "filterpy"}),
+_FILTERS = {"pythonfmu", "numpy", "filterpy", "scipy"}
+
+
+@pytest.mark.parametrize("name, expected, declared", [
+    ("plant_maccepa", {"pythonfmu"}, {"pythonfmu"}),
+    ("controller_maccepa", {"pythonfmu"}, {"pythonfmu"}),
+    # the pretension UKF is the project's own (sftc_core/ukf_pretension.py) and imports no third-party package;
+    # the FMU still declares the filter packages (registry KALMAN_FILTER_PACKAGES), which the requirement-check
+    # tests use it for: a superset, never a missing one
+    ("observer_maccepa", {"pythonfmu"}, _FILTERS),
+    ("observer_spea_unit", {"pythonfmu", "numpy", "filterpy"}, _FILTERS),
 ])
-def test_requirements_txt_names_what_the_fmu_imports(built_fmus, tmp_path, name, expected):
-    """Imported directly: pythonfmu, and numpy + filterpy for the filters; scipy is listed because filterpy imports it."""
+def test_requirements_txt_names_what_the_fmu_imports(built_fmus, tmp_path, name, expected, declared):
+    """Imported directly: pythonfmu, and numpy + filterpy for the EKF; scipy is listed because filterpy imports it."""
     reqs = _requirements(built_fmus[name])
     proc = subprocess.run([PY, "-c", _IMPORTS, str(built_fmus[name])], capture_output=True, text=True, cwd=tmp_path,
                           timeout=120)
     assert proc.returncode == 0, proc.stderr
     direct = set(json.loads(proc.stdout.strip().splitlines()[-1]))
     assert direct == expected
-    assert set(reqs) == (expected | {"scipy"} if "filterpy" in expected else expected)
+    assert set(reqs) == declared
 
 
 def test_requirement_versions_are_pyprojects(root, built_fmus):
@@ -92,7 +98,7 @@ def test_requirement_versions_are_pyprojects(root, built_fmus):
 
     deps = dict(parse_requirement(d) for d in tomllib.loads((root / "pyproject.toml").read_text())["project"]["dependencies"])
     for name, version in MINIMUM_VERSIONS.items():
-        assert deps[name] == [(">=", version)], name
+        assert deps[name][0] == (">=", version), name  # the lower bound (an upper bound may follow)
     import pythonfmu
 
     assert _requirements(built_fmus["observer_maccepa"])["pythonfmu"] == [(">=", pythonfmu.__version__), ("<", "0.8")]
@@ -147,7 +153,7 @@ def test_a_missing_or_old_package_is_an_fmi_error_not_a_crash(built_fmus, tmp_pa
     out = json.loads(proc.stdout.strip().splitlines()[-1])
     assert out["outcome"] == "Failed to instantiate model"
     messages = " ".join(m for status, m in out["log"] if status >= 3)  # fmi2Error or fmi2Fatal
-    spec = {"filterpy": "filterpy>=1.4.5", "scipy": "scipy>=1.10"}[package]
+    spec = {"filterpy": "filterpy>=2.0.0", "scipy": "scipy>=1.13.1"}[package]
     assert f"observer_spea_unit.fmu needs {spec} but {found}" in messages
     assert "pythonfmu deploy -f observer_spea_unit.fmu" in messages
     assert f"-m pip install '{spec}'" in messages
