@@ -75,9 +75,3 @@ class StribeckFriction:
         th = math.tanh(self.shape * speed)
         return f * e * (self.shape * (1.0 - th * th) - 2.0 * x / self.stribeck_speed * th) + self.viscous
 
-
-def combined_torque(modelled, unmodelled):
-    """``v -> modelled.torque(v) + unmodelled.torque(v)`` [N m]: the plant's total input friction."""
-    m = modelled.torque
-    u = unmodelled.torque
-    return lambda v: m(v) + u(v)

@@ -25,7 +25,8 @@ import random
 from dataclasses import dataclass, field
 
 from .errors import ParameterError, require_finite, require_nonnegative, require_positive
-from .friction import StribeckFriction, combined_torque
+from .friction import StribeckFriction
+from .integrator import rk4
 from .loads import GravityLoad
 
 
@@ -57,38 +58,26 @@ class MaccepaGeometry:
         """``|L_D - L_C|`` [m], the spring length at zero deflection."""
         return abs(self.output_link - self.lever_arm)
 
-    def spring_length(self, deflection: float) -> float:
-        """``L_CD(alpha) = sqrt(L_C^2 + L_D^2 - 2 L_C L_D cos alpha)`` [m]."""
-        lc, ld = self.lever_arm, self.output_link
-        return math.sqrt(lc * lc + ld * ld - 2.0 * lc * ld * math.cos(deflection))
-
     # Eq. (18) --------------------------------------------------------------
     def elastic_torque(self, deflection: float, pretension: float) -> float:
-        """Elastic torque ``f_s,MAC(alpha)`` [N m], Eq. (18).
+        """Elastic torque ``f_s,MAC(alpha) = k L_C L_D sin(alpha) (1 + (P - |L_D - L_C|) / L_CD(alpha))`` [N m], Eq. (18).
 
-        ``deflection`` alpha [rad], ``pretension`` P [m].
+        ``deflection`` alpha [rad], ``pretension`` P [m];
+        ``L_CD(alpha) = sqrt(L_C^2 + L_D^2 - 2 L_C L_D cos alpha)`` [m] is the spring length.
         """
-        lc, ld = self.lever_arm, self.output_link
-        l_cd = math.sqrt(lc * lc + ld * ld - 2.0 * lc * ld * math.cos(deflection))
-        return self.spring_stiffness * lc * ld * math.sin(deflection) * (1.0 + (pretension - abs(ld - lc)) / l_cd)
+        a, l_cd, offset = self.elastic_torque_factors(deflection)
+        return a * (1.0 + (pretension - offset) / l_cd)
 
     def elastic_torque_factors(self, deflection: float) -> tuple:
         """``(k L_C L_D sin alpha, L_CD(alpha), |L_D - L_C|)`` of Eq. (18) at ``deflection`` [rad].
 
-        Eq. (18) is ``a * (1 + (P - offset) / l_cd)`` with these factors: an
-        observer that evaluates it at several pretensions for one deflection (the
-        UKF's sigma points) forms them once. The products are those of
-        :meth:`elastic_torque`, in the same order, so the torque is bit-identical.
+        Eq. (18) is ``a * (1 + (P - offset) / l_cd)`` with these factors (:meth:`elastic_torque`): an
+        observer that evaluates it at several pretensions for one deflection (the UKF's sigma points)
+        forms them once.
         """
         lc, ld = self.lever_arm, self.output_link
         l_cd = math.sqrt(lc * lc + ld * ld - 2.0 * lc * ld * math.cos(deflection))
-        return self.spring_stiffness * lc * ld * math.sin(deflection), l_cd, abs(ld - lc)
-
-    def torque_per_pretension(self, deflection: float) -> float:
-        """``d f_s / d P`` [N m/m]: Eq. (18) is linear in P with this slope."""
-        lc, ld = self.lever_arm, self.output_link
-        l_cd = math.sqrt(lc * lc + ld * ld - 2.0 * lc * ld * math.cos(deflection))
-        return self.spring_stiffness * lc * ld * math.sin(deflection) / l_cd
+        return self.spring_stiffness * lc * ld * math.sin(deflection), l_cd, self.offset
 
     # Eq. (19) / (44) ---------------------------------------------------------
     def stiffness(self, deflection: float, pretension: float) -> float:
@@ -164,20 +153,33 @@ class MaccepaParams:
         require_positive("input inertia J_i", self.input_inertia, "kg m^2")
 
 
+def input_friction(params: MaccepaParams, speed: float) -> float:
+    """The plant's input friction ``tau_fric,i`` [N m] at ``speed`` [rad/s]: Eq. (21), plus the unmodelled
+    friction of :mod:`sftc_core.friction` when ``params.unmodelled_friction`` is set."""
+    tau = params.friction.torque(speed)
+    if params.unmodelled_friction is not None:
+        tau = tau + params.unmodelled_friction.torque(speed)
+    return tau
+
+
 def derivatives(params: MaccepaParams, state: tuple, tau_i: float, tau_int: float, pretension: float) -> tuple:
     """Time derivative of the state ``(phi_o, phi_i, dphi_o, dphi_i)``, Eq. (6).
 
     Eq. (6a): ``J_o ddphi_o = f_s(phi_i - phi_o) - tau_g,o - tau_int`` (``tau_fric,o = 0``).
-    Eq. (6b): ``J_i ddphi_i = tau_i - tau_fric,i - f_s(phi_i - phi_o)``, where the plant's
-    ``tau_fric,i`` is Eq. (21) plus ``params.unmodelled_friction`` when set.
+    Eq. (6b): ``J_i ddphi_i = tau_i - tau_fric,i - f_s(phi_i - phi_o)``, with ``tau_fric,i`` of
+    :func:`input_friction`.
     """
     phi_o, phi_i, dphi_o, dphi_i = state
-    tau_s = params.geometry.elastic_torque(phi_i - phi_o, pretension)
-    ddphi_o = (tau_s - params.load.torque(phi_o) - tau_int) / params.load.inertia
-    ddphi_i = (tau_i - params.friction.torque(dphi_i) - tau_s) / params.input_inertia
-    if params.unmodelled_friction is not None:
-        ddphi_i -= params.unmodelled_friction.torque(dphi_i) / params.input_inertia
+    tau_s = params.geometry.elastic_torque(phi_i - phi_o, pretension)  # Eq. (18)
+    ddphi_o = (tau_s - params.load.torque(phi_o) - tau_int) / params.load.inertia  # Eq. (6a), (20)/(51)
+    ddphi_i = (tau_i - input_friction(params, dphi_i) - tau_s) / params.input_inertia  # Eq. (6b), (21)
     return (dphi_o, dphi_i, ddphi_o, ddphi_i)
+
+
+def integrate(params: MaccepaParams, state: tuple, h: float, substeps: int, tau_i: float, tau_int: float,
+              pretension: float) -> tuple:
+    """Eq. (6) over ``h`` [s] from ``state`` with the inputs held: ``substeps`` RK4 steps; the new state."""
+    return rk4(lambda t, x: (derivatives(params, x, tau_i, tau_int, pretension), ()), state, h, substeps)[0]
 
 
 class MaccepaPlant:
@@ -193,6 +195,12 @@ class MaccepaPlant:
     measurement ``tau_i_meas`` is the torque applied over the last step plus a
     constant sensor bias ``measurement_bias`` [N m] plus seeded Gaussian noise of
     variance ``noise_variance`` [N^2 m^2].
+
+    ``optimised`` (default True) steps with :meth:`_optimised_step`, the hot loop of the
+    co-simulation, where Eq. (6) needs no unmodelled friction; False (and the unmodelled
+    friction) steps with :func:`integrate`, the readable form. The two are bit-identical
+    (``tests/test_fast_paths.py``); ``benchmarks/bench_plants.py`` measures what the
+    optimised form saves per co-simulation step.
     """
 
     def __init__(
@@ -203,6 +211,7 @@ class MaccepaPlant:
         noise_variance: float = 0.0,
         seed: int = 0,
         measurement_bias: float = 0.0,
+        optimised: bool = True,
     ) -> None:
         if int(substeps) < 1:
             raise ParameterError(f"substeps = {substeps!r} must be an integer >= 1")
@@ -216,10 +225,12 @@ class MaccepaPlant:
         self.bias = require_finite("torque-sensor bias", measurement_bias)
         self.tau_applied = 0.0
         self.tau_i_meas = self._measure(0.0)
+        self.optimised = bool(optimised) and params.unmodelled_friction is None
         geo, load, fric = params.geometry, params.load, params.friction
         lc, ld = geo.lever_arm, geo.output_link
-        # the step's constants, from the frozen parameters once: Eq. (18) as a_s sin(alpha) (1 + (P - offset) /
-        # sqrt(c_sq - c_cos cos(alpha))), Eq. (20)/(51) as mgl trig(phi_o), Eq. (21), the inertias
+        # the constants of _optimised_step, from the frozen parameters once: Eq. (18) as
+        # a_s sin(alpha) (1 + (P - offset) / sqrt(c_sq - c_cos cos(alpha))), Eq. (20)/(51) as mgl trig(phi_o),
+        # Eq. (21), the inertias
         self._constants = (
             lc * lc + ld * ld, 2.0 * lc * ld, geo.spring_stiffness * lc * ld, geo.offset, load.mgl,
             math.sin if load.kind == "pendulum" else math.cos, fric.coulomb, fric.viscous, fric.shape,
@@ -233,17 +244,23 @@ class MaccepaPlant:
         return tau
 
     def step(self, h: float, tau_i: float, tau_int: float, pretension: float) -> tuple:
-        """Advance the state over ``h`` [s] with inputs held constant; return the new state.
+        """Advance the state over ``h`` [s] with inputs held constant; return the new state."""
+        if self.optimised:
+            self.state = self._optimised_step(h, tau_i, tau_int, pretension)
+        else:
+            self.state = integrate(self.params, self.state, h, self.substeps, tau_i, tau_int, pretension)
+        self.tau_applied = tau_i
+        self.tau_i_meas = self._measure(tau_i)
+        return self.state
 
-        Eqs. (6), (18), (20)/(51) and (21) are written out inline with their
-        constants bound once, at construction (the hot loop of the whole co-simulation: 4 stages x
-        ``substeps`` per step); every product and sum is evaluated in the same
-        order as :meth:`MaccepaGeometry.elastic_torque`, :meth:`GravityLoad.torque`
-        and :meth:`InputFriction.torque`, so the result is bit-identical to
-        calling them.
+    def _optimised_step(self, h: float, tau_i: float, tau_int: float, pretension: float) -> tuple:
+        """:func:`integrate` without unmodelled friction, written out with its constants bound once.
+
+        Eqs. (6), (18), (20)/(51) and (21) inline in the four RK4 stages, every product and sum in
+        the order of :func:`derivatives` and :func:`~sftc_core.integrator.rk4`, so the result is
+        bit-identical. Kept because it saves more than 10 % of a co-simulation step
+        (``benchmarks/bench_plants.py``).
         """
-        if self.params.unmodelled_friction is not None:
-            return self._step_with_unmodelled_friction(h, tau_i, tau_int, pretension)
         c_sq, c_cos, a_s, offset, mgl, trig, mu_c, mu_v, shape, j_o, j_i = self._constants
         p_rel = pretension - offset
         n = self.substeps
@@ -289,64 +306,7 @@ class MaccepaPlant:
             x1 += sixth * (x3 + 2.0 * y3 + 2.0 * z3 + w3)
             x2 += sixth * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
             x3 += sixth * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
-        self.state = (x0, x1, x2, x3)
-        self.tau_applied = tau_i
-        self.tau_i_meas = self._measure(tau_i)
-        return self.state
-
-    def _step_with_unmodelled_friction(self, h: float, tau_i: float, tau_int: float, pretension: float) -> tuple:
-        """:meth:`step` with the plant-only friction of :mod:`sftc_core.friction` added to Eq. (21)."""
-        p = self.params
-        geo = p.geometry
-        fric = p.friction
-        load = p.load
-        j_o = load.inertia
-        j_i = p.input_inertia
-        n = self.substeps
-        dt = h / n
-        half = 0.5 * dt
-        sixth = dt / 6.0
-        x0, x1, x2, x3 = self.state
-        elastic = geo.elastic_torque
-        gravity = load.torque
-        friction = combined_torque(fric, p.unmodelled_friction)
-        for _ in range(n):
-            # RK4 stage 1
-            ts = elastic(x1 - x0, pretension)
-            a1 = (ts - gravity(x0) - tau_int) / j_o
-            b1 = (tau_i - friction(x3) - ts) / j_i
-            # stage 2
-            y0 = x0 + half * x2
-            y1 = x1 + half * x3
-            y2 = x2 + half * a1
-            y3 = x3 + half * b1
-            ts = elastic(y1 - y0, pretension)
-            a2 = (ts - gravity(y0) - tau_int) / j_o
-            b2 = (tau_i - friction(y3) - ts) / j_i
-            # stage 3
-            z0 = x0 + half * y2
-            z1 = x1 + half * y3
-            z2 = x2 + half * a2
-            z3 = x3 + half * b2
-            ts = elastic(z1 - z0, pretension)
-            a3 = (ts - gravity(z0) - tau_int) / j_o
-            b3 = (tau_i - friction(z3) - ts) / j_i
-            # stage 4
-            w0 = x0 + dt * z2
-            w1 = x1 + dt * z3
-            w2 = x2 + dt * a3
-            w3 = x3 + dt * b3
-            ts = elastic(w1 - w0, pretension)
-            a4 = (ts - gravity(w0) - tau_int) / j_o
-            b4 = (tau_i - friction(w3) - ts) / j_i
-            x0 += sixth * (x2 + 2.0 * y2 + 2.0 * z2 + w2)
-            x1 += sixth * (x3 + 2.0 * y3 + 2.0 * z3 + w3)
-            x2 += sixth * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-            x3 += sixth * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
-        self.state = (x0, x1, x2, x3)
-        self.tau_applied = tau_i
-        self.tau_i_meas = self._measure(tau_i)
-        return self.state
+        return (x0, x1, x2, x3)
 
     @property
     def deflection(self) -> float:

@@ -47,8 +47,10 @@ def test_stiffness_slope_is_second_derivative(pretension):
 
 
 def test_torque_is_linear_in_pretension():
+    """Eq. (18) is linear in P with slope ``k L_C L_D sin(alpha) / L_CD(alpha)`` [N m/m] (its closed form)."""
+    k, lc, ld = GEO.spring_stiffness, GEO.lever_arm, GEO.output_link
     for a in ALPHAS:
-        slope = GEO.torque_per_pretension(a)
+        slope = k * lc * ld * math.sin(a) / math.sqrt(lc * lc + ld * ld - 2.0 * lc * ld * math.cos(a))
         for p in PRETENSIONS:
             assert GEO.elastic_torque(a, p + 1e-3) - GEO.elastic_torque(a, p) == pytest.approx(slope * 1e-3, rel=1e-9, abs=1e-12)
 

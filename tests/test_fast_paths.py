@@ -1,6 +1,7 @@
 """Tier 1/2: the speed-ups change no bits, or, for the EKF's update, only the last ones.
 
-Each fast path (inlined plant integrators, the UKF's scalar sigma points and
+Each fast path (the plants' optimised integrators against their readable
+form in sftc_core/maccepa.py and spea.py, the UKF's scalar sigma points and
 random-walk prediction, the EKF's preallocated Jacobian, the FMU's batched
 get/set) is compared with the plain formulation it replaces, and must agree
 exactly (``==``, not a tolerance): the 1e-9 FMU-vs-in-process tests and the
@@ -19,82 +20,52 @@ from filterpy.kalman import MerweScaledSigmaPoints
 from sftc_core.detection import normalised_update
 from sftc_core.ekf_stiffness import StiffnessEKF
 from sftc_core.loads import GravityLoad
-from sftc_core.maccepa import InputFriction, MaccepaGeometry, MaccepaParams, MaccepaPlant
+from sftc_core.friction import StribeckFriction
+from sftc_core.maccepa import InputFriction, MaccepaGeometry, MaccepaParams, MaccepaPlant, integrate
 from sftc_core.spea import SpeaParams, SpeaPlant
 from sftc_core.ukf_pretension import PretensionUKF, ScalarSigmaPoints
 
 
-def _reference_maccepa_step(plant, h, tau_i, tau_int, pretension):
-    """RK4 over ``h`` with Eq. (18), (20)/(51), (21) called through their methods (the pre-inlining plant)."""
-    p = plant.params
-    geo, fric, load = p.geometry, p.friction, p.load
-
-    def f(x0, x1, x2, x3):
-        ts = geo.elastic_torque(x1 - x0, pretension)
-        return x2, x3, (ts - load.torque(x0) - tau_int) / load.inertia, (tau_i - fric.torque(x3) - ts) / p.input_inertia
-
-    n = plant.substeps
-    dt = h / n
-    half, sixth = 0.5 * dt, dt / 6.0
-    x = plant.state
-    for _ in range(n):
-        k1 = f(*x)
-        y = tuple(xi + half * ki for xi, ki in zip(x, k1))
-        k2 = f(*y)
-        z = tuple(xi + half * ki for xi, ki in zip(x, k2))
-        k3 = f(*z)
-        w = tuple(xi + dt * ki for xi, ki in zip(x, k3))
-        k4 = f(*w)
-        x = tuple(xi + sixth * (a + 2.0 * b + 2.0 * c + d) for xi, a, b, c, d in zip(x, k1, k2, k3, k4))
-    return x
-
-
 @pytest.mark.parametrize("kind", ["pendulum", "lever"])
-def test_inlined_maccepa_step_is_bit_identical(kind):
-    """500 steps of random held inputs (torques +-5 N m, P 0..5 mm): every state component equal."""
+def test_optimised_maccepa_step_is_the_readable_one_bit_for_bit(kind):
+    """500 steps of random held inputs (torques +-5 N m, P 0..5 mm): the optimised RK4 of Eq. (6) equals
+    :func:`sftc_core.maccepa.integrate` (``derivatives`` through ``rk4``) in every state component."""
     params = MaccepaParams(load=GravityLoad(kind))
     fast = MaccepaPlant(params, (0.1, 0.25, 0.0, 0.0))
+    plain = MaccepaPlant(params, (0.1, 0.25, 0.0, 0.0), optimised=False)
+    assert fast.optimised and not plain.optimised
     rng = random.Random(7)
     for _ in range(500):
         u = (rng.uniform(-5, 5), rng.uniform(-3, 3), rng.uniform(0.0, 5e-3))
-        expected = _reference_maccepa_step(fast, 1e-3, *u)
-        assert fast.step(1e-3, *u) == expected
+        assert fast.step(1e-3, *u) == plain.step(1e-3, *u)
 
 
-@pytest.mark.parametrize("q", [2, 3, 4])
-def test_inlined_step_equals_reference_step(q):
-    """The per-stage function bound once per step equals SpeaPlant._accelerations (Eqs. 8, 22-32) exactly."""
-    plant = SpeaPlant(SpeaParams(), q)
-    rng = random.Random(q)
-    n = q - 1
-    for _ in range(300):
-        phi_o, dphi_o = rng.uniform(-1, 1), rng.uniform(-3, 3)
-        phi, dphi = [rng.uniform(-1, 1) for _ in range(n)], [rng.uniform(-3, 3) for _ in range(n)]
-        refs, vrefs = [rng.uniform(-1, 1) for _ in range(n)], [rng.uniform(-1, 1) for _ in range(n)]
-        k = [rng.uniform(5, 9) for _ in range(n)]
-        current, tau_int = rng.uniform(-5, 5), rng.uniform(-3, 3)
-        a, b, c, _ = plant._accelerations(phi_o, dphi_o, phi, dphi, current, refs, vrefs, k, tau_int)
-        assert plant._stage_function(current, k, tau_int)(phi_o, dphi_o, phi, dphi, refs, vrefs) == (a, b, c)
+def test_unmodelled_friction_takes_the_readable_step():
+    """With the plant-only Stribeck friction the plant integrates :func:`sftc_core.maccepa.derivatives` as written."""
+    params = MaccepaParams(unmodelled_friction=StribeckFriction())
+    plant = MaccepaPlant(params, (0.1, 0.25, 0.0, 0.3))
+    assert not plant.optimised
+    state = plant.state
+    assert plant.step(1e-3, 1.0, 0.5, 3.8e-3) == integrate(params, state, 1e-3, plant.substeps, 1.0, 0.5, 3.8e-3)
 
 
-def test_two_unit_integrator_is_bit_identical():
-    """q = 3 takes the scalar integrator; 1000 steps of it equal the generic list integrator in every output."""
+def test_optimised_spea_integrator_is_the_readable_one_bit_for_bit():
+    """q = 3: 1000 steps of the scalar integrator equal :func:`sftc_core.spea.integrate` in every output.
+
+    Random currents, stiffnesses and moving references (the setpoint speeds enter the drive loops
+    and the stage times), encoder noise on (the same generator stream)."""
     fast = SpeaPlant(SpeaParams(), 3, encoder_noise_variance=1e-6, seed=3)
-    generic = SpeaPlant(SpeaParams(), 3, encoder_noise_variance=1e-6, seed=3)
+    plain = SpeaPlant(SpeaParams(), 3, encoder_noise_variance=1e-6, seed=3, optimised=False)
+    assert fast.optimised and not plain.optimised
     rng = random.Random(11)
     for k in range(1000):
         refs = [0.5 * math.sin(1.2e-3 * k) + rng.uniform(-0.01, 0.01) for _ in range(2)]
         stiff = [7.4 + rng.uniform(-1, 1), 7.8 + rng.uniform(-1, 1)]
         u = (rng.uniform(-5, 5), refs, rng.uniform(-3, 3), stiff)
         fast.step(1e-3, *u)
-        # the generic path, on the same inputs
-        last = generic._last_phi_d if generic._last_phi_d is not None else list(refs)
-        vref = [(a - b) / 1e-3 for a, b in zip(refs, last)]
-        generic._last_phi_d = list(refs)
-        generic._integrate(1e-3, u[0], refs, vref, u[2], stiff)
-        generic._update_sensors(1e-3)
+        plain.step(1e-3, *u)
         for name in ("phi_o", "dphi_o", "phi", "dphi", "currents", "tau_o", "meas_phi_o", "meas_phi", "meas_dphi"):
-            assert getattr(fast, name) == getattr(generic, name), name
+            assert getattr(fast, name) == getattr(plain, name), name
 
 
 def test_scalar_sigma_points_equal_filterpys():

@@ -108,7 +108,7 @@ def test_maccepa_spring_functions_are_finite_for_finite_arguments(deflection, pr
     geo = MaccepaGeometry()
     try:
         values = (geo.elastic_torque(deflection, pretension), geo.stiffness(deflection, pretension),
-                  geo.stiffness_slope(deflection, pretension), geo.torque_per_pretension(deflection))
+                  geo.stiffness_slope(deflection, pretension))
     except ValueError as exc:
         assert math.isinf(deflection) and "math domain error" in str(exc)
         return
