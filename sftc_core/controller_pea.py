@@ -116,11 +116,15 @@ class SpeaController:
         elastic angles ``phi`` [rad], transducer torque ``tau_o`` [N m]; estimates ``k_hat`` [N m/rad];
         ``tau_int`` [N m] is used only with inertia shaping.
         """
+        c_eta = self.params.efficiency_factor(tau_o, dphi_o)  # measured power-flow direction, Eq. (28)
+        return self.law(c_eta, phi_o_d, dphi_o_d, ddphi_o_d, phi_o, dphi_o, phi, k_hat, tau_int)
+
+    def law(self, c_eta, phi_o_d, dphi_o_d, ddphi_o_d, phi_o, dphi_o, phi, k_hat, tau_int: float = 0.0):
+        """:meth:`compute` on the efficiency branch ``c_eta`` (eta or 1/eta) of the rigid unit, Eq. (28)."""
         p = self.params
         s = self.settings
         stiffness = list(k_hat) if s.use_estimates else list(s.nominal_stiffness)
         load = p.load
-        c_eta = p.efficiency_factor(tau_o, dphi_o)  # measured power-flow direction, Eq. (28)
         j_i = p.rigid_inertia(c_eta)  # Eq. (24)
         # 1-2: compensation torque and allocation
         torque = load.inertia * ddphi_o_d + load.torque(phi_o_d) + p.rigid_friction(dphi_o_d, c_eta)

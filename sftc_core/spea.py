@@ -142,14 +142,15 @@ class PositionLoop:
 
 
 def derivatives(params: SpeaParams, loop: PositionLoop, state: tuple, current_q: float, refs, speed_refs,
-                stiffness, tau_int: float) -> tuple:
+                stiffness, tau_int: float, c_eta=None) -> tuple:
     """Time derivative of the state ``(phi_o, dphi_o, phi_1..phi_n, dphi_1..dphi_n)`` and the drive currents.
 
     Inputs: rigid-unit current ``current_q`` I_q [A], the elastic units' position references
     ``refs`` [rad] and their speeds ``speed_refs`` [rad/s] (the drive loops of :class:`PositionLoop`),
     spring stiffnesses ``stiffness`` k_j [N m/rad], interaction torque ``tau_int`` [N m].
     Returns ``(dx/dt, (I_1..I_n))``: Eq. (8) with Eqs. (22)-(29) for the output, Eq. (30) with
-    Eqs. (31), (32) for each elastic unit.
+    Eqs. (31), (32) for each elastic unit. ``c_eta = (c_eta,o, c_eta,j)``, if given, holds the
+    efficiency factors instead of Eqs. (28), (32) (the stability analysis takes each branch apart).
     """
     n = len(stiffness)
     phi_o, dphi_o = state[0], state[1]
@@ -158,10 +159,11 @@ def derivatives(params: SpeaParams, loop: PositionLoop, state: tuple, current_q:
     ddphi = []
     for k, pj, vj, i_j in zip(stiffness, phi, dphi, currents):
         tau_j = k * (pj - phi_o)  # Eq. (31)
-        ddphi.append(params.elastic_acceleration(i_j, vj, tau_j, params.efficiency_factor(tau_j, vj)))  # Eqs. (30), (32)
+        c_j = params.efficiency_factor(tau_j, vj) if c_eta is None else c_eta[1]  # Eq. (32)
+        ddphi.append(params.elastic_acceleration(i_j, vj, tau_j, c_j))  # Eq. (30)
     f_s = spring_torque(stiffness, phi_o, phi)  # Eq. (22)
     tau_g = params.load.torque(phi_o)  # Eq. (26)
-    c_o = params.efficiency_factor(tau_g + f_s + tau_int, dphi_o)  # Eq. (28) on tau_o of Eq. (29)
+    c_o = params.efficiency_factor(tau_g + f_s + tau_int, dphi_o) if c_eta is None else c_eta[0]  # Eq. (28), (29)
     ddphi_o = (params.rigid_torque(current_q, c_o) - params.rigid_friction(dphi_o, c_o) - tau_g - tau_int
                - f_s) / params.rigid_inertia(c_o)  # Eqs. (8), (24), (25), (27)
     return (dphi_o, ddphi_o, *dphi, *ddphi), currents

@@ -18,23 +18,28 @@ controller compensates at the sampled speed), a steady interaction torque
 ``tau_int`` (0 unless the scenario pushes continuously, Section 5.3), and the
 static deflection solving ``f_s(alpha) = tau_g,o(phi_o) + tau_int``.
 
-Linearisation (``r = J_i / J_i,d``, ``c_f = d tau_fric,i / d dphi_i``):
-``d tau_i = (1 - r) k_s (d phi_i - d phi_o) - r k_c d phi_i + (c_f - r d_c) d dphi_i``.
-The plant's input damping is ``c_f + c_u`` with ``c_u`` the slope of its
+The linearisation is taken numerically from the functions the co-simulation
+runs (:mod:`sftc_core.linearise`): plant :func:`sftc_core.maccepa.derivatives`
+and :meth:`~sftc_core.controller_sea.MaccepaController.compute`. Its closed form,
+which the tests check it against (``r = J_i / J_i,d``, ``c_f = d tau_fric,i / d dphi_i``):
+``d tau_i = (1 - r) k_s (d phi_i - d phi_o) - r k_c d phi_i + (c_f - r d_c) d dphi_i``;
+the plant's input damping is ``c_f + c_u`` with ``c_u`` the slope of its
 unmodelled friction (:mod:`sftc_core.friction`; 0 when off), which the
 controller does not compensate.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import expm
 
-from .controller_sea import SeaControlSettings
+from .controller_sea import MaccepaController, SeaControlSettings
 from .impedance import adapt_sea
-from .maccepa import MaccepaParams
+from .linearise import jacobian
+from .maccepa import MaccepaParams, derivatives
 from .newton import solve_increasing
 
 
@@ -86,17 +91,15 @@ def eq7_eigenvalues(output_inertia: float, desired_inertia: float, d_c: float, k
     return np.linalg.eigvals(a)
 
 
-def _friction_slope(params: MaccepaParams, speed: float) -> float:
-    f = params.friction
-    sech = 1.0 / math.cosh(f.shape * speed)
-    return f.viscous + f.coulomb * f.shape * sech * sech
-
-
 def linear_loop(params: MaccepaParams, settings: SeaControlSettings, point: OperatingPoint):
     """Return ``(A, B, G, info)``: plant ``dx = A x + B d_tau``, controller ``d_tau = G x``.
 
-    State ``x = (d phi_o, d phi_i, d dphi_o, d dphi_i)``; ``info`` holds the
-    deflection, ``k_s`` and ``k_c`` at the point.
+    State ``x = (d phi_o, d phi_i, d dphi_o, d dphi_i)`` about ``(phi_o, phi_o + alpha, 0, dphi_i)``;
+    ``info`` holds the deflection, ``k_s`` and ``k_c`` at the point. ``A`` and ``B`` are the
+    Jacobians of :func:`sftc_core.maccepa.derivatives` (Eq. 6), ``G`` that of
+    :meth:`MaccepaController.compute` in the measurements, with the reference at the point
+    (``phi_o,d = phi_o``, its derivatives 0), ``P-hat = P`` and ``k_s-hat = k_s`` (Eq. 44),
+    and the Newton-Raphson warm start the same for every evaluation.
     """
     geo = params.geometry
     load = params.load
@@ -107,24 +110,27 @@ def linear_loop(params: MaccepaParams, settings: SeaControlSettings, point: Oper
         -settings.max_deflection, settings.max_deflection,
     ).root
     k_s = geo.stiffness(alpha, p)
-    g_slope = load.torque_slope(point.phi_o)
-    c_f = _friction_slope(params, point.dphi_i)
-    c_u = 0.0 if params.unmodelled_friction is None else params.unmodelled_friction.slope(point.dphi_i)
-    j_o = load.inertia
-    j_i = params.input_inertia
-    j_id = j_i if settings.desired_inertia is None else settings.desired_inertia
-    r = j_i / j_id
     k_c = adapt_sea(k_s, settings.interaction_stiffness, settings.min_stiffness_ratio).k_c
-    a = np.array(
-        [
-            [0.0, 0.0, 1.0, 0.0],
-            [0.0, 0.0, 0.0, 1.0],
-            [(-k_s - g_slope) / j_o, k_s / j_o, 0.0, 0.0],
-            [k_s / j_i, -k_s / j_i, 0.0, -(c_f + c_u) / j_i],
-        ]
-    )
-    b = np.array([[0.0], [0.0], [0.0], [1.0 / j_i]])
-    g = np.array([[-(1.0 - r) * k_s, (1.0 - r) * k_s - r * k_c, 0.0, c_f - r * settings.damping]])
+    x0 = (point.phi_o, point.phi_o + alpha, 0.0, point.dphi_i)
+    speed_scale = 1.0 / params.friction.shape  # the tanh of Eq. (21) bends on 1/S [rad/s]
+    if params.unmodelled_friction is not None:
+        speed_scale = min(speed_scale, 1.0 / params.unmodelled_friction.shape, params.unmodelled_friction.stribeck_speed)
+    # Eq. (18) bends on the deflection |L_D - L_C| / sqrt(L_C L_D) (0.14 rad for Table 1: where L_CD
+    # grows from its minimum), gravity on 1 rad; the output speed enters linearly
+    angle_scale = min(1.0, geo.offset / math.sqrt(geo.lever_arm * geo.output_link))
+    scales = (angle_scale, angle_scale, 1.0, speed_scale)
+
+    tau_0 = point.tau_int
+    a = jacobian(lambda x: derivatives(params, tuple(x), 0.0, tau_0, p), x0, scales)
+    b = jacobian(lambda u: derivatives(params, x0, u[0], tau_0, p), (0.0,), (1.0,))  # linear in tau_i
+    controller = MaccepaController(params, dataclasses.replace(settings, use_estimates=True))
+    guess = controller.save_state()
+
+    def torque(x):
+        controller.restore_state(guess)
+        return (controller.compute(point.phi_o, 0.0, 0.0, 0.0, 0.0, *x, p, k_s).tau_i,)
+
+    g = jacobian(torque, x0, scales)
     return a, b, g, {"deflection": alpha, "k_s": k_s, "k_c": k_c}
 
 

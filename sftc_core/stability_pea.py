@@ -19,20 +19,24 @@ elastic units; this module linearises what the co-simulation runs:
 Estimates are taken as exact (``k-hat_j = k_j``; the EKFs' slow dynamics are not
 part of this check), so the transducer's ``tau_int`` of the inertia-shaping branch
 and the allocated setpoints ``Phi_d`` (functions of the reference only) carry no
-feedback: the loop closes through ``I_q`` alone. With ``r = J_i / J_i,d``:
+feedback: the loop closes through ``I_q`` alone. The linearisation is taken numerically from
+the functions the co-simulation runs (:mod:`sftc_core.linearise`); its closed form, which the
+tests check it against, is, with ``r = J_i / J_i,d``:
 ``d tau_i = (k_g + (1 - r) k_s - r k_c) d phi_o - (1 - r) sum_j k_j d phi_j + (B_m r^2 c_eta,o - r d_c) d m``.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from .controller_pea import PeaControlSettings
+from .controller_pea import PeaControlSettings, SpeaController
 from .errors import ParameterError
 from .impedance import adapt_pea
-from .spea import PositionLoop, SpeaParams
+from .linearise import jacobian
+from .spea import PositionLoop, SpeaParams, derivatives
 from .stability import zoh
 
 
@@ -94,45 +98,43 @@ def linear_loop(params: SpeaParams, settings: PeaControlSettings, point: PeaOper
                 loop: PositionLoop = PositionLoop()):
     """Return ``(A, B, G, info)``: plant ``dx = A x + B dI_q``, controller ``dI_q = G [x; m]``.
 
-    State ``x = (phi_o, dphi_o, phi_1..phi_n, dphi_1..dphi_n)``, ``m`` the filtered
-    output speed; ``info`` holds ``k_s``, ``k_c``, ``J_i`` and ``J_i,d``.
+    State ``x = (phi_o, dphi_o, phi_1..phi_n, dphi_1..dphi_n)`` about the output at ``phi_o`` at
+    rest with the elastic units at their setpoints ``phi_j = phi_o``; ``m`` the filtered output
+    speed; ``info`` holds ``k_s``, ``k_c``, ``J_i`` and ``J_i,d``. ``A`` and ``B`` are the
+    Jacobians of :func:`sftc_core.spea.derivatives` on the point's efficiency branches, ``G``
+    that of :meth:`SpeaController.law` on the controller's branch in ``(phi_o, phi_j, m)``,
+    with the reference at the point, ``k-hat = k`` and ``tau_int`` held (no feedback).
     """
     k = [float(v) for v in point.stiffness]
     n = len(k)
     if n < 1:
         raise ParameterError("the +SPEA needs at least one elastic unit for the stability check")
     p = params
-    r = p.ratio
     c_o, c_j, c_c = point.c_o, point.c_j, point.controller_branch
     j_i = p.rigid_inertia(c_o)  # Eq. (24), the plant's
     j_i_ctrl = p.rigid_inertia(c_c)  # the controller's model of it
     j_id = j_i_ctrl if settings.desired_inertia is None else settings.desired_inertia
-    ratio = j_i_ctrl / j_id
     k_s = sum(k)  # Eq. (23)
     k_c = adapt_pea(k_s, settings.interaction_stiffness, settings.min_virtual_stiffness).k_c  # Eq. (17)
-    k_g = p.load.torque_slope(point.phi_o)
-    j_u = p.motor_inertia * r
-    dim = 2 + 2 * n
-    a = np.zeros((dim, dim))
-    a[0, 1] = 1.0
-    a[1, 0] = -(k_g + k_s) / j_i  # Eq. (8): gravity and springs
-    a[1, 1] = -p.motor_damping * r * r * c_o / j_i  # Eq. (25)
-    for j, kj in enumerate(k):
-        pj, vj = 2 + j, 2 + n + j
-        a[1, pj] = kj / j_i
-        a[pj, vj] = 1.0
-        # Eq. (30) with the drive's PD current I_j = -kp phi_j - kd dphi_j (setpoints carry no feedback)
-        a[vj, pj] = (-p.torque_constant * loop.kp - kj / (r * c_j)) / j_u
-        a[vj, vj] = (-p.torque_constant * loop.kd - p.motor_damping * r) / j_u
-        a[vj, 0] = kj / (r * c_j) / j_u
-    b = np.zeros((dim, 1))
-    b[1, 0] = p.torque_constant * r * c_o / j_i  # Eq. (27)
-    gain = 1.0 / (p.torque_constant * r * c_c)  # Eq. (27) inverted with the controller's branch
-    g = np.zeros((1, dim + 1))
-    g[0, 0] = (k_g + (1.0 - ratio) * k_s - ratio * k_c) * gain
-    for j, kj in enumerate(k):
-        g[0, 2 + j] = -(1.0 - ratio) * kj * gain
-    g[0, dim] = (p.motor_damping * r * r * c_c - ratio * settings.damping) * gain
+    refs, zeros = [point.phi_o] * n, [0.0] * n
+    x0 = (point.phi_o, 0.0, *refs, *zeros)
+    scales = (1.0,) * len(x0)  # angles on 1 rad; the speeds enter linearly (the branches are held)
+
+    def plant(x, current_q=0.0):
+        return derivatives(p, loop, tuple(x), current_q, refs, zeros, k, 0.0, (c_o, c_j))[0]
+
+    a = jacobian(plant, x0, scales)
+    b = jacobian(lambda u: plant(x0, u[0]), (0.0,), (1.0,))  # linear in I_q, Eq. (27)
+    controller = SpeaController(p, dataclasses.replace(settings, use_estimates=True))
+
+    def current(v):  # v = (phi_o, phi_1..phi_n, m): what the controller reads
+        return (controller.law(c_c, point.phi_o, 0.0, 0.0, v[0], v[-1], v[1:-1], k, 0.0).current_q,)
+
+    g_read = jacobian(current, (point.phi_o, *refs, 0.0), (1.0,) * (n + 2))
+    g = np.zeros((1, len(x0) + 1))
+    g[0, 0] = g_read[0, 0]
+    g[0, 2:2 + n] = g_read[0, 1:n + 1]
+    g[0, -1] = g_read[0, -1]
     return a, b, g, {"k_s": k_s, "k_c": k_c, "J_i": j_i, "J_i_d": j_id}
 
 
