@@ -84,8 +84,3 @@ def update_generated(path: Path) -> bool:
         path.write_text(new, encoding="utf-8")
         return True
     return False
-
-
-def update_readme(path: Path) -> bool:
-    """Rewrite README's generated port tables; return True if they changed."""
-    return update_generated(path)

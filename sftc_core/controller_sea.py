@@ -149,7 +149,9 @@ class MaccepaController:
         """Compute one control sample from the reference (and its 1st-4th time derivatives) and the measurements.
 
         Angles [rad] and their derivatives [rad/s^n]; ``p_hat`` [m] and ``k_s_hat``
-        [N m/rad] from the observer (ignored when ``use_estimates`` is False).
+        [N m/rad] from the observer (ignored when ``use_estimates`` is False). One pretension
+        serves the whole sample: ``max(P-hat, min_pretension)``; ``k_s_hat`` (Eq. (44) at P-hat)
+        is used while P-hat is above the clamp, Eq. (44) at the clamp below it.
         """
         p = self.params
         s = self.settings
@@ -157,9 +159,12 @@ class MaccepaController:
         load = p.load
         j_o = load.inertia
         deflection = phi_i - phi_o
-        if s.use_estimates:
-            pretension = p_hat if p_hat > s.min_pretension else s.min_pretension
-            k_s = k_s_hat
+        if s.use_estimates and p_hat > s.min_pretension:
+            pretension = p_hat
+            k_s = k_s_hat  # Eq. (44) at P-hat, from the observer
+        elif s.use_estimates:  # P-hat clamped: Eqs. (3), (17) and (1) all see the clamped pretension
+            pretension = s.min_pretension
+            k_s = geo.stiffness(deflection, pretension)  # Eq. (44) at the clamped P-hat
         else:
             pretension = s.nominal_pretension
             k_s = geo.stiffness(deflection, pretension)  # Eq. (19) with the nominal pretension

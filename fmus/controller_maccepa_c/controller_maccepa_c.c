@@ -15,7 +15,8 @@
  * excess precision (-ffp-contract=off, no -ffast-math) and the libm Python uses.
  *
  * One control sample, SI units (Velasco-Guillen et al., Sections 2, 3.1, 3.4, 4.3.1):
- *   P      = max(P-hat, P_min), k_s = k_s-hat    (use_estimates; else P_nominal and Eq. 19 at alpha)
+ *   P      = max(P-hat, P_min), k_s = k_s-hat if P-hat > P_min, else Eq. (44) at P_min
+ *            (use_estimates; else P_nominal and Eq. 19 at alpha): one clamped pretension throughout
  *   alpha_d: f_s(alpha_d; P) = J_o ddphi_o,d + tau_g(phi_o,d)        Eq. (3), Newton-Raphson Eq. (33)
  *            safeguarded by bisection in [-alpha_max, alpha_max], warm-started from the last sample
  *   dalpha_d  = (J_o d3phi_o,d + tau_g' dphi_o,d) / k_s,d            Eq. (3) differentiated once ...
@@ -23,6 +24,7 @@
  *   k_c    = k_s k_int,d / (k_s - k_int,d), k_s >= k_s_min_ratio k_int,d           Eq. (17), SEA
  *   u      = J_i ddphi_i,d + f_s(alpha_d) + k_c (phi_i,d - phi_i) + d_c (dphi_i,d - dphi_i)   Eq. (2)
  *   tau_i  = (J_i/J_i,d) u + (1 - J_i/J_i,d) f_s(phi_i - phi_o) + tau_fric,i(dphi_i)           Eq. (1)
+ *            (J_i_d = 0: J_i,d = J_i, no inertia shaping)
  * The Newton-Raphson iterations are bounded by nr_max_iter; the only memory is
  * its warm start alpha_d, committed by fmi2DoStep (sftc_component.h).
  */
@@ -147,7 +149,7 @@ static fmi2Status model_derive(Instance *c) {
         py_repr(x[VR_k_int_d], r, sizeof r);
         return refuse(c, "k_int_d = %s N.m/rad must be > 0 (Eq. 12)", r);
     }
-    if (require_positive(c, "desired inertia J_i,d", x[VR_J_i_d], "kg m^2") ||
+    if ((x[VR_J_i_d] != 0.0 && require_positive(c, "desired inertia J_i,d", x[VR_J_i_d], "kg m^2")) ||
         require_nonnegative(c, "virtual damping d_c", x[VR_d_c], "N m s/rad") ||
         require_positive(c, "interaction stiffness k_int,d", x[VR_k_int_d], "N m/rad") ||
         require_finite(c, "nominal pretension", x[VR_P_nominal]) || require_finite(c, "min_stiffness_ratio", x[VR_k_s_min_ratio]))
@@ -190,8 +192,13 @@ static fmi2Status model_evaluate(Instance *c) {
     }
     deflection = x[VR_phi_i] - x[VR_phi_o];
     if (c->integer[VR_use_estimates]) {
-        P = x[VR_P_hat] > x[VR_P_min] ? x[VR_P_hat] : x[VR_P_min];
-        k_s = x[VR_k_s_hat];
+        if (x[VR_P_hat] > x[VR_P_min]) {          /* Eq. (44) at P-hat, from the observer */
+            P = x[VR_P_hat];
+            k_s = x[VR_k_s_hat];
+        } else {                                  /* P-hat clamped: Eq. (44) at the clamped pretension */
+            P = x[VR_P_min];
+            k_s = stiffness(g, deflection, P);
+        }
     } else {
         P = x[VR_P_nominal];
         k_s = stiffness(g, deflection, P);                                    /* Eq. (19), nominal pretension */
@@ -220,7 +227,7 @@ static fmi2Status model_evaluate(Instance *c) {
     /* impedance law, Eqs. (1)-(2) (control_input, impedance_torque with tau_comp,i = 0) */
     u = x[VR_J_i] * ddphi_i_d + tau_s_d + k_c * (phi_i_d - x[VR_phi_i]) + x[VR_d_c] * (dphi_i_d - x[VR_dphi_i]);
     tau_c = elastic_torque(g, deflection, P);
-    ratio = x[VR_J_i] / x[VR_J_i_d];
+    ratio = x[VR_J_i] / (x[VR_J_i_d] > 0.0 ? x[VR_J_i_d] : x[VR_J_i]);   /* J_i_d = 0: no inertia shaping */
     tau_i = ratio * u + (1.0 - ratio) * tau_c + (x[VR_mu_c] * tanh(x[VR_S] * x[VR_dphi_i]) + x[VR_mu_v] * x[VR_dphi_i]) + 0.0;
     c->real[VR_tau_i] = tau_i;
     c->real[VR_phi_i_d] = phi_i_d;

@@ -22,7 +22,7 @@
     VARIABLE(P_hat, 9, REAL, INPUT, 0.0038, "", -INFINITY, INFINITY, "m", "estimated pretension from the observer, Eq. (43)") \
     VARIABLE(k_s_hat, 10, REAL, INPUT, 191.0, "", -INFINITY, INFINITY, "N.m/rad", "estimated stiffness from the observer, Eq. (44)") \
     VARIABLE(J_i, 11, REAL, PARAMETER, 0.00019, "", 0.0, INFINITY, "kg.m2", "input-side inertia J_i of the controller's model") \
-    VARIABLE(J_i_d, 12, REAL, PARAMETER, 0.0009500000000000001, "", 0.0, INFINITY, "kg.m2", "desired (shaped) input inertia J_i,d, Eq. (1); J_i,d = J_i switches shaping off") \
+    VARIABLE(J_i_d, 12, REAL, PARAMETER, 0.0009500000000000001, "", 0.0, INFINITY, "kg.m2", "desired (shaped) inertia J_i,d, Eq. (1); 0 means J_i,d = J_i (no inertia shaping)") \
     VARIABLE(d_c, 13, REAL, PARAMETER, 2.0, "", 0.0, INFINITY, "N.m.s/rad", "virtual damping d_c, Eq. (2)") \
     VARIABLE(k_int_d, 14, REAL, PARAMETER, 50.0, "", 0.0, INFINITY, "N.m/rad", "desired interaction stiffness k_int,d, Eq. (17); Eq. (12) needs 0 < k_int,d < k_s") \
     VARIABLE(k, 15, REAL, PARAMETER, 118300.0, "", 0.0, INFINITY, "N/m", "linear spring stiffness k (Table 1)") \

@@ -103,7 +103,7 @@
 		<ScalarVariable name="J_i" valueReference="11" description="input-side inertia J_i of the controller's model" causality="parameter" variability="fixed">
 			<Real start="0.00019" unit="kg.m2" min="0.0" />
 		</ScalarVariable>
-		<ScalarVariable name="J_i_d" valueReference="12" description="desired (shaped) input inertia J_i,d, Eq. (1); J_i,d = J_i switches shaping off" causality="parameter" variability="fixed">
+		<ScalarVariable name="J_i_d" valueReference="12" description="desired (shaped) inertia J_i,d, Eq. (1); 0 means J_i,d = J_i (no inertia shaping)" causality="parameter" variability="fixed">
 			<Real start="0.0009500000000000001" unit="kg.m2" min="0.0" />
 		</ScalarVariable>
 		<ScalarVariable name="d_c" valueReference="13" description="virtual damping d_c, Eq. (2)" causality="parameter" variability="fixed">

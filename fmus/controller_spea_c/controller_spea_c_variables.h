@@ -28,7 +28,7 @@
     VARIABLE(m, 15, REAL, PARAMETER, 6.0, "", 0.0, INFINITY, "kg", "pendulum mass m (Table 2)") \
     VARIABLE(l, 16, REAL, PARAMETER, 0.26, "", 0.0, INFINITY, "m", "distance to the pendulum's centre of mass l (Table 2)") \
     VARIABLE(g, 17, REAL, PARAMETER, 9.81, "", 0.0, INFINITY, "m/s2", "gravitational acceleration g") \
-    VARIABLE(J_i_d, 18, REAL, PARAMETER, 0.0, "", 0.0, INFINITY, "kg.m2", "desired inertia J_i,d, Eq. (1); 0 means J_i,d = J_i (no inertia shaping, the paper's setting)") \
+    VARIABLE(J_i_d, 18, REAL, PARAMETER, 0.0, "", 0.0, INFINITY, "kg.m2", "desired (shaped) inertia J_i,d, Eq. (1); 0 means J_i,d = J_i (no inertia shaping)") \
     VARIABLE(d_c, 19, REAL, PARAMETER, 1.0, "", 0.0, INFINITY, "N.m.s/rad", "virtual damping d_c, Eq. (2)") \
     VARIABLE(k_int_d, 20, REAL, PARAMETER, 100.0, "", 0.0, INFINITY, "N.m/rad", "desired interaction stiffness k_int,d; Eq. (12) needs k_int,d > sum k_j") \
     VARIABLE(allocation, 21, STRING, PARAMETER, 0.0, "least-squares", -INFINITY, INFINITY, "", "control allocation: 'least-squares', 'equal', 'none', 'printed' (least-squares: Eq. 34 with the load-carrying sign; printed: Eq. 34's printed sign)") \

@@ -114,7 +114,7 @@
 		<ScalarVariable name="g" valueReference="17" description="gravitational acceleration g" causality="parameter" variability="fixed">
 			<Real start="9.81" unit="m/s2" min="0.0" />
 		</ScalarVariable>
-		<ScalarVariable name="J_i_d" valueReference="18" description="desired inertia J_i,d, Eq. (1); 0 means J_i,d = J_i (no inertia shaping, the paper's setting)" causality="parameter" variability="fixed">
+		<ScalarVariable name="J_i_d" valueReference="18" description="desired (shaped) inertia J_i,d, Eq. (1); 0 means J_i,d = J_i (no inertia shaping)" causality="parameter" variability="fixed">
 			<Real start="0" unit="kg.m2" min="0.0" />
 		</ScalarVariable>
 		<ScalarVariable name="d_c" valueReference="19" description="virtual damping d_c, Eq. (2)" causality="parameter" variability="fixed">

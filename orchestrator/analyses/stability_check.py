@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sftc_core.blocks.common import desired_inertia_from
 from sftc_core.blocks.controller_maccepa import MaccepaControllerBlock
 from sftc_core.blocks.controller_spea import SpeaControllerBlock
 from sftc_core.blocks.plant_maccepa import MaccepaPlantBlock, plant_params_from
@@ -103,7 +104,8 @@ class StabilityReport:
         return "\n".join(lines)
 
 
-def _block_with(block, values: dict):
+def block_with(block, values: dict):
+    """``block`` with the parameter ``values`` (name -> SI value) set on it, as the master sets them."""
     for name, value in values.items():
         setattr(block, name, value)
     return block
@@ -150,10 +152,10 @@ def check_scenario(master, n_angles: int = 9) -> StabilityReport | None:
     delay = 1 if master.scenario.algorithm == "jacobi" else 0
     step = master.scenario.step
     if "controller_maccepa" in by_model:
-        plant = _block_with(MaccepaPlantBlock(), params.get(by_model.get("plant_maccepa"), {}))
-        ctrl = _block_with(MaccepaControllerBlock(), params.get(by_model["controller_maccepa"], {}))
-        scen = _block_with(ScenarioBlock(), params.get(by_model.get("scenario_maccepa"), {}))
-        settings = SeaControlSettings(desired_inertia=ctrl.J_i_d, damping=ctrl.d_c, interaction_stiffness=ctrl.k_int_d,
+        plant = block_with(MaccepaPlantBlock(), params.get(by_model.get("plant_maccepa"), {}))
+        ctrl = block_with(MaccepaControllerBlock(), params.get(by_model["controller_maccepa"], {}))
+        scen = block_with(ScenarioBlock(), params.get(by_model.get("scenario_maccepa"), {}))
+        settings = SeaControlSettings(desired_inertia=desired_inertia_from(ctrl), damping=ctrl.d_c, interaction_stiffness=ctrl.k_int_d,
                                       min_stiffness_ratio=ctrl.k_s_min_ratio, max_deflection=ctrl.alpha_max)
         plant_params = plant_params_from(plant)
         angles, peak_speed = _reference_range(scen, n_angles)
@@ -173,10 +175,10 @@ def check_scenario(master, n_angles: int = 9) -> StabilityReport | None:
     if "controller_spea" in by_model:
         c_name = by_model["controller_spea"]
         q = _unit_count(master, c_name)
-        plant = _block_with(SpeaPlantBlock(q), params.get(by_model.get("plant_spea"), {}))
-        ctrl = _block_with(SpeaControllerBlock(q), params.get(c_name, {}))
-        scen = _block_with(ScenarioBlock(spea_faults(q)), params.get(by_model.get("scenario_spea"), {}))
-        settings = PeaControlSettings(desired_inertia=ctrl.J_i_d if ctrl.J_i_d > 0.0 else None, damping=ctrl.d_c,
+        plant = block_with(SpeaPlantBlock(q), params.get(by_model.get("plant_spea"), {}))
+        ctrl = block_with(SpeaControllerBlock(q), params.get(c_name, {}))
+        scen = block_with(ScenarioBlock(spea_faults(q)), params.get(by_model.get("scenario_spea"), {}))
+        settings = PeaControlSettings(desired_inertia=desired_inertia_from(ctrl), damping=ctrl.d_c,
                                       interaction_stiffness=ctrl.k_int_d, allocation=ctrl.allocation,
                                       nominal_stiffness=tuple(getattr(ctrl, f"k_nominal_{j}") for j in range(1, q)),
                                       min_virtual_stiffness=ctrl.k_c_min)

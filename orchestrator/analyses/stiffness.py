@@ -41,7 +41,7 @@ from ..engine.master import Master
 from ..system.contract import components_by_contract
 from ..system.scenario import load_scenario
 from .metrics import column
-from .stability_check import _block_with, check_scenario
+from .stability_check import block_with, check_scenario
 from .stiffness_model import check_bounds, expected_and_period, initial_state
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -257,7 +257,7 @@ def _rows(actuator, master, c, d, k_int_d, timeline, fault_value, saturated):
     if actuator == "maccepa":
         from sftc_core.blocks.plant_maccepa import MaccepaPlantBlock
 
-        load = maccepa_params_from(_block_with(MaccepaPlantBlock(), master.parameters.get(by["plant_maccepa"], {}))).load
+        load = maccepa_params_from(block_with(MaccepaPlantBlock(), master.parameters.get(by["plant_maccepa"], {}))).load
     rows = []
     nominal = {}
     for phase in ("before", "after"):

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 
-from sftc_core.blocks.common import maccepa_params_from
+from sftc_core.blocks.common import desired_inertia_from, maccepa_params_from
 from sftc_core.blocks.spea_common import spea_params_from
 from sftc_core.controller_pea import PeaControlSettings, allocate
 from sftc_core.controller_sea import SeaControlSettings
@@ -24,7 +24,7 @@ from sftc_core.stability_pea import PeaOperatingPoint
 from sftc_core.stability_pea import analyse as analyse_pea
 
 from ..system.contract import components_by_contract
-from .stability_check import _block_with
+from .stability_check import block_with
 
 
 def _components(master):
@@ -37,8 +37,8 @@ def _sea_static_points(master, k_int_d, torques, pretensions):
     from sftc_core.blocks.scenario import ScenarioBlock
 
     by = _components(master)
-    plant = _block_with(MaccepaPlantBlock(), master.parameters.get(by["plant_maccepa"], {}))
-    scen = _block_with(ScenarioBlock(), master.parameters.get(by["scenario_maccepa"], {}))
+    plant = block_with(MaccepaPlantBlock(), master.parameters.get(by["plant_maccepa"], {}))
+    scen = block_with(ScenarioBlock(), master.parameters.get(by["scenario_maccepa"], {}))
     params = maccepa_params_from(plant)
     geo, load = params.geometry, params.load
     ref = scen.ref_offset
@@ -111,8 +111,8 @@ def initial_state(actuator: str, master) -> list:
 
     k = _spea_stiffness(master)
     q = len(k) + 1
-    plant = _block_with(SpeaPlantBlock(q), master.parameters.get(by["plant_spea"], {}))
-    scen = _block_with(ScenarioBlock(spea_faults(q)), master.parameters.get(by["scenario_spea"], {}))
+    plant = block_with(SpeaPlantBlock(q), master.parameters.get(by["plant_spea"], {}))
+    scen = block_with(ScenarioBlock(spea_faults(q)), master.parameters.get(by["scenario_spea"], {}))
     params = spea_params_from(plant)
     ref = scen.ref_offset
     alloc = master.parameters.get(by["controller_spea"], {}).get("allocation", "least-squares")
@@ -130,8 +130,8 @@ def expected_and_period(actuator, master, k_int_d, fault_value, phase):
     if actuator == "maccepa":
         from sftc_core.blocks.controller_maccepa import MaccepaControllerBlock
 
-        c = _block_with(MaccepaControllerBlock(), ctrl)
-        settings = SeaControlSettings(desired_inertia=c.J_i_d, damping=c.d_c, interaction_stiffness=k_int_d,
+        c = block_with(MaccepaControllerBlock(), ctrl)
+        settings = SeaControlSettings(desired_inertia=desired_inertia_from(c), damping=c.d_c, interaction_stiffness=k_int_d,
                                       min_stiffness_ratio=c.k_s_min_ratio)
         p0 = master.parameters.get(by["scenario_maccepa"], {}).get("P_initial", 3.8e-3)
         p = p0 if phase == "before" else fault_value
@@ -147,10 +147,10 @@ def expected_and_period(actuator, master, k_int_d, fault_value, phase):
         if phase == "after":
             k = [fault_value] + k[1:]
         q = len(k) + 1
-        c = _block_with(SpeaControllerBlock(q), ctrl)
-        plant = _block_with(SpeaPlantBlock(q), master.parameters.get(by["plant_spea"], {}))
+        c = block_with(SpeaControllerBlock(q), ctrl)
+        plant = block_with(SpeaPlantBlock(q), master.parameters.get(by["plant_spea"], {}))
         params = spea_params_from(plant)
-        settings = PeaControlSettings(desired_inertia=c.J_i_d if c.J_i_d > 0 else None, damping=c.d_c,
+        settings = PeaControlSettings(desired_inertia=desired_inertia_from(c), damping=c.d_c,
                                       interaction_stiffness=k_int_d, min_virtual_stiffness=c.k_c_min)
         ref = master.parameters.get(by["scenario_spea"], {}).get("ref_offset", 0.0)
         spec = analyse_pea(params, settings, PeaOperatingPoint(ref, tuple(k), params.efficiency, params.efficiency))

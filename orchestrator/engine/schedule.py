@@ -56,8 +56,17 @@ def gauss_seidel_order(components, links, feedthrough: dict, system_path) -> tup
     for link in links:
         if link.src in graph and link.dst in graph and link.src != link.dst and link.src_var.name in feedthrough[link.src]:
             graph[link.dst].add(link.src)
+    # keep SSD order among independent samplers for reproducibility
+    order = _stable_topological(graph, {c: i for i, c in enumerate(components)}, system_path)
+    others = [c for c in components if not feedthrough[c]]
+    return tuple(order), tuple(others)
+
+
+def _stable_topological(graph: dict, rank: dict, system_path) -> list:
+    """The nodes of ``graph`` (node -> its predecessors) in dependency order, ties by ``rank``; a cycle is a WiringError."""
+    ts = TopologicalSorter(graph)
     try:
-        TopologicalSorter(graph).prepare()
+        ts.prepare()
     except CycleError as exc:
         cycle = " -> ".join(exc.args[1])
         raise WiringError(
@@ -65,16 +74,6 @@ def gauss_seidel_order(components, links, feedthrough: dict, system_path) -> tup
             "of its component, by the dependencies its model description declares); break it with a component "
             "without feedthrough or run with algorithm = \"jacobi\""
         ) from None
-    # keep SSD order among independent samplers for reproducibility
-    rank = {c: i for i, c in enumerate(components)}
-    order = _stable_topological(graph, rank)
-    others = [c for c in components if not feedthrough[c]]
-    return tuple(order), tuple(others)
-
-
-def _stable_topological(graph: dict, rank: dict) -> list:
-    ts = TopologicalSorter(graph)
-    ts.prepare()
     out = []
     while ts.is_active():
         ready = sorted(ts.get_ready(), key=rank.__getitem__)

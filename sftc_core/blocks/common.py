@@ -53,3 +53,17 @@ def load_from(block) -> GravityLoad:
 def maccepa_params_from(block) -> MaccepaParams:
     """Build :class:`MaccepaParams` from a block's parameter attributes (needs ``J_i``)."""
     return MaccepaParams(geometry_from(block), block.J_i, friction_from(block), load_from(block))
+
+
+#: What ``J_i_d = 0`` means, in both controllers' port descriptions and docs/contract.md
+NO_SHAPING = "0 means J_i,d = J_i (no inertia shaping)"
+
+
+def desired_inertia_port(default: float):
+    """The ``J_i_d`` parameter of both controllers: J_i,d [kg m^2] of Eq. (1), 0 for no inertia shaping."""
+    return parameter("J_i_d", default, "kg.m2", f"desired (shaped) inertia J_i,d, Eq. (1); {NO_SHAPING}", min=0.0)
+
+
+def desired_inertia_from(block):
+    """The controller settings' ``desired_inertia`` from the ``J_i_d`` port: None (J_i,d = J_i) for 0."""
+    return block.J_i_d if block.J_i_d > 0.0 else None

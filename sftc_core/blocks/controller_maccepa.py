@@ -7,7 +7,8 @@ from ..controller_sea import MaccepaController, SeaControlSettings
 from ..errors import ParameterError
 from ..maccepa import MaccepaParams
 from ..ports import FeedthroughBlock, Port, parameter, real
-from .common import input_friction_ports, load_ports, maccepa_geometry_ports, maccepa_params_from
+from .common import (desired_inertia_from, desired_inertia_port, input_friction_ports, load_ports,
+                     maccepa_geometry_ports, maccepa_params_from)
 
 _P = MaccepaParams()
 _S = SeaControlSettings()
@@ -38,7 +39,7 @@ class MaccepaControllerBlock(FeedthroughBlock):
         real("P_hat", "input", 3.8e-3, "m", "estimated pretension from the observer, Eq. (43)"),
         real("k_s_hat", "input", 191.0, "N.m/rad", "estimated stiffness from the observer, Eq. (44)"),
         parameter("J_i", _P.input_inertia, "kg.m2", "input-side inertia J_i of the controller's model", min=0.0),
-        parameter("J_i_d", DEFAULT_DESIRED_INERTIA, "kg.m2", "desired (shaped) input inertia J_i,d, Eq. (1); J_i,d = J_i switches shaping off", min=0.0),
+        desired_inertia_port(DEFAULT_DESIRED_INERTIA),
         parameter("d_c", _S.damping, "N.m.s/rad", "virtual damping d_c, Eq. (2)", min=0.0),
         parameter("k_int_d", _S.interaction_stiffness, "N.m/rad", "desired interaction stiffness k_int,d, Eq. (17); Eq. (12) needs 0 < k_int,d < k_s", min=0.0),
         *maccepa_geometry_ports(),
@@ -66,7 +67,7 @@ class MaccepaControllerBlock(FeedthroughBlock):
         if not 0.0 < self.k_int_d:
             raise ParameterError(f"k_int_d = {self.k_int_d!r} N.m/rad must be > 0 (Eq. 12)")
         settings = SeaControlSettings(
-            desired_inertia=self.J_i_d, damping=self.d_c, interaction_stiffness=self.k_int_d,
+            desired_inertia=desired_inertia_from(self), damping=self.d_c, interaction_stiffness=self.k_int_d,
             nominal_pretension=self.P_nominal, use_estimates=bool(self.use_estimates),
             min_stiffness_ratio=self.k_s_min_ratio, min_pretension=self.P_min,
             newton_tolerance=self.nr_tol, newton_max_iterations=self.nr_max_iter, max_deflection=self.alpha_max,

@@ -7,6 +7,7 @@ from ..controller_pea import ALLOCATIONS, PeaControlSettings, SpeaController
 from ..spea import unit_count
 from ..errors import ParameterError
 from ..ports import FeedthroughBlock, Port, parameter, real
+from .common import desired_inertia_from, desired_inertia_port
 from .plant_spea import nominal_stiffness
 from .spea_common import spea_load_ports, spea_motor_ports, spea_params_from
 
@@ -34,7 +35,7 @@ class SpeaControllerBlock(FeedthroughBlock):
             *(real(f"k_hat_{j}", "input", nominal_stiffness(j), "N.m/rad", f"estimated stiffness of spring {j}") for j in units),
             *spea_motor_ports(),
             *spea_load_ports(),
-            parameter("J_i_d", 0.0, "kg.m2", "desired inertia J_i,d, Eq. (1); 0 means J_i,d = J_i (no inertia shaping, the paper's setting)", min=0.0),
+            desired_inertia_port(0.0),
             parameter("d_c", _S.damping, "N.m.s/rad", "virtual damping d_c, Eq. (2)", min=0.0),
             parameter("k_int_d", _S.interaction_stiffness, "N.m/rad", "desired interaction stiffness k_int,d; Eq. (12) needs k_int,d > sum k_j", min=0.0),
             parameter("allocation", _S.allocation, "", f"control allocation: {', '.join(repr(a) for a in ALLOCATIONS)} (least-squares: Eq. 34 with the load-carrying sign; printed: Eq. 34's printed sign)"),
@@ -53,7 +54,7 @@ class SpeaControllerBlock(FeedthroughBlock):
     def initialize(self, start_time: float) -> None:
         units = range(1, self.q)
         settings = PeaControlSettings(
-            desired_inertia=self.J_i_d if self.J_i_d > 0.0 else None, damping=self.d_c,
+            desired_inertia=desired_inertia_from(self), damping=self.d_c,
             interaction_stiffness=self.k_int_d, allocation=self.allocation,
             nominal_stiffness=tuple(getattr(self, f"k_nominal_{j}") for j in units),
             use_estimates=bool(self.use_estimates), min_virtual_stiffness=self.k_c_min,
