@@ -254,54 +254,36 @@ class MaccepaPlant:
         return self.state
 
     def _optimised_step(self, h: float, tau_i: float, tau_int: float, pretension: float) -> tuple:
-        """:func:`integrate` without unmodelled friction, written out with its constants bound once.
+        """:func:`integrate` without unmodelled friction, on scalars with its constants bound once.
 
-        Eqs. (6), (18), (20)/(51) and (21) inline in the four RK4 stages, every product and sum in
-        the order of :func:`derivatives` and :func:`~sftc_core.integrator.rk4`, so the result is
-        bit-identical. Kept because it saves more than 10 % of a co-simulation step
+        One stage function of Eqs. (6), (18), (20)/(51) and (21), every product and sum in the order
+        of :func:`derivatives`, and RK4 in the order of :func:`~sftc_core.integrator.rk4`, so the
+        result is bit-identical. Kept because it saves more than 10 % of a co-simulation step
         (``benchmarks/bench_plants.py``).
         """
         c_sq, c_cos, a_s, offset, mgl, trig, mu_c, mu_v, shape, j_o, j_i = self._constants
         p_rel = pretension - offset
+        sin, cos, sqrt, tanh = math.sin, math.cos, math.sqrt, math.tanh
+
+        def rate(x0, x1, x3):
+            d = x1 - x0
+            ts = a_s * sin(d) * (1.0 + p_rel / sqrt(c_sq - c_cos * cos(d)))  # Eq. (18)
+            return ((ts - mgl * trig(x0) - tau_int) / j_o,  # Eqs. (6a), (20)/(51)
+                    (tau_i - (mu_c * tanh(shape * x3) + mu_v * x3) - ts) / j_i)  # Eqs. (6b), (21)
+
         n = self.substeps
         dt = h / n
         half = 0.5 * dt
         sixth = dt / 6.0
         x0, x1, x2, x3 = self.state
-        sin, cos, sqrt, tanh = math.sin, math.cos, math.sqrt, math.tanh
         for _ in range(n):
-            # RK4 stage 1
-            d = x1 - x0
-            ts = a_s * sin(d) * (1.0 + p_rel / sqrt(c_sq - c_cos * cos(d)))  # Eq. (18)
-            a1 = (ts - mgl * trig(x0) - tau_int) / j_o  # Eq. (6a)
-            b1 = (tau_i - (mu_c * tanh(shape * x3) + mu_v * x3) - ts) / j_i  # Eqs. (6b), (21)
-            # stage 2
-            y0 = x0 + half * x2
-            y1 = x1 + half * x3
-            y2 = x2 + half * a1
-            y3 = x3 + half * b1
-            d = y1 - y0
-            ts = a_s * sin(d) * (1.0 + p_rel / sqrt(c_sq - c_cos * cos(d)))
-            a2 = (ts - mgl * trig(y0) - tau_int) / j_o
-            b2 = (tau_i - (mu_c * tanh(shape * y3) + mu_v * y3) - ts) / j_i
-            # stage 3
-            z0 = x0 + half * y2
-            z1 = x1 + half * y3
-            z2 = x2 + half * a2
-            z3 = x3 + half * b2
-            d = z1 - z0
-            ts = a_s * sin(d) * (1.0 + p_rel / sqrt(c_sq - c_cos * cos(d)))
-            a3 = (ts - mgl * trig(z0) - tau_int) / j_o
-            b3 = (tau_i - (mu_c * tanh(shape * z3) + mu_v * z3) - ts) / j_i
-            # stage 4
-            w0 = x0 + dt * z2
-            w1 = x1 + dt * z3
-            w2 = x2 + dt * a3
-            w3 = x3 + dt * b3
-            d = w1 - w0
-            ts = a_s * sin(d) * (1.0 + p_rel / sqrt(c_sq - c_cos * cos(d)))
-            a4 = (ts - mgl * trig(w0) - tau_int) / j_o
-            b4 = (tau_i - (mu_c * tanh(shape * w3) + mu_v * w3) - ts) / j_i
+            a1, b1 = rate(x0, x1, x3)
+            y0, y1, y2, y3 = x0 + half * x2, x1 + half * x3, x2 + half * a1, x3 + half * b1
+            a2, b2 = rate(y0, y1, y3)
+            z0, z1, z2, z3 = x0 + half * y2, x1 + half * y3, x2 + half * a2, x3 + half * b2
+            a3, b3 = rate(z0, z1, z3)
+            w0, w1, w2, w3 = x0 + dt * z2, x1 + dt * z3, x2 + dt * a3, x3 + dt * b3
+            a4, b4 = rate(w0, w1, w3)
             x0 += sixth * (x2 + 2.0 * y2 + 2.0 * z2 + w2)
             x1 += sixth * (x3 + 2.0 * y3 + 2.0 * z3 + w3)
             x2 += sixth * (a1 + 2.0 * a2 + 2.0 * a3 + a4)

@@ -144,13 +144,8 @@ def zoh(a: np.ndarray, b: np.ndarray, h: float):
     return e[:n, :n], e[:n, n:]
 
 
-def analyse(
-    params: MaccepaParams,
-    settings: SeaControlSettings,
-    point: OperatingPoint,
-    step: float = 1e-3,
-    delay_steps: int = 0,
-) -> LoopSpectrum:
+def analyse(params: MaccepaParams, settings: SeaControlSettings, point: OperatingPoint, step: float = 1e-3,
+            delay_steps: int = 0) -> LoopSpectrum:
     """Eigen-analysis at one operating point; ``delay_steps`` is 0 (Gauss-Seidel) or 1 (Jacobi)."""
     a, b, g, info = linear_loop(params, settings, point)
     continuous = np.linalg.eigvals(a + b @ g)

@@ -108,6 +108,7 @@ CONTROLLER_CASES = [
     ("controller_maccepa_c", {"use_estimates": False}, "nominal pretension, k_s of Eq. (19) at the measured deflection"),
     ("controller_maccepa_c", {"load": "lever", "alpha_max": 0.08, "P_min": 1e-3, "nr_max_iter": 4},
      "lever (Eq. 51): targets beyond f_s(0.08 rad) = 18 N m, Newton-Raphson ends at the bracket"),
+    ("controller_maccepa_c", {"J_i_d": 0.0}, "J_i_d = 0: J_i,d = J_i, no inertia shaping"),
     ("controller_spea_c", {}, "the Fig. 8 tuning, least-squares allocation with the load-carrying sign"),
     ("controller_spea_c", {"allocation": "equal", "k_int_d": 12.0}, "equal shares; Eq. (12) violated, k_c at k_c_min"),
     ("controller_spea_c", {"allocation": "none", "J_i_d": 0.05}, "no allocation, inertia shaping with tau_int of Eq. (29)"),
@@ -202,7 +203,8 @@ def test_feedthrough_outputs_follow_the_inputs_set_before_the_step(native, name)
 
 # (FMU, parameters): each is refused by the Python block at initialisation; the message must be the same
 PARAMETER_ERRORS = [
-    ("controller_maccepa_c", {"J_i_d": 0.0}),
+    ("controller_maccepa_c", {"J_i_d": math.inf}),
+    ("controller_maccepa_c", {"J_i_d": -1e-4}),
     ("controller_maccepa_c", {"L_C": 0.0645}),
     ("controller_maccepa_c", {"load": "hammock's"}),
     ("controller_maccepa_c", {"alpha_max": 2.0}),
@@ -219,6 +221,7 @@ PARAMETER_ERRORS = [
     ("controller_spea_c", {"k_nominal_2": 0.0}),
     ("controller_spea_c", {"J_m": 1e-300, "r": 1e-20}),
     ("controller_spea_c", {"k_int_d": 0.0}),
+    ("controller_spea_c", {"J_i_d": math.nan}),
     ("scenario_maccepa_c", {"P_step_times": "33.0 x", "P_step_values": "1 2"}),
     ("scenario_maccepa_c", {"P_step_times": "inf"}),
     ("scenario_maccepa_c", {"P_step_times": "33 68", "P_step_values": "0.002"}),

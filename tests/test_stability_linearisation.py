@@ -6,13 +6,14 @@ differences (:mod:`sftc_core.linearise`). The closed forms below are the
 linearisations written out by hand (Eqs. (6), (18), (21) with the SEA law
 Eqs. (1), (2), (17); Eqs. (8), (22)-(32) with the drive loops and the PEA law).
 
-Tolerance: the central difference's error is about ``(3 eps)^(2/3) = 7.6e-11``
-of ``|f| / s`` per column where ``s`` is the length the function bends on
-(module docstring of :mod:`sftc_core.linearise`). The lengths given are
-estimates (0.14 rad for Eq. (18), ``1/S`` for Eq. (21)), so a factor of ten
-either way is expected: each entry is checked to 1e-8 of its row's largest
-entry (measured: 6e-10 for the MACCEPA, 2e-11 for the +SPEA), which is far
-below what would change a spectral radius in its sixth digit.
+Tolerance: the extrapolated central difference's error is about
+``eps^(4/5) = 3e-13`` of ``|f| / s`` per column, where ``s`` is the length the
+function bends on (module docstring of :mod:`sftc_core.linearise`). The
+lengths given are estimates (0.14 rad for Eq. (18), ``1/S`` for Eq. (21)), so a
+factor of ten or more either way is expected: each entry is checked to 1e-10
+of its row's largest entry (measured: 5e-12 for the MACCEPA, 3e-13 for the
++SPEA). A lossless loop's eigenvalues at 1100 rad/s then stay within 1e-7 of
+the imaginary axis (tests/test_lever.py checks 1e-6).
 """
 import math
 
@@ -31,7 +32,7 @@ from sftc_core.spea import PositionLoop, SpeaParams
 from sftc_core import stability, stability_pea
 
 
-def _rows_close(numerical, closed, rel=1e-8):
+def _rows_close(numerical, closed, rel=1e-10):
     assert numerical.shape == closed.shape
     for row_n, row_c in zip(numerical, closed):
         scale = max(np.max(np.abs(row_c)), 1e-300)
@@ -39,12 +40,14 @@ def _rows_close(numerical, closed, rel=1e-8):
 
 
 def test_central_step_and_jacobian_of_a_known_function():
-    """The step is (3 eps)^(1/3) of the scale (or of |x| beyond it); d(sin x, x y^2)/d(x, y) to 1e-9."""
-    assert STEP_PER_SCALE == pytest.approx(8.735e-6, rel=1e-3)
+    """The step is eps^(1/5) of the scale (or of |x| beyond it); d(sin x, x y^2)/d(x, y) to 1e-12.
+
+    Error of the extrapolated central difference about eps^(4/5) = 3e-13 of the O(1) values here."""
+    assert STEP_PER_SCALE == pytest.approx(7.4009e-4, rel=1e-4)
     assert central_step(0.2, 1.0) == STEP_PER_SCALE and central_step(-3.0, 1.0) == 3.0 * STEP_PER_SCALE
     x, y = 0.7, -1.3
     j = jacobian(lambda v: (math.sin(v[0]), v[0] * v[1] ** 2), (x, y), (1.0, 1.0))
-    np.testing.assert_allclose(j, [[math.cos(x), 0.0], [y * y, 2 * x * y]], rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(j, [[math.cos(x), 0.0], [y * y, 2 * x * y]], rtol=0.0, atol=1e-12)
 
 
 def _sea_closed_form(params, settings, point):

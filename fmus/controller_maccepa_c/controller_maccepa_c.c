@@ -227,7 +227,7 @@ static fmi2Status model_evaluate(Instance *c) {
     /* impedance law, Eqs. (1)-(2) (control_input, impedance_torque with tau_comp,i = 0) */
     u = x[VR_J_i] * ddphi_i_d + tau_s_d + k_c * (phi_i_d - x[VR_phi_i]) + x[VR_d_c] * (dphi_i_d - x[VR_dphi_i]);
     tau_c = elastic_torque(g, deflection, P);
-    ratio = x[VR_J_i] / (x[VR_J_i_d] > 0.0 ? x[VR_J_i_d] : x[VR_J_i]);   /* J_i_d = 0: no inertia shaping */
+    ratio = x[VR_J_i] / (x[VR_J_i_d] != 0.0 ? x[VR_J_i_d] : x[VR_J_i]);   /* J_i_d = 0: no inertia shaping */
     tau_i = ratio * u + (1.0 - ratio) * tau_c + (x[VR_mu_c] * tanh(x[VR_S] * x[VR_dphi_i]) + x[VR_mu_v] * x[VR_dphi_i]) + 0.0;
     c->real[VR_tau_i] = tau_i;
     c->real[VR_phi_i_d] = phi_i_d;

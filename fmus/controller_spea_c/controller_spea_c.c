@@ -72,7 +72,8 @@ static fmi2Status model_derive(Instance *c) {
     char r[160], r2[40], r3[40];
     double inertia, jm = x[VR_J_m], ratio = x[VR_r], eta = x[VR_eta];
     int j;
-    if (require_nonnegative(c, "virtual damping d_c", x[VR_d_c], "N m s/rad") ||
+    if ((x[VR_J_i_d] != 0.0 && require_positive(c, "desired inertia J_i,d", x[VR_J_i_d], "kg m^2")) ||
+        require_nonnegative(c, "virtual damping d_c", x[VR_d_c], "N m s/rad") ||
         require_positive(c, "interaction stiffness k_int,d", x[VR_k_int_d], "N m/rad"))
         return fmi2Error;
     if (strcmp(allocation, "least-squares") == 0) c->m.allocation = LEAST_SQUARES;
@@ -169,7 +170,7 @@ static fmi2Status model_evaluate(Instance *c) {
     for (j = 0; j < N_ELASTIC; ++j) k[j] = c->integer[VR_use_estimates] ? x[VR_K_HAT[j]] : x[VR_K_NOMINAL[j]];
     f_s = 0.0;                                                             /* Eq. (22) at the measured angles */
     for (j = 0; j < N_ELASTIC; ++j) f_s = f_s + k[j] * (phi_o - x[VR_PHI[j]]);
-    if (x[VR_J_i_d] > 0.0) tau_int = tau_o - g->mgl * sin(phi_o) - f_s;    /* inertia shaping: Eq. (29) for tau_int */
+    if (x[VR_J_i_d] != 0.0) tau_int = tau_o - g->mgl * sin(phi_o) - f_s;    /* inertia shaping: Eq. (29) for tau_int */
     c_eta = tau_o * dphi_o >= 0.0 ? eta : 1.0 / eta;                       /* Eq. (28) */
     j_i = jm * ratio * ratio * c_eta + g->j_o;                             /* Eq. (24) */
     /* compensation torque and allocation, Eqs. (3), (25), (34) */
@@ -185,7 +186,7 @@ static fmi2Status model_evaluate(Instance *c) {
     if (saturated) k_c = x[VR_k_c_min];
     /* impedance law, Eqs. (1)-(2) with tau_c = f_s + tau_int, tau_comp,i = tau_g(phi_o) */
     u = j_i * ddphi_o_d + tau_s_d + k_c * (phi_o_d - phi_o) + x[VR_d_c] * (dphi_o_d - dphi_o);
-    j_id = x[VR_J_i_d] > 0.0 ? x[VR_J_i_d] : j_i;
+    j_id = x[VR_J_i_d] != 0.0 ? x[VR_J_i_d] : j_i;   /* J_i_d = 0: no inertia shaping */
     shaping = j_i / j_id;
     tau_i = shaping * u + (1.0 - shaping) * (f_s + tau_int) + bm * dphi_o * ratio * ratio * c_eta + g->mgl * sin(phi_o);
     c->real[VR_tau_i] = tau_i;

@@ -65,5 +65,7 @@ def desired_inertia_port(default: float):
 
 
 def desired_inertia_from(block):
-    """The controller settings' ``desired_inertia`` from the ``J_i_d`` port: None (J_i,d = J_i) for 0."""
-    return block.J_i_d if block.J_i_d > 0.0 else None
+    """The controller settings' ``desired_inertia`` from the ``J_i_d`` port: None (J_i,d = J_i) for 0.
+
+    Any other value goes to the settings, which refuse what is not a finite number > 0."""
+    return None if block.J_i_d == 0.0 else block.J_i_d
