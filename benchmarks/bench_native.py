@@ -123,8 +123,10 @@ class FmpyDriver:
         return dt / steps * 1e6
 
 
-def python_block_us(contract, parameters, input_names, inputs, steps) -> float:
-    """Microseconds per ``do_step`` of the Python block, its inputs set as attributes (no FMI)."""
+def python_block_us(contract, parameters, input_names, inputs, steps, prepare=None) -> float:
+    """Microseconds per ``do_step`` of the Python block, its inputs set as attributes (no FMI).
+
+    ``prepare(block)``, if given, is called after the block's initialisation."""
     from sftc_core.blocks.registry import spec
 
     block = spec(contract).make_block()
@@ -132,6 +134,8 @@ def python_block_us(contract, parameters, input_names, inputs, steps) -> float:
         setattr(block, name, value)
     block.check_parameters()
     block.initialize(0.0)
+    if prepare is not None:
+        prepare(block)
     rows, update = inputs.tolist(), block.__dict__.update
     t0 = time.perf_counter()
     for k in range(steps):

@@ -24,14 +24,13 @@ from __future__ import annotations
 import argparse
 import statistics
 import sys
-import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from benchmarks.bench_native import recorded  # noqa: E402
+from benchmarks.bench_native import python_block_us, recorded  # noqa: E402
 from benchmarks.run import _inprocess_wall, machine  # noqa: E402
 
 H = 1e-3
@@ -39,23 +38,9 @@ SYSTEMS = (("Fig. 5 MACCEPA", "maccepa_fig5", "plant_maccepa"), ("Fig. 8 +SPEA",
 THRESHOLD = 0.10  # keep an optimised variant only where it saves >= 10 % of a step
 
 
-def plant_block_us(contract: str, parameters: dict, input_names, inputs, optimised: bool) -> float:
-    """Microseconds per ``do_step`` of the plant block on the recorded inputs (no FMI)."""
-    from sftc_core.blocks.registry import spec
-
-    block = spec(contract).make_block()
-    for name, value in parameters.items():
-        setattr(block, name, value)
-    block.check_parameters()
-    block.initialize(0.0)
-    if not optimised:
-        block.plant.optimised = False
-    rows, update = inputs.tolist(), block.__dict__.update
-    t0 = time.perf_counter()
-    for k, row in enumerate(rows):
-        update(zip(input_names, row))
-        block.do_step(k * H, H)
-    return (time.perf_counter() - t0) / len(rows) * 1e6
+def readable(block) -> None:
+    """Switch a plant block to the readable integrator (``derivatives`` through ``rk4``)."""
+    block.plant.optimised = False
 
 
 def main(argv=None) -> int:
@@ -73,8 +58,8 @@ def main(argv=None) -> int:
         loop, fast, plain = [], [], []
         for _ in range(args.repeats):
             loop.append(_inprocess_wall(ROOT / "scenarios" / f"{scenario}.toml", args.seconds) / steps * 1e6)
-            fast.append(plant_block_us(contract, parameters, input_names, inputs, True))
-            plain.append(plant_block_us(contract, parameters, input_names, inputs, False))
+            fast.append(python_block_us(contract, parameters, input_names, inputs, steps))
+            plain.append(python_block_us(contract, parameters, input_names, inputs, steps, readable))
         loop_us, fast_us, plain_us = (statistics.median(v) for v in (loop, fast, plain))
         saving = (plain_us - fast_us) / (loop_us + plain_us - fast_us)
         lines.append(f"| {title} | {loop_us:.1f} | {fast_us:.1f} | {plain_us:.1f} | {100 * saving:.0f} | "

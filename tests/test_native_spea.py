@@ -1,7 +1,7 @@
 """The native C +SPEA plant (fmus/plant_spea_c/) against the Python plant_spea and sftc_core's SpeaPlant.
 
 plant_spea_c is the q = 3 SpeaPlant in C: the same operations in the same
-floating-point order as ``SpeaPlant._integrate_two_units`` and the same
+floating-point order as ``sftc_core.spea.integrate`` (and its optimised form) and the same
 encoder noise (CPython's MT19937 and random.gauss, seeded as
 ``random.Random(seed)``). What the tests hold it to:
 

@@ -1,7 +1,7 @@
 /*
  * spea_model.h: the +SPEA plant of sftc_core/spea.py (SpeaPlant, q = 3) in C, for plant_spea_c.c.
  *
- * The same operations in the same floating-point order as SpeaPlant._integrate_two_units and
+ * The same operations in the same floating-point order as sftc_core.integrator.rk4 over spea.derivatives (SpeaPlant._optimised_integrate) and
  * SpeaPlant._update_sensors (see plant_spea_c.c for the equations); the encoder noise is
  * python_random.h's random.gauss. Header-only: included by one .c file of the FMU.
  */
@@ -44,7 +44,7 @@ static double encoder(SpeaState *p, double angle) {
 }
 
 /* ---- the model ------------------------------------------------------------------------- */
-typedef struct {   /* constants of one step (SpeaPlant._integrate_two_units binds them once per step) */
+typedef struct {   /* constants of one step (SpeaPlant._optimised_integrate binds them once per step) */
     double r, b_m, k_m, eta, eta_inv, mgl, j_mr, b_mr, r_eta, r_eta_inv, j_i_eta, j_i_inv, tau_i_base;
     double kp, kd, lim, tau_int;
     double k[N_ELASTIC], w[N_ELASTIC], d[N_ELASTIC];
@@ -90,7 +90,7 @@ static void spea_step(SpeaState *p, const double *x, int n, double h) {
     double dt, hd, s, a, new_o, spring;
     int m, j;
 
-    /* constants of the step, each formed as in SpeaPlant._integrate_two_units */
+    /* constants of the step, each formed as in SpeaPlant._optimised_integrate */
     c.r = x[VR_R];
     c.b_m = x[VR_B_M];
     c.k_m = x[VR_K_M];
