@@ -258,7 +258,7 @@ def plot_run(run_dir, out_file=None, title: str | None = None) -> Path:
     import matplotlib.pyplot as plt
 
     run_dir = Path(run_dir)
-    path = results_in(run_dir, purpose="nothing to plot")
+    path = results_in(run_dir, purpose="nothing to plot")  # read in SI (a third-party deg as rad): si_chunks
     columns = columns_of(path)
     shown, derived = _shown(columns)
     lines_of = decimated(path, shown, PLOT_POINTS, derived)

@@ -244,7 +244,7 @@ def _compute(columns, source) -> dict:
 def write_metrics(out_dir) -> Path:
     """Compute the metrics of the run in ``out_dir`` and write ``out_dir/metrics.json``; return its path."""
     out_dir = Path(out_dir)
-    metrics = metrics_of_file(results_in(out_dir, purpose="no metrics"))
+    metrics = metrics_of_file(results_in(out_dir, purpose="no metrics"))  # in SI: streaming.si_chunks
     path = out_dir / "metrics.json"
     try:
         path.write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")

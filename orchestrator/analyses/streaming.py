@@ -1,7 +1,7 @@
 """Reading results in bounded memory: steps, edges, window sums and a decimated copy, one chunk at a time.
 
 Every analysis of a run (metrics, figures, campaigns, reports) goes through
-:func:`orchestrator.engine.results_io.iter_chunks`, so its memory is that of
+:func:`si_chunks` (:func:`orchestrator.engine.results_io.iter_chunks` in SI units), so its memory is that of
 one chunk (65,536 rows), whatever the length of the run. The helpers here
 carry what they need across chunk boundaries (the last value, the open
 bucket) so that the results equal those of the whole array at once.
@@ -12,9 +12,20 @@ import math
 
 import numpy as np
 
-from ..engine.results_io import count_rows, iter_chunks
+from ..engine.results_io import CHUNK_ROWS, count_rows, iter_chunks
+from ..system.units import block_in_si, to_si_of
 
 MAX_SAMPLES = 1 << 18  # values kept by a Sample (2 MiB of float64)
+
+
+def si_chunks(path, names, rows: int = CHUNK_ROWS):
+    """:func:`iter_chunks` of ``names`` in SI base units: a third-party FMU's ``deg``, ``rpm``, ``mm`` columns
+    (``to_si`` of the run's ``summary.json``, beside the file) scaled chunk by chunk."""
+    from pathlib import Path
+
+    to_si = to_si_of(Path(path).parent)
+    for block in iter_chunks(path, names, rows=rows):
+        yield block_in_si(block, names, to_si)
 
 
 class Steps:
@@ -112,7 +123,7 @@ class Sample:
 def chunks(path, columns):
     """``(t, {name: column})`` per chunk of ``path`` for the named columns (``time`` first)."""
     names = ["time", *[c for c in columns if c != "time"]]
-    for block in iter_chunks(path, names):
+    for block in si_chunks(path, names):
         yield block[:, 0], {n: block[:, i] for i, n in enumerate(names)}
 
 
@@ -133,7 +144,7 @@ def decimated(path, columns, target: int = 2000, derived=None) -> dict:
     signals.update(derived)
     parts = {c: ([], []) for c in signals}
     rows = bucket * max(1, 65536 // bucket)  # whole buckets per chunk
-    for block in iter_chunks(path, names, rows=rows):
+    for block in si_chunks(path, names, rows=rows):
         t = block[:, 0]
         for c, (needs, fn) in signals.items():
             args = [block[:, names.index(x)] for x in needs]

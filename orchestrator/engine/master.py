@@ -19,57 +19,23 @@ from __future__ import annotations
 
 import functools
 import math
-import operator
 from pathlib import Path
 
 from ..errors import DivergenceError, ScenarioError, SimulationError
 from ..system.fit import check_replacements, suggest
 from ..system.ssd import read_system
+from ..system.units import column_units
+from ..system.capabilities import check_once_per_process, check_rates, feedthrough_overrides
 from ..system.wiring import check_connections, check_inputs_driven, check_parameters, recorded_outputs
 from .fmu import FmuInstance, load_model_description
 from .interrupt import InterruptGuard
+from .loops import iteration_summary, loop_solvers, sampler_stages
+from .messages import FmuMessages
+from .pacing import Pacer
 from .run_record import RunRecord, RunResult, results_folder
 from .schedule import feedthrough_outputs, gauss_seidel_order
-
-SIGNAL_TYPES = ("Real", "Integer", "Boolean")
-
-
-class _Port:
-    """Transfer plan of one component: output batches into the signal buffer, input batches from it."""
-
-    def __init__(self, inst: FmuInstance) -> None:
-        self.inst = inst
-        self.outputs = []  # (batch, first buffer index)
-        self.inputs = []  # (batch, getter of source buffer values)
-        self.ranges = []  # (buffer index, lo, hi) of each output with a declared range
-        self.range_names = {}  # buffer index -> (variable name, unit), for the error message
-        self.input_ranges = []  # (buffer index, lo, hi, link) of each input whose range its source may leave
-
-
-def _range(v) -> tuple:
-    lo = float(v.min) if getattr(v, "min", None) is not None else -math.inf
-    hi = float(v.max) if getattr(v, "max", None) is not None else math.inf
-    return lo, hi
-
-
-def _narrower_range(link):
-    """The destination input's declared range if the source output's declared range does not lie inside it."""
-    if link.type != "Real":
-        return None
-    lo, hi = _range(link.dst_var)
-    if not (math.isfinite(lo) or math.isfinite(hi)):
-        return None
-    src_lo, src_hi = _range(link.src_var)
-    return None if lo <= src_lo and src_hi <= hi else (lo, hi)
-
-
-def _report_input_range(link, x, lo, hi, t, port):
-    unit = link.dst_var.unit or ""
-    raise DivergenceError(
-        f"input out of range at t = {t:.6g} s: {link.dst}.{link.dst_var.name} = {x:.6g} {unit} is outside the range "
-        f"[{lo:.6g}, {hi:.6g}] {unit} that {port.inst.path.name} declares for this input; it comes from "
-        f"{link.src}.{link.src_var.name}: check the parameters that set it",
-        time=t, component=link.dst, signal=link.dst_var.name)
+from .stepping import InputMean, step_general
+from .transfer import input_range, plan
 
 
 class Master:
@@ -92,60 +58,34 @@ class Master:
         for name, comp in self.system.components.items():
             self.fmus[name] = FmuInstance(name, comp.source, load_model_description(comp.source, name, cache), cache)
         check_replacements(self.system, self.fmus, {c: o for c, o in origins.items() if c in scenario.fmus})
-        self.links = check_connections(self.system, self.fmus)
+        check_once_per_process(self.system, self.fmus)
+        #: what the master accepts but says at start-up, ``(kind, text)``: "warning", "note" or "conversion"
+        self.notes = []
+        self.links = check_connections(self.system, self.fmus, self.notes)
         connected = {(l.dst, l.dst_var.name) for l in self.links}
         self.parameters = check_parameters(scenario, self.system, self.fmus, connected)
         check_inputs_driven(scenario, self.system, self.fmus, connected)
         self.recorded = recorded_outputs(scenario, self.fmus)
-        self.feedthrough = {c: feedthrough_outputs(self.fmus[c].md) for c in self.components}
-        self.samplers, self.others = gauss_seidel_order(self.components, self.links, self.feedthrough, self.system.path)
+        self.feedthrough = feedthrough_overrides(scenario, self.components, {
+            c: feedthrough_outputs(self.fmus[c].md) for c in self.components}, self.notes)
+        #: component -> N: communicates every N steps (``[rates]``)
+        self.rates = check_rates(scenario, self.components)
+        #: the FMUs' warnings during a run, shown once per component and message (``show`` replaceable)
+        self.messages = FmuMessages()
+        #: the feedthrough components in order, the others, and the algebraic loops among the former (:mod:`.loops`)
+        self.samplers, self.others, self.loops = gauss_seidel_order(self.components, self.links, self.feedthrough)
+        for members in self.loops if scenario.algorithm != "jacobi" else ():
+            self.notes.append(("note", f"{self.system.path}: components {' -> '.join(members)} -> {members[0]} form "
+                                       "an algebraic loop (each output on the way depends on an input of its "
+                                       "component, as declared or by FMI's default); solved at every step by "
+                                       "fixed-point iteration"))
+            decimated = [c for c in members if self.rates[c] != 1]
+            if decimated:
+                raise ScenarioError(f"{scenario.path}: [rates] {decimated[0]} = {self.rates[decimated[0]]}: "
+                                    f"{decimated[0]} is in the algebraic loop {' -> '.join(members)}, whose members "
+                                    "are iterated together at every step; give it rate 1")
 
     # ------------------------------------------------------------------------------
-    def _plan(self):
-        """Assign buffer slots to every exchanged or recorded output and build the batches."""
-        needed = {c: {t: [] for t in SIGNAL_TYPES} for c in self.components}
-        for link in self.links:
-            lst = needed[link.src][link.type]
-            if link.src_var.name not in lst:
-                lst.append(link.src_var.name)
-        for c, v in self.recorded:
-            lst = needed[c][v.type]
-            if v.name not in lst:
-                lst.append(v.name)
-        slot = {}
-        ports = {}
-        n = 0
-        for c in self.components:
-            inst = self.fmus[c]
-            port = _Port(inst)
-            for t in SIGNAL_TYPES:
-                names = needed[c][t]
-                if names:
-                    port.outputs.append((inst.batch(t, names), n))
-                    for name in names:
-                        slot[(c, name)] = n
-                        v = inst.variables[name]
-                        if t == "Real":
-                            lo = float(v.min) if v.min is not None else -math.inf
-                            hi = float(v.max) if v.max is not None else math.inf
-                            if math.isfinite(lo) or math.isfinite(hi):
-                                port.ranges.append((n, lo, hi))
-                                port.range_names[n] = (name, v.unit or "")
-                        n += 1
-            ports[c] = port
-        for c in self.components:
-            for t in SIGNAL_TYPES:
-                links = [l for l in self.links if l.dst == c and l.type == t]
-                if links:
-                    batch = self.fmus[c].batch(t, [l.dst_var.name for l in links])
-                    idx = [slot[(l.src, l.src_var.name)] for l in links]
-                    getter = operator.itemgetter(*idx) if len(idx) > 1 else (lambda buf, _i=idx[0]: (buf[_i],))
-                    ports[c].inputs.append((batch, getter))
-                    ports[c].input_ranges += [(i, *r, l) for i, l in zip(idx, links) if (r := _narrower_range(l))]
-        columns = ["time"] + [f"{c}.{v.name}" for c, v in self.recorded]
-        record_idx = [slot[(c, v.name)] for c, v in self.recorded]
-        return ports, n, columns, record_idx
-
     def _instantiate_all(self) -> None:
         """``fmi2Instantiate`` every FMU, then set its parameters (start values)."""
         for c in self.components:
@@ -156,8 +96,10 @@ class Master:
                 inst.set_start_value(name, value)
 
     def _initialize(self, ports, buf) -> None:
-        """``fmi2SetupExperiment``, initialization mode with connected values propagated once, first outputs."""
+        """``fmi2SetupExperiment``, initialization mode with connected values propagated once (an algebraic loop
+        solved there too, with the unchecked gets of initialisation mode), first outputs."""
         sc = self.scenario
+        solvers = loop_solvers(self, ports, self._initial_calls(ports))
         for c in self.components:
             self.fmus[c].setup(sc.start_time, sc.stop_time)
         for c in self.components:
@@ -168,9 +110,11 @@ class Master:
         t0 = sc.start_time
         for c in self.others:
             self._get_outputs(ports[c], buf, t0, check=False)
-        for c in self.samplers:
-            self._set_inputs(ports[c], buf, t0)
-            self._get_outputs(ports[c], buf, t0, check=False)
+        for set_inputs, _, get_outputs in sampler_stages(self.samplers, {
+                c: (functools.partial(self._set_inputs, ports[c]), None,
+                    functools.partial(self._get_outputs, ports[c], check=False)) for c in self.samplers}, solvers):
+            set_inputs(buf, t0)
+            get_outputs(buf, t0)
         for c in self.others:
             self._set_inputs(ports[c], buf, t0)
         for c in self.components:
@@ -183,7 +127,7 @@ class Master:
         inst = port.inst
         for i, lo, hi, link in port.input_ranges:  # before the first step (initialisation) and at every step
             if not lo <= buf[i] <= hi:
-                _report_input_range(link, buf[i], lo, hi, t, port)
+                Master._report_input_range(link, buf[i], t, port)
         for batch, getter in port.inputs:
             batch.values[:] = getter(buf)
             inst.set(batch, t)
@@ -201,6 +145,17 @@ class Master:
             for i, lo, hi in port.ranges:
                 if not lo <= buf[i] <= hi:
                     self._report_range(port, i, lo, hi, buf[i], t)
+
+    @staticmethod
+    def _report_input_range(link, x, t, port):
+        x = link.scale * x + link.offset  # in the input's unit
+        lo, hi = input_range(link)
+        unit = link.dst_var.unit or ""
+        raise DivergenceError(
+            f"input out of range at t = {t:.6g} s: {link.dst}.{link.dst_var.name} = {x:.6g} {unit} is outside the "
+            f"range [{lo:.6g}, {hi:.6g}] {unit} that {port.inst.path.name} declares for this input; it comes from "
+            f"{link.src}.{link.src_var.name}: check the parameters that set it",
+            time=t, component=link.dst, signal=link.dst_var.name)
 
     @staticmethod
     def _report_range(port, i, lo, hi, x, t):
@@ -226,18 +181,29 @@ class Master:
             f"before){inst.last_log()}", time=t, component=inst.component, signal=bad[0])
 
     # ------------------------------------------------------------------------------
-    def run(self, out_dir, progress: bool = True, flush_every: int = 1, profile: bool = False) -> RunResult:
-        """Run the scenario, writing ``out_dir/results.csv`` (or ``.bin``) and ``out_dir/summary.json``.
+    def run(self, out_dir, progress: bool = True, flush_every: int = 1, profile: bool = False,
+            realtime: float | None = None, realtime_policy: str = "count") -> RunResult:
+        """Run the scenario, writing ``out_dir/results.csv`` (or ``.arrows``) and ``out_dir/summary.json``.
 
         ``profile=True`` times every component's doStep and get/set and the
         master's own work (:mod:`orchestrator.engine.profiling`); the split is in
-        ``summary["profile"]``. Off, it costs nothing.
+        ``summary["profile"]``. Off, it costs nothing. ``realtime=FACTOR`` paces
+        the steps to FACTOR times the wall clock (:mod:`.pacing`;
+        ``summary["realtime"]``), ``realtime_policy`` "count" or "stop".
         """
         out_dir = results_folder(out_dir)
-        ports, n_signals, columns, record_idx = self._plan()
+        sc = self.scenario
+        pacer = Pacer(realtime, sc.step, sc.n_steps, realtime_policy, sc.start_time) if realtime else None
+        for inst in self.fmus.values():
+            inst.messages = self.messages
+        ports, n_signals, columns, record_idx = plan(self.components, self.fmus, self.links, self.recorded)
         buf = [0.0] * n_signals
         run = RunRecord(self, out_dir, columns, record_idx, flush_every, profile)  # summary.json "running"
+        run.summary["notes"] = [f"{kind}: {text}" for kind, text in self.notes]
+        run.summary["units"], run.summary["to_si"] = column_units(self.recorded, self.fmus)
         calls = self._step_calls(ports, run.timer)
+        solvers = loop_solvers(self, ports, calls)
+        means = {c: InputMean(ports[c]) for c, mode in sc.rate_inputs.items() if mode == "mean"}
         guard = InterruptGuard()
         try:
             guard.install()
@@ -246,13 +212,10 @@ class Master:
                 run.open_results()
                 self._instantiate_all()
                 self._initialize(ports, buf)
-            run.start_stepping(progress, self.scenario.n_steps, self.scenario.path.stem)
-            if self.scenario.algorithm == "jacobi":
-                self._step_jacobi(calls, buf, run)
-            else:
-                self._step_gauss_seidel(calls, buf, run)
-            self._final_row(calls, buf, run)
-            run.completed(self.scenario.n_steps, self.scenario.step)
+            run.start_stepping(progress, sc.n_steps, sc.path.stem)
+            self._step_all(calls, buf, run, solvers, pacer, means)
+            self._final_row(calls, buf, run, solvers, means)
+            run.completed(sc.n_steps, sc.step)
         except SimulationError as exc:
             if guard.requested:  # Ctrl-C raised inside an FMU, which reported it as its own failure
                 raise run.interrupted() from None
@@ -269,24 +232,58 @@ class Master:
             raise
         finally:
             with guard.deferred(then_raise=False):  # the final summary.json is always written
+                self._summarise(run, pacer, solvers)
                 run.close(self.fmus.values())  # fmi2Terminate, fmi2FreeInstance; the final summary.json
             guard.restore()
         if guard.requested:  # Ctrl-C while the completed run was closing: its summary says "completed"
             raise KeyboardInterrupt
         return RunResult(out_dir, run.results, run.summary)
 
-    def _final_row(self, calls, buf, run) -> None:
+    def _initial_calls(self, ports) -> dict:
+        """Per component (set inputs, None, get outputs unchecked): the calls of initialisation mode."""
+        return {c: (functools.partial(self._set_inputs, ports[c]), None,
+                    functools.partial(self._get_outputs, ports[c], check=False)) for c in self.components}
+
+    def _step_all(self, calls, buf, run, solvers, pacer, means) -> None:
+        """Every macro step: the general loop for rates or pacing (:mod:`.stepping`), else the plain ones."""
+        if pacer is not None or any(n > 1 for n in self.rates.values()):
+            if pacer is not None:
+                pacer.start()
+            step_general(self, calls, buf, run, self.rates, pacer, means, solvers)
+        elif self.scenario.algorithm == "jacobi":
+            self._step_jacobi(calls, buf, run)
+        else:
+            self._step_gauss_seidel(calls, buf, run, solvers)
+
+    def _summarise(self, run, pacer, solvers) -> None:
+        """Pacing, the FMUs' warnings and the loop iterations into the summary (before it is closed)."""
+        sc = self.scenario
+        if pacer is not None:
+            run.summary["realtime"] = pacer.summary(run.t - sc.start_time)
+        run.summary["fmu_warnings"] = self.messages.summary()
+        if sc.algorithm != "jacobi" and solvers:
+            run.summary["loop_iterations"] = iteration_summary(solvers.values())
+
+    def _final_row(self, calls, buf, run, solvers, means) -> None:
         """The row of ``t_stop = t_0 + n h`` (when it is on the recording grid): the outputs at ``t_stop``; under
-        Gauss-Seidel the feedthrough components first get their inputs of ``t_stop`` (set, get: nothing steps)."""
+        Gauss-Seidel the feedthrough components first get their inputs of ``t_stop`` (set, get: nothing steps;
+        a loop solved once more; a decimated component only if ``t_stop`` is one of its communication points)."""
         sc = self.scenario
         if sc.n_steps % sc.record_every:
             return
         t = sc.start_time + sc.n_steps * sc.step
         if sc.algorithm != "jacobi":
+            members = {c for solver in solvers.values() for c in solver.members}
             for c in self.samplers:
                 set_inputs, _, get_outputs = calls[c]
-                set_inputs(buf, t)
-                get_outputs(buf, t)
+                if c in solvers:
+                    solvers[c](buf, t)
+                elif c not in members and sc.n_steps % self.rates[c] == 0:
+                    if c in means:
+                        means[c].add(buf)
+                        set_inputs = means[c].set_inputs
+                    set_inputs(buf, t)
+                    get_outputs(buf, t)
         run.recorder.row((t, *run.record(buf)))
 
     def _step_calls(self, ports, timer) -> dict:
@@ -298,12 +295,12 @@ class Master:
             calls[c] = timer.wrap_port(c, *fns) if timer is not None else fns
         return calls
 
-    def _step_gauss_seidel(self, calls, buf, run) -> None:
+    def _step_gauss_seidel(self, calls, buf, run, solvers) -> None:
         """Gauss-Seidel macro steps at ``t_k = t_0 + k h`` (:mod:`.schedule`), standard calls only: the
         feedthrough components in topological order, each set inputs, get outputs (computed from them, FMI 2.0);
         the row of ``t_k``; the others' inputs; ``fmi2DoStep`` of every component; the others' outputs."""
         sc = self.scenario
-        samplers = [calls[c] for c in self.samplers]
+        samplers = sampler_stages(self.samplers, calls, solvers)  # a loop: one stage, its solver
         others = [calls[c] for c in self.others]
         every = [calls[c] for c in self.components]
         row, record, every_n, bar = run.recorder.row, run.record, sc.record_every, run.bar

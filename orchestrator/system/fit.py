@@ -11,7 +11,12 @@ from ..errors import WiringError
 
 
 def check_replacements(system, fmus: dict, origins: dict) -> None:
-    """Every replaced component's FMU has the connectors the system wires to it, with their causality."""
+    """Every replaced component's FMU has the connectors the system wires to it, with their causality.
+
+    A connector the ``.ssd`` declares but no connection uses may be missing (a third-party plant without
+    ``alpha``): :func:`.wiring.check_connections` warns about it."""
+    used = {(c.start_element, c.start_connector) for c in system.connections} | {
+        (c.end_element, c.end_connector) for c in system.connections}
     for component, origin in origins.items():
         comp = system.components.get(component)
         if comp is None:
@@ -20,7 +25,8 @@ def check_replacements(system, fmus: dict, origins: dict) -> None:
         native = _native_q_note(fmu, comp)  # also when it has every port a smaller q wires
         if native:
             raise WiringError(f"{origin}: {native}")
-        missing = [c.name for c in comp.connectors.values() if c.name not in fmu.variables]
+        missing = [c.name for c in comp.connectors.values() if c.name not in fmu.variables
+                   and (component, c.name) in used]
         wrong = [f"{c.name} (an {fmu.variables[c.name].causality} there, the system needs an {c.kind})"
                  for c in comp.connectors.values() if c.name in fmu.variables and c.kind in ("input", "output")
                  and fmu.variables[c.name].causality != c.kind]

@@ -19,6 +19,7 @@ import zipfile
 from pathlib import Path
 
 from ..errors import WiringError
+from .units import IncompatibleUnits, conversion
 
 LIST_TOOL = "sftc-cosim"  # = sftc_fmu.units.LIST_TOOL (tests/test_units_on_the_command_line.py checks)
 LIST_NS = "urn:sftc-cosim:list-parameters"  # = sftc_fmu.units.LIST_NS
@@ -61,17 +62,30 @@ def display_units(md, unit: str) -> dict:
     return {}
 
 
-def from_unit(md, unit: str, given: str, value: float, where: str, port: str):
-    """``value`` given in ``given`` converted to ``unit`` (the port's); :class:`WiringError` naming the allowed units."""
+def from_unit(md, unit: str, given: str, value: float, where: str, port: str, fmu_name: str = ""):
+    """``value`` given in ``given`` converted to ``unit`` (the port's); :class:`WiringError` naming the allowed units.
+
+    The port's display units first (``mm`` for ``m``), then SSP unit conversion through the FMU's
+    ``UnitDefinitions`` or a unit expression (:func:`.units.conversion`: ``rad`` into a third-party FMU's ``deg``).
+    """
     if not given or given == unit:
         return value
     conv = display_units(md, unit).get(given)
-    if conv is None:
-        displays = list(display_units(md, unit))
-        allowed = ", ".join([repr(unit)] + [repr(d) for d in displays]) if unit else "none (dimensionless)"
-        raise WiringError(f"{where}: unit {given!r} does not fit {port} [{unit or '1'}]; allowed units: {allowed}")
-    factor, offset = conv
-    return (value - offset) / factor
+    if conv is not None:
+        factor, offset = conv
+        return (value - offset) / factor
+    if unit:
+        try:
+            scale, offset = conversion(given, md, unit, md)
+            return scale * value + offset
+        except IncompatibleUnits:
+            pass
+    if not unit:
+        raise WiringError(f"{where}: unit {given!r} does not fit {port}: {fmu_name or 'the FMU'} declares no unit for "
+                          "it; give the value in the FMU's own unit, without a unit")
+    allowed = ", ".join([repr(unit)] + [repr(d) for d in display_units(md, unit)])
+    raise WiringError(f"{where}: unit {given!r} does not fit {port} [{unit}]; allowed units: {allowed} or any unit of "
+                      "the same quantity")
 
 
 def refuse_bare_number(md, unit: str, value, where: str, port: str) -> None:
