@@ -19,7 +19,7 @@ from pathlib import Path
 from ..errors import OutputError
 
 CHUNK_ROWS = 65536
-CSV_BLOCK = 1 << 22  # bytes read per CSV block (4 MiB)
+CSV_BLOCK = 1 << 19  # bytes read per CSV block (512 KiB: parsing one costs a few MiB, not tens)
 _FILES = ("results.csv", "results.arrows")
 _RETIRED = ("results.bin is the retired binary format, which this version no longer reads; run the scenario again "
             "with --record-format arrow (results.arrows, read by pandas, polars and DuckDB) or csv")
