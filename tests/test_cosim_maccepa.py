@@ -21,41 +21,27 @@ import pytest
 from orchestrator.errors import DivergenceError
 from orchestrator.engine.inprocess import run_in_process
 from orchestrator.engine.master import Master
-from orchestrator.analyses.claims import claim, evaluate, recovery_times
+from orchestrator.analyses.claims import recovery_times
 from orchestrator.analyses.metrics import tracking_rms_deg
 from orchestrator.analyses.plotting import plot_run, read_results
-from orchestrator.analyses.scenario_facts import Run
 from orchestrator.system.scenario import load_scenario
 
-
-def _run(root, tmp_path_factory, name, *overrides, **kw):
-    sc = load_scenario(root / "scenarios" / f"{name}.toml", overrides, **kw)
-    out = tmp_path_factory.mktemp(name)
-    master = Master(sc)
-    master.run(out, progress=False)
-    results = read_results(out / "results.csv")
-    return out, results, Run.of(master, *results)
-
-
-def _assert_claim(run, stem, what):
-    text, met = evaluate(claim(stem, what), run)
-    print(f"{stem} {what}: {text}")
-    assert met is True, text
+from cosim_runs import assert_claim, run_scenario
 
 
 @pytest.fixture(scope="module")
 def fig5(built_fmus, root, tmp_path_factory):
-    return _run(root, tmp_path_factory, "maccepa_fig5")
+    return run_scenario(root, tmp_path_factory, "maccepa_fig5")
 
 
 def test_fig5_pretension_estimates_within_paper_bounds(fig5):
     """3 % RMS over [2, 33) and [35, 68) s, 4 % over [70, 100) s (P = 1.7 mm), windows from the scenario's faults."""
-    _assert_claim(fig5[2], "maccepa_fig5", "pretension estimate")
+    assert_claim(fig5[2], "maccepa_fig5", "pretension estimate")
 
 
 def test_fig5_tracks_within_half_a_degree(fig5):
     _, (c, d), run = fig5
-    _assert_claim(run, "maccepa_fig5", "tracking")
+    assert_claim(run, "maccepa_fig5", "tracking")
     # the deflection grows after each fault to compensate the softer spring (Fig. 5's observation)
     alpha = d[:, c.index("plant.alpha")]
     t = d[:, 0]
@@ -76,7 +62,7 @@ def test_fig5_without_estimate_feedback_tracks_at_least_twice_worse(fig5, root, 
     _, (c, d), _ = fig5
     adaptive = tracking_rms_deg(c, d, 70.0)
     try:
-        _, (c2, d2), _ = _run(root, tmp_path_factory, "maccepa_fig5", "controller.use_estimates=false")
+        _, (c2, d2), _ = run_scenario(root, tmp_path_factory, "maccepa_fig5", "controller.use_estimates=false")
     except DivergenceError as exc:  # leaving the physical range is the extreme form of "worse"
         c2, d2 = read_results(exc.results)
     nominal = tracking_rms_deg(c2, d2, 70.0)
@@ -86,9 +72,9 @@ def test_fig5_without_estimate_feedback_tracks_at_least_twice_worse(fig5, root, 
 @pytest.mark.parametrize("name", ["maccepa_fig6", "maccepa_fig7"])
 def test_interactions_are_corrected_within_five_seconds(built_fmus, root, tmp_path_factory, name):
     """After each push of the scenario ends: tracking and estimate back within bounds within 5 s (the claim)."""
-    _, _, run = _run(root, tmp_path_factory, name)
+    _, _, run = run_scenario(root, tmp_path_factory, name)
     print(f"{name}: settling after each push [s]:", [s for _, s in recovery_times(run)])
-    _assert_claim(run, name, "recovery after pushes")
+    assert_claim(run, name, "recovery after pushes")
 
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])

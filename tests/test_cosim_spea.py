@@ -24,40 +24,26 @@ import pytest
 
 from orchestrator.engine.inprocess import run_in_process
 from orchestrator.engine.master import Master
-from orchestrator.analyses.claims import claim, convergence, evaluate, recovery_times
+from orchestrator.analyses.claims import convergence, recovery_times
 from orchestrator.analyses.metrics import column, rms, tracking_rms_deg
 from orchestrator.analyses.plotting import plot_run, read_results
-from orchestrator.analyses.scenario_facts import Run
 from orchestrator.system.scenario import load_scenario
+
+from cosim_runs import assert_claim, run_scenario
 
 OUT = "plant.phi_o_true"
 
 
-def _run(root, tmp_path_factory, name, *overrides, **kw):
-    sc = load_scenario(root / "scenarios" / f"{name}.toml", overrides, **kw)
-    out = tmp_path_factory.mktemp(name)
-    master = Master(sc)
-    master.run(out, progress=False)
-    results = read_results(out / "results.csv")
-    return out, results, Run.of(master, *results)
-
-
-def _assert_claim(run, stem, what):
-    text, met = evaluate(claim(stem, what), run)
-    print(f"{stem} {what}: {text}")
-    assert met is True, text
-
-
 @pytest.fixture(scope="module")
 def fig8(built_fmus, root, tmp_path_factory):
-    return _run(root, tmp_path_factory, "spea_fig8")
+    return run_scenario(root, tmp_path_factory, "spea_fig8")
 
 
 def test_fig8_paper_tuning(fig8):
     out, (c, d), run = fig8
-    _assert_claim(run, "spea_fig8", "k-hat_1 at the end of the paper's run")
-    _assert_claim(run, "spea_fig8", "k-hat_1 approaching the true value")
-    _assert_claim(run, "spea_fig8", "tracking")
+    assert_claim(run, "spea_fig8", "k-hat_1 at the end of the paper's run")
+    assert_claim(run, "spea_fig8", "k-hat_1 approaching the true value")
+    assert_claim(run, "spea_fig8", "tracking")
     t = d[:, 0]
     m = t >= 2.0
     assert rms((column(c, d, "observer_2.k_hat")[m] - 7.8) / 7.8) <= 0.03
@@ -66,16 +52,16 @@ def test_fig8_paper_tuning(fig8):
 
 
 def test_fig8_stiffer_unit_takes_more_load_after_the_fault(fig8):
-    _assert_claim(fig8[2], "spea_fig8", "unit 2 deflection")
+    assert_claim(fig8[2], "spea_fig8", "unit 2 deflection")
 
 
 def test_fig8_fast_tuning_converges_within_seconds(built_fmus, root, tmp_path_factory):
-    _, (c, d), run = _run(root, tmp_path_factory, "spea_fig8_fast")
+    _, (c, d), run = run_scenario(root, tmp_path_factory, "spea_fig8_fast")
     t = d[:, 0]
     print("fast tuning: converged (3 %) after [s], final RMS:", convergence(run))
-    _assert_claim(run, "spea_fig8_fast", "k-hat_1 against the true value")
+    assert_claim(run, "spea_fig8_fast", "k-hat_1 against the true value")
     assert rms((column(c, d, "observer_2.k_hat")[t >= 2.0] - 7.8) / 7.8) <= 0.03
-    _assert_claim(run, "spea_fig8_fast", "tracking")
+    assert_claim(run, "spea_fig8_fast", "tracking")
 
 
 #: README's allocation figures (Fig. 8 system, the first 15 s: before the fault, healthy springs): the rigid
@@ -90,7 +76,7 @@ def test_allocation_figures_of_readme_and_the_printed_sign(built_fmus, root, tmp
     seeded noise; 5 % leaves room for a change of the drive model or the filters that keeps the effect)."""
     torques, tracking = {}, {}
     for method in ("printed", "none", "least-squares", "equal"):
-        _, (c, d), _ = _run(root, tmp_path_factory, "spea_fig8", f'controller.allocation="{method}"', stop_time=15.0)
+        _, (c, d), _ = run_scenario(root, tmp_path_factory, "spea_fig8", f'controller.allocation="{method}"', stop_time=15.0)
         torques[method] = rms(column(c, d, "controller.tau_i")[d[:, 0] >= 5.0])
         tracking[method] = tracking_rms_deg(c, d, 5.0, output=OUT)
     print("rigid-unit RMS torque [N m]:", torques, "tracking RMS [deg]:", tracking)
@@ -104,9 +90,9 @@ def test_allocation_figures_of_readme_and_the_printed_sign(built_fmus, root, tmp
 
 
 def test_fig9_interactions_are_corrected_within_five_seconds(built_fmus, root, tmp_path_factory):
-    _, _, run = _run(root, tmp_path_factory, "spea_fig9")
+    _, _, run = run_scenario(root, tmp_path_factory, "spea_fig9")
     print("fig9 settling after each push [s], unit 1:", [s for _, s in recovery_times(run, "scenario.k_1", "observer_1.k_hat")])
-    _assert_claim(run, "spea_fig9", "recovery after pushes")
+    assert_claim(run, "spea_fig9", "recovery after pushes")
 
 
 def test_spea_fmu_cosimulation_equals_in_process_loop(built_fmus, root, tmp_path):
