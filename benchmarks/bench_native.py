@@ -1,10 +1,12 @@
 """Per-step cost of the native controllers and scenarios, against the Python FMUs they reimplement.
 
-    python3 benchmarks/bench_native.py [--steps 20000] [--repeats 5]
+    python3 benchmarks/bench_native.py [--steps 20000] [--repeats 5] [--only FMU ...]
 
-For each of controller_maccepa_c, controller_spea_c, scenario_maccepa_c and
-scenario_spea_c, on the inputs the component read in the first 20 s of the
-in-process Fig. 5 / Fig. 8 run and with that run's parameters:
+For each of controller_maccepa_c, controller_spea_c, scenario_maccepa_c,
+scenario_spea_c and observer_maccepa_c, on the inputs the component read in
+the first 20 s (``--steps``) of the in-process Fig. 5 / Fig. 8 run and with that
+run's parameters (``--only observer_maccepa_c --steps 100000``: the observer
+over the whole Fig. 5 run):
 
 * in-process C, no Python (benchmarks/native_step_timer.c, built here with the
   system compiler): fmi2SetReal of the inputs, fmi2DoStep (which evaluates the
@@ -47,7 +49,8 @@ from fmpy.fmi2 import FMU2Slave  # noqa: E402
 
 H = 1e-3
 RUNS = {"controller_maccepa_c": ("maccepa_fig5", "controller"), "controller_spea_c": ("spea_fig8", "controller"),
-        "scenario_maccepa_c": ("maccepa_fig5", "scenario"), "scenario_spea_c": ("spea_fig8", "scenario")}
+        "scenario_maccepa_c": ("maccepa_fig5", "scenario"), "scenario_spea_c": ("spea_fig8", "scenario"),
+        "observer_maccepa_c": ("maccepa_fig5", "observer")}
 
 
 def recorded(scenario: str, component: str, steps: int):
@@ -148,6 +151,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--steps", type=int, default=20000)
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--only", nargs="+", choices=sorted(RUNS), metavar="FMU",
+                        help="only these FMUs (the table is printed, benchmarks/latest_native.txt is not rewritten)")
     args = parser.parse_args(argv)
     import build_fmus
 
@@ -158,6 +163,8 @@ def main(argv=None) -> int:
         work = Path(tmp)
         exe = timer(work)
         for name, (scenario, component) in RUNS.items():
+            if args.only and name not in args.only:
+                continue
             parameters, input_names, inputs = recorded(scenario, component, args.steps)
             c = in_process_c(exe, fmus[name], parameters, input_names, inputs, args.steps, args.repeats, work)
             python, native = FmpyDriver(fmus[name[:-2]], parameters, input_names), FmpyDriver(fmus[name], parameters, input_names)
@@ -186,7 +193,11 @@ def main(argv=None) -> int:
                      f"{c['step_mean_us']:.3f} | {block:.2f} | {py:.2f} | {nat:.2f} | {nat / py:.3f} |")
     text = "\n".join(lines) + "\n"
     print(text)
-    (ROOT / "benchmarks" / "latest_native.txt").write_text(text)
+    for name, c, *_ in rows:
+        print(f"{name}: fmi2DoStep + fmi2GetReal max {c['dostep_get_max_us']:.1f} us, median "
+              f"{c['dostep_get_median_us']:.2f} us")
+    if not args.only:
+        (ROOT / "benchmarks" / "latest_native.txt").write_text(text)
     return 0
 
 

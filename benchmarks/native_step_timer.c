@@ -15,7 +15,8 @@
  * code itself, the maximum over the steps k of the minimum over the repeats of
  * step k (the repeats see the same inputs, so a data-dependent cost such as
  * the Newton-Raphson iterations is in every repeat, a preemption in few); and
- * the whole-step mean.
+ * the whole-step mean; and fmi2DoStep with the fmi2GetReal after it (a feedthrough
+ * FMU's sample: the evaluation and its outputs) timed as one, maximum and median.
  */
 #define _POSIX_C_SOURCE 200809L
 #include <dlfcn.h>
@@ -63,7 +64,7 @@ int main(int argc, char **argv) {
     fmi2Real y[64];
     fmi2CallbackFunctions cb = {logger, NULL, NULL, NULL, NULL};
     size_t n_in, n_out, steps, repeats, k, r, total;
-    double *inputs, *times, *sorted, step_sum = 0.0, sum = 0.0, worst = 0.0;
+    double *inputs, *times, *sorted, *with_get, step_sum = 0.0, sum = 0.0, worst = 0.0;
     FILE *f;
     void *lib;
     int a;
@@ -82,7 +83,8 @@ int main(int argc, char **argv) {
     inputs = (double *)malloc((n_in ? n_in : 1) * steps * sizeof(double));
     times = (double *)malloc(steps * repeats * sizeof(double));
     sorted = (double *)malloc(steps * repeats * sizeof(double));
-    if (!inputs || !times || !sorted) return 2;
+    with_get = (double *)malloc(steps * repeats * sizeof(double));
+    if (!inputs || !times || !sorted || !with_get) return 2;
     if (n_in) {
         f = fopen(argv[3], "rb");
         if (!f || fread(inputs, sizeof(double), n_in * steps, f) != n_in * steps) { fprintf(stderr, "cannot read %s\n", argv[3]); return 2; }
@@ -101,14 +103,16 @@ int main(int argc, char **argv) {
         }
         if (fmi2ExitInitializationMode(c) != fmi2OK) return 1;
         for (k = 0; k < steps; ++k) {
-            double t0 = now_us(), t1, t2;
+            double t0 = now_us(), t1, t2, t3;
             if (n_in) fmi2SetReal(c, in, n_in, inputs + k * n_in);
             t1 = now_us();
             if (fmi2DoStep(c, k * 1e-3, 1e-3, fmi2True) != fmi2OK) return 1;
             t2 = now_us();
             fmi2GetReal(c, out, n_out, y);
+            t3 = now_us();
             times[r * steps + k] = t2 - t1;
-            step_sum += now_us() - t0;
+            with_get[r * steps + k] = t3 - t1;
+            step_sum += t3 - t0;
         }
         fmi2FreeInstance(c);
     }
@@ -124,6 +128,9 @@ int main(int argc, char **argv) {
     printf("dostep_max_us %.3f\ndostep_p99_us %.3f\ndostep_median_us %.3f\ndostep_mean_us %.4f\nstep_mean_us %.4f\n"
            "dostep_worst_code_us %.3f\n", sorted[total - 1], sorted[(size_t)(0.99 * (double)(total - 1))], sorted[total / 2],
            sum / (double)total, step_sum / (double)total, worst);
+    qsort(with_get, total, sizeof(double), compare);
+    printf("dostep_get_max_us %.3f\ndostep_get_median_us %.3f\n", with_get[total - 1], with_get[total / 2]);
+    free(with_get);
     free(inputs);
     free(times);
     free(sorted);
