@@ -7,8 +7,11 @@ seconds at 1 ms through ``python -m orchestrator run`` in a child process,
 recording two signals only (a 1-hour run of every port would be a 1.4 GB CSV).
 Every ``--every`` wall seconds it samples the child's RSS (/proc/PID/statm)
 and the simulated time of the last complete CSV row; when the child exits,
-its peak RSS over its whole life (``ru_maxrss`` from ``wait4``) covers the end
-of the run too -- the end-of-run metrics and everything after the last sample.
+its peak RSS over its whole life (its own ``VmHWM``, which the child writes
+from an ``atexit`` handler) covers the end of the run too -- the end-of-run
+metrics and everything after the last sample. (Not ``ru_maxrss`` from
+``wait4``: Linux carries the parent's peak RSS over into a spawned child's, so
+from a pytest process of 280 MiB every child would report 280 MiB.)
 It prints the samples, the RSS at 10 min, the end and the whole-life peak,
 and writes benchmarks/latest_memory.txt. ``--compiled-plant`` swaps in the C
 plant (``plant_maccepa_c.fmu``), which runs the hour in about half the time.
@@ -51,6 +54,21 @@ def last_time(csv: Path) -> float:
     return 0.0
 
 
+#: runs ``python -m orchestrator ARGS`` and, at exit, writes the process's peak RSS (VmHWM, KiB) to PEAK_FILE
+LAUNCHER = """\
+import atexit, runpy, sys
+peak_file = sys.argv.pop(1)
+def write_peak():
+    with open("/proc/self/status") as f:
+        kib = next(line.split()[1] for line in f if line.startswith("VmHWM:"))
+    with open(peak_file, "w") as f:
+        f.write(kib)
+atexit.register(write_peak)
+sys.argv[0] = "orchestrator"
+runpy.run_module("orchestrator", run_name="__main__", alter_sys=True)
+"""
+
+
 def measure(stop_time: float, every: float, out_dir: Path, fmus=()) -> tuple:
     """Run and sample; return ``([(wall s, simulated s, RSS MiB), ...], whole-life peak RSS MiB)``. ``fmus``:
     ``component=path.fmu`` swaps."""
@@ -60,14 +78,15 @@ def measure(stop_time: float, every: float, out_dir: Path, fmus=()) -> tuple:
     path = out_dir / "long.toml"
     path.write_text(scenario)
     csv = out_dir / "run" / "results.csv"
-    proc = subprocess.Popen([sys.executable, "-m", "orchestrator", "run", str(path), "--out", str(out_dir / "run"),
+    peak_file = out_dir / "peak_rss_kib.txt"
+    proc = subprocess.Popen([sys.executable, "-c", LAUNCHER, str(peak_file), "run", str(path), "--out", str(out_dir / "run"),
                              "--stop-time", repr(stop_time), "--quiet", *(a for f in fmus for a in ("--fmu", str(f)))],
                             cwd=ROOT, stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, text=True)
     samples = []
     t0 = time.monotonic()
     while True:
-        pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
+        pid, status, _ = os.wait4(proc.pid, os.WNOHANG)
         if pid:
             break
         try:
@@ -79,7 +98,7 @@ def measure(stop_time: float, every: float, out_dir: Path, fmus=()) -> tuple:
     err = proc.stderr.read()
     if proc.returncode != 0:
         raise RuntimeError(f"the run failed: {err}")
-    return samples, usage.ru_maxrss / 1024.0  # KiB on Linux
+    return samples, int(peak_file.read_text()) / 1024.0
 
 
 def at(samples: list, t_sim: float) -> float:

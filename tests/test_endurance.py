@@ -70,8 +70,9 @@ def test_a_long_run_keeps_memory_flat(root, built_fmus, tmp_path):
     The compiled plant (when built) makes each step about 1.5x cheaper (benchmarks: 74 against 114 us); the
     master, the recorder and the three Python FMUs run as always. 10 % of ~115 MiB over the 3 million
     steps after 10 min catches a leak of 4 bytes per step. The peak is the
-    child's ``ru_maxrss`` from ``wait4``, so it covers the end of the run -- the metrics that once loaded the
-    whole results file -- which a sampler can miss.
+    child's own ``VmHWM`` at exit, so it covers the end of the run -- the metrics that once loaded the
+    whole results file -- which a sampler can miss; it is not ``ru_maxrss``, which on Linux includes this
+    pytest process's peak (284 MiB in CI after the other long tests, against the run's own 123 MiB).
     """
     sys.path.insert(0, str(root / "benchmarks"))
     from bench_memory import at, measure
