@@ -26,7 +26,7 @@ SINE_INPUTS = ("phi_o_d", "dphi_o_d", "ddphi_o_d", "phi_o", "phi_i", "P_hat")
 
 @pytest.fixture(scope="module")
 def native(built_fmus):
-    names = ("controller_maccepa_c", "controller_spea_c", "scenario_maccepa_c", "scenario_spea_c")
+    names = ("controller_maccepa_c", "controller_spea_c", "scenario_maccepa_c", "scenario_spea_c", "observer_maccepa_c")
     if any(n not in built_fmus for n in names):
         pytest.skip("no C compiler: build_fmus.py skipped the native components")
     return built_fmus
@@ -158,7 +158,8 @@ def test_foreign_or_corrupt_bytes_are_refused(native, case, reason):
 
 
 @pytest.mark.parametrize("checker", ["plain", "valgrind"])
-@pytest.mark.parametrize("name", ["controller_maccepa_c", "controller_spea_c", "scenario_maccepa_c", "scenario_spea_c"])
+@pytest.mark.parametrize("name", ["controller_maccepa_c", "controller_spea_c", "scenario_maccepa_c", "scenario_spea_c",
+                                  "observer_maccepa_c"])
 def test_every_call_is_memory_clean(native, tmp_path, name, checker):
     """tests/fixtures/native_exercise.c: initialisation with a refused String, 100 steps, state get (twice) /
     serialize / deserialize into a second instance / set, both continued equal, corrupt and short bytes refused,
@@ -182,7 +183,7 @@ def test_every_call_is_memory_clean(native, tmp_path, name, checker):
     md = fmpy.read_model_description(str(native[name]))
     ins = ",".join(str(v.valueReference) for v in md.modelVariables if v.causality == "input") or "-"
     outs = ",".join(str(v.valueReference) for v in md.modelVariables if v.causality == "output" and v.type == "Real")
-    string = next(v.valueReference for v in md.modelVariables if v.type == "String")  # load, allocation, reference
+    string = next((v.valueReference for v in md.modelVariables if v.type == "String"), -1)  # load, allocation, reference
     cmd = [str(exe), str(tmp_path / "fmu" / "binaries" / "linux64" / f"{name}.so"), md.guid, ins, outs, str(string)]
     if checker == "valgrind":
         cmd = [valgrind, "--error-exitcode=97", "--leak-check=full", "--errors-for-leak-kinds=definite", "-q", *cmd]
