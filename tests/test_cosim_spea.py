@@ -69,6 +69,7 @@ def test_fig8_fast_tuning_converges_within_seconds(built_fmus, root, tmp_path_fa
 ALLOCATION_FIGURES = {"printed": (9.72, 2.51), "none": (4.83, 1.33), "least-squares": (0.349, 0.062)}
 
 
+@pytest.mark.long
 def test_allocation_figures_of_readme_and_the_printed_sign(built_fmus, root, tmp_path_factory):
     """Eq. (34) as printed (``allocation = "printed"``) makes the springs add the load: the rigid unit carries
     about twice the torque it carries with the springs held undeflected, and tracks worse; with the
@@ -89,6 +90,7 @@ def test_allocation_figures_of_readme_and_the_printed_sign(built_fmus, root, tmp
     assert torques["equal"] <= 0.10 * torques["none"]
 
 
+@pytest.mark.long
 def test_fig9_interactions_are_corrected_within_five_seconds(built_fmus, root, tmp_path_factory):
     _, _, run = run_scenario(root, tmp_path_factory, "spea_fig9")
     print("fig9 settling after each push [s], unit 1:", [s for _, s in recovery_times(run, "scenario.k_1", "observer_1.k_hat")])

@@ -56,9 +56,7 @@ def script(fmu_path, parameters, input_names, inputs, output_names) -> str:
     for name, value in parameters.items():
         v = var[name]
         if v.type == "String":
-            if any(ch.isspace() for ch in str(value)) or not str(value):
-                pytest.skip(f"{name} = {value!r}: the replay script takes String parameters without spaces")
-            lines.append(f"s {v.valueReference} {value}")
+            lines.append(f"s {v.valueReference} {str(value).encode('utf-8').hex() or '-'}")
         elif v.type == "Real":
             lines.append(f"r {v.valueReference} {float(value).hex()}")
         else:

@@ -94,6 +94,7 @@ def _try(root, out, moment):
     return check_interrupted(proc, out, stdout, stderr)["status"], elapsed
 
 
+@pytest.mark.long
 def test_ctrl_c_at_20_random_moments_of_a_short_run(built_fmus, root, tmp_path):
     """The window is 90 % of the faster of two reference runs. The machine's load varies: a moment the child
     outran is tried again, up to three times, at the same fraction of the run as the child that outran it

@@ -77,6 +77,7 @@ def test_rates_name_components_and_take_integers(built_fmus, root, tmp_path):
         Master(load_scenario(_scenario(tmp_path, root, "maccepa_fig5", "[rates]\nobservr = 10\n")))
 
 
+@pytest.mark.long
 def test_fig8_ekfs_at_10ms_meet_the_fast_tuning_bound(built_fmus, root, tmp_path):
     q = "Q_k = 5e-8\nQ_phi_o = 1e-8\nQ_phi_j = 1e-8\nQ_dphi_j = 1e-8"  # 10 x the fast tuning's per-step noise
     path = _scenario(tmp_path, root, "spea_fig8_fast", '[rates]\nobserver_1 = { every = 10, inputs = "mean" }\n'

@@ -64,6 +64,28 @@ def test_run_writes_metrics_json(root, built_fmus, tmp_path, capsys):
     assert "metrics: tracking RMS" in capsys.readouterr().out
 
 
+def test_quick_report_of_one_scenario_per_actuator(root, built_fmus, tmp_path, capsys):
+    """The report's pipeline on Fig. 5 and Fig. 8 (10 s each): sections, figures, the claims table printed met or
+    not, and a claim that needs the faults marked not evaluated with the time it needs. Every scenario: the long
+    tier's test below."""
+    from orchestrator.cli import main
+
+    assert main(["report", str(tmp_path), "--quick", "--quiet", "--scenario", str(root / "scenarios" / "maccepa_fig5.toml"),
+                 "--scenario", str(root / "scenarios" / "spea_fig8.toml")]) == 0
+    text = (tmp_path / "report.md").read_text()
+    printed = capsys.readouterr().out
+    assert re.search(r"^(met    |NOT MET) maccepa_fig5 \[matched\] tracking: ", printed, flags=re.M)
+    assert re.search(r"^n/a     spea_fig8 \[matched\] k-hat_1 approaching the true value: not evaluated", printed, flags=re.M)
+    for stem in ("maccepa_fig5", "spea_fig8"):
+        assert f"## {stem}" in text and f"![{stem}]({stem}/figure.png)" in text
+        assert (tmp_path / stem / "figure.png").stat().st_size > 10_000
+    assert "## maccepa_fig6" not in text
+    rows = [line for line in text.splitlines() if line.startswith("| maccepa_fig5 | matched | tracking")]
+    assert len(rows) == 1 and ("**met**" in rows[0] or "**not met**" in rows[0])
+    assert "| maccepa_fig5 | matched | fault detection delay |" in text and "not evaluated: needs 68.5 s" in text
+
+
+@pytest.mark.long
 def test_report_quick_runs_every_scenario(root, built_fmus, tmp_path, capsys):
     from orchestrator.cli import main
 

@@ -17,6 +17,7 @@ from sftc_core.errors import ParameterError
 SMALL = (2.0, -2.0)
 
 
+@pytest.mark.long
 def test_maccepa_static_stiffness_within_2_percent_before_and_after_a_pretension_fault(built_fmus):
     table = measure("maccepa", (20.0, 50.0, 100.0), Timeline(torques=SMALL))
     assert len(table.rows) == 3 * 2 * 2

@@ -93,6 +93,7 @@ def test_four_run_sweep_on_a_local_cluster_with_two_workers(tmp_path, root, buil
     assert not (tmp_path / "out" / "runs" / "run_0000" / "results.csv").exists()
 
 
+@pytest.mark.long
 def test_sweep_through_an_external_scheduler(tmp_path, root, built_fmus):
     from orchestrator.campaigns.sweep import run_sweep
 
@@ -137,6 +138,7 @@ def test_unreachable_scheduler_is_reported_with_the_fix(tmp_path, root, built_fm
         run_sweep(_campaign(tmp_path, root, FOUR_RUNS), tmp_path / "out", scheduler="tcp://127.0.0.1:9", progress=False)
 
 
+@pytest.mark.long
 def test_mismatch_cases_run_on_dask_and_report_where_claims_stop(tmp_path, root, built_fmus):
     """``sampling = "cases"``: a matched run and the spring constant k 10 % off in the observer and the controller
     (10.5 s of Fig. 5 each: the tracking claim is evaluated, the fault claims are not); each row is labelled."""

@@ -176,8 +176,11 @@ def _client(scheduler, workers: int):
 
 def run_sweep(campaign_path, out_dir, scheduler=None, workers: int = 2, runs: int | None = None,
               stop_time: float | None = None, progress: bool = True, keep_results: bool = False,
-              plot: bool = True, claims: bool = False, log=None) -> dict:
+              plot: bool = True, claims: bool = False, log=None, native: bool = False) -> dict:
     """Run a campaign; return ``{"table": path, "figure": path or None, "rows": [...], "wall_time": s}``.
+
+    ``native``: every run with the native C twins of its system's FMUs (``--native``,
+    :mod:`orchestrator.system.native`), after the campaign's own FMU swaps.
 
     ``claims``: evaluate each run's scenario claims in its worker (rows ``claims`` and ``model``); always on
     for a campaign of named cases (``sampling = "cases"``). ``log`` (default: standard error) gets the warning
@@ -202,6 +205,15 @@ def run_sweep(campaign_path, out_dir, scheduler=None, workers: int = 2, runs: in
         base = base_values(Master(load_scenario(campaign.scenario, fixed_sets, campaign.stop_time, origins=origins)))
         tasks = [(i, run, str(campaign.scenario), run_overrides(campaign, run, base), [])
                  for i, run in enumerate(campaign.runs)]
+    if native:
+        from ..system.native import native_overrides
+
+        twins = {}
+        for scenario in {t[2] for t in tasks}:
+            twins[scenario] = native_overrides(scenario, origin="sweep --native")
+        tasks = [(i, run, scenario, sets, [*fmus, *(f for f in twins[scenario] if f.split("=", 1)[0] not in
+                                                    {g.split("=", 1)[0] for g in fmus})])
+                 for i, run, scenario, sets, fmus in tasks]
     if tasks:  # the first run's schedule (knobs such as fault.time applied) against the stop time
         from ..analyses.event_windows import warn_missed_events
 

@@ -60,6 +60,8 @@ def build_parser() -> argparse.ArgumentParser:
                             "(a port with display units needs its unit: mm or m, deg or rad, ms or s)")
         p.add_argument("--fmu", action="append", metavar="COMPONENT=PATH",
                        help="replace a component's FMU (swap a part), e.g. --fmu plant=build/fmus/plant_maccepa_c.fmu")
+        p.add_argument("--native", action="store_true",
+                       help="every component as its native C twin (build/fmus/<model>_c.fmu): a loop without Python")
 
     p = sub.add_parser("run", help="co-simulate a scenario")
     p.add_argument("scenario", type=Path)
@@ -103,6 +105,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--runs", type=int, help="random: number of runs; grid: only the first N")
     p.add_argument("--stop-time", type=float, help="override every run's stop time [s]")
     p.add_argument("--keep-results", action="store_true", help="keep each run's results.csv")
+    p.add_argument("--native", action="store_true",
+                   help="every run with the native C twins of the FMUs (build/fmus/<model>_c.fmu)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=analyses.sweep)
 

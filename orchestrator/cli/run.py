@@ -22,6 +22,10 @@ def load(args):
     if Path(args.scenario).suffix.lower() == ".ssp":
         from ..system.ssp_archive import load_ssp
 
+        if getattr(args, "native", False):
+            raise ScenarioError(f"--native: {args.scenario} is an SSP archive, which carries its own FMUs; give "
+                                "the scenario file (.toml) it was exported from, or swap parts with --fmu")
+
         scenario = load_ssp(args.scenario, args.set or (), getattr(args, "stop_time", None), args.step, args.algorithm)
         from ..system.scenario import parse_fmu_override
 
@@ -32,8 +36,13 @@ def load(args):
         return scenario
     from ..system.scenario import load_scenario
 
-    return load_scenario(args.scenario, args.set or (), getattr(args, "stop_time", None), args.step, args.algorithm,
-                         getattr(args, "fmu", None) or ())
+    scenario = load_scenario(args.scenario, args.set or (), getattr(args, "stop_time", None), args.step,
+                             args.algorithm, getattr(args, "fmu", None) or ())
+    if getattr(args, "native", False):
+        from ..system.native import use_native_fmus
+
+        use_native_fmus(scenario)
+    return scenario
 
 
 def run(args) -> int:

@@ -10,8 +10,8 @@
  * The script (text; numbers in any strtod format, hexadecimal floats included):
  *   GUID
  *   STEP N_STEPS
- *   N_PARAMETERS, then that many lines "r VR VALUE" | "i VR VALUE" | "b VR 0|1" | "s VR TEXT" (set in
- *   initialization mode)
+ *   N_PARAMETERS, then that many lines "r VR VALUE" | "i VR VALUE" | "b VR 0|1" | "s VR HEX" (a String: its
+ *   UTF-8 bytes in hexadecimal, - for the empty string), set in initialization mode
  *   N_INPUTS VR ... (Real inputs)
  *   N_OUTPUTS VR ... (Real outputs)
  *   N_STEPS lines of N_INPUTS values
@@ -62,6 +62,22 @@ static void bad(const char *what) {
     exit(2);
 }
 
+/* a String parameter's bytes, written in hexadecimal ("-": the empty string), decoded in place */
+static void unhex(char *text) {
+    size_t i, n = strlen(text);
+    unsigned v;
+    if (strcmp(text, "-") == 0) {
+        text[0] = '\0';
+        return;
+    }
+    if (n % 2) bad("a String parameter (hexadecimal bytes, or - for none)");
+    for (i = 0; i < n / 2; ++i) {
+        if (sscanf(text + 2 * i, "%2x", &v) != 1) bad("a String parameter (hexadecimal bytes, or - for none)");
+        text[i] = (char)v;
+    }
+    text[n / 2] = '\0';
+}
+
 static int read_vrs(fmi2ValueReference *vr) {
     int n, i;
     unsigned v;
@@ -92,6 +108,7 @@ int main(void) {
         if (kind == 's') {
             fmi2String s = text;
             if (scanf(" %1023s", text) != 1) bad("a String parameter");
+            unhex(text);
             check(F(fmi2SetString)(c, &vr, 1, &s), "fmi2SetString");
         } else {
             if (scanf("%lf", &x) != 1) bad("a parameter value");
