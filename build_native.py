@@ -40,6 +40,7 @@ GENERATED = {
     "controller_spea_c": ("controller_spea", ("phi", "k_hat", "k_nominal", "phi_d")),
     "scenario_maccepa_c": ("scenario_maccepa", ()),
     "scenario_spea_c": ("scenario_spea", ()),
+    "observer_spea_unit_c": ("observer_spea_unit", ()),
 }
 NATIVE_FMUS = ("plant_maccepa_c", "plant_spea_c", *GENERATED)
 #: native +SPEA FMUs and the q their ports are written for

@@ -3,6 +3,7 @@ the Python block it reimplements driven the same way, and the inputs a component
 """
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import numpy as np
@@ -113,9 +114,7 @@ def recorded_run(scenario: str, component: str = "controller", stop_time: float 
     each row after the samplers stepped at ``t`` and before the others did, so a row holds the outputs the
     component read at ``t`` (an observer's after its step, a plant's and the scenario's before theirs).
     """
-    master = Master(load_scenario(ROOT / "scenarios" / f"{scenario}.toml", stop_time=stop_time))
-    columns, data = run_in_process(master)
-    data = data[:-1]  # the last row is the state at t_stop, where no step is taken
+    master, columns, data = _in_process_run(scenario, stop_time)
     index = {c: i for i, c in enumerate(columns)}
     links = [(l.dst_var.name, f"{l.src}.{l.src_var.name}") for l in master.links if l.dst == component]
     input_names = [name for name, _ in links]
@@ -123,6 +122,16 @@ def recorded_run(scenario: str, component: str = "controller", stop_time: float 
     output_names = [c.split(".", 1)[1] for c in columns if c.startswith(component + ".")]
     outputs = data[:, [index[f"{component}.{n}"] for n in output_names]]
     return dict(master.parameters.get(component, {})), input_names, inputs, output_names, outputs
+
+
+@functools.lru_cache(maxsize=4)
+def _in_process_run(scenario: str, stop_time: float):
+    """The in-process run of ``recorded_run``, once per process for each (scenario, stop time): its rows are read only."""
+    master = Master(load_scenario(ROOT / "scenarios" / f"{scenario}.toml", stop_time=stop_time))
+    columns, data = run_in_process(master)
+    data = data[:-1]  # the last row is the state at t_stop, where no step is taken
+    data.setflags(write=False)
+    return master, columns, data
 
 
 def drive_python(contract, parameters, input_names, inputs, output_names, h=H):

@@ -45,7 +45,8 @@ from orchestrator.system.scenario import load_scenario
 from native_drive import (H, ROOT, NativeFmu, drive_native, drive_python, python_block, python_error, recorded_run)
 
 COMPONENTS = {"controller_maccepa_c": "controller_maccepa", "controller_spea_c": "controller_spea",
-              "scenario_maccepa_c": "scenario_maccepa", "scenario_spea_c": "scenario_spea"}
+              "scenario_maccepa_c": "scenario_maccepa", "scenario_spea_c": "scenario_spea",
+              "observer_spea_unit_c": "observer_spea_unit"}
 RUNS = {"controller_maccepa_c": "maccepa_fig5", "controller_spea_c": "spea_fig8"}
 
 
