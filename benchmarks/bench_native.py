@@ -2,8 +2,8 @@
 
     python3 benchmarks/bench_native.py [--steps 20000] [--repeats 5]
 
-For each of controller_maccepa_c, controller_spea_c, scenario_maccepa_c and
-scenario_spea_c, on the inputs the component read in the first 20 s of the
+For each of controller_maccepa_c, controller_spea_c, scenario_maccepa_c,
+scenario_spea_c and observer_spea_unit_c (as observer_1), on the inputs the component read in the first 20 s of the
 in-process Fig. 5 / Fig. 8 run and with that run's parameters:
 
 * in-process C, no Python (benchmarks/native_step_timer.c, built here with the
@@ -47,7 +47,8 @@ from fmpy.fmi2 import FMU2Slave  # noqa: E402
 
 H = 1e-3
 RUNS = {"controller_maccepa_c": ("maccepa_fig5", "controller"), "controller_spea_c": ("spea_fig8", "controller"),
-        "scenario_maccepa_c": ("maccepa_fig5", "scenario"), "scenario_spea_c": ("spea_fig8", "scenario")}
+        "scenario_maccepa_c": ("maccepa_fig5", "scenario"), "scenario_spea_c": ("spea_fig8", "scenario"),
+        "observer_spea_unit_c": ("spea_fig8", "observer_1")}
 
 
 def recorded(scenario: str, component: str, steps: int):

@@ -17,7 +17,7 @@ must give no warning, against
 
 With ``-DFMI2_FUNCTION_PREFIX=<name>_`` every exported symbol of the object
 carries the prefix; without, the object exports exactly the FMI 2.0
-co-simulation functions. All six native FMUs compiled with their prefixes link
+co-simulation functions. All the native FMUs compiled with their prefixes link
 into one C program, which runs each of them (instantiate, initialise, 10
 steps with an input set, one output read) with the result fmpy gets from the
 FMU's shared library, and counts the memory the FMUs' code allocates from the
@@ -38,7 +38,7 @@ from fmpy import read_model_description
 from native_drive import ROOT, NativeFmu
 
 NATIVE = ("plant_maccepa_c", "plant_spea_c", "controller_maccepa_c", "controller_spea_c", "scenario_maccepa_c",
-          "scenario_spea_c")
+          "scenario_spea_c", "observer_spea_unit_c")
 WHEEL = "FMPy-0.2.10-py2.py3-none-any.whl"
 WHEEL_SHA256 = "87460ce05aee37db8a75e0f375383d546c5ac228e14bd11d6376ae96e651f791"  # PyPI's FMPy 0.2.10 wheel
 HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
@@ -54,7 +54,8 @@ FMI2_CS_FUNCTIONS = sorted(
 #: per FMU: an input set before each step and its value, and the output the linked program reads after 10 steps
 RUN = {"plant_maccepa_c": ("tau_i", 1.0, "phi_i"), "plant_spea_c": ("I_q", 1.0, "phi_o_true"),
        "controller_maccepa_c": ("phi_o_d", 0.3, "tau_i"), "controller_spea_c": ("phi_o_d", 0.3, "I_q"),
-       "scenario_maccepa_c": (None, 0.0, "phi_o_d"), "scenario_spea_c": (None, 0.0, "dphi_o_d")}
+       "scenario_maccepa_c": (None, 0.0, "phi_o_d"), "scenario_spea_c": (None, 0.0, "dphi_o_d"),
+       "observer_spea_unit_c": ("phi_j", 0.01, "k_hat")}
 
 
 @pytest.fixture(scope="module")
