@@ -244,7 +244,9 @@ def test_other_unit_counts_are_refused_at_build_time(plants, tmp_path, capsys):
                                                              r"build it with --q 3, or run q = 4 with the Python plant_spea"):
         build_native.build_native(tmp_path, only=["plant_spea_c"], q=4)
     paths = build_native.build_native(tmp_path, q=4)
-    assert [p.name for p in paths] == ["plant_maccepa_c.fmu", "controller_maccepa_c.fmu", "scenario_maccepa_c.fmu"]
+    # the others are built: the MACCEPA components and the per-unit observer_spea_unit_c, which does not depend on q
+    assert [p.name for p in paths] == [f"{n}.fmu" for n in build_native.NATIVE_FMUS if n not in build_native.NATIVE_SPEA_UNITS]
+    assert "observer_spea_unit_c.fmu" in [p.name for p in paths]
     out = capsys.readouterr().out
     assert "skipped plant_spea_c for --q 4: plant_spea_c is the +SPEA with q = 3 units" in out
     assert "skipped controller_spea_c for --q 4: controller_spea_c is the +SPEA with q = 3 units" in out
