@@ -3,10 +3,10 @@
     python3 benchmarks/bench_native.py [--steps 20000] [--repeats 5] [--only FMU ...]
 
 For each of controller_maccepa_c, controller_spea_c, scenario_maccepa_c,
-scenario_spea_c and observer_maccepa_c, on the inputs the component read in
-the first 20 s (``--steps``) of the in-process Fig. 5 / Fig. 8 run and with that
-run's parameters (``--only observer_maccepa_c --steps 100000``: the observer
-over the whole Fig. 5 run):
+scenario_spea_c, observer_spea_unit_c (as observer_1) and observer_maccepa_c, on the inputs the
+component read in the first 20 s (``--steps``) of the in-process Fig. 5 / Fig. 8 run and with that
+run's parameters (``--only observer_maccepa_c --steps 100000``: the MACCEPA observer over the whole
+Fig. 5 run):
 
 * in-process C, no Python (benchmarks/native_step_timer.c, built here with the
   system compiler): fmi2SetReal of the inputs, fmi2DoStep (which evaluates the
@@ -50,7 +50,7 @@ from fmpy.fmi2 import FMU2Slave  # noqa: E402
 H = 1e-3
 RUNS = {"controller_maccepa_c": ("maccepa_fig5", "controller"), "controller_spea_c": ("spea_fig8", "controller"),
         "scenario_maccepa_c": ("maccepa_fig5", "scenario"), "scenario_spea_c": ("spea_fig8", "scenario"),
-        "observer_maccepa_c": ("maccepa_fig5", "observer")}
+        "observer_spea_unit_c": ("spea_fig8", "observer_1"), "observer_maccepa_c": ("maccepa_fig5", "observer")}
 
 
 def recorded(scenario: str, component: str, steps: int):

@@ -38,7 +38,7 @@ from fmpy import read_model_description
 from native_drive import ROOT, NativeFmu
 
 NATIVE = ("plant_maccepa_c", "plant_spea_c", "controller_maccepa_c", "controller_spea_c", "scenario_maccepa_c",
-          "scenario_spea_c", "observer_maccepa_c")
+          "scenario_spea_c", "observer_spea_unit_c", "observer_maccepa_c")
 WHEEL = "FMPy-0.2.10-py2.py3-none-any.whl"
 WHEEL_SHA256 = "87460ce05aee37db8a75e0f375383d546c5ac228e14bd11d6376ae96e651f791"  # PyPI's FMPy 0.2.10 wheel
 HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
@@ -55,7 +55,7 @@ FMI2_CS_FUNCTIONS = sorted(
 RUN = {"plant_maccepa_c": ("tau_i", 1.0, "phi_i"), "plant_spea_c": ("I_q", 1.0, "phi_o_true"),
        "controller_maccepa_c": ("phi_o_d", 0.3, "tau_i"), "controller_spea_c": ("phi_o_d", 0.3, "I_q"),
        "scenario_maccepa_c": (None, 0.0, "phi_o_d"), "scenario_spea_c": (None, 0.0, "dphi_o_d"),
-       "observer_maccepa_c": ("phi_i", 0.3, "P_hat")}
+       "observer_spea_unit_c": ("phi_j", 0.01, "k_hat"), "observer_maccepa_c": ("phi_i", 0.3, "P_hat")}
 
 
 @pytest.fixture(scope="module")
