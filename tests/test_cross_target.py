@@ -1,4 +1,4 @@
-"""The native controllers' and observer's sources/ built for another target (aarch64, Debian's cross compiler) and run under
+"""The native controllers' and observers' sources/ built for another target (aarch64, Debian's cross compiler) and run under
 qemu-user give every output bit for bit as the x86-64 build does (long tier).
 
 What a user deploying the controller does: unzip the FMU's ``sources/``, compile
@@ -12,7 +12,7 @@ hexadecimal float. Both builds use the same flags, ``-std=c99 -O2
 the same bits on both targets; the only other possible source of a difference
 is the two targets' libm (glibc's sqrt is correctly rounded; its sin, cos and
 atan2 are not required to be, so a last-bit difference there would show here).
-Measured: none in 20,000 samples of either controller or of observer_maccepa_c (whose
+Measured: none in 20,000 samples of either controller or either observer (observer_maccepa_c's
 UKF weights of -999999 and 5e5 would magnify a last-bit difference), so the test asserts
 equality of every bit. The x86-64 replay itself must equal fmpy's run of the
 built FMU (native_drive.drive_native), which shows the replay calls the FMU as
@@ -32,7 +32,7 @@ from test_native_portability import sources, standard_headers  # noqa: F401  (st
 
 #: native component -> (the run whose inputs it replays, its component name in that run)
 TARGETS = {"controller_maccepa_c": ("maccepa_fig5", "controller"), "controller_spea_c": ("spea_fig8", "controller"),
-           "observer_maccepa_c": ("maccepa_fig5", "observer")}
+           "observer_maccepa_c": ("maccepa_fig5", "observer"), "observer_spea_unit_c": ("spea_fig8", "observer_1")}
 CFLAGS = ["-std=c99", "-O2", "-ffp-contract=off", "-Wall", "-Wextra", "-pedantic"]
 STOP_TIME = 20.0  # s of each run replayed (20,000 control samples)
 INSTALL = "apt-get install gcc-aarch64-linux-gnu libc6-dev-arm64-cross qemu-user"
