@@ -188,3 +188,86 @@ def test_every_call_is_memory_clean(native, tmp_path, name, checker):
         cmd = [valgrind, "--error-exitcode=97", "--leak-check=full", "--errors-for-leak-kinds=definite", "-q", *cmd]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
+
+
+# ---- the native plants ------------------------------------------------------------------------------------------
+PLANTS = ("plant_maccepa_c", "plant_spea_c")
+#: parameters that switch on every part with memory: the noise generators (the polar method's and random.gauss's
+#: kept second value), the plant-only Stribeck friction, the +SPEA drives' last setpoints and speed filters
+PLANT_PARAMETERS = {"plant_maccepa_c": {"noise_variance": 1e-4, "seed": 7, "unmodelled_friction": True, "substeps": 5},
+                    "plant_spea_c": {"encoder_noise_variance": 1e-8, "seed": 3, "substeps": 4}}
+T_SAVE, T_ON = 2000, 1000  # steps of H: saved at t = 2 s, continued 1 s
+
+
+def plant_inputs(name, k):
+    """The driving inputs at step k (h = 1 ms): slow sines through zero speed, so the friction changes sign."""
+    t = k * H
+    s = math.sin(2 * math.pi * 0.5 * t)
+    if name == "plant_maccepa_c":
+        return {"tau_i": 3.0 * s, "tau_int": 0.5 * math.sin(2 * math.pi * 0.3 * t),
+                "P": 3.8e-3 * (1.0 + 0.3 * math.sin(2 * math.pi * 0.2 * t))}
+    return {"I_q": 0.5 * s, "phi_d_1": 0.2 * math.sin(2 * math.pi * 0.4 * t), "phi_d_2": -0.1 * s,
+            "tau_int": 0.05 * math.cos(2 * math.pi * 0.3 * t), "k_1": 7.4, "k_2": 7.8 if t < 2.5 else 5.55}
+
+
+def drive_plant(fmu, name, k0, k1, first_inputs_set=False):
+    """Steps k0..k1-1: set the inputs (unless already set for k0), doStep, read every Real output; one row per step."""
+    outputs = fmu.vrs([n for n in fmu.names("output")])
+    names = list(plant_inputs(name, 0))
+    inputs = fmu.vrs(names)
+    rows = []
+    for k in range(k0, k1):
+        if k > k0 or not first_inputs_set:
+            values = plant_inputs(name, k)
+            fmu.fmu.setReal(inputs, [values[n] for n in names])
+        fmu.fmu.doStep(k * H, H)
+        rows.append(fmu.fmu.getReal(outputs))
+    return np.array(rows, dtype=float)
+
+
+@pytest.fixture(scope="module")
+def plants(built_fmus):
+    if any(n not in built_fmus for n in PLANTS):
+        pytest.skip("no C compiler: build_fmus.py skipped the native plants")
+    return built_fmus
+
+
+@pytest.mark.parametrize("name", PLANTS)
+def test_a_restored_plant_state_repeats_the_run(plants, name):
+    """State at t = 2 s of a driven run (inputs of the next step set, not stepped), 1 s on; restored, 1 s again;
+    serialized and deserialized into a fresh instance, 1 s: the three continuations equal bit for bit. The
+    first step after restoring takes the inputs set before the save (they are in the state), and a
+    deserialization into a state pointer that already holds a state reuses it."""
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(str(plants[name])) == []
+    fmu = NativeFmu(plants[name])
+    fresh = NativeFmu(plants[name], "fresh")
+    try:
+        assert fmu.md.coSimulation.canGetAndSetFMUstate and fmu.md.coSimulation.canSerializeFMUstate
+        fmu.start(PLANT_PARAMETERS[name])
+        drive_plant(fmu, name, 0, T_SAVE)
+        values = plant_inputs(name, T_SAVE)
+        fmu.fmu.setReal(fmu.vrs(list(values)), list(values.values()))
+        state = fmu.fmu.getFMUstate()
+        first = drive_plant(fmu, name, T_SAVE, T_SAVE + T_ON, first_inputs_set=True)
+        fmu.fmu.setFMUstate(state)
+        again = drive_plant(fmu, name, T_SAVE, T_SAVE + T_ON, first_inputs_set=True)
+        data = fmu.fmu.serializeFMUstate(state)
+        copy = fresh.fmu.deSerializeFMUstate(data)  # into an instance that never left fmi2Instantiate
+        fresh.fmu.setFMUstate(copy)
+        elsewhere = drive_plant(fresh, name, T_SAVE, T_SAVE + T_ON, first_inputs_set=True)
+        # into a pointer that holds a state (of another time, the same size): that state is reused, not leaked
+        later = fmu.fmu.getFMUstate()
+        before = later.value
+        assert fmu.fmu.deSerializeFMUstate(data, later).value == before
+        fmu.fmu.setFMUstate(later)
+        reused = drive_plant(fmu, name, T_SAVE, T_SAVE + T_ON, first_inputs_set=True)
+        for s in (state, later):
+            fmu.fmu.freeFMUstate(s)
+        fresh.fmu.freeFMUstate(copy)
+    finally:
+        fmu.close()
+        fresh.close()
+    assert np.array_equal(again, first) and np.array_equal(elsewhere, first) and np.array_equal(reused, first)
+    assert len(np.unique(first, axis=0)) == T_ON  # the outputs move at every step of the continued second

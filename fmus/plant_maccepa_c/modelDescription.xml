@@ -9,7 +9,7 @@
 	<CoSimulation modelIdentifier="plant_maccepa_c" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true"
 	    canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false"
 	    canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true"
-	    canGetAndSetFMUstate="false" canSerializeFMUstate="false" providesDirectionalDerivative="false">
+	    canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false">
 		<SourceFiles>
 			<File name="plant_maccepa_c.c"/>
 		</SourceFiles>

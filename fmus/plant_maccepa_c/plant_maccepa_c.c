@@ -72,16 +72,18 @@ typedef struct {
     char *instance_name;
     int logging_on;
     int mode;
+    double start_time, time;   /* [s]: of fmi2SetupExperiment, and the communication point reached */
     fmi2Real r[N_VR];          /* Real variables by value reference */
     fmi2Integer seed, substeps;
     fmi2Boolean unmodelled_friction;
     char load[32];
-    /* derived at initialisation */
+    /* derived at initialisation (from the parameters: not in the FMU state, derived again on restoring) */
     int load_kind;
     double j_o, mgl, offset;
+    /* memory from step to step (in the FMU state) */
     double x[4];               /* phi_o, phi_i, dphi_o, dphi_i */
-    uint64_t rng;
-    int has_spare;
+    uint64_t rng;              /* splitmix64 state */
+    int has_spare;             /* the polar method's second value is kept */
     double spare;
 } Plant;
 typedef Plant Instance; /* the instance type fmi2_plumbing.h works on */
@@ -98,7 +100,10 @@ static const double DEFAULTS[N_VR] = {
 };
 
 #define MODEL_NAME "plant_maccepa_c"
+#define SFTC_MODEL_SETUP
+#define SFTC_MODEL_STATE
 static void set_defaults(Plant *p);
+static void model_setup(Plant *p, double start_time) { p->start_time = p->time = start_time; }
 #include "fmi2_plumbing.h" /* logf_, fmi2Instantiate and the other model-independent FMI functions */
 
 static fmi2Status fail(Plant *p, const char *fmt, const char *what, double value) {
@@ -185,13 +190,14 @@ static void set_defaults(Plant *p) {
     p->substeps = 20;
     p->unmodelled_friction = fmi2False;
     strcpy(p->load, "pendulum");
+    p->start_time = p->time = 0.0;
     p->x[0] = p->x[1] = p->x[2] = p->x[3] = 0.0;
     publish(p);
     p->r[VR_TAU_I_MEAS] = 0.0;
 }
 
-/* Check the parameters and build the initial state; fmi2Error with the parameter's name otherwise. */
-static fmi2Status initialise(Plant *p) {
+/* Check the parameters and derive the constants; fmi2Error with the parameter's name otherwise. */
+static fmi2Status derive(Plant *p) {
     static const struct { int vr; const char *name; const char *unit; int strict; } positive[] = {
         {VR_J_I, "J_i", "kg.m2", 1}, {VR_K, "k", "N/m", 1}, {VR_L_C, "L_C", "m", 1}, {VR_L_D, "L_D", "m", 1},
         {VR_M, "m", "kg", 1}, {VR_L, "l", "m", 1}, {VR_S, "S", "s/rad", 1},
@@ -204,7 +210,6 @@ static fmi2Status initialise(Plant *p) {
         {VR_STRIBECK_SPEED, "stribeck_speed (v_s)", "rad/s", 1}, {VR_STRIBECK_SHAPE, "stribeck_shape (S_u)", "s/rad", 1},
         {VR_STRIBECK_VISCOUS, "stribeck_viscous (sigma_u)", "N.m.s/rad", 0},
     };
-    static const int initial[] = {VR_PHI_O_0, VR_PHI_I_0, VR_DPHI_O_0, VR_DPHI_I_0};
     size_t i;
     for (i = 0; i < sizeof positive / sizeof positive[0]; ++i) {
         double v = p->r[positive[i].vr];
@@ -236,13 +241,20 @@ static fmi2Status initialise(Plant *p) {
     }
     if (!isfinite(p->r[VR_TAU_MEAS_BIAS]))
         return fail(p, "parameter %s = %g must be a finite number", "tau_meas_bias [N.m]", p->r[VR_TAU_MEAS_BIAS]);
-    for (i = 0; i < 4; ++i) {
-        if (!isfinite(p->r[initial[i]])) return fail(p, "initial state %s = %g is not finite", "phi_o_0/phi_i_0/dphi_o_0/dphi_i_0", p->r[initial[i]]);
-        p->x[i] = p->r[initial[i]];
-    }
+    for (i = 0; i < 4; ++i)
+        if (!isfinite(p->r[VR_PHI_O_0 + i]))
+            return fail(p, "initial state %s = %g is not finite", "phi_o_0/phi_i_0/dphi_o_0/dphi_i_0", p->r[VR_PHI_O_0 + i]);
     p->j_o = p->r[VR_M] * p->r[VR_L] * p->r[VR_L];                    /* Eq. (20) */
     p->mgl = p->r[VR_M] * p->r[VR_G] * p->r[VR_L];
     p->offset = fabs(p->r[VR_L_D] - p->r[VR_L_C]);
+    return fmi2OK;
+}
+
+/* Check the parameters and build the initial state. */
+static fmi2Status initialise(Plant *p) {
+    int i;
+    if (derive(p) != fmi2OK) return fmi2Error;
+    for (i = 0; i < 4; ++i) p->x[i] = p->r[VR_PHI_O_0 + i];   /* phi_o_0, phi_i_0, dphi_o_0, dphi_i_0 */
     p->rng = (uint64_t)(int64_t)p->seed;
     p->has_spare = 0;
     publish(p);
@@ -392,5 +404,8 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
               "the inputs drive the plant out of its range or substeps = %d is too few for h = %g s", t, p->substeps, h);
         return fmi2Error;
     }
+    p->time = t + h;
     return fmi2OK;
 }
+
+#include "maccepa_state.h" /* fmi2GetFMUstate and the other FMU-state functions */

@@ -10,7 +10,7 @@
 	<CoSimulation modelIdentifier="plant_spea_c" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true"
 	    canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false"
 	    canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true"
-	    canGetAndSetFMUstate="false" canSerializeFMUstate="false" providesDirectionalDerivative="false">
+	    canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false">
 		<SourceFiles>
 			<File name="plant_spea_c.c"/>
 		</SourceFiles>

@@ -67,6 +67,7 @@ typedef struct {
     int logging_on;
     int mode;
     int initial_outputs_stale;  /* in initialization mode: outputs not yet computed from the parameters */
+    double start_time, time;    /* [s]: of fmi2SetupExperiment, and the communication point reached */
     fmi2Real r[N_VR];           /* Real variables by value reference */
     fmi2Integer seed, substeps;
     SpeaState s;                /* the plant's state, spea_model.h */
@@ -83,7 +84,10 @@ static const double DEFAULTS[N_VR] = {
 };
 
 #define MODEL_NAME "plant_spea_c"
+#define SFTC_MODEL_SETUP
+#define SFTC_MODEL_STATE
 static void set_defaults(Plant *p);
+static void model_setup(Plant *p, double start_time) { p->start_time = p->time = start_time; }
 #include "fmi2_plumbing.h" /* logf_, fmi2Instantiate and the other model-independent FMI functions */
 
 #define FAIL(p, ...) (logf_((p), fmi2Error, "logStatusError", MODEL_NAME ": " __VA_ARGS__), fmi2Error)
@@ -93,6 +97,7 @@ static void set_defaults(Plant *p) {
     p->seed = 0;
     p->substeps = 10;
     p->initial_outputs_stale = 1;
+    p->start_time = p->time = 0.0;
 }
 
 /* Real parameters: name, unit, declared range (as in modelDescription.xml), and what must hold beyond it. */
@@ -121,8 +126,8 @@ static const struct {
 
 static int usable(double v) { return v != 0.0 && fabs(v) < INFINITY && fabs(1.0 / v) < INFINITY; }
 
-/* Check the parameters and build the initial state (SpeaPlant.__init__); fmi2Error naming the parameter otherwise. */
-static fmi2Status initialise(Plant *p, int quiet) {
+/* Check the parameters (SpeaPlant.__init__'s checks); fmi2Error naming the parameter otherwise, logged unless quiet. */
+static fmi2Status check_parameters(Plant *p, int quiet) {
     const double *x = p->r;
     size_t i;
 #define REFUSE(...) (quiet ? fmi2Error : FAIL(p, __VA_ARGS__))
@@ -152,7 +157,13 @@ static fmi2Status initialise(Plant *p, int quiet) {
     if (p->substeps < 1)
         return REFUSE("parameter substeps = %d must be an integer >= 1 (RK4 sub-steps per communication step)", (int)p->substeps);
 #undef REFUSE
-    spea_start(&p->s, x, p->seed);
+    return fmi2OK;
+}
+
+/* Check the parameters and build the initial state (SpeaPlant.__init__). */
+static fmi2Status initialise(Plant *p, int quiet) {
+    if (check_parameters(p, quiet) != fmi2OK) return fmi2Error;
+    spea_start(&p->s, p->r, p->seed);
     spea_publish(&p->s, p->r);
     return fmi2OK;
 }
@@ -304,5 +315,8 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
                     t, p->s.phi_o, p->s.dphi_o, p->s.phi[0], p->s.phi[1], p->s.tau_o, (int)p->substeps);
     }
     spea_publish(&p->s, p->r);
+    p->time = t + h;
     return fmi2OK;
 }
+
+#include "spea_state.h" /* fmi2GetFMUstate and the other FMU-state functions */
