@@ -158,11 +158,14 @@ def test_foreign_or_corrupt_bytes_are_refused(native, case, reason):
 
 
 @pytest.mark.parametrize("checker", ["plain", "valgrind"])
-@pytest.mark.parametrize("name", ["controller_maccepa_c", "controller_spea_c", "scenario_maccepa_c", "scenario_spea_c"])
-def test_every_call_is_memory_clean(native, tmp_path, name, checker):
+@pytest.mark.parametrize("name", ["controller_maccepa_c", "controller_spea_c", "scenario_maccepa_c", "scenario_spea_c",
+                                  "plant_maccepa_c", "plant_spea_c"])
+def test_every_call_is_memory_clean(native, plants, tmp_path, name, checker):
     """tests/fixtures/native_exercise.c: initialisation with a refused String, 100 steps, state get (twice) /
-    serialize / deserialize into a second instance / set, both continued equal, corrupt and short bytes refused,
-    reset, terminate; under valgrind: no invalid access, no uninitialised value, no definite leak."""
+    serialize / deserialize into a second instance / set, both continued equal, deserialization into a pointer
+    holding a state (reused when it is as large, else replaced: with a String, whose refused value makes the
+    larger state), corrupt and short bytes refused, reset, terminate; under valgrind: no invalid access, no
+    uninitialised value, no definite leak."""
     import shutil
     import subprocess
     import zipfile
@@ -182,7 +185,7 @@ def test_every_call_is_memory_clean(native, tmp_path, name, checker):
     md = fmpy.read_model_description(str(native[name]))
     ins = ",".join(str(v.valueReference) for v in md.modelVariables if v.causality == "input") or "-"
     outs = ",".join(str(v.valueReference) for v in md.modelVariables if v.causality == "output" and v.type == "Real")
-    string = next(v.valueReference for v in md.modelVariables if v.type == "String")  # load, allocation, reference
+    string = next((v.valueReference for v in md.modelVariables if v.type == "String"), -1)  # load, allocation, ...
     cmd = [str(exe), str(tmp_path / "fmu" / "binaries" / "linux64" / f"{name}.so"), md.guid, ins, outs, str(string)]
     if checker == "valgrind":
         cmd = [valgrind, "--error-exitcode=97", "--leak-check=full", "--errors-for-leak-kinds=definite", "-q", *cmd]
@@ -271,3 +274,60 @@ def test_a_restored_plant_state_repeats_the_run(plants, name):
         fresh.close()
     assert np.array_equal(again, first) and np.array_equal(elsewhere, first) and np.array_equal(reused, first)
     assert len(np.unique(first, axis=0)) == T_ON  # the outputs move at every step of the continued second
+
+
+#: the memory after the variables (the formats in maccepa_state.h, spea_state.h): bytes
+PLANT_MEMORY = {"plant_maccepa_c": 4 * 8 + 8 + 4 + 8,                   # x, splitmix64, spare kept, spare
+                "plant_spea_c": 18 * 8 + 4 + 624 * 4 + 4 + 4 + 8}      # SpeaState, has_last_phi_d, MT19937
+#: a parameter value each plant's fmi2ExitInitializationMode refuses (a state holding it is corrupt)
+REFUSED = {"plant_maccepa_c": ("k", -1.0), "plant_spea_c": ("eta", 1.5)}
+
+
+@pytest.mark.parametrize("case,reason", [
+    ("one byte changed", "checksum does not match"),
+    ("cut short", "length does not match its header"),
+    ("no header", "not an FMU state"),
+    ("foreign", "belongs to another FMU or another build of"),
+    ("bad parameter", "parameters are refused by this FMU"),
+    ("bad memory", ""),
+])
+@pytest.mark.parametrize("name", PLANTS)
+def test_a_plant_refuses_foreign_or_corrupt_bytes(plants, name, case, reason):
+    """Each refused with fmi2Error and "<plant>: fmi2DeSerializeFMUstate: <reason>"; the instance runs on as before.
+    Bad memory: the MACCEPA's Boolean unmodelled_friction = 2, the +SPEA's Mersenne Twister index 625 (> 624)."""
+    fmu = NativeFmu(plants[name])
+    other = NativeFmu(plants[PLANTS[1 - PLANTS.index(name)]])
+    try:
+        fmu.start(PLANT_PARAMETERS[name])
+        other.start()
+        drive_plant(fmu, name, 0, 50)
+        state = fmu.fmu.getFMUstate()
+        data = fmu.fmu.serializeFMUstate(state)
+        expected = drive_plant(fmu, name, 50, 60)
+        fmu.fmu.setFMUstate(state)
+        fmu.fmu.freeFMUstate(state)
+        at = layout(fmu.md, data)
+        assert at["end"] + PLANT_MEMORY[name] + 4 == len(data)  # then the CRC
+        parameter, value = REFUSED[name]
+        if name == "plant_maccepa_c":
+            bad_memory, reason = _corrupt(data, at["unmodelled_friction"], (2).to_bytes(4, "little")), \
+                reason or "Boolean value of the state is neither 0 nor 1"
+        else:
+            bad_memory, reason = _corrupt(data, at["end"] + 18 * 8 + 4 + 624 * 4, (625).to_bytes(4, "little")), \
+                reason or "noise generator is corrupt (index out of range)"
+        middle = len(data) // 2
+        bad = {
+            "one byte changed": data[:middle] + bytes([data[middle] ^ 0x01]) + data[middle + 1:],
+            "cut short": data[:len(data) // 3],
+            "no header": data[8:],
+            "foreign": other.fmu.serializeFMUstate(other.fmu.getFMUstate()),
+            "bad parameter": _corrupt(data, at[parameter], np.array(value, "<f8").tobytes()),
+            "bad memory": bad_memory,
+        }[case]
+        with pytest.raises(Exception):
+            fmu.fmu.deSerializeFMUstate(bad)
+        assert fmu.messages[-1].startswith(f"{name}: fmi2DeSerializeFMUstate: ") and reason in fmu.messages[-1]
+        assert np.array_equal(drive_plant(fmu, name, 50, 60), expected)  # the instance is as it was
+    finally:
+        fmu.close()
+        other.close()
