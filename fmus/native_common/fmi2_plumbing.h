@@ -15,8 +15,9 @@
  * fmi2Terminate, and an fmi2Error with a logged reason for every optional
  * function the FMU does not support (providesDirectionalDerivative,
  * canInterpolateInputs = false, maxOutputDerivativeOrder = 0, no asynchronous
- * steps, and, unless the model defines SFTC_MODEL_STATE and the six FMU-state
- * functions itself, canGetAndSetFMUstate = canSerializeFMUstate = false).
+ * steps, and, unless the model defines SFTC_MODEL_STATE and takes the six
+ * FMU-state functions from sftc_state_format.h, canGetAndSetFMUstate =
+ * canSerializeFMUstate = false).
  * Optional hooks: SFTC_MODEL_SETUP (the model defines
  * `static void model_setup(Instance *, double start_time)`, called by
  * fmi2SetupExperiment) and SFTC_MODEL_FREE (`static void model_free(Instance *)`,

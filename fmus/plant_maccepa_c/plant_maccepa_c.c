@@ -33,6 +33,9 @@
  * bias tau_meas_bias plus zero-mean Gaussian noise of variance noise_variance, drawn from this file's own generator
  * (splitmix64 + Box-Muller, seeded by `seed`): the same statistics as the Python
  * plant, a different sequence.
+ *
+ * FMU state (get/set/serialize): maccepa_state.h, in the byte format of
+ * native_common/sftc_state_format.h that the native controllers and scenarios use.
  */
 #include <math.h>
 #include <stdarg.h>

@@ -37,7 +37,8 @@
  * weights per sub-step), the transducer torque Eq. (29) and the true phi_o.
  *
  * Files: spea_model.h (the equations, the RK4 step and the sensors), python_random.h
- * (the noise generator), this file (FMI 2.0 interface and parameter checks).
+ * (the noise generator), spea_state.h (the FMU state, in the byte format of
+ * native_common/sftc_state_format.h), this file (FMI 2.0 interface and parameter checks).
  *
  * q is fixed when the FMU is built, as for plant_spea: this file is the q = 3
  * plant (N_ELASTIC = 2 elastic units); build_native.py refuses other q.
