@@ -1,9 +1,11 @@
-"""FMU state of the native components: get/set, serialize/deserialize, and the checks on foreign or corrupt bytes.
+"""FMU state of the native FMUs: get/set, serialize/deserialize, and the checks on foreign or corrupt bytes.
 
-The state (fmus/native_common/sftc_state.h) holds every variable, the mode,
-the time and the model's memory (the controller_maccepa_c Newton-Raphson warm
-start, committed and pending), in a versioned byte format with a CRC-32 and
-the FMU's GUID. A run continued from a restored state must repeat the
+The state (fmus/native_common/sftc_state_format.h, the components' part in
+sftc_state.h, the plants' in maccepa_state.h and spea_state.h) holds every
+variable, the mode, the time and the model's memory (the controller_maccepa_c
+Newton-Raphson warm start, committed and pending; the plants' integrator
+state, noise generator and, for the +SPEA, the drives' setpoint memory and
+speed filters), in a versioned byte format with a CRC-32 and the FMU's GUID. A run continued from a restored state must repeat the
 original continuation bit for bit, in the same instance and in a fresh one
 (from the serialized bytes, which a scenario re-parses its string lists
 from); bytes of another FMU, of another format version, cut short, padded or
@@ -215,7 +217,7 @@ def plant_inputs(name, k):
 
 def drive_plant(fmu, name, k0, k1, first_inputs_set=False):
     """Steps k0..k1-1: set the inputs (unless already set for k0), doStep, read every Real output; one row per step."""
-    outputs = fmu.vrs([n for n in fmu.names("output")])
+    outputs = fmu.vrs(fmu.names("output"))  # all Real
     names = list(plant_inputs(name, 0))
     inputs = fmu.vrs(names)
     rows = []
