@@ -283,6 +283,10 @@ PLANT_MEMORY = {"plant_maccepa_c": 4 * 8 + 8 + 4 + 8,                   # x, spl
                 "plant_spea_c": 18 * 8 + 4 + 624 * 4 + 4 + 4 + 8}      # SpeaState, has_last_phi_d, MT19937
 #: a parameter value each plant's fmi2ExitInitializationMode refuses (a state holding it is corrupt)
 REFUSED = {"plant_maccepa_c": ("k", -1.0), "plant_spea_c": ("eta", 1.5)}
+#: memory out of its range: the MACCEPA's Boolean unmodelled_friction = 2, the +SPEA's Mersenne Twister index
+#: 625 (> 624 words), at its offset after the variables; the value and the reason it is refused
+BAD_MEMORY = {"plant_maccepa_c": ("unmodelled_friction", 0, 2, "Boolean value of the state is neither 0 nor 1"),
+              "plant_spea_c": ("end", 18 * 8 + 4 + 624 * 4, 625, "noise generator is corrupt (index out of range)")}
 
 
 @pytest.mark.parametrize("case,reason", [
@@ -291,12 +295,11 @@ REFUSED = {"plant_maccepa_c": ("k", -1.0), "plant_spea_c": ("eta", 1.5)}
     ("no header", "not an FMU state"),
     ("foreign", "belongs to another FMU or another build of"),
     ("bad parameter", "parameters are refused by this FMU"),
-    ("bad memory", ""),
+    ("bad memory", None),  # the reason per plant: BAD_MEMORY
 ])
 @pytest.mark.parametrize("name", PLANTS)
 def test_a_plant_refuses_foreign_or_corrupt_bytes(plants, name, case, reason):
-    """Each refused with fmi2Error and "<plant>: fmi2DeSerializeFMUstate: <reason>"; the instance runs on as before.
-    Bad memory: the MACCEPA's Boolean unmodelled_friction = 2, the +SPEA's Mersenne Twister index 625 (> 624)."""
+    """Each refused with fmi2Error and "<plant>: fmi2DeSerializeFMUstate: <reason>"; the instance runs on as before."""
     fmu = NativeFmu(plants[name])
     other = NativeFmu(plants[PLANTS[1 - PLANTS.index(name)]])
     try:
@@ -311,12 +314,8 @@ def test_a_plant_refuses_foreign_or_corrupt_bytes(plants, name, case, reason):
         at = layout(fmu.md, data)
         assert at["end"] + PLANT_MEMORY[name] + 4 == len(data)  # then the CRC
         parameter, value = REFUSED[name]
-        if name == "plant_maccepa_c":
-            bad_memory, reason = _corrupt(data, at["unmodelled_friction"], (2).to_bytes(4, "little")), \
-                reason or "Boolean value of the state is neither 0 nor 1"
-        else:
-            bad_memory, reason = _corrupt(data, at["end"] + 18 * 8 + 4 + 624 * 4, (625).to_bytes(4, "little")), \
-                reason or "noise generator is corrupt (index out of range)"
+        field, offset, wrong, why = BAD_MEMORY[name]
+        reason = reason or why
         middle = len(data) // 2
         bad = {
             "one byte changed": data[:middle] + bytes([data[middle] ^ 0x01]) + data[middle + 1:],
@@ -324,7 +323,7 @@ def test_a_plant_refuses_foreign_or_corrupt_bytes(plants, name, case, reason):
             "no header": data[8:],
             "foreign": other.fmu.serializeFMUstate(other.fmu.getFMUstate()),
             "bad parameter": _corrupt(data, at[parameter], np.array(value, "<f8").tobytes()),
-            "bad memory": bad_memory,
+            "bad memory": _corrupt(data, at[field] + offset, wrong.to_bytes(4, "little")),
         }[case]
         with pytest.raises(Exception):
             fmu.fmu.deSerializeFMUstate(bad)
