@@ -132,3 +132,14 @@ def test_a_swapped_component_keeps_its_fmu_under_native(native, root):
     swaps = use_native_fmus(sc)
     assert "observer" not in swaps and sc.fmus["observer"] == native["observer_maccepa"]
     assert sorted(swaps) == ["controller", "plant", "scenario"]
+
+
+def test_native_on_an_ssp_archive_is_refused_with_the_fix(native, root, tmp_path, capsys):
+    from orchestrator.cli import main
+
+    archive = tmp_path / "fig5.ssp"
+    archive.write_bytes(b"PK\x05\x06" + b"\0" * 18)  # refused before the archive is opened
+    assert main(["run", str(archive), "--native", "--out", str(tmp_path / "out")]) != 0
+    err = capsys.readouterr().err
+    assert "--native: " in err and "fig5.ssp is an SSP archive, which carries its own FMUs" in err
+    assert "give the scenario file (.toml) it was exported from" in err
