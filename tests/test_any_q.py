@@ -57,7 +57,7 @@ def _scenario(ssd, q, amplitude) -> str:
     return "\n".join(lines)
 
 
-@pytest.mark.parametrize("q", [2, 4])
+@pytest.mark.parametrize("q", [pytest.param(2, marks=pytest.mark.long), 4])
 def test_spea_with_q_units_from_the_command_line_is_scored(built_fmus, root, tmp_path, q):
     fmus = tmp_path / "fmus"
     _cli(root, "build_fmus.py", "--q", q, "--out", fmus, "--only", *SPEA_FMUS)

@@ -58,6 +58,7 @@ def test_fig5_writes_summary_and_plot(fig5):
     assert plot_run(out).stat().st_size > 10_000
 
 
+@pytest.mark.long
 def test_fig5_without_estimate_feedback_tracks_at_least_twice_worse(fig5, root, tmp_path_factory):
     _, (c, d), _ = fig5
     adaptive = tracking_rms_deg(c, d, 70.0)
@@ -69,6 +70,7 @@ def test_fig5_without_estimate_feedback_tracks_at_least_twice_worse(fig5, root, 
     assert nominal >= 2.0 * adaptive, (nominal, adaptive)
 
 
+@pytest.mark.long
 @pytest.mark.parametrize("name", ["maccepa_fig6", "maccepa_fig7"])
 def test_interactions_are_corrected_within_five_seconds(built_fmus, root, tmp_path_factory, name):
     """After each push of the scenario ends: tracking and estimate back within bounds within 5 s (the claim)."""
