@@ -8,8 +8,12 @@ pretension fault of 10-50 % at 10 s for three k_int,d). The wall time is from
 the first submitted run to the last result (cluster start-up excluded). The
 two tables must tell the same story: the largest difference of the tracking RMS
 and of the pretension-estimate RMS between a Python run and its native twin is
-printed (the native plant integrates with its own tolerance-controlled method,
-so these are not bit-identical; the native observer and controller are).
+printed. They are not zero: the native MACCEPA plant draws its torque noise
+from its own generator (splitmix64 and the polar method: the Python plant's
+statistics, another sequence), so each pair of runs differs by the noise
+realisation, which moves a run's tracking RMS by up to about 0.2 deg where the
+fault leaves the loop at the Eq. (12) floor; the native observer and controller
+equal the Python ones bit for bit on the same inputs.
 Writes ``benchmarks/latest_sweep_native.txt``.
 """
 from __future__ import annotations
