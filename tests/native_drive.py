@@ -169,3 +169,40 @@ def drive_native(path, parameters, input_names, inputs, output_names, h=H):
         return before, after
     finally:
         fmu.close()
+
+
+def restore_round_trip(path, parameters, input_names, inputs, output_names, saved_at: int, until: int, h=H):
+    """A native FMU's state saved at step ``saved_at`` (after that step's set and get, before its step: with a
+    pending evaluation), the run continued to ``until``; again from the restored state; and in a fresh instance
+    (never past fmi2Instantiate) from the serialized bytes. Returns ``(first, again, elsewhere, bytes)``, the
+    outputs of each continuation (one row per step) and the serialized state."""
+    fmu, fresh = NativeFmu(path), NativeFmu(path, "fresh")
+    u = fmu.vrs(input_names)
+
+    def run(f, k0, k1):
+        rows = []
+        for k in range(k0, k1):
+            f.fmu.setReal(u, inputs[k].tolist())
+            rows.append(f.get(output_names))
+            f.fmu.doStep(k * h, h)
+        return np.array(rows, dtype=float)
+
+    try:
+        fmu.start(parameters)
+        run(fmu, 0, saved_at)
+        fmu.fmu.setReal(u, inputs[saved_at].tolist())
+        fmu.get(output_names)
+        state = fmu.fmu.getFMUstate()
+        first = run(fmu, saved_at, until)
+        fmu.fmu.setFMUstate(state)
+        again = run(fmu, saved_at, until)
+        data = fmu.fmu.serializeFMUstate(state)
+        fmu.fmu.freeFMUstate(state)
+        copy = fresh.fmu.deSerializeFMUstate(data)
+        fresh.fmu.setFMUstate(copy)
+        fresh.fmu.freeFMUstate(copy)
+        elsewhere = run(fresh, saved_at, until)
+    finally:
+        fmu.close()
+        fresh.close()
+    return first, again, elsewhere, data

@@ -45,7 +45,7 @@ from orchestrator.engine.master import Master
 from orchestrator.system.contract import check_fmu
 from orchestrator.system.scenario import load_scenario
 
-from native_drive import H, ROOT, NativeFmu, drive_native, python_block, recorded_run
+from native_drive import H, ROOT, NativeFmu, drive_native, python_block, recorded_run, restore_round_trip
 
 NAME, CONTRACT = "observer_maccepa_c", "observer_maccepa"
 OUTPUTS = ("P_hat", "P_hat_std", "k_s_hat", "fault_alarm", "fault_severity", "fault_statistic")
@@ -298,34 +298,7 @@ def test_a_restored_state_repeats_the_run(native, fig5):
     through the detector's arming at 1 s and its alarms; restored in place and deserialized into another instance."""
     parameters, input_names, inputs, _, _ = fig5
     parameters = {**parameters, **CASES[2][0]}
-
-    def run(fmu, k0, k1):
-        rows = []
-        for k in range(k0, k1):
-            fmu.set(dict(zip(input_names, inputs[k].tolist())))
-            rows.append(fmu.get(OUTPUTS))
-            fmu.fmu.doStep(k * H, H)
-        return np.array(rows, dtype=float)
-
-    fmu, fresh = NativeFmu(native[NAME]), NativeFmu(native[NAME], "fresh")
-    try:
-        fmu.start(parameters)
-        run(fmu, 0, 800)
-        fmu.set(dict(zip(input_names, inputs[800].tolist())))
-        fmu.get(OUTPUTS)
-        state = fmu.fmu.getFMUstate()
-        first = run(fmu, 800, 2000)
-        fmu.fmu.setFMUstate(state)
-        again = run(fmu, 800, 2000)
-        data = fmu.fmu.serializeFMUstate(state)
-        fmu.fmu.freeFMUstate(state)
-        copy = fresh.fmu.deSerializeFMUstate(data)  # into an instance that never left fmi2Instantiate
-        fresh.fmu.setFMUstate(copy)
-        fresh.fmu.freeFMUstate(copy)
-        elsewhere = run(fresh, 800, 2000)
-    finally:
-        fmu.close()
-        fresh.close()
+    first, again, elsewhere, data = restore_round_trip(native[NAME], parameters, input_names, inputs, OUTPUTS, 800, 2000)
     assert np.array_equal(again, first) and np.array_equal(elsewhere, first)
     alarm = first[:, OUTPUTS.index("fault_alarm")]
     assert first[0, OUTPUTS.index("fault_statistic")] == 0.0 and alarm.any()  # armed after the state was taken

@@ -40,7 +40,9 @@ import math
 import numpy as np
 import pytest
 
-from native_drive import H, ROOT, NativeFmu, drive_native, drive_python, python_block, python_error, recorded_run
+from native_drive import (H, ROOT, NativeFmu, drive_native, drive_python, python_block, python_error, recorded_run,
+                          restore_round_trip)
+from orchestrator.engine.fmu import load_model_description
 from orchestrator.engine.master import Master
 from orchestrator.system.scenario import load_scenario
 
@@ -262,38 +264,12 @@ def test_a_restored_state_repeats_the_run(native, runs):
     from test_native_state import layout
 
     parameters, input_names, inputs, output_names, _ = runs["observer_1"]
-    fmu, fresh = NativeFmu(native[NAME]), NativeFmu(native[NAME], "fresh")
-    u = fmu.vrs(input_names)
-
-    def run(f, k0, k1):
-        rows = []
-        for k in range(k0, k1):
-            f.fmu.setReal(u, inputs[k].tolist())
-            rows.append(f.get(output_names))
-            f.fmu.doStep(k * H, H)
-        return np.array(rows, dtype=float)
-
-    try:
-        fmu.start(parameters)
-        run(fmu, 0, 3000)
-        fmu.fmu.setReal(u, inputs[3000].tolist())
-        fmu.get(output_names)
-        state = fmu.fmu.getFMUstate()
-        first = run(fmu, 3000, 6000)
-        fmu.fmu.setFMUstate(state)
-        again = run(fmu, 3000, 6000)
-        data = fmu.fmu.serializeFMUstate(state)
-        fmu.fmu.freeFMUstate(state)
-        copy = fresh.fmu.deSerializeFMUstate(data)  # into an instance that never left fmi2Instantiate
-        fresh.fmu.setFMUstate(copy)
-        fresh.fmu.freeFMUstate(copy)
-        elsewhere = run(fresh, 3000, 6000)
-    finally:
-        fmu.close()
-        fresh.close()
+    first, again, elsewhere, data = restore_round_trip(native[NAME], parameters, input_names, inputs, output_names,
+                                                       3000, 6000)
+    md = load_model_description(native[NAME], "native")
     # the memory follows the variables: the committed prediction and the pending evaluation (x, P and the
     # detector's 9 numbers each) and the pending I_j, then the CRC
-    assert layout(fmu.md, data)["end"] + (2 * (4 + 16 + 9) + 1) * 8 + 4 == len(data)
+    assert layout(md, data)["end"] + (2 * (4 + 16 + 9) + 1) * 8 + 4 == len(data)
     assert np.array_equal(again, first) and np.array_equal(elsewhere, first)
     statistic = first[:, output_names.index("fault_statistic")]
     assert len(np.unique(first[:, 0])) > 100 and (statistic > 0.0).any()  # k-hat moves, the detector armed at 5 s
