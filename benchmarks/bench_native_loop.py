@@ -120,14 +120,15 @@ def c_loop(exe: Path, script: Path) -> tuple:
     return wall, worst, [float.fromhex(x) for x in lines[1:] if x]
 
 
-def check_same_loop(master_cls, scenario: Path, seconds: float, exe: Path, script: Path, slots: list, work: Path):
+def check_same_loop(scenario: Path, seconds: float, exe: Path, script: Path, slots: list, work: Path):
     """The C loop's values at t_stop against the last row of our master's native run: equal, bit for bit."""
+    from orchestrator.engine.master import Master
     from orchestrator.engine.results_io import read_results, results_in
 
     out = work / "master_run"
     sc = native_scenario(scenario, seconds)
     sc.record = "all"
-    master_cls(sc).run(out, progress=False)
+    Master(sc).run(out, progress=False)
     columns, data = read_results(results_in(out))
     last = dict(zip(columns, data[-1]))
     _, _, values = c_loop(exe, script)
@@ -147,7 +148,7 @@ def system_table(title: str, scenario: Path, seconds: float, repeats: int, work:
     script = work / f"{scenario.stem}.loop"
     script.write_text(text)
     exe = build_loop(work)
-    n_checked = check_same_loop(Master, scenario, seconds, exe, script, slots, work / f"{scenario.stem}_check")
+    n_checked = check_same_loop(scenario, seconds, exe, script, slots, work / f"{scenario.stem}_check")
     worst = []
 
     def c_wall():

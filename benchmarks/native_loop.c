@@ -232,7 +232,8 @@ int main(int argc, char **argv) {
         for (i = 0; i < n_comp; ++i) check(comps[i].do_step(comps[i].c, t, h, fmi2True), "fmi2DoStep");
         for (i = 0; i < n_comp; ++i)
             if (!comps[i].feedthrough) get_outputs(&comps[i]);
-        if (now_us() - before > worst) worst = now_us() - before;
+        before = now_us() - before; /* this step's wall time */
+        if (before > worst) worst = before;
     }
     t = now_us() - start;
     /* the values at t_stop: the feedthrough components evaluated there too, as the master's last row */

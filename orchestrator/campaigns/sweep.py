@@ -208,12 +208,11 @@ def run_sweep(campaign_path, out_dir, scheduler=None, workers: int = 2, runs: in
     if native:
         from ..system.native import native_overrides
 
-        twins = {}
-        for scenario in {t[2] for t in tasks}:
-            twins[scenario] = native_overrides(scenario, origin="sweep --native")
-        tasks = [(i, run, scenario, sets, [*fmus, *(f for f in twins[scenario] if f.split("=", 1)[0] not in
-                                                    {g.split("=", 1)[0] for g in fmus})])
-                 for i, run, scenario, sets, fmus in tasks]
+        twins = {}  # (scenario, its own swaps) -> those swaps and the native twins of the other components
+        for _, _, scenario, _, fmus in tasks:
+            if (scenario, tuple(fmus)) not in twins:
+                twins[scenario, tuple(fmus)] = native_overrides(scenario, fmus, origin="sweep --native")
+        tasks = [(i, run, scenario, sets, twins[scenario, tuple(fmus)]) for i, run, scenario, sets, fmus in tasks]
     if tasks:  # the first run's schedule (knobs such as fault.time applied) against the stop time
         from ..analyses.event_windows import warn_missed_events
 
