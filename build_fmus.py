@@ -4,6 +4,7 @@
     python build_fmus.py --out DIR       # somewhere else
     python build_fmus.py --only plant_maccepa controller_maccepa
     python build_fmus.py --q 4 --out build/fmus_q4   # +SPEA with 4 units
+    python build_fmus.py --fmi 3         # the native FMUs as FMI 3.0 FMUs into build/fmus3/
 
 Each FMU is staged in a temporary folder that holds
 
@@ -47,6 +48,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent
 DEFAULT_OUT = ROOT / "build" / "fmus"
+#: where ``--fmi 3`` builds: the FMI 3.0 FMUs keep the 2.0 ones' file names (and so their native-twin names)
+DEFAULT_OUT_FMI3 = ROOT / "build" / "fmus3"
 BUNDLED_PACKAGES = ("sftc_core", "sftc_fmu")
 
 
@@ -155,12 +158,17 @@ def _install_python_host(name: str, path: Path) -> None:
         raise BuildError(f"{name}: {exc}") from None
 
 
-def build(out_dir: Path = DEFAULT_OUT, only=None, quiet: bool = False, q: int = 3) -> list:
-    """Build every FMU (or those named in ``only``) into ``out_dir``; ``q`` units for the +SPEA; return the paths."""
+def build(out_dir: Path = DEFAULT_OUT, only=None, quiet: bool = False, q: int = 3, fmi: int = 2) -> list:
+    """Build every FMU (or those named in ``only``) into ``out_dir``; ``q`` units for the +SPEA; return the paths.
+
+    ``fmi=3`` builds the native FMUs as FMI 3.0 FMUs (the Python FMUs are FMI 2.0 only so far).
+    """
     from sftc_core.blocks.registry import fmu_specs
 
     if int(q) < 2:
         raise BuildError(f"--q {q}: the +SPEA needs q >= 2 units (one rigid, at least one elastic)")
+    if fmi not in (2, 3):
+        raise BuildError(f"--fmi {fmi}: the project builds FMI 2 and FMI 3 FMUs (--fmi 2 or --fmi 3)")
     from build_native import NATIVE_FMUS, NativeBuildError, build_native
 
     specs = fmu_specs(int(q))
@@ -170,6 +178,14 @@ def build(out_dir: Path = DEFAULT_OUT, only=None, quiet: bool = False, q: int = 
         if unknown:
             raise BuildError(f"unknown FMU(s) {', '.join(unknown)}; the project builds {', '.join(names)}")
         specs = [s for s in specs if s.name in only]
+    if fmi == 3 and specs:
+        python = ", ".join(s.name for s in specs)
+        if only:
+            raise BuildError(f"--fmi 3: {python} are Python FMUs, built for FMI 2.0 only; the FMI 3.0 FMUs are the "
+                             f"native ones ({', '.join(NATIVE_FMUS)})")
+        if not quiet:
+            print("note: --fmi 3 builds the native FMUs only; the Python FMUs are FMI 2.0 (build them without --fmi 3)")
+        specs = []
     paths = []
     if specs and not quiet:
         from build_native import find_compiler
@@ -184,7 +200,7 @@ def build(out_dir: Path = DEFAULT_OUT, only=None, quiet: bool = False, q: int = 
             print(f"built {path}")
         paths.append(path)
     try:
-        paths += build_native(Path(out_dir), only, quiet, int(q))
+        paths += build_native(Path(out_dir), only, quiet, int(q), fmi)
     except NativeBuildError as exc:
         raise BuildError(str(exc)) from None
     return paths
@@ -192,12 +208,16 @@ def build(out_dir: Path = DEFAULT_OUT, only=None, quiet: bool = False, q: int = 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"output folder (default {DEFAULT_OUT.relative_to(ROOT)})")
+    parser.add_argument("--out", type=Path, default=None, help=f"output folder (default {DEFAULT_OUT.relative_to(ROOT)})")
     parser.add_argument("--only", nargs="+", metavar="FMU", help="build only these FMUs")
     parser.add_argument("--q", type=int, default=3, help="number of +SPEA units, q >= 2 (default 3)")
+    parser.add_argument("--fmi", type=int, choices=(2, 3), default=2,
+                        help=f"FMI version (default 2); 3: the native FMUs as FMI 3.0 FMUs, by default into "
+                             f"{DEFAULT_OUT_FMI3.relative_to(ROOT)}")
     args = parser.parse_args(argv)
+    out = args.out or (DEFAULT_OUT_FMI3 if args.fmi == 3 else DEFAULT_OUT)
     try:
-        build(args.out, args.only, q=args.q)
+        build(out, args.only, q=args.q, fmi=args.fmi)
     except BuildError as exc:
         print(f"build_fmus.py: error: {exc}", file=sys.stderr)
         return 2

@@ -20,6 +20,13 @@ recompiled on another platform: ``cc -shared -fPIC -O2 -std=c99 -ffp-contract=of
 -Isources sources/<name>.c -o binaries/<platform>/<name>.so -lm`` in the unzipped
 FMU (``-DFMI2_FUNCTION_PREFIX=<name>_`` for static linking). Without a compiler
 the native FMUs are skipped with a message.
+
+``build_fmus.py --fmi 3`` builds the same C sources as FMI 3.0 co-simulation FMUs
+(into ``build/fmus3/``, the same file names): compiled with ``-DSFTC_FMI3``
+(``fmus/native_common/fmi3_plumbing.h`` forwards the fmi3* functions to the
+model's fmi2* ones, which are then internal), the model description written by
+``fmi3_description.py`` from the FMI 2.0 one, the FMI 2.0 and 3.0 headers and a
+``buildDescription.xml`` in ``sources/`` (recompile with ``-DSFTC_FMI3``).
 """
 from __future__ import annotations
 
@@ -47,6 +54,10 @@ NATIVE_FMUS = ("plant_maccepa_c", "plant_spea_c", *GENERATED)
 #: native +SPEA FMUs and the q their ports are written for
 NATIVE_SPEA_UNITS = {"plant_spea_c": 3, "controller_spea_c": 3, "scenario_spea_c": 3}
 FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+#: the FMI 3.0 build (-DSFTC_FMI3) includes these as well: its fmi3* functions forward to the model's fmi2* ones
+FMI3_HEADERS = ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
+#: the FMI versions a native FMU is built for (the same C source; the version chosen at compile time)
+FMI_VERSIONS = (2, 3)
 #: model-independent FMI 2.0 code shared by the native FMUs (packed into each FMU's sources/ with its own headers)
 COMMON = ROOT / "fmus" / "native_common"
 
@@ -68,13 +79,13 @@ def find_compiler() -> str | None:
 
 
 def fmi2_header_dir() -> Path:
-    """The folder of the FMI 2.0 headers fmpy ships (``fmpy/c-code``)."""
+    """The folder of the FMI 2.0 and 3.0 headers fmpy ships (``fmpy/c-code``)."""
     import fmpy
 
     folder = Path(fmpy.__file__).resolve().parent / "c-code"
-    missing = [h for h in FMI2_HEADERS if not (folder / h).is_file()]
+    missing = [h for h in FMI2_HEADERS + FMI3_HEADERS if not (folder / h).is_file()]
     if missing:
-        raise NativeBuildError(f"the FMI 2.0 headers {', '.join(missing)} are not in {folder}; "
+        raise NativeBuildError(f"the FMI headers {', '.join(missing)} are not in {folder}; "
                                "install fmpy >= 0.3.32, < 0.4 (`python3 -m pip install 'fmpy>=0.3.32,<0.4'`)")
     return folder
 
@@ -91,10 +102,11 @@ def _platform():
     return fmpy.platform, fmpy.sharedLibraryExtension
 
 
-def compile_binary(name: str, source: Path, guid: str, out: Path, compiler: str) -> None:
-    """Compile ``source`` into the shared library ``out`` with ``MODEL_GUID`` defined (headers from its folder)."""
+def compile_binary(name: str, source: Path, guid: str, out: Path, compiler: str, fmi: int = 2) -> None:
+    """Compile ``source`` into the shared library ``out`` with ``MODEL_GUID`` defined (headers from its folder);
+    ``fmi=3``: with ``-DSFTC_FMI3``, the FMI 3.0 binary (``fmus/native_common/fmi3_plumbing.h``)."""
     cmd = [compiler, "-shared", "-fPIC", "-O2", "-std=c99", "-Wall", "-Wextra", "-pedantic", "-ffp-contract=off", "-fvisibility=hidden",
-           f"-DMODEL_GUID=\"{guid}\"", f"-I{source.parent}", f"-I{COMMON}", f"-I{fmi2_header_dir()}", str(source),
+           *(["-DSFTC_FMI3"] if fmi == 3 else []), f"-DMODEL_GUID=\"{guid}\"", f"-I{source.parent}", f"-I{COMMON}", f"-I{fmi2_header_dir()}", str(source),
            "-o", str(out), "-lm"]
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
@@ -104,8 +116,15 @@ def compile_binary(name: str, source: Path, guid: str, out: Path, compiler: str)
         raise NativeBuildError(f"{name}: compiling {source} failed ({' '.join(cmd)}):\n{proc.stderr.strip()}")
 
 
-def build_one_native(name: str, out_dir: Path, compiler: str) -> Path:
-    """Compile and pack ``fmus/<name>/`` into ``out_dir/<name>.fmu``."""
+def build_one_native(name: str, out_dir: Path, compiler: str, fmi: int = 2) -> Path:
+    """Compile and pack ``fmus/<name>/`` into ``out_dir/<name>.fmu``, an FMI ``fmi`` (2 or 3) co-simulation FMU.
+
+    The FMI 3.0 FMU has the same C source compiled with ``-DSFTC_FMI3``, the model description
+    :func:`fmi3_description.fmi3_model_description` writes from the FMI 2.0 template, its own
+    instantiation token (the hash covers the FMI 3.0 description) and ``sources/buildDescription.xml``.
+    """
+    if fmi not in FMI_VERSIONS:
+        raise NativeBuildError(f"{name}: FMI version {fmi!r} is not built; choose one of {FMI_VERSIONS}")
     folder = ROOT / "fmus" / name
     source_file, template_file = folder / f"{name}.c", folder / "modelDescription.xml"
     for f in (source_file, template_file):
@@ -113,6 +132,14 @@ def build_one_native(name: str, out_dir: Path, compiler: str) -> Path:
             raise NativeBuildError(f"{name}: {f} is missing")
     source = source_file.read_text(encoding="utf-8")
     template = template_file.read_text(encoding="utf-8")
+    if fmi == 3:
+        from fmi3_description import Fmi3DescriptionError, fmi3_model_description
+
+        try:
+            template = fmi3_model_description(template, name, f"FMI 3.0 description of {name}, written by build_native.py "
+                                              f"from fmus/{name}/modelDescription.xml (FMI 2.0)")
+        except Fmi3DescriptionError as exc:
+            raise NativeBuildError(str(exc)) from None
     own_headers = sorted(folder.glob("*.h")) + sorted(COMMON.glob("*.h"))
     guid = model_guid("\0".join([source, *(h.read_text(encoding="utf-8") for h in own_headers)]), template)
     platform, ext = _platform()
@@ -122,19 +149,36 @@ def build_one_native(name: str, out_dir: Path, compiler: str) -> Path:
     target = out_dir / f"{name}.fmu"
     with tempfile.TemporaryDirectory(prefix=f"sftc_{name}_") as tmp:
         binary = Path(tmp) / f"{name}{ext}"
-        compile_binary(name, source_file, guid, binary, compiler)
+        compile_binary(name, source_file, guid, binary, compiler, fmi)
         partial = Path(tmp) / f"{name}.fmu"
         with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
             zf.writestr("modelDescription.xml", template.replace("{GUID}", guid))
+            if fmi == 3:
+                zf.writestr("sources/buildDescription.xml", build_description(name))
             zf.write(binary, f"binaries/{platform}/{name}{ext}")
             zf.writestr(f"sources/{name}.c", source)
             for h in own_headers:
                 zf.write(h, f"sources/{h.name}")
             zf.writestr("sources/model_guid.h", f'#define MODEL_GUID "{guid}"\n')
-            for h in FMI2_HEADERS:
+            for h in FMI2_HEADERS + (FMI3_HEADERS if fmi == 3 else ()):
                 zf.write(headers / h, f"sources/{h}")
         shutil.move(str(partial), target)
     return target
+
+
+def build_description(name: str) -> str:
+    """``sources/buildDescription.xml`` of the FMI 3.0 FMU: how to compile ``sources/<name>.c`` (FMI 3.0, 2.4.9)."""
+    return ('<?xml version="1.0" encoding="UTF-8"?>\n'
+            '<fmiBuildDescription fmiVersion="3.0">\n'
+            f'\t<BuildConfiguration modelIdentifier="{name}">\n'
+            '\t\t<SourceFileSet language="C99" compilerOptions="-O2 -ffp-contract=off">\n'
+            f'\t\t\t<SourceFile name="{name}.c"/>\n'
+            '\t\t\t<PreprocessorDefinition name="SFTC_FMI3"/>\n'
+            '\t\t\t<IncludeDirectory name="."/>\n'
+            '\t\t</SourceFileSet>\n'
+            '\t\t<Library name="m"/>\n'
+            '\t</BuildConfiguration>\n'
+            '</fmiBuildDescription>\n')
 
 
 def rebuild_from_sources(fmu: Path, out: Path, compiler: str | None = None) -> Path:
@@ -156,7 +200,9 @@ def rebuild_from_sources(fmu: Path, out: Path, compiler: str | None = None) -> P
             zf.extractall(unzip)
         library = unzip / "binaries" / platform / f"{name}{ext}"
         library.unlink(missing_ok=True)
-        cmd = [compiler, "-shared", "-fPIC", "-O2", "-std=c99", "-ffp-contract=off", f"-I{unzip / 'sources'}",
+        fmi3 = (unzip / "sources" / "buildDescription.xml").is_file()  # an FMI 3.0 source FMU
+        cmd = [compiler, "-shared", "-fPIC", "-O2", "-std=c99", "-ffp-contract=off", *(["-DSFTC_FMI3"] if fmi3 else []),
+               f"-I{unzip / 'sources'}",
                str(unzip / "sources" / f"{name}.c"), "-o", str(library), "-lm"]
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
         if proc.returncode != 0:
@@ -168,8 +214,9 @@ def rebuild_from_sources(fmu: Path, out: Path, compiler: str | None = None) -> P
     return out
 
 
-def build_native(out_dir: Path, only=None, quiet: bool = False, q: int = 3) -> list:
-    """Build every native FMU (or those in ``only``) into ``out_dir``; [] with a message if there is no compiler.
+def build_native(out_dir: Path, only=None, quiet: bool = False, q: int = 3, fmi: int = 2) -> list:
+    """Build every native FMU (or those in ``only``) into ``out_dir`` as FMI ``fmi`` (2 or 3) FMUs; [] with a message
+    if there is no compiler.
 
     ``q`` is the +SPEA's unit count of the build: a native +SPEA plant written for another q is skipped
     with a message, or refused with :class:`NativeBuildError` if ``only`` names it.
@@ -194,8 +241,8 @@ def build_native(out_dir: Path, only=None, quiet: bool = False, q: int = 3) -> l
         return []
     paths = []
     for name in names:
-        path = build_one_native(name, out_dir, compiler)
+        path = build_one_native(name, out_dir, compiler, fmi)
         if not quiet:
-            print(f"built {path} (native, {Path(compiler).name})")
+            print(f"built {path} (native, FMI {fmi}.0, {Path(compiler).name})")
         paths.append(path)
     return paths

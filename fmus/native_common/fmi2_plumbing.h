@@ -35,6 +35,18 @@
 #ifndef SFTC_FMI2_PLUMBING_H
 #define SFTC_FMI2_PLUMBING_H
 
+#ifdef SFTC_FMI3
+/* the FMI 3.0 build (fmi3_plumbing.h, included at the end): the fmi2* functions are internal, under their own names */
+#undef FMI2_FUNCTION_PREFIX
+#define FMI2_FUNCTION_PREFIX sftc_fmi2_
+#define SFTC_FMI2_API static
+#if defined(__GNUC__) || defined(__clang__)
+#pragma GCC diagnostic ignored "-Wunused-function" /* the fmi2* functions FMI 3.0 has no counterpart of */
+#endif
+#else
+#define SFTC_FMI2_API FMI2_Export
+#endif
+
 #ifdef FMI2_FUNCTION_PREFIX
 /* every fmi2<Name> macro of fmi2Functions.h expands to fmi2FullName(fmi2<Name>) at the point of use */
 #undef fmi2FullName
@@ -42,40 +54,40 @@
 #define SFTC_PASTE(a, b) SFTC_PASTE_(a, b)
 #define fmi2FullName(name) SFTC_PASTE(FMI2_FUNCTION_PREFIX, name)
 /* the prefixed names, declared (a header that honours the prefix declared them already: compatible redeclarations) */
-FMI2_Export fmi2GetTypesPlatformTYPE fmi2GetTypesPlatform;
-FMI2_Export fmi2GetVersionTYPE fmi2GetVersion;
-FMI2_Export fmi2SetDebugLoggingTYPE fmi2SetDebugLogging;
-FMI2_Export fmi2InstantiateTYPE fmi2Instantiate;
-FMI2_Export fmi2FreeInstanceTYPE fmi2FreeInstance;
-FMI2_Export fmi2SetupExperimentTYPE fmi2SetupExperiment;
-FMI2_Export fmi2EnterInitializationModeTYPE fmi2EnterInitializationMode;
-FMI2_Export fmi2ExitInitializationModeTYPE fmi2ExitInitializationMode;
-FMI2_Export fmi2TerminateTYPE fmi2Terminate;
-FMI2_Export fmi2ResetTYPE fmi2Reset;
-FMI2_Export fmi2GetRealTYPE fmi2GetReal;
-FMI2_Export fmi2GetIntegerTYPE fmi2GetInteger;
-FMI2_Export fmi2GetBooleanTYPE fmi2GetBoolean;
-FMI2_Export fmi2GetStringTYPE fmi2GetString;
-FMI2_Export fmi2SetRealTYPE fmi2SetReal;
-FMI2_Export fmi2SetIntegerTYPE fmi2SetInteger;
-FMI2_Export fmi2SetBooleanTYPE fmi2SetBoolean;
-FMI2_Export fmi2SetStringTYPE fmi2SetString;
-FMI2_Export fmi2GetFMUstateTYPE fmi2GetFMUstate;
-FMI2_Export fmi2SetFMUstateTYPE fmi2SetFMUstate;
-FMI2_Export fmi2FreeFMUstateTYPE fmi2FreeFMUstate;
-FMI2_Export fmi2SerializedFMUstateSizeTYPE fmi2SerializedFMUstateSize;
-FMI2_Export fmi2SerializeFMUstateTYPE fmi2SerializeFMUstate;
-FMI2_Export fmi2DeSerializeFMUstateTYPE fmi2DeSerializeFMUstate;
-FMI2_Export fmi2GetDirectionalDerivativeTYPE fmi2GetDirectionalDerivative;
-FMI2_Export fmi2SetRealInputDerivativesTYPE fmi2SetRealInputDerivatives;
-FMI2_Export fmi2GetRealOutputDerivativesTYPE fmi2GetRealOutputDerivatives;
-FMI2_Export fmi2DoStepTYPE fmi2DoStep;
-FMI2_Export fmi2CancelStepTYPE fmi2CancelStep;
-FMI2_Export fmi2GetStatusTYPE fmi2GetStatus;
-FMI2_Export fmi2GetRealStatusTYPE fmi2GetRealStatus;
-FMI2_Export fmi2GetIntegerStatusTYPE fmi2GetIntegerStatus;
-FMI2_Export fmi2GetBooleanStatusTYPE fmi2GetBooleanStatus;
-FMI2_Export fmi2GetStringStatusTYPE fmi2GetStringStatus;
+SFTC_FMI2_API fmi2GetTypesPlatformTYPE fmi2GetTypesPlatform;
+SFTC_FMI2_API fmi2GetVersionTYPE fmi2GetVersion;
+SFTC_FMI2_API fmi2SetDebugLoggingTYPE fmi2SetDebugLogging;
+SFTC_FMI2_API fmi2InstantiateTYPE fmi2Instantiate;
+SFTC_FMI2_API fmi2FreeInstanceTYPE fmi2FreeInstance;
+SFTC_FMI2_API fmi2SetupExperimentTYPE fmi2SetupExperiment;
+SFTC_FMI2_API fmi2EnterInitializationModeTYPE fmi2EnterInitializationMode;
+SFTC_FMI2_API fmi2ExitInitializationModeTYPE fmi2ExitInitializationMode;
+SFTC_FMI2_API fmi2TerminateTYPE fmi2Terminate;
+SFTC_FMI2_API fmi2ResetTYPE fmi2Reset;
+SFTC_FMI2_API fmi2GetRealTYPE fmi2GetReal;
+SFTC_FMI2_API fmi2GetIntegerTYPE fmi2GetInteger;
+SFTC_FMI2_API fmi2GetBooleanTYPE fmi2GetBoolean;
+SFTC_FMI2_API fmi2GetStringTYPE fmi2GetString;
+SFTC_FMI2_API fmi2SetRealTYPE fmi2SetReal;
+SFTC_FMI2_API fmi2SetIntegerTYPE fmi2SetInteger;
+SFTC_FMI2_API fmi2SetBooleanTYPE fmi2SetBoolean;
+SFTC_FMI2_API fmi2SetStringTYPE fmi2SetString;
+SFTC_FMI2_API fmi2GetFMUstateTYPE fmi2GetFMUstate;
+SFTC_FMI2_API fmi2SetFMUstateTYPE fmi2SetFMUstate;
+SFTC_FMI2_API fmi2FreeFMUstateTYPE fmi2FreeFMUstate;
+SFTC_FMI2_API fmi2SerializedFMUstateSizeTYPE fmi2SerializedFMUstateSize;
+SFTC_FMI2_API fmi2SerializeFMUstateTYPE fmi2SerializeFMUstate;
+SFTC_FMI2_API fmi2DeSerializeFMUstateTYPE fmi2DeSerializeFMUstate;
+SFTC_FMI2_API fmi2GetDirectionalDerivativeTYPE fmi2GetDirectionalDerivative;
+SFTC_FMI2_API fmi2SetRealInputDerivativesTYPE fmi2SetRealInputDerivatives;
+SFTC_FMI2_API fmi2GetRealOutputDerivativesTYPE fmi2GetRealOutputDerivatives;
+SFTC_FMI2_API fmi2DoStepTYPE fmi2DoStep;
+SFTC_FMI2_API fmi2CancelStepTYPE fmi2CancelStep;
+SFTC_FMI2_API fmi2GetStatusTYPE fmi2GetStatus;
+SFTC_FMI2_API fmi2GetRealStatusTYPE fmi2GetRealStatus;
+SFTC_FMI2_API fmi2GetIntegerStatusTYPE fmi2GetIntegerStatus;
+SFTC_FMI2_API fmi2GetBooleanStatusTYPE fmi2GetBooleanStatus;
+SFTC_FMI2_API fmi2GetStringStatusTYPE fmi2GetStringStatus;
 #endif
 
 #define INSTANCE(c) ((Instance *)(c))
@@ -204,5 +216,9 @@ fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real *
 fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind k, fmi2Integer *v) { (void)k; (void)v; return unsupported(c, "fmi2GetIntegerStatus"); }
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v) { (void)k; (void)v; return unsupported(c, "fmi2GetBooleanStatus"); }
 fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind k, fmi2String *v) { (void)k; (void)v; return unsupported(c, "fmi2GetStringStatus"); }
+
+#ifdef SFTC_FMI3
+#include "fmi3_plumbing.h"
+#endif
 
 #endif /* SFTC_FMI2_PLUMBING_H */
