@@ -96,10 +96,11 @@ def model_guid(source: str, template: str) -> str:
     return "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"sftc-cosim:{digest}")) + "}"
 
 
-def _platform():
+def _platform(fmi: int = 2):
+    """The binaries/ folder name (FMI 2.0: ``linux64``; FMI 3.0: the platform tuple ``x86_64-linux``) and extension."""
     import fmpy
 
-    return fmpy.platform, fmpy.sharedLibraryExtension
+    return (fmpy.platform_tuple if fmi == 3 else fmpy.platform), fmpy.sharedLibraryExtension
 
 
 def compile_binary(name: str, source: Path, guid: str, out: Path, compiler: str, fmi: int = 2) -> None:
@@ -142,7 +143,7 @@ def build_one_native(name: str, out_dir: Path, compiler: str, fmi: int = 2) -> P
             raise NativeBuildError(str(exc)) from None
     own_headers = sorted(folder.glob("*.h")) + sorted(COMMON.glob("*.h"))
     guid = model_guid("\0".join([source, *(h.read_text(encoding="utf-8") for h in own_headers)]), template)
-    platform, ext = _platform()
+    platform, ext = _platform(fmi)
     headers = fmi2_header_dir()
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -193,14 +194,14 @@ def rebuild_from_sources(fmu: Path, out: Path, compiler: str | None = None) -> P
     compiler = compiler or find_compiler()
     if compiler is None:
         raise NativeBuildError(f"{name}: no C compiler found; set CC")
-    platform, ext = _platform()
     with tempfile.TemporaryDirectory(prefix=f"sftc_{name}_rebuild_") as tmp:
         unzip = Path(tmp) / "fmu"
         with zipfile.ZipFile(fmu) as zf:
             zf.extractall(unzip)
+        fmi3 = (unzip / "sources" / "buildDescription.xml").is_file()  # an FMI 3.0 source FMU
+        platform, ext = _platform(3 if fmi3 else 2)
         library = unzip / "binaries" / platform / f"{name}{ext}"
         library.unlink(missing_ok=True)
-        fmi3 = (unzip / "sources" / "buildDescription.xml").is_file()  # an FMI 3.0 source FMU
         cmd = [compiler, "-shared", "-fPIC", "-O2", "-std=c99", "-ffp-contract=off", *(["-DSFTC_FMI3"] if fmi3 else []),
                f"-I{unzip / 'sources'}",
                str(unzip / "sources" / f"{name}.c"), "-o", str(library), "-lm"]
