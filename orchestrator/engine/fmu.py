@@ -1,6 +1,7 @@
 """One FMU instance in the co-simulation: loading, the FMI calling sequence, batched value transfer.
 
-A thin layer over fmpy's :class:`fmpy.fmi2.FMU2Slave`. Value references are
+A thin layer over fmpy's :class:`fmpy.fmi2.FMU2Slave` (and :class:`fmpy.fmi3.FMU3Slave` for an FMI 3.0
+co-simulation FMU, whose scalar Float64/Int32 variables are the master's Real/Integer: :mod:`.fmi3`). Value references are
 resolved once; the step loop moves values through pre-allocated ctypes arrays
 (one ``fmi2GetReal``/``fmi2SetReal`` call per component and direction), through
 the entry points of :mod:`.fmpy_calls`. Every
@@ -16,7 +17,7 @@ import zipfile
 from pathlib import Path
 
 from ..errors import FmuError, FmuStepError
-from . import fmpy_calls
+from . import fmi3, fmpy_calls
 
 _STATUS = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal", 5: "pending"}
 _MEANING = {2: ": the FMU refused the step", 3: ": the FMU instance failed",
@@ -92,10 +93,10 @@ def _read_model_description(path: Path, component: str):
         md = read_model_description(str(path), validate=True)
     except Exception as exc:
         raise FmuError(f"component {component!r}: {path} has no valid modelDescription.xml: {exc}") from None
-    if md.fmiVersion != "2.0" or md.coSimulation is None:
-        raise FmuError(f"component {component!r}: {path} is not an FMI 2.0 co-simulation FMU "
+    if md.fmiVersion not in ("2.0", "3.0") or md.coSimulation is None:
+        raise FmuError(f"component {component!r}: {path} is not an FMI 2.0 or 3.0 co-simulation FMU "
                        f"(fmiVersion {md.fmiVersion}, co-simulation {'yes' if md.coSimulation else 'no'})")
-    return md
+    return fmi3.scalar_view(md) if fmi3.is_fmi3(md) else md
 
 
 def safe_extract(path: Path, component: str) -> Path:
@@ -137,6 +138,7 @@ class Batch:
     def __init__(self, type_: str, vrs) -> None:
         from fmpy.fmi2 import fmi2Boolean, fmi2Integer, fmi2Real, fmi2ValueReference
 
+        # FMI 3.0's Float64 and Int32 are these C types too; its Boolean (C bool) is passed by fmpy's methods
         ctype = {"Real": fmi2Real, "Integer": fmi2Integer, "Boolean": fmi2Boolean}[type_]
         self.type = type_
         self.vrs = list(vrs)
@@ -156,6 +158,9 @@ class FmuInstance:
         self.cache = cache
         self.md = model_description or load_model_description(self.path, component, cache)
         self.variables = {v.name: v for v in self.md.modelVariables}
+        #: an FMI 3.0 FMU (run through fmpy's FMU3Slave)
+        self.fmi3 = fmi3.is_fmi3(self.md)
+        self._experiment = (0.0, None)  # FMI 3.0: start and stop time, passed on entering initialization mode
         self.unzip_dir = None
         self.fmu = None
         self.log = collections.deque(maxlen=50)
@@ -198,6 +203,15 @@ class FmuInstance:
         callbacks.stepFinished = fmi2StepFinishedTYPE()
         self._callbacks = callbacks
         fmu = None
+        if self.fmi3:
+            try:
+                self.fmu = fmi3.instantiate(self.md, self.unzip_dir, self.component,
+                                            lambda status, text: logger(None, None, status, None, text))
+            except Exception as exc:
+                raise FmuError(f"component {self.component!r}: could not instantiate {self.path}: {exc}"
+                               f"{self.last_log()}", component=self.component) from None
+            self._bind_calls()
+            return
         try:
             fmu = FMU2Slave(
                 guid=self.md.guid,
@@ -216,7 +230,7 @@ class FmuInstance:
     def _bind_calls(self) -> None:
         """The per-step FMI functions (:mod:`.fmpy_calls`): fmpy's loaded entry points with the arguments of every
         :class:`Batch` converted once, or fmpy's public methods where its internals are not as expected."""
-        self._calls = fmpy_calls.bind(self.fmu)
+        self._calls = fmi3.PublicCalls3(self.fmu) if self.fmi3 else fmpy_calls.bind(self.fmu)
         self._do_step = self._calls.do_step
         for batch in self._batches:
             self._bind(batch)
@@ -243,6 +257,7 @@ class FmuInstance:
         return f"; the FMU reports: {' | '.join(recent)}" if recent else ""
 
     def _fail(self, what: str, exc: Exception, time: float | None, signal: str | None = None, cls=FmuStepError):
+        what = fmi3.function_name(what, self.fmi3)
         when = f" at t = {time:.6g} s" if time is not None else ""
         status = getattr(exc, "status", None)
         if isinstance(status, int):
@@ -255,6 +270,9 @@ class FmuInstance:
 
     # --- FMI calling sequence ------------------------------------------------------
     def setup(self, start_time: float, stop_time: float) -> None:
+        if self.fmi3:  # FMI 3.0 has no setup call: the times go with fmi3EnterInitializationMode
+            self._experiment = (start_time, stop_time)
+            return
         try:
             self.fmu.setupExperiment(startTime=start_time, stopTime=stop_time)
         except Exception as exc:
@@ -262,7 +280,11 @@ class FmuInstance:
 
     def enter_initialization(self) -> None:
         try:
-            self.fmu.enterInitializationMode()
+            if self.fmi3:
+                start, stop = self._experiment
+                self.fmu.enterInitializationMode(startTime=start, stopTime=stop)
+            else:
+                self.fmu.enterInitializationMode()
         except Exception as exc:
             self._fail("fmi2EnterInitializationMode", exc, None, cls=FmuError)
 
@@ -274,15 +296,13 @@ class FmuInstance:
 
     def set_start_value(self, name: str, value) -> None:
         v = self.variables[name]
+        kind = "Integer" if v.type == "Enumeration" else v.type
+        setter = getattr(self.fmu, "set" + (fmi3.CALL_NAMES.get(kind, kind) if self.fmi3 else kind), None)
+        convert = {"Real": float, "Integer": int, "Boolean": bool}.get(kind, str)
         try:
-            if v.type == "Real":
-                self.fmu.setReal([v.valueReference], [float(value)])
-            elif v.type in ("Integer", "Enumeration"):
-                self.fmu.setInteger([v.valueReference], [int(value)])
-            elif v.type == "Boolean":
-                self.fmu.setBoolean([v.valueReference], [bool(value)])
-            else:
-                self.fmu.setString([v.valueReference], [str(value)])
+            if setter is None:
+                raise FmuError(f"variable {name} is of type {v.type}, which the master does not set")
+            setter([v.valueReference], [convert(value)])
         except Exception as exc:
             self._fail(f"setting parameter {name} = {value!r}", exc, None, signal=name, cls=FmuError)
 
@@ -300,7 +320,7 @@ class FmuInstance:
             try:
                 status = batch.get_call()
                 if status:
-                    self._status("fmi2Get" + batch.type, status)
+                    self._status(fmi3.function_name("fmi2Get" + batch.type, self.fmi3), status)
             except Exception as exc:
                 self._fail(f"fmi2Get{batch.type}", exc, time)
         return batch.values
@@ -311,7 +331,7 @@ class FmuInstance:
             try:
                 status = batch.set_call()
                 if status:
-                    self._status("fmi2Set" + batch.type, status)
+                    self._status(fmi3.function_name("fmi2Set" + batch.type, self.fmi3), status)
             except Exception as exc:
                 self._fail(f"fmi2Set{batch.type}", exc, time)
 
@@ -319,7 +339,7 @@ class FmuInstance:
         try:
             status = self._do_step(time, step, 1)
             if status:
-                self._status("fmi2DoStep", status)
+                self._status(fmi3.function_name("fmi2DoStep", self.fmi3), status)
         except Exception as exc:
             self._fail(f"fmi2DoStep from t = {time:.6g} s over {step:.6g} s", exc, time)
 
@@ -328,7 +348,8 @@ class FmuInstance:
         if status > 1:
             fmpy_calls.raise_for_status(function, status)
         if self.messages is not None:
-            self.messages.warning(self.component, self.path.name, f"{function} returned fmi2Warning")
+            self.messages.warning(self.component, self.path.name,
+                                  f"{function} returned {'fmi3' if self.fmi3 else 'fmi2'}Warning")
 
     def close(self) -> None:
         """Terminate and free the instance, remove the extracted files; never raises.

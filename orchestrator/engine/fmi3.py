@@ -1,0 +1,109 @@
+"""FMI 3.0 co-simulation FMUs in the master: the scalar view of their model description and fmpy's fmi3 calls.
+
+The master works on FMI 2.0's scalar types; an FMI 3.0 FMU's scalar ``Float64``
+and ``Int32`` variables are its ``Real`` and ``Integer`` (the same IEEE doubles
+and 32-bit integers), ``Boolean`` and ``String`` keep their names.
+:func:`scalar_view` renames the types in our parsed copy of the model
+description once, at reading, so that wiring, units, ranges, batching and
+recording treat 2.0 and 3.0 FMUs alike and connect them port to port. Other
+FMI 3.0 types (Float32, Int8 ... UInt64, Binary, Clock) and array variables
+keep their FMI 3.0 type names, which no connection or parameter accepts
+(a clear error names them); the independent variable (``time``) is not a port.
+
+The calls go through fmpy's public :class:`fmpy.fmi3.FMU3Slave`
+(``getFloat64``/``setFloat64`` ..., ``doStep``): :data:`CALL_NAMES` maps the
+master's type names to its method suffixes and :data:`FUNCTION_NAMES` to the
+FMI 3.0 function names its messages give.
+"""
+from __future__ import annotations
+
+#: FMI 3.0 scalar types the master exchanges, by their FMI 2.0 names
+SCALAR_TYPES = {"Float64": "Real", "Int32": "Integer", "Boolean": "Boolean", "String": "String"}
+#: the master's type name -> fmpy's FMU3Slave method suffix (getFloat64, setInt32, ...)
+CALL_NAMES = {"Real": "Float64", "Integer": "Int32", "Enumeration": "Int32", "Boolean": "Boolean", "String": "String"}
+#: FMI 2.0 function names the master's messages use -> the FMI 3.0 ones
+FUNCTION_NAMES = {
+    "fmi2GetReal": "fmi3GetFloat64", "fmi2SetReal": "fmi3SetFloat64", "fmi2GetInteger": "fmi3GetInt32",
+    "fmi2SetInteger": "fmi3SetInt32", "fmi2GetBoolean": "fmi3GetBoolean", "fmi2SetBoolean": "fmi3SetBoolean",
+    "fmi2DoStep": "fmi3DoStep", "fmi2SetupExperiment": "fmi3EnterInitializationMode",
+    "fmi2EnterInitializationMode": "fmi3EnterInitializationMode",
+    "fmi2ExitInitializationMode": "fmi3ExitInitializationMode",
+}
+
+
+def is_fmi3(md) -> bool:
+    """Is ``md`` (fmpy's model description) that of an FMI 3.0 FMU?"""
+    return str(md.fmiVersion).startswith("3.")
+
+
+def scalar_view(md):
+    """``md`` with its FMI 3.0 scalar types renamed to FMI 2.0's (in place, idempotent); returned."""
+    for v in md.modelVariables:
+        if v.type in SCALAR_TYPES and not getattr(v, "dimensions", None):
+            v.type = SCALAR_TYPES[v.type]
+    return md
+
+
+def function_name(name: str, fmi3: bool) -> str:
+    """The FMI function ``name`` (given by its FMI 2.0 name) as the FMU's standard calls it."""
+    if not fmi3:
+        return name
+    for old, new in FUNCTION_NAMES.items():
+        if name.startswith(old):
+            return new + name[len(old):]
+    return name
+
+
+def instantiate(md, unzip_dir, instance_name: str, logger):
+    """An instantiated :class:`fmpy.fmi3.FMU3Slave`; ``logger(status, text)`` receives its messages."""
+    from fmpy.fmi3 import FMU3Slave
+
+    def log_message(env, status, category, message):
+        text = message.decode("utf-8", "replace") if isinstance(message, bytes) else str(message)
+        logger(int(status), text)
+
+    fmu = FMU3Slave(guid=md.guid, unzipDirectory=str(unzip_dir), modelIdentifier=md.coSimulation.modelIdentifier,
+                    instanceName=instance_name)
+    try:
+        fmu.instantiate(loggingOn=True, logMessage=log_message)
+    except Exception:
+        try:
+            fmu.freeLibrary()
+        except Exception:
+            pass
+        raise
+    return fmu
+
+
+class PublicCalls3:
+    """The per-step calls of an instantiated FMU3Slave through its public methods (fmpy raises on a status
+    above warning, so a call that returns gives 0)."""
+
+    kind = "public"
+
+    def __init__(self, fmu) -> None:
+        self._fmu = fmu
+
+    def do_step(self, time: float, step: float, no_set_fmu_state_prior: int) -> int:
+        self._fmu.doStep(time, step, bool(no_set_fmu_state_prior))
+        return 0
+
+    def getter(self, batch):
+        get = getattr(self._fmu, "get" + CALL_NAMES[batch.type])
+        vrs = list(batch.vrs)
+        values = batch.values
+
+        def call() -> int:
+            values[:] = get(vrs)
+            return 0
+        return call
+
+    def setter(self, batch):
+        set_ = getattr(self._fmu, "set" + CALL_NAMES[batch.type])
+        vrs = list(batch.vrs)
+        values = batch.values
+
+        def call() -> int:
+            set_(vrs, list(values))
+            return 0
+        return call
