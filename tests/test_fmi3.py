@@ -10,7 +10,8 @@
 * Fig. 5 (5 s, the paper's MACCEPA loop: plant, observer, controller, scenario)
   through our master with every component an FMI 3.0 FMU, and with an FMI 2.0
   plant and an FMI 3.0 controller, equals the all-FMI 2.0 native run bit for
-  bit in Gauss-Seidel and Jacobi mode: the model code is the same C, every
+  bit in Gauss-Seidel and Jacobi mode, through fmpy's loaded fmi3 entry points
+  and through FMU3Slave's public methods: the model code is the same C, every
   double passes unchanged through fmi3GetFloat64/fmi3SetFloat64 and the master's
   order of calls is the same, so equality (not a tolerance) is the claim.
 """
@@ -146,13 +147,15 @@ def test_fmi3_messages_name_the_fmi3_functions(builds, tmp_path):
         Slave3(builds[3]["controller_maccepa_c"], tmp_path / "event", event_mode=True)
 
 
-def fig5(root, builds, versions: dict, out, stop_time=5.0, algorithm=None):
-    """results.csv of Fig. 5 with each component's native FMU of the FMI version ``versions[c]`` (default 2)."""
+def fig5(root, builds, versions: dict, out, stop_time=5.0, algorithm=None, call_path="direct"):
+    """results.csv of Fig. 5 with each component's native FMU of the FMI version ``versions[c]`` (default 2),
+    every FMU called through ``call_path`` (fmpy's loaded entry points, or its public methods)."""
     fmus = [f"{c}={builds[versions.get(c, 2)][name]}" for c, name in MACCEPA.items()]
     master = Master(load_scenario(root / "scenarios" / "maccepa_fig5.toml", stop_time=stop_time, algorithm=algorithm,
                                   fmus=fmus))
     assert {c: master.fmus[c].fmi3 for c in MACCEPA} == {c: versions.get(c, 2) == 3 for c in MACCEPA}
     master.run(out, progress=False)
+    assert {f.call_path for f in master.fmus.values()} == {call_path}
     return results_table(out / "results.csv")
 
 
@@ -173,6 +176,15 @@ def test_fig5_through_fmi3_fmus_equals_the_fmi2_run_bit_for_bit(root, builds, fm
     assert columns3 == columns2
     assert values2.shape == (5001, len(columns2))  # 5 s at 1 ms, t = 0 included
     assert np.array_equal(values3, values2)  # the same C code and the same calls: bit-identical, not close
+
+
+def test_fig5_through_fmpys_public_fmi3_api_equals_the_fmi2_run(root, builds, fmi2_runs, tmp_path, monkeypatch):
+    from orchestrator.engine import fmpy_calls
+
+    monkeypatch.setattr(fmpy_calls, "private_functions", lambda fmu, names=None: None)  # as if fmpy had no such dict
+    columns3, values3 = fig5(root, builds, {c: 3 for c in MACCEPA}, tmp_path, call_path="public")
+    assert columns3 == fmi2_runs["gauss-seidel"][0]
+    assert np.array_equal(values3, fmi2_runs["gauss-seidel"][1])
 
 
 def test_a_refused_fmi3_initialisation_names_the_fmi3_function_and_the_fmus_reason(builds, root, tmp_path):

@@ -17,6 +17,11 @@ or, on the public path, by fmpy itself):
 * :class:`PublicCalls`, the fallback through fmpy's public API
   (``getReal``/``setReal``/``doStep`` ...), selected in every other case; the
   same values, slower (``tests/test_value_transfer.py`` runs Fig. 5 both ways).
+
+An FMI 3.0 FMU (:class:`fmpy.fmi3.FMU3Slave`, whose base class keeps the same
+dict) gets :class:`DirectCalls3` on the same conditions (``fmi3GetFloat64`` ...
+with their ``nValues`` argument, ``fmi3DoStep`` with its four out-arguments),
+else :class:`orchestrator.engine.fmi3.PublicCalls3`.
 """
 from __future__ import annotations
 
@@ -26,16 +31,19 @@ import functools
 #: the per-step FMI functions the fast path needs
 NAMES = ("fmi2GetReal", "fmi2GetInteger", "fmi2GetBoolean", "fmi2SetReal", "fmi2SetInteger", "fmi2SetBoolean",
          "fmi2DoStep")
+#: the same for FMI 3.0, in the same order
+NAMES3 = ("fmi3GetFloat64", "fmi3GetInt32", "fmi3GetBoolean", "fmi3SetFloat64", "fmi3SetInt32", "fmi3SetBoolean",
+          "fmi3DoStep")
 
 
-def private_functions(fmu):
+def private_functions(fmu, names=NAMES):
     """The entry-point addresses by FMI name from fmpy's loaded functions; None when the dict is absent, of
     another shape (a name missing, a value that is no ctypes function pointer) or fmpy logs every call."""
     raw = getattr(fmu, "_functions", None)
     if not isinstance(raw, dict) or getattr(fmu, "fmiCallLogger", None) is not None:
         return None
     addresses = {}
-    for name in NAMES:
+    for name in names:
         function = raw.get(name)
         if not (callable(function) and hasattr(function, "argtypes") and hasattr(function, "restype")):
             return None  # a ctypes function pointer has both; a string, an address or a Python function not
@@ -48,8 +56,14 @@ def private_functions(fmu):
     return addresses
 
 
-def bind(fmu):
-    """The per-step calls of the instantiated ``fmu``: :class:`DirectCalls` if fmpy's dict allows, else :class:`PublicCalls`."""
+def bind(fmu, fmi3: bool = False):
+    """The per-step calls of the instantiated ``fmu``: :class:`DirectCalls` (:class:`DirectCalls3`) if fmpy's dict
+    allows, else :class:`PublicCalls` (:class:`~orchestrator.engine.fmi3.PublicCalls3`)."""
+    if fmi3:
+        from .fmi3 import PublicCalls3
+
+        addresses = private_functions(fmu, NAMES3)
+        return DirectCalls3(fmu, addresses) if addresses is not None else PublicCalls3(fmu)
     addresses = private_functions(fmu)
     return DirectCalls(fmu, addresses) if addresses is not None else PublicCalls(fmu)
 
@@ -89,6 +103,61 @@ class DirectCalls:
         """``call()`` -> status, writing ``batch.values`` to the FMU."""
         return functools.partial(self._calls["fmi2Set" + batch.type], self._component, batch.vr_array,
                                  ctypes.c_size_t(batch.n), batch.values)
+
+
+class DirectCalls3:
+    """:class:`DirectCalls` for an FMI 3.0 FMU: ``fmi3Get/Set{Float64,Int32}`` on the batch's arrays (the C types of
+    ``fmi2Real``/``fmi2Integer``), ``fmi3Get/SetBoolean`` through a C ``bool`` array of the batch's size, and
+    ``fmi3DoStep`` with its out-arguments in variables kept for the instance (none of them is used: the
+    project's master runs no event mode and allows no early return)."""
+
+    kind = "direct"
+    TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
+
+    def __init__(self, fmu, addresses: dict) -> None:
+        untyped = ctypes.PYFUNCTYPE(ctypes.c_int)
+        self._calls = {n: untyped(addresses[n]) for n in NAMES3[:6]}
+        flag = ctypes.POINTER(ctypes.c_bool)
+        step = ctypes.PYFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_bool,
+                                 flag, flag, flag, ctypes.POINTER(ctypes.c_double))
+        raw_step = step(addresses["fmi3DoStep"])
+        component = fmu.component
+        self._out = out = (ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool(), ctypes.c_double())
+        pointers = tuple(ctypes.pointer(v) for v in out)
+
+        def do_step(time: float, step_size: float, no_set_fmu_state_prior: int) -> int:
+            return raw_step(component, time, step_size, bool(no_set_fmu_state_prior), *pointers)
+        #: ``do_step(t, h, no_set_fmu_state_prior)`` -> status
+        self.do_step = do_step
+        self._component = ctypes.c_void_p(component)
+
+    def _call(self, direction: str, batch):
+        n = ctypes.c_size_t(batch.n)
+        function = self._calls[f"fmi3{direction}{self.TYPES[batch.type]}"]
+        if batch.type != "Boolean":
+            return functools.partial(function, self._component, batch.vr_array, n, batch.values, n)
+        flags = (ctypes.c_bool * batch.n)()
+        call = functools.partial(function, self._component, batch.vr_array, n, flags, n)
+        values = batch.values
+        if direction == "Get":
+            def get() -> int:
+                status = call()
+                values[:] = flags[:]
+                return status
+            return get
+
+        def set_() -> int:
+            flags[:] = [bool(v) for v in values]
+            return call()
+        return set_
+
+    def getter(self, batch):
+        """``call()`` -> status, reading the FMU's values of ``batch`` into ``batch.values``."""
+        return self._call("Get", batch)
+
+    def setter(self, batch):
+        """``call()`` -> status, writing ``batch.values`` to the FMU."""
+        return self._call("Set", batch)
 
 
 class PublicCalls:

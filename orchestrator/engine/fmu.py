@@ -230,7 +230,7 @@ class FmuInstance:
     def _bind_calls(self) -> None:
         """The per-step FMI functions (:mod:`.fmpy_calls`): fmpy's loaded entry points with the arguments of every
         :class:`Batch` converted once, or fmpy's public methods where its internals are not as expected."""
-        self._calls = fmi3.PublicCalls3(self.fmu) if self.fmi3 else fmpy_calls.bind(self.fmu)
+        self._calls = fmpy_calls.bind(self.fmu, self.fmi3)
         self._do_step = self._calls.do_step
         for batch in self._batches:
             self._bind(batch)
