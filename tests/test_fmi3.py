@@ -14,6 +14,9 @@
   and through FMU3Slave's public methods: the model code is the same C, every
   double passes unchanged through fmi3GetFloat64/fmi3SetFloat64 and the master's
   order of calls is the same, so equality (not a tolerance) is the claim.
+* A mixed loop exported as an SSP archive carries both kinds of FMU and runs
+  from it to the same numbers; the container FMU (FMI 2.0, fmpy's) refuses an
+  FMI 3.0 component with the fix.
 """
 import zipfile
 
@@ -220,3 +223,31 @@ def test_build_fmus_fmi3_refuses_a_python_fmu(capsys):
 
     assert build_fmus.main(["--fmi", "3", "--only", "controller_maccepa", "--out", "/nonexistent"]) == 2
     assert "Python FMUs, built for FMI 2.0 only" in capsys.readouterr().err
+
+
+def test_a_mixed_loop_exports_as_ssp_and_runs_from_it_as_before(root, builds, tmp_path):
+    from orchestrator.interop.ssp_export import export_ssp
+    from orchestrator.system.ssp_archive import load_ssp
+
+    versions = {"controller": 3}
+    fmus = [f"{c}={builds[versions.get(c, 2)][name]}" for c, name in MACCEPA.items()]
+    master = Master(load_scenario(root / "scenarios" / "maccepa_fig5.toml", stop_time=0.5, fmus=fmus))
+    ssp = export_ssp(master, tmp_path / "mixed.ssp")
+    direct = fig5(root, builds, versions, tmp_path / "direct", stop_time=0.5)
+    from_ssp = Master(load_ssp(ssp))
+    assert from_ssp.fmus["controller"].fmi3 and not from_ssp.fmus["plant"].fmi3  # the archive carries both
+    from_ssp.run(tmp_path / "ssp", progress=False)
+    columns, values = results_table(tmp_path / "ssp" / "results.csv")
+    assert columns == direct[0] and np.array_equal(values, direct[1])
+
+
+def test_the_container_export_refuses_an_fmi3_component_with_the_fix(root, builds, tmp_path):
+    from orchestrator.errors import OutputError
+    from orchestrator.interop.container import export_container
+
+    fmus = [f"{c}={builds[3 if c == 'controller' else 2][name]}" for c, name in MACCEPA.items()]
+    master = Master(load_scenario(root / "scenarios" / "maccepa_fig5.toml", stop_time=0.5, fmus=fmus))
+    with pytest.raises(OutputError, match=r"nests FMI 2\.0 FMUs only; controller \(controller_maccepa_c\.fmu\) is an "
+                                          r"FMI 3\.0 FMU: export the loop with their FMI 2\.0 builds"):
+        export_container(master, tmp_path / "loop.fmu")
+    assert not (tmp_path / "loop.fmu").exists()

@@ -211,6 +211,11 @@ def fmu_platforms(path: Path, model_identifier: str) -> set:
 def _platforms(master, offered: set, out: Path) -> set:
     """The platforms every nested FMU and the container binary (``offered``) have; OutputError if none."""
     have = {}
+    fmi3 = [f"{c} ({Path(master.fmus[c].path).name})" for c in master.components if master.fmus[c].fmi3]
+    if fmi3:
+        raise OutputError(f"{out}: the container FMU (FMI 2.0) nests FMI 2.0 FMUs only; {', '.join(fmi3)} "
+                          f"{'is an FMI 3.0 FMU' if len(fmi3) == 1 else 'are FMI 3.0 FMUs'}: export the loop with "
+                          "their FMI 2.0 builds (build/fmus/), or run it with the master")
     for c in master.components:
         inst = master.fmus[c]
         have.setdefault(Path(inst.path).name, fmu_platforms(inst.path, inst.md.coSimulation.modelIdentifier))
