@@ -13,7 +13,9 @@ def build(args) -> int:
     import build_fmus
 
     try:
-        build_fmus.build(args.out, q=args.q)
+        fmi = getattr(args, "fmi", 2)
+        out = args.out or (build_fmus.DEFAULT_OUT_FMI3 if fmi == 3 else build_fmus.DEFAULT_OUT)
+        build_fmus.build(out, q=args.q, fmi=fmi)
     except build_fmus.BuildError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
