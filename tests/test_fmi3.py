@@ -14,6 +14,8 @@
   and through FMU3Slave's public methods: the model code is the same C, every
   double passes unchanged through fmi3GetFloat64/fmi3SetFloat64 and the master's
   order of calls is the same, so equality (not a tolerance) is the claim.
+* Fig. 8 (5 s, the +SPEA with q = 3) with every component an FMI 3.0 FMU equals
+  its FMI 2.0 native run bit for bit too.
 * A mixed loop exported as an SSP archive carries both kinds of FMU and runs
   from it to the same numbers; the container FMU (FMI 2.0, fmpy's) refuses an
   FMI 3.0 component with the fix.
@@ -179,6 +181,22 @@ def test_fig5_through_fmi3_fmus_equals_the_fmi2_run_bit_for_bit(root, builds, fm
     assert columns3 == columns2
     assert values2.shape == (5001, len(columns2))  # 5 s at 1 ms, t = 0 included
     assert np.array_equal(values3, values2)  # the same C code and the same calls: bit-identical, not close
+
+
+def test_fig8_spea_through_fmi3_fmus_equals_the_fmi2_run_bit_for_bit(root, builds, tmp_path):
+    """The +SPEA loop (q = 3: two instances of one FMI 3.0 observer FMU in the process), 5 s."""
+    spea = {"plant": "plant_spea_c", "observer_1": "observer_spea_unit_c", "observer_2": "observer_spea_unit_c",
+            "controller": "controller_spea_c", "scenario": "scenario_spea_c"}
+    runs = []
+    for fmi in (2, 3):
+        master = Master(load_scenario(root / "scenarios" / "spea_fig8.toml", stop_time=5.0,
+                                      fmus=[f"{c}={builds[fmi][name]}" for c, name in spea.items()]))
+        assert {f.fmi3 for f in master.fmus.values()} == {fmi == 3}
+        master.run(tmp_path / f"fmi{fmi}", progress=False)
+        runs.append(results_table(tmp_path / f"fmi{fmi}" / "results.csv"))
+    (columns2, values2), (columns3, values3) = runs
+    assert columns3 == columns2 and values2.shape == (5001, len(columns2))
+    assert np.array_equal(values3, values2)
 
 
 def test_fig5_through_fmpys_public_fmi3_api_equals_the_fmi2_run(root, builds, fmi2_runs, tmp_path, monkeypatch):
