@@ -38,10 +38,23 @@ def results_table(path):
 
 
 @pytest.fixture(scope="session")
-def interop_runs(built_fmus, tmp_path_factory):
-    """Per system ('maccepa_fig5', 'spea_fig8') and stop time: the exported .ssp and our Jacobi run of it.
+def built_fmus3(built_fmus):
+    """Build the FMI 3.0 FMUs into build/fmus3 once (after the FMI 2.0 ones the systems name); {name: path}."""
+    import build_fmus
+    from build_native import find_compiler
 
-    ``interop_runs(name, stop_time)`` -> ``(master, ssp_path, (columns, array))``, computed once per session.
+    if find_compiler() is None:
+        pytest.skip("no C compiler: the native FMUs (the FMI 3.0 builds) are not built")
+    paths = build_fmus.build(build_fmus.DEFAULT_OUT_FMI3, quiet=True, fmi=3)
+    return {p.stem: p for p in paths}
+
+
+@pytest.fixture(scope="session")
+def interop_runs(built_fmus, tmp_path_factory):
+    """Per system ('maccepa_fig5', 'spea_fig8'), stop time and FMU swaps: the exported .ssp and our Jacobi run of it.
+
+    ``interop_runs(name, stop_time, fmus=())`` -> ``(master, ssp_path, (columns, array))``, computed once per
+    session; ``fmus`` are ``component=path.fmu`` swaps (e.g. the FMI 3.0 builds, fmi3_overrides).
     """
     from orchestrator.engine.master import Master
     from orchestrator.system.scenario import load_scenario
@@ -51,12 +64,14 @@ def interop_runs(built_fmus, tmp_path_factory):
     cache = {}
     base = tmp_path_factory.mktemp("interop")
 
-    def get(name, stop_time):
-        key = (name, stop_time)
+    def get(name, stop_time, fmus=()):
+        key = (name, stop_time, tuple(fmus))
         if key not in cache:
-            master = Master(load_scenario(ROOT / "scenarios" / f"{name}.toml", stop_time=stop_time, algorithm="jacobi"))
-            ssp = export_ssp(master, base / f"{name}_{stop_time:g}s.ssp")
-            run = Master(load_ssp(ssp)).run(base / f"{name}_{stop_time:g}s_jacobi", progress=False)
+            master = Master(load_scenario(ROOT / "scenarios" / f"{name}.toml", stop_time=stop_time, algorithm="jacobi",
+                                          fmus=fmus))
+            stem = f"{name}_{stop_time:g}s_{len(cache)}"
+            ssp = export_ssp(master, base / f"{stem}.ssp")
+            run = Master(load_ssp(ssp)).run(base / f"{stem}_jacobi", progress=False)
             cache[key] = (master, ssp, results_table(run.results))
         return cache[key]
 

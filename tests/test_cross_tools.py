@@ -18,7 +18,7 @@ mode does. They differ from it in two conventions and one limitation only, and w
 What the clock difference alone does is then a property of our loop, checked against our own
 default run: identical up to the first differing time; the scenario's stimuli (sinusoids of angular
 frequency omega, or constants) within ``omega |dt| max|x|`` of the time offset plus the rounding of
-evaluating them on either clock (:func:`stimulus_bound`, derived there). The closed
+evaluating them on either clock (:func:`tool_comparison.stimulus_bound`, derived there). The closed
 loop carries the last-bit differences on; how far depends on the loop's sensitivity, not on the
 tools, so it is printed, not bounded.
 
@@ -36,73 +36,8 @@ from orchestrator.interop.cross_tools import (ToolClockMaster, fmpy_clock, libco
 from orchestrator.interop.fmpy_ssp import unsupported_bindings  # noqa: E402
 from orchestrator.system.ssp_archive import load_ssp  # noqa: E402
 
-SYSTEMS = ("maccepa_fig5", "spea_fig8")
-EPS = float(np.finfo(float).eps)  # 2.2e-16, one ulp of 1
-
-
-def stimulus_bound(peak, omega, time_offset, t_end, phase=0.0):
-    """Largest difference [unit of the column] of a stimulus ``A w^n sin(w t + phase)`` (or its derivatives,
-    ``peak`` = A w^n its largest magnitude) evaluated on two clocks that differ by at most ``time_offset`` [s].
-
-    * the clocks: the exact values differ by at most ``peak w |dt|``; the FMU evaluates at ``t + h``, whose
-      sum rounds differently on the two clocks by up to an ulp of ``t_end`` each: ``|dt| + 2 eps t_end``;
-    * the rounding of each evaluation: the argument ``w t + phase`` carries an ulp of its size
-      (``eps (w t_end + |phase|)``), ``sin``/``cos`` one ulp, the products with ``A w^n`` (up to four
-      multiplications, half an ulp each) two: ``peak eps (w t_end + |phase| + 3)``, for each of the two runs.
-    """
-    return peak * (omega * (time_offset + 2.0 * EPS * t_end) + 2.0 * EPS * (omega * t_end + abs(phase) + 3.0))
-
-
-def _aligned(ours, theirs, same_times=True):
-    """Columns both runs have (Real outputs), as two arrays with the same column order.
-
-    ``same_times``: the time columns are equal. A run on a tool's clock records that clock, the tools'
-    tables carry ``t_0 + k h`` (built by run_libcosim / run_fmpy_ssp): then rows are matched by index."""
-    cols_a, a = ours
-    cols_b, b = theirs
-    common = [c for c in cols_a if c != "time" and c in cols_b]
-    n = min(len(a), len(b))  # our results end with the state at t_stop; a tool may stop sampling a step before
-    assert len(a) - n <= 1 and len(b) - n <= 1
-    a, b = a[:n], b[:n]
-    if same_times:
-        assert np.array_equal(a[:, 0], b[:, 0]), "the runs are not sampled at the same times"
-    return common, a[:, [cols_a.index(c) for c in common]], b[:, [cols_b.index(c) for c in common]]
-
-
-def _first_clock_difference(sc, clock):
-    """(first k at which the tool's t_k differs from t_0 + k h, largest |difference| [s])."""
-    ours = sc.start_time + np.arange(sc.n_steps) * sc.step
-    theirs = np.array([clock(k)[0] for k in range(sc.n_steps)])
-    differ = np.nonzero(theirs != ours)[0]
-    return int(differ[0]), float(np.max(np.abs(theirs - ours)))
-
-
-def _assert_identical(label, common, a, b):
-    diff = np.any(a != b, axis=0)
-    assert not diff.any(), f"{label}: {[c for c, d in zip(common, diff) if d]} differ (first row " \
-                           f"{int(np.nonzero(np.any(a != b, axis=1))[0][0])})"
-
-
-def _clock_effect(label, ours, on_clock, first_difference, time_offset, omega, phase):
-    """Our default run against ours on the tool's clock: identical before the first clock difference; the
-    stimuli (sinusoids of the reference, or constants) within :func:`stimulus_bound`; the loop's response printed."""
-    common, a, b = _aligned(ours, on_clock, same_times=False)
-    assert np.array_equal(a[:first_difference], b[:first_difference]), f"{label}: differs before step {first_difference}"
-    diff = np.abs(a - b)
-    t_end = float(a[-1, 0]) + float(a[1, 0] - a[0, 0])
-    for j, c in enumerate(common):
-        if c.startswith("scenario."):
-            bound = stimulus_bound(float(np.max(np.abs(a[:, j]))), omega, time_offset, t_end, phase)
-            assert diff[:, j].max() <= bound, f"{label}: {c} differs by {diff[:, j].max():.3g} > {bound:.3g}"
-    print(f"{label}: the clock's last-bit differences move plant.phi_o by {diff[:, common.index('plant.phi_o')].max():.3g} rad")
-
-
-def _omega(master):
-    return 2.0 * np.pi * master.parameters["scenario"]["ref_frequency"]
-
-
-def _phase(master):
-    return float(master.parameters["scenario"].get("ref_phase", 0.0))
+from tool_comparison import (SYSTEMS, aligned, assert_identical, clock_effect, first_clock_difference,  # noqa: E402
+                             omega, phase)
 
 
 def _libcosim(interop_runs, name, stop, tmp_path):
@@ -110,19 +45,19 @@ def _libcosim(interop_runs, name, stop, tmp_path):
     theirs = run_libcosim(ssp)
     sc = load_ssp(ssp)
     on_clock = results_table(ToolClockMaster(sc, libcosim_clock(sc)).run(tmp_path / "libcosim_clock", progress=False).results)
-    common, a, b = _aligned(on_clock, theirs, same_times=False)
+    common, a, b = aligned(on_clock, theirs, same_times=False)
     assert len(common) >= 20 and "plant.phi_o" in common
-    _assert_identical(f"{name} libcosim", common, a, b)
-    k, offset = _first_clock_difference(master.scenario, libcosim_clock(master.scenario))
+    assert_identical(f"{name} libcosim", common, a, b)
+    k, offset = first_clock_difference(master.scenario, libcosim_clock(master.scenario))
     assert k == 9 and offset < 2e-15  # h = 1 ms: 0.009 vs 0.009000000000000001, never more than the last bit
-    _clock_effect(f"{name} libcosim's clock", ours, on_clock, k, offset, _omega(master), _phase(master))
+    clock_effect(f"{name} libcosim's clock", ours, on_clock, k, offset, omega(master), phase(master))
 
 
 def _fmpy(interop_runs, name, stop, tmp_path):
     master, ssp, ours = interop_runs(name, stop)
     theirs = run_fmpy_ssp(ssp)
     # against our Jacobi run the zero start shows: the output angle moves off by more than 1e-5 rad
-    common, a, b = _aligned(ours, theirs)
+    common, a, b = aligned(ours, theirs)
     phi = common.index("plant.phi_o")
     assert np.nanmax(np.abs(a[1:, phi] - b[1:, phi])) > 1e-5
     sc = load_ssp(ssp)
@@ -135,9 +70,9 @@ def _fmpy(interop_runs, name, stop, tmp_path):
         del sc.parameters[component][parameter]
     on_clock = results_table(ToolClockMaster(sc, fmpy_clock(sc), zero_start=True).run(tmp_path / "fmpy_clock",
                                                                                      progress=False).results)
-    common, a, b = _aligned(on_clock, theirs, same_times=False)
-    _assert_identical(f"{name} fmpy.ssp", common, a[1:], b[1:])  # row 0: fmpy has no sample at t_0
-    k, _ = _first_clock_difference(master.scenario, fmpy_clock(master.scenario))
+    common, a, b = aligned(on_clock, theirs, same_times=False)
+    assert_identical(f"{name} fmpy.ssp", common, a[1:], b[1:])  # row 0: fmpy has no sample at t_0
+    k, _ = first_clock_difference(master.scenario, fmpy_clock(master.scenario))
     assert k == 10  # h = 1 ms: the sum of ten 0.001 is 0.010000000000000002
 
 

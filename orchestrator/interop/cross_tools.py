@@ -104,13 +104,19 @@ class ZeroStartMaster(Master):
 class ToolClockMaster(Master):
     """Our Jacobi master on another engine's clock: ``clock(k) -> (t_k, h_k)`` are the communication point
     and step size [s] that engine passes to ``fmi2DoStep`` at its step ``k`` (:func:`libcosim_clock`,
-    :func:`fmpy_clock`). With the same clock (and, for fmpy.ssp, the same zero start) an engine makes the
-    same FMI calls with the same arguments as ours, so its results equal ours bit for bit.
+    :func:`fmpy_clock`, :func:`ecos_clock`). With the same clock (and, for fmpy.ssp, the same zero start) an
+    engine makes the same FMI calls with the same arguments as ours, so its results equal ours bit for bit.
+
+    ``outputs_after_set``: record what Ecos shows. Ecos exchanges the outputs read after the step, as we do,
+    but then sets every input and reads every output once more at ``t_k`` (before it calls its listeners):
+    a feedthrough output it shows is computed from the inputs of ``t_k``, ours from those of ``t_(k-1)``.
+    With the option every row is recorded after that set and second get (the final row too); the exchanged
+    values, and so the trajectory, are unchanged (the get after the step overwrites every output again).
     """
 
-    def __init__(self, scenario, clock, zero_start: bool = False) -> None:
+    def __init__(self, scenario, clock, zero_start: bool = False, outputs_after_set: bool = False) -> None:
         super().__init__(scenario)
-        self.clock, self.zero_start = clock, zero_start
+        self.clock, self.zero_start, self.outputs_after_set = clock, zero_start, outputs_after_set
 
     def _initialize(self, ports, buf) -> None:
         super()._initialize(ports, buf)
@@ -119,14 +125,19 @@ class ToolClockMaster(Master):
 
     def _step_jacobi(self, calls, buf, run) -> None:
         every = [calls[c] for c in self.components]
-        row, record, clock = run.recorder.row, run.record, self.clock
+        row, record, clock, after_set = run.recorder.row, run.record, self.clock, self.outputs_after_set
         k, t = 0, self.scenario.start_time
         try:
             for k in range(self.scenario.n_steps):
                 t, h = clock(k)
-                row((t, *record(buf)))
+                if not after_set:
+                    row((t, *record(buf)))
                 for set_inputs, _, _ in every:
                     set_inputs(buf, t)
+                if after_set:
+                    for _, _, get_outputs in every:
+                        get_outputs(buf, t)
+                    row((t, *record(buf)))
                 for _, do_step, _ in every:
                     do_step(t, h)
                 t_next = clock(k + 1)[0]
@@ -134,6 +145,16 @@ class ToolClockMaster(Master):
                     get_outputs(buf, t_next)
         finally:
             run.k, run.t = k, t
+
+    def _final_row(self, calls, buf, run, solvers, means) -> None:
+        sc = self.scenario
+        if self.outputs_after_set and sc.n_steps % sc.record_every == 0:
+            t = self.clock(sc.n_steps)[0]
+            for c in self.components:
+                calls[c][0](buf, t)
+            for c in self.components:
+                calls[c][2](buf, t)
+        super()._final_row(calls, buf, run, solvers, means)
 
 
 def libcosim_clock(scenario):
@@ -150,7 +171,8 @@ def libcosim_clock(scenario):
 
 
 def fmpy_clock(scenario):
-    """fmpy.ssp accumulates its time: ``t_{k+1} = t_k + h`` from ``t_0``, with the step ``h`` itself."""
+    """fmpy.ssp (and Ecos, :func:`ecos_clock`) accumulates its time: ``t_{k+1} = t_k + h`` from ``t_0``, with
+    the step ``h`` itself."""
     cache = [scenario.start_time]
 
     def at(k):
@@ -159,3 +181,8 @@ def fmpy_clock(scenario):
         return cache[k], scenario.step
 
     return at
+
+
+#: Ecos's fixed-step algorithm returns ``t_k + h`` as the next time and passes ``h`` (times its decimation
+#: factor, 1 here) to every doStep: fmpy.ssp's clock. (Ecos starts its clock at 0 whatever the start time.)
+ecos_clock = fmpy_clock

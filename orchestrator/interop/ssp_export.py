@@ -5,7 +5,9 @@
 * ``SystemStructure.ssd`` at the root: the scenario's system (components with
   ``source="resources/<fmu>.fmu"``, typed connectors, connections, units), each
   component's scenario parameters (converted to the FMU's SI unit, seeds
-  included) as an inline ``ssd:ParameterBindings`` / ``ssv:ParameterSet``, and
+  included) as an inline ``ssd:ParameterBindings`` / ``ssv:ParameterSet``, every
+  component's set named after the scenario (one system-wide set: Ecos applies
+  the sets of one name together, ``init(parameter_set=...)``), and
   ``ssd:DefaultExperiment`` with the start and stop time and the fixed step as
   the Open Simulation Platform annotation libcosim reads
   (``<osp:FixedStepAlgorithm baseStepSize="0.001"/>``); the master's step
@@ -15,7 +17,7 @@
   observers share one file).
 
 The archive runs in libcosim (``libcosimpy``), in ``fmpy.ssp`` (through
-:mod:`orchestrator.interop.fmpy_ssp`) and in this master (``run FILE.ssp``,
+:mod:`orchestrator.interop.fmpy_ssp`), in Ecos (``ecospy``, :mod:`orchestrator.interop.ecos`) and in this master (``run FILE.ssp``,
 :mod:`orchestrator.system.ssp_archive`).
 """
 from __future__ import annotations
@@ -97,7 +99,7 @@ def ssd_tree(master):
         bindings = etree.Element(_SSD + "ParameterBindings")
         binding = etree.SubElement(bindings, _SSD + "ParameterBinding")
         pv = etree.SubElement(binding, _SSD + "ParameterValues")
-        pv.append(parameter_set_element(f"{sc.path.stem}.{el.get('name')}", values, master.fmus[el.get("name")].variables))
+        pv.append(parameter_set_element(sc.path.stem, values, master.fmus[el.get("name")].variables))
         el.find(_SSD + "Connectors").addnext(bindings)
     experiment = _default_experiment(sc)
     units = root.find(_SSD + "Units")
