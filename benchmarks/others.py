@@ -1,4 +1,4 @@
-"""The other masters, run on an SSP: libcosim (libcosimpy) and ``fmpy.ssp.simulate_ssp``.
+"""The other masters, run on an SSP: libcosim (libcosimpy), ``fmpy.ssp.simulate_ssp`` and Ecos (ecospy).
 
 Both step every FMU at once from the values of the previous step (Jacobi), so
 our master is compared with them with ``algorithm = "jacobi"``. Each function
@@ -36,6 +36,31 @@ def libcosim_wall(ssp, steps: int, step: float) -> float:
     wall = time.perf_counter() - t0
     if not ok:
         raise Unavailable(f"libcosim failed to step {ssp}")
+    return wall
+
+
+def ecos_wall(ssp, steps: int, step: float) -> float:
+    """Ecos's fixed-step run of ``ssp`` (its parameter set applied) for ``steps`` steps: wall time of ``sim.step(steps)``
+    [s]. Ecos steps the FMUs of one macro step in parallel threads (Intel TBB)."""
+    sys.path.insert(0, str(ROOT))
+    from orchestrator.interop.ecos import parameter_set_name, unavailable
+
+    reason = unavailable()
+    if reason:
+        raise Unavailable(reason)
+    from ecospy import EcosLib, EcosSimulation
+
+    EcosLib.set_log_level("warn")
+    sim = EcosSimulation(step_size=step, ssp_path=str(ssp))
+    try:
+        if not sim.init(0.0, parameter_set_name(ssp)):
+            raise Unavailable(f"Ecos could not initialise {ssp}: {EcosLib.get_last_error()}")
+        t0 = time.perf_counter()
+        sim.step(steps)
+        wall = time.perf_counter() - t0
+        sim.terminate()
+    finally:
+        sim.free()
     return wall
 
 

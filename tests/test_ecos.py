@@ -122,13 +122,29 @@ def _rewritten(ssp, out, old, new):
     return out
 
 
-def test_an_archive_ecos_cannot_run_as_meant_is_refused_with_the_fix(built_fmus3, interop_runs, tmp_path):
+def test_an_archive_binding_parameter_sets_of_two_names_is_refused_for_ecos(built_fmus3, interop_runs, tmp_path):
     _, ssp, _ = interop_runs("maccepa_fig5", 2.0, swaps("maccepa_fig5", "fmi3"))
     other = _rewritten(ssp, tmp_path / "two_sets.ssp", b'ParameterSet version="1.0" name="maccepa_fig5"',
                        b'ParameterSet version="1.0" name="plant values"')
     with pytest.raises(ScenarioError, match=r"two_sets\.ssp: the components bind parameter sets of 2 names "
-                                            r"\(maccepa_fig5, plant values\); Ecos applies one name per run"):
+                                            r"\(maccepa_fig5, plant values\); Ecos applies one name per run: export "
+                                            r"the archive again"):
         run_ecos(other)
+
+
+def test_an_archive_starting_after_zero_is_refused_for_ecos(built_fmus3, interop_runs, tmp_path):
+    _, ssp, _ = interop_runs("maccepa_fig5", 2.0, swaps("maccepa_fig5", "fmi3"))
     late = _rewritten(ssp, tmp_path / "late.ssp", b'startTime="0.0"', b'startTime="1.0"')
-    with pytest.raises(ScenarioError, match=r"late\.ssp: the archive starts at 1 s; Ecos's clock starts at 0"):
+    with pytest.raises(ScenarioError, match=r"late\.ssp: the archive starts at 1 s; Ecos's clock starts at 0 whatever "
+                                            r"the FMUs' start time: export the scenario with start_time = 0"):
         run_ecos(late)
+
+
+def test_run_ecos_without_ecospy_says_how_to_install_it(monkeypatch, tmp_path):
+    import sys
+
+    from orchestrator.errors import FmuError
+
+    monkeypatch.setitem(sys.modules, "ecospy", None)  # as if it were not installed: `import ecospy` fails
+    with pytest.raises(FmuError, match=r"cannot run the archive in Ecos: ecospy is not installed \(pip install ecospy"):
+        run_ecos(tmp_path / "any.ssp")
