@@ -11,8 +11,8 @@ alternate, medians of ``--repeats``), stepping time only, 1 ms steps:
   native FMU built for FMI 2.0 (``--native``), built for FMI 3.0
   (``build_fmus.py --fmi 3``), and mixed (plant and scenario FMI 2.0, controller
   and observers FMI 3.0);
-* Ecos (ecospy) on the exported ``.ssp`` of the FMI 3.0 system and of the FMI
-  2.0 one (``sim.step(n)``, no recording; the FMUs of a step in parallel
+* Ecos (ecospy) on the exported ``.ssp`` of the FMI 3.0 system, of the FMI
+  2.0 one and of the mixed one (``sim.step(n)``, no recording; the FMUs of a step in parallel
   threads), and libcosim on the FMI 2.0 one (it runs FMI 2.0 only).
 
 Prints the table with the ratios FMI 3.0 / FMI 2.0 per step of each engine, the machine
@@ -75,6 +75,7 @@ def system_table(title: str, scenario: Path, mixed: tuple, seconds: float, repea
         kinds["Python FMI 3.0"] = fmi3_overrides(scenario, native=False)
     ssp2 = export(scenario, seconds, kinds["native FMI 2.0"], work / f"{scenario.stem}_fmi2.ssp")
     ssp3 = export(scenario, seconds, kinds["native FMI 3.0"], work / f"{scenario.stem}_fmi3.ssp")
+    ssp_mixed = export(scenario, seconds, kinds["mixed 2.0/3.0"], work / f"{scenario.stem}_mixed.ssp")
     contenders = {"in-process loop (same blocks, Python, no FMI)": lambda: _inprocess_wall(scenario, seconds)}
     for algorithm in ("gauss-seidel", "jacobi"):
         for kind, fmus in kinds.items():
@@ -82,6 +83,7 @@ def system_table(title: str, scenario: Path, mixed: tuple, seconds: float, repea
                 lambda a=algorithm, f=fmus: master_run(scenario, seconds, a, f))
     contenders["Ecos (Jacobi), native FMI 2.0, .ssp"] = lambda: ecos_wall(ssp2, steps, H)
     contenders["Ecos (Jacobi), native FMI 3.0, .ssp"] = lambda: ecos_wall(ssp3, steps, H)
+    contenders["Ecos (Jacobi), mixed 2.0/3.0, .ssp"] = lambda: ecos_wall(ssp_mixed, steps, H)
     contenders["libcosim (Jacobi), native FMI 2.0, .ssp"] = lambda: libcosim_wall(ssp2, steps, H)
     for fmus in kinds.values():  # warm-up, not timed: the first run in a process pays one-off imports and caches
         master_run(scenario, 0.1, "jacobi", fmus)
@@ -103,6 +105,7 @@ def system_table(title: str, scenario: Path, mixed: tuple, seconds: float, repea
         pairs += [(f"our master ({a}), Python", f"our master ({a}), Python FMI 3.0", f"our master ({a}), Python FMI 2.0")
                   for a in ("gauss-seidel", "jacobi")]
     pairs.append(("Ecos, native", "Ecos (Jacobi), native FMI 3.0, .ssp", "Ecos (Jacobi), native FMI 2.0, .ssp"))
+    pairs.append(("Ecos, mixed", "Ecos (Jacobi), mixed 2.0/3.0, .ssp", "Ecos (Jacobi), native FMI 2.0, .ssp"))
     for label, three, two in pairs:
         if med[three][0] is None or med[two][0] is None:
             lines.append(f"* {label}: - ({med[three][1] or med[two][1]})")
