@@ -64,6 +64,11 @@ class FmuStepError(SimulationError):
     """An FMU's doStep (or get/set) returned an error status."""
 
 
+class FmuTerminated(SimulationError):
+    """An FMI 3.0 FMU's ``fmi3DoStep`` set ``terminateSimulation`` (it asks to end the run) or returned early
+    although the master allows no early return."""
+
+
 class DivergenceError(SimulationError):
     """A signal became non-finite or left its declared physical range."""
 

@@ -126,6 +126,32 @@ def error_fmu(tmp_path_factory):
     return fmu
 
 
+@pytest.fixture(scope="session")
+def stop_fmu3(tmp_path_factory):
+    """The test-only FMI 3.0 C FMU ``rel_stop`` (tests/fixtures/stop_fmu3.c), compiled once per session; skip
+    without a C compiler."""
+    import shutil
+    import subprocess
+    import zipfile
+
+    import fmpy
+
+    from build_native import fmi2_header_dir
+
+    gcc = shutil.which("gcc") or shutil.which("cc")
+    if gcc is None:
+        pytest.skip("no C compiler to build the FMI 3.0 test FMU")
+    out = tmp_path_factory.mktemp("stop_fmu3")
+    lib = out / "rel_stop.so"
+    subprocess.run([gcc, "-std=c99", "-shared", "-fPIC", "-O1", f"-I{fmi2_header_dir()}", "-o", str(lib),
+                    str(ROOT / "tests" / "fixtures" / "stop_fmu3.c")], check=True, capture_output=True)
+    fmu = out / "rel_stop.fmu"
+    with zipfile.ZipFile(fmu, "w") as zf:
+        zf.write(ROOT / "tests" / "fixtures" / "stop_fmu3.xml", "modelDescription.xml")
+        zf.write(lib, f"binaries/{fmpy.platform_tuple}/rel_stop.so")
+    return fmu
+
+
 def _fault_system(built_fmus, fmu, tmp_path):
     from orchestrator.system.ssd_writer import write_ssd
     from orchestrator.system.systems import MACCEPA_COMPONENTS, MACCEPA_CONNECTIONS

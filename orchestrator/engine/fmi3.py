@@ -31,6 +31,35 @@ FUNCTION_NAMES = {
 }
 
 
+class StepEndedEarly(Exception):
+    """``fmi3DoStep`` returned (ok, warning or discard) with ``terminateSimulation`` or ``earlyReturn`` set.
+
+    The master instantiates with ``eventModeUsed = false`` and ``earlyReturnAllowed = false``, so
+    ``eventHandlingNeeded`` is the FMU's own business (it handles its events inside the step), while either
+    of these two ends the run: the FMU asks to stop, or it broke the standard by returning early.
+    """
+
+    def __init__(self, status: int, terminate: bool, early_return: bool, last_successful_time: float) -> None:
+        super().__init__(status, terminate, early_return, last_successful_time)
+        self.status, self.terminate = status, bool(terminate)
+        self.early_return, self.last_successful_time = bool(early_return), float(last_successful_time)
+
+    def describe(self) -> str:
+        """What the FMU reported, for a message: the flags and, when it returned early, where it stopped."""
+        if self.terminate:
+            return "asked to end the simulation (terminateSimulation = true)"
+        return (f"returned early at lastSuccessfulTime = {self.last_successful_time:.6g} s (earlyReturn = true) "
+                "although the master instantiated it with earlyReturnAllowed = false")
+
+
+def check_step_flags(status: int, terminate: bool, early_return: bool, last_successful_time: float) -> int:
+    """``status`` of an ``fmi3DoStep``; raises :class:`StepEndedEarly` when it did not end the step as asked
+    (an error status is returned as it is: the status says more than the flags)."""
+    if (terminate or early_return) and status <= 2:
+        raise StepEndedEarly(status, terminate, early_return, last_successful_time)
+    return status
+
+
 def is_fmi3(md) -> bool:
     """Is ``md`` (fmpy's model description) that of an FMI 3.0 FMU?"""
     return str(md.fmiVersion).startswith("3.")
@@ -85,8 +114,8 @@ class PublicCalls3:
         self._fmu = fmu
 
     def do_step(self, time: float, step: float, no_set_fmu_state_prior: int) -> int:
-        self._fmu.doStep(time, step, bool(no_set_fmu_state_prior))
-        return 0
+        _, terminate, early_return, last_time = self._fmu.doStep(time, step, bool(no_set_fmu_state_prior))
+        return check_step_flags(0, terminate, early_return, last_time)
 
     def getter(self, batch):
         get = getattr(self._fmu, "get" + CALL_NAMES[batch.type])

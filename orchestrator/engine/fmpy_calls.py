@@ -28,6 +28,8 @@ from __future__ import annotations
 import ctypes
 import functools
 
+from .fmi3 import check_step_flags
+
 #: the per-step FMI functions the fast path needs
 NAMES = ("fmi2GetReal", "fmi2GetInteger", "fmi2GetBoolean", "fmi2SetReal", "fmi2SetInteger", "fmi2SetBoolean",
          "fmi2DoStep")
@@ -108,8 +110,9 @@ class DirectCalls:
 class DirectCalls3:
     """:class:`DirectCalls` for an FMI 3.0 FMU: ``fmi3Get/Set{Float64,Int32}`` on the batch's arrays (the C types of
     ``fmi2Real``/``fmi2Integer``), ``fmi3Get/SetBoolean`` through a C ``bool`` array of the batch's size, and
-    ``fmi3DoStep`` with its out-arguments in variables kept for the instance (none of them is used: the
-    project's master runs no event mode and allows no early return)."""
+    ``fmi3DoStep`` with its out-arguments in variables kept for the instance: ``terminateSimulation`` or
+    ``earlyReturn`` set raises :class:`~orchestrator.engine.fmi3.StepEndedEarly` (the master runs no event
+    mode, so ``eventHandlingNeeded`` is not read)."""
 
     kind = "direct"
     TYPES = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
@@ -124,9 +127,13 @@ class DirectCalls3:
         component = fmu.component
         self._out = out = (ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool(), ctypes.c_double())
         pointers = tuple(ctypes.pointer(v) for v in out)
+        _, terminate, early_return, last_time = out
 
         def do_step(time: float, step_size: float, no_set_fmu_state_prior: int) -> int:
-            return raw_step(component, time, step_size, bool(no_set_fmu_state_prior), *pointers)
+            status = raw_step(component, time, step_size, bool(no_set_fmu_state_prior), *pointers)
+            if terminate.value or early_return.value:
+                return check_step_flags(status, terminate.value, early_return.value, last_time.value)
+            return status
         #: ``do_step(t, h, no_set_fmu_state_prior)`` -> status
         self.do_step = do_step
         self._component = ctypes.c_void_p(component)

@@ -16,7 +16,7 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-from ..errors import FmuError, FmuStepError
+from ..errors import FmuError, FmuStepError, FmuTerminated
 from . import fmi3, fmpy_calls
 
 _STATUS = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal", 5: "pending"}
@@ -250,10 +250,11 @@ class FmuInstance:
             return safe_extract(self.path, self.component)
         return self.cache.extracted(self.path, self.component)
 
-    def last_log(self) -> str:
-        """The FMU's most recent error/warning log message, formatted for an error message ('' if none)."""
+    def last_log(self, min_status: int = 1) -> str:
+        """The FMU's most recent error/warning log message (any message with ``min_status=0``), formatted for an
+        error message ('' if none)."""
         # the last two: pythonfmu follows the FMU's own message with a generic "Fatal py exception ..."
-        recent = [text.strip() for status, text in self.log if status >= 1][-2:]
+        recent = [text.strip() for status, text in self.log if status >= min_status][-2:]
         return f"; the FMU reports: {' | '.join(recent)}" if recent else ""
 
     def _fail(self, what: str, exc: Exception, time: float | None, signal: str | None = None, cls=FmuStepError):
@@ -340,8 +341,23 @@ class FmuInstance:
             status = self._do_step(time, step, 1)
             if status:
                 self._status(fmi3.function_name("fmi2DoStep", self.fmi3), status)
+        except fmi3.StepEndedEarly as stop:
+            self._ended_early(stop, time, step)
         except Exception as exc:
             self._fail(f"fmi2DoStep from t = {time:.6g} s over {step:.6g} s", exc, time)
+
+    def _ended_early(self, stop, time: float, step: float) -> None:
+        """An FMI 3.0 ``fmi3DoStep`` with ``terminateSimulation`` or ``earlyReturn`` set: the run ends at ``time``.
+        The FMU's last messages of any status are quoted (the reason to stop is usually logged as information)."""
+        if stop.terminate:
+            fix = ("the FMU's log above says why; change the scenario so that it does not reach that condition, "
+                   "or end the run before it with --stop-time")
+        else:
+            fix = "the FMU does not follow the FMI 3.0 standard here (fmi3DoStep); report it to its author"
+        raise FmuTerminated(
+            f"component {self.component!r} ({self.path.name}): fmi3DoStep from t = {time:.6g} s over {step:.6g} s "
+            f"{stop.describe()}{self.last_log(min_status=0)}; the run stops at t = {time:.6g} s, its results up to then are "
+            f"kept; {fix}", time=time, component=self.component) from None
 
     def _status(self, function: str, status: int) -> None:
         """A call returned ``status`` > 0: a warning is counted (:attr:`messages`), a worse one raised."""

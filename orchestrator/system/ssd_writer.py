@@ -71,8 +71,12 @@ def write_ssd(path, name: str, components: dict, connections) -> Path:
     """Write ``path``: ``components`` maps component name -> FMU path; sources are written relative to ``path``."""
     from fmpy import read_model_description
 
+    from ..engine.fmi3 import is_fmi3, scalar_view
+
     path = Path(path)
     mds = {c: read_model_description(str(p)) for c, p in components.items()}
+    # SSP 1.0 connectors are typed Real/Integer/Boolean/String: an FMI 3.0 FMU's Float64/Int32 ports are those
+    mds = {c: scalar_view(md) if is_fmi3(md) else md for c, md in mds.items()}
     sources = {c: Path(os.path.relpath(Path(p).resolve(), path.parent.resolve())).as_posix() for c, p in components.items()}
     root = system_element(name, components, mds, connections, sources)
     path.parent.mkdir(parents=True, exist_ok=True)
