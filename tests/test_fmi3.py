@@ -269,3 +269,27 @@ def test_the_container_export_refuses_an_fmi3_component_with_the_fix(root, build
                                           r"FMI 3\.0 FMU: export the loop with their FMI 2\.0 builds"):
         export_container(master, tmp_path / "loop.fmu")
     assert not (tmp_path / "loop.fmu").exists()
+
+
+@pytest.mark.long
+def test_fig5_and_fig8_over_20_s_through_fmi3_fmus_equal_the_fmi2_runs(root, builds, tmp_path):
+    """The issue's 20 s: Fig. 5 (every MACCEPA component FMI 3.0, and the mixed 2.0 plant / 3.0 controller system)
+    and Fig. 8 (every +SPEA component FMI 3.0) against their FMI 2.0 native runs. Asked: within 1e-12; found: equal
+    bit for bit, for the reason the 5 s tests give (same C code, unchanged doubles, the same order of calls)."""
+    runs = {name: fig5(root, builds, versions, tmp_path / name, stop_time=20.0)
+            for name, versions in (("fmi2", {}), ("fmi3", {c: 3 for c in MACCEPA}),
+                                   ("mixed", {"plant": 2, "controller": 3, "observer": 3, "scenario": 2}))}
+    assert runs["fmi2"][1].shape == (20001, len(runs["fmi2"][0]))
+    for name in ("fmi3", "mixed"):
+        assert runs[name][0] == runs["fmi2"][0]
+        assert np.array_equal(runs[name][1], runs["fmi2"][1]), name
+    spea = {"plant": "plant_spea_c", "observer_1": "observer_spea_unit_c", "observer_2": "observer_spea_unit_c",
+            "controller": "controller_spea_c", "scenario": "scenario_spea_c"}
+    tables = []
+    for fmi in (2, 3):
+        Master(load_scenario(root / "scenarios" / "spea_fig8.toml", stop_time=20.0,
+                             fmus=[f"{c}={builds[fmi][name]}" for c, name in spea.items()])).run(
+            tmp_path / f"fig8_fmi{fmi}", progress=False)
+        tables.append(results_table(tmp_path / f"fig8_fmi{fmi}" / "results.csv"))
+    assert tables[0][1].shape == (20001, len(tables[0][0])) and tables[1][0] == tables[0][0]
+    assert np.array_equal(tables[1][1], tables[0][1])

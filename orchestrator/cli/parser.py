@@ -62,6 +62,9 @@ def build_parser() -> argparse.ArgumentParser:
                        help="replace a component's FMU (swap a part), e.g. --fmu plant=build/fmus/plant_maccepa_c.fmu")
         p.add_argument("--native", action="store_true",
                        help="every component as its native C twin (build/fmus/<model>_c.fmu): a loop without Python")
+        p.add_argument("--fmi", type=int, choices=(2, 3), default=2,
+                       help="FMI version of the project's FMUs (default 2); 3: each component's FMI 3.0 build "
+                            "(build/fmus3/, built by `python3 build_fmus.py --fmi 3`); --fmu swaps keep their FMU")
 
     p = sub.add_parser("run", help="co-simulate a scenario")
     p.add_argument("scenario", type=Path)

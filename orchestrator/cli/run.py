@@ -22,9 +22,10 @@ def load(args):
     if Path(args.scenario).suffix.lower() == ".ssp":
         from ..system.ssp_archive import load_ssp
 
-        if getattr(args, "native", False):
-            raise ScenarioError(f"--native: {args.scenario} is an SSP archive, which carries its own FMUs; give "
-                                "the scenario file (.toml) it was exported from, or swap parts with --fmu")
+        for flag, given in (("--native", getattr(args, "native", False)), ("--fmi 3", getattr(args, "fmi", 2) == 3)):
+            if given:
+                raise ScenarioError(f"{flag}: {args.scenario} is an SSP archive, which carries its own FMUs; give "
+                                    "the scenario file (.toml) it was exported from, or swap parts with --fmu")
 
         scenario = load_ssp(args.scenario, args.set or (), getattr(args, "stop_time", None), args.step, args.algorithm)
         from ..system.scenario import parse_fmu_override
@@ -42,6 +43,10 @@ def load(args):
         from ..system.native import use_native_fmus
 
         use_native_fmus(scenario)
+    if getattr(args, "fmi", 2) == 3:
+        from ..system.fmi_version import use_fmi3_fmus
+
+        use_fmi3_fmus(scenario)
     return scenario
 
 

@@ -78,7 +78,7 @@ def provenance(master) -> dict:
     for c in master.components:
         path = Path(master.fmus[c].path)
         fmus[c] = {"path": str(path.resolve()), "sha256": _sha256(path) if path.is_file() else None,
-                   "model": master.fmus[c].md.modelName}
+                   "model": master.fmus[c].md.modelName, "fmi_version": str(master.fmus[c].md.fmiVersion)}
     packages = {"python": platform.python_version()}
     for name in PACKAGES:
         try:

@@ -1,0 +1,54 @@
+"""``--fmi 3``: every component of a scenario's system as its FMI 3.0 build.
+
+``build_fmus.py --fmi 3`` builds the project's FMUs again as FMI 3.0
+co-simulation FMUs into the sibling folder of the FMI 2.0 ones, with the same
+file names: ``build/fmus/plant_maccepa.fmu`` -> ``build/fmus3/plant_maccepa.fmu``.
+:func:`use_fmi3_fmus` replaces each component's FMU by that build, after the
+``--native`` twins (a native twin is replaced by its FMI 3.0 build too); a
+component swapped with ``--fmu`` or the scenario's ``[fmus]`` keeps the FMU it
+was given, whatever its FMI version (a mixed system). A missing FMI 3.0 build
+stops the run before it starts, naming the component, the file and the command
+that builds it.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..errors import ScenarioError
+
+#: the FMI 3.0 builds' folder beside the FMI 2.0 ones: build/fmus -> build/fmus3
+FOLDER_SUFFIX = "3"
+
+
+def fmi3_build(fmu: Path) -> Path:
+    """Where ``build_fmus.py --fmi 3`` puts the FMI 3.0 build of the project's FMU ``fmu`` (it may not exist)."""
+    fmu = Path(fmu)
+    return fmu.parent.with_name(fmu.parent.name + FOLDER_SUFFIX) / fmu.name
+
+
+def use_fmi3_fmus(scenario, origin: str = "--fmi 3", keep_origins=("--native",)) -> dict:
+    """Swap every component of ``scenario``'s system for its FMI 3.0 build, except those swapped explicitly.
+
+    A component swapped by one of ``keep_origins`` (the ``--native`` twins) is not explicit: its twin's FMI 3.0
+    build is used. Returns ``{component: path}`` of the swaps made; raises :class:`ScenarioError` if one is missing.
+    """
+    from .ssd import read_system
+
+    system = read_system(scenario.system)
+    swaps, missing = {}, []
+    for name, component in system.components.items():
+        if name in scenario.fmus and scenario.fmu_origins.get(name) not in keep_origins:
+            continue
+        build = fmi3_build(scenario.fmus.get(name, component.source))
+        if not build.is_file():
+            missing.append(f"component {name!r}: {build} is not there")
+            continue
+        swaps[name] = build
+    if missing:
+        raise ScenarioError(
+            f"{origin}: {scenario.system.name} has no FMI 3.0 build for " + "; ".join(missing)
+            + ". Build them with `python3 build_fmus.py --fmi 3` (into build/fmus3/), or run without --fmi 3")
+    for name, build in swaps.items():
+        scenario.fmus[name] = build
+        scenario.fmu_origins[name] = origin
+    return swaps

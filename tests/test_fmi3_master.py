@@ -1,0 +1,128 @@
+"""The master's FMI 3.0 specifics: ``fmi3DoStep`` ending the run, and ``--fmi 3`` choosing the FMI 3.0 builds.
+
+An FMI 3.0 FMU that ends the run from ``fmi3DoStep``: terminateSimulation, and an early return not allowed.
+
+The master instantiates FMI 3.0 FMUs with ``eventModeUsed = false`` and
+``earlyReturnAllowed = false`` (fmpy's defaults). The test-only C FMU
+``rel_stop`` (tests/fixtures/stop_fmu3.c) drives the Python MACCEPA plant's
+interaction torque (a mixed FMI 2.0/3.0 system) and, in the step from
+``stop_at`` = 5 ms, returns ``fmi3OK`` with ``terminateSimulation`` set
+(``request`` = 0) or with ``earlyReturn`` set (``request`` = 1). Either way the
+run stops at t = 5 ms with :class:`FmuTerminated` naming the component, the FMU
+file, the flag and the time, the FMU's own message, and results.csv holds the
+six rows t = 0 ... 5 ms completed before (the step from 5 ms did not complete for
+every component), through fmpy's loaded entry points and its public methods.
+
+``--fmi 3`` (orchestrator/system/fmi_version.py) swaps each component for its
+build in build/fmus3/ (after ``--native``), keeps an explicit ``--fmu`` swap and
+names a missing build with the command that makes it.
+"""
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from orchestrator.engine.master import Master
+from orchestrator.errors import FmuTerminated
+from orchestrator.system.scenario import load_scenario
+from test_run_failures import check_results_complete
+
+
+@pytest.fixture
+def stop_system(built_fmus, stop_fmu3, tmp_path):
+    """``make(request)``: the scenario of a MACCEPA system whose torque comes from ``rel_stop``."""
+    from conftest import _fault_system
+
+    _fault_system(built_fmus, stop_fmu3, tmp_path)
+
+    def make(request: int):
+        path = tmp_path / f"stop_{request}.toml"
+        path.write_text(f'system = "fault.ssd"\n[experiment]\nstop_time = 0.02\n[parameters.fault]\nrequest = {request}\n')
+        return path
+    return make
+
+
+MESSAGES = {
+    0: r"asked to end the simulation \(terminateSimulation = true\); the FMU reports: rel_stop: the end of the "
+       r"experiment at t = 0\.005 s; the run stops at t = 0\.005 s, its results up to then are kept; the FMU's log "
+       r"above says why",
+    1: r"returned early at lastSuccessfulTime = 0\.005 s \(earlyReturn = true\) although the master instantiated it "
+       r"with earlyReturnAllowed = false; the FMU reports: rel_stop: returning early at t = 0\.005 s; the run stops "
+       r"at t = 0\.005 s, its results up to then are kept; the FMU does not follow the FMI 3\.0 standard here",
+}
+
+
+@pytest.mark.parametrize("call_path", ["direct", "public"])
+@pytest.mark.parametrize("request_", [0, 1], ids=["terminateSimulation", "earlyReturn"])
+def test_an_fmi3_step_that_ends_the_run_stops_it_with_the_fmus_reason(stop_system, tmp_path, monkeypatch, request_,
+                                                                      call_path):
+    from orchestrator.engine import fmpy_calls
+
+    if call_path == "public":
+        monkeypatch.setattr(fmpy_calls, "private_functions", lambda fmu, names=None: None)
+    master = Master(load_scenario(stop_system(request_)))
+    assert master.fmus["fault"].fmi3 and not master.fmus["plant"].fmi3
+    with pytest.raises(FmuTerminated, match=r"component 'fault' \(rel_stop\.fmu\): fmi3DoStep from t = 0\.005 s "
+                                            r"over 0\.001 s " + MESSAGES[request_]) as info:
+        master.run(tmp_path / "out", progress=False)
+    assert master.fmus["fault"].call_path == call_path
+    assert (info.value.component, info.value.time) == ("fault", 0.005)
+    _, summary = check_results_complete(tmp_path / "out", expected_rows=6)
+    assert (summary["status"], summary["error_type"], summary["component"]) == ("failed", "FmuTerminated", "fault")
+
+
+@pytest.fixture(scope="session")
+def built_native_fmi3():
+    """The native FMUs built as FMI 3.0 FMUs into build/fmus3/, where ``--fmi 3`` looks."""
+    from build_fmus import DEFAULT_OUT_FMI3
+    from build_native import build_native, find_compiler
+
+    if find_compiler() is None:
+        pytest.skip("no C compiler: the native FMUs are not built")
+    return {p.stem: p for p in build_native(DEFAULT_OUT_FMI3, quiet=True, fmi=3)}
+
+
+def test_run_native_fmi3_runs_every_component_as_its_fmi3_build_and_equals_the_fmi2_run(root, built_fmus,
+                                                                                        built_native_fmi3, tmp_path):
+    """``run --native --fmi 3`` takes each component's native twin from build/fmus3/ (the summary names each FMU
+    and its FMI version) and equals ``run --native`` bit for bit (the same C code: see tests/test_fmi3.py)."""
+    import json
+
+    from conftest import results_table
+    from orchestrator.cli import main
+
+    fig5 = str(root / "scenarios" / "maccepa_fig5.toml")
+    for name, flags in (("fmi2", []), ("fmi3", ["--fmi", "3"])):
+        assert main(["run", fig5, "--native", *flags, "--stop-time", "0.2", "--quiet", "--out",
+                     str(tmp_path / name)]) == 0
+    fmus = json.loads((tmp_path / "fmi3" / "summary.json").read_text())["fmus"]
+    assert {c: (f["path"], f["fmi_version"]) for c, f in fmus.items()} == {
+        c: (str(built_native_fmi3[m].resolve()), "3.0") for c, m in
+        (("plant", "plant_maccepa_c"), ("observer", "observer_maccepa_c"), ("controller", "controller_maccepa_c"),
+         ("scenario", "scenario_maccepa_c"))}
+    (columns2, values2), (columns3, values3) = (results_table(tmp_path / n / "results.csv") for n in ("fmi2", "fmi3"))
+    assert columns3 == columns2 and values2.shape == (201, len(columns2))
+    assert np.array_equal(values3, values2)
+
+
+def test_fmi3_keeps_an_explicit_fmu_swap_and_names_a_missing_fmi3_build(root, built_fmus, built_native_fmi3,
+                                                                        monkeypatch):
+    from orchestrator.errors import ScenarioError
+    from orchestrator.system import fmi_version
+    from orchestrator.system.fmi_version import fmi3_build, use_fmi3_fmus
+
+    assert fmi3_build(Path("build/fmus/plant_maccepa.fmu")) == Path("build/fmus3/plant_maccepa.fmu")
+    fig5 = root / "scenarios" / "maccepa_fig5.toml"
+    python_plant = built_fmus["plant_maccepa"]
+    sc = load_scenario(fig5, fmus=[f"plant={python_plant}"])
+    from orchestrator.system.native import use_native_fmus
+
+    use_native_fmus(sc)
+    swaps = use_fmi3_fmus(sc)
+    assert sorted(swaps) == ["controller", "observer", "scenario"]  # the --fmu plant stays the FMI 2.0 Python plant
+    assert sc.fmus["plant"] == python_plant and sc.fmu_origins["controller"] == "--fmi 3"
+    monkeypatch.setattr(fmi_version, "FOLDER_SUFFIX", "_without_fmi3")  # a folder that holds no FMI 3.0 build
+    with pytest.raises(ScenarioError, match=r"--fmi 3: maccepa\.ssd has no FMI 3\.0 build for component 'plant': "
+                                            r".*build/fmus_without_fmi3/plant_maccepa\.fmu is not there; .*Build them with "
+                                            r"`python3 build_fmus\.py --fmi 3`"):
+        use_fmi3_fmus(load_scenario(fig5))
