@@ -126,10 +126,9 @@ def error_fmu(tmp_path_factory):
     return fmu
 
 
-@pytest.fixture(scope="session")
-def stop_fmu3(tmp_path_factory):
-    """The test-only FMI 3.0 C FMU ``rel_stop`` (tests/fixtures/stop_fmu3.c), compiled once per session; skip
-    without a C compiler."""
+def _fmi3_fixture(tmp_path_factory, model: str, source: str):
+    """Compile the test-only FMI 3.0 C FMU ``model`` from tests/fixtures/<source>.c and .xml; skip without a C
+    compiler."""
     import shutil
     import subprocess
     import zipfile
@@ -140,16 +139,28 @@ def stop_fmu3(tmp_path_factory):
 
     gcc = shutil.which("gcc") or shutil.which("cc")
     if gcc is None:
-        pytest.skip("no C compiler to build the FMI 3.0 test FMU")
-    out = tmp_path_factory.mktemp("stop_fmu3")
-    lib = out / "rel_stop.so"
+        pytest.skip("no C compiler to build the FMI 3.0 test FMUs")
+    out = tmp_path_factory.mktemp(model)
+    lib = out / f"{model}.so"
     subprocess.run([gcc, "-std=c99", "-shared", "-fPIC", "-O1", f"-I{fmi2_header_dir()}", "-o", str(lib),
-                    str(ROOT / "tests" / "fixtures" / "stop_fmu3.c")], check=True, capture_output=True)
-    fmu = out / "rel_stop.fmu"
+                    str(ROOT / "tests" / "fixtures" / f"{source}.c")], check=True, capture_output=True)
+    fmu = out / f"{model}.fmu"
     with zipfile.ZipFile(fmu, "w") as zf:
-        zf.write(ROOT / "tests" / "fixtures" / "stop_fmu3.xml", "modelDescription.xml")
-        zf.write(lib, f"binaries/{fmpy.platform_tuple}/rel_stop.so")
+        zf.write(ROOT / "tests" / "fixtures" / f"{source}.xml", "modelDescription.xml")
+        zf.write(lib, f"binaries/{fmpy.platform_tuple}/{model}.so")
     return fmu
+
+
+@pytest.fixture(scope="session")
+def stop_fmu3(tmp_path_factory):
+    """The test-only FMI 3.0 C FMU ``rel_stop`` (tests/fixtures/stop_fmu3.c): its fmi3DoStep ends the run."""
+    return _fmi3_fixture(tmp_path_factory, "rel_stop", "stop_fmu3")
+
+
+@pytest.fixture(scope="session")
+def array_fmu3(tmp_path_factory):
+    """The test-only FMI 3.0 C FMU ``rel_poly`` (tests/fixtures/array_fmu3.c): array and structural parameters."""
+    return _fmi3_fixture(tmp_path_factory, "rel_poly", "array_fmu3")
 
 
 def _fault_system(built_fmus, fmu, tmp_path):

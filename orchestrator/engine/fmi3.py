@@ -7,8 +7,10 @@ and 32-bit integers), ``Boolean`` and ``String`` keep their names.
 description once, at reading, so that wiring, units, ranges, batching and
 recording treat 2.0 and 3.0 FMUs alike and connect them port to port. Other
 FMI 3.0 types (Float32, Int8 ... UInt64, Binary, Clock) and array variables
-keep their FMI 3.0 type names, which no connection or parameter accepts
-(a clear error names them); the independent variable (``time``) is not a port.
+keep their FMI 3.0 type names, which no connection accepts (a clear error
+names them); parameters of those number types, arrays among them, and
+structural parameters are set from a scenario (:mod:`orchestrator.system.arrays`).
+The independent variable (``time``) is not a port.
 
 The calls go through fmpy's public :class:`fmpy.fmi3.FMU3Slave`
 (``getFloat64``/``setFloat64`` ..., ``doStep``): :data:`CALL_NAMES` maps the
@@ -21,6 +23,9 @@ from __future__ import annotations
 SCALAR_TYPES = {"Float64": "Real", "Int32": "Integer", "Boolean": "Boolean", "String": "String"}
 #: the master's type name -> fmpy's FMU3Slave method suffix (getFloat64, setInt32, ...)
 CALL_NAMES = {"Real": "Float64", "Integer": "Int32", "Enumeration": "Int32", "Boolean": "Boolean", "String": "String"}
+#: FMI 3.0 number types the master sets as parameters (arrays, structural parameters) -> the Python type
+ELEMENT_TYPES = {"Float64": float, "Float32": float, "Int8": int, "UInt8": int, "Int16": int, "UInt16": int,
+                 "Int32": int, "UInt32": int, "Int64": int, "UInt64": int}
 #: FMI 2.0 function names the master's messages use -> the FMI 3.0 ones
 FUNCTION_NAMES = {
     "fmi2GetReal": "fmi3GetFloat64", "fmi2SetReal": "fmi3SetFloat64", "fmi2GetInteger": "fmi3GetInt32",

@@ -296,16 +296,32 @@ class FmuInstance:
             self._fail("fmi2ExitInitializationMode (parameter check and initialisation)", exc, None, cls=FmuError)
 
     def set_start_value(self, name: str, value) -> None:
+        """Set the parameter (or unconnected input) ``name``; a list is an FMI 3.0 array's elements, set at once."""
         v = self.variables[name]
         kind = "Integer" if v.type == "Enumeration" else v.type
         setter = getattr(self.fmu, "set" + (fmi3.CALL_NAMES.get(kind, kind) if self.fmi3 else kind), None)
-        convert = {"Real": float, "Integer": int, "Boolean": bool}.get(kind, str)
+        convert = {"Real": float, "Integer": int, "Boolean": bool, "String": str}.get(kind)
+        convert = convert or fmi3.ELEMENT_TYPES.get(kind, str)
+        values = [convert(x) for x in value] if isinstance(value, list) else [convert(value)]
         try:
             if setter is None:
                 raise FmuError(f"variable {name} is of type {v.type}, which the master does not set")
-            setter([v.valueReference], [convert(value)])
+            setter([v.valueReference], values)
         except Exception as exc:
             self._fail(f"setting parameter {name} = {value!r}", exc, None, signal=name, cls=FmuError)
+
+    def configure(self, values: dict) -> None:
+        """FMI 3.0 Configuration Mode: set the structural parameters ``values`` {name: value} (sizes of arrays)."""
+        try:
+            self.fmu.enterConfigurationMode()
+        except Exception as exc:
+            self._fail("fmi3EnterConfigurationMode", exc, None, cls=FmuError)
+        for name, value in values.items():
+            self.set_start_value(name, value)
+        try:
+            self.fmu.exitConfigurationMode()
+        except Exception as exc:
+            self._fail("fmi3ExitConfigurationMode", exc, None, cls=FmuError)
 
     def batch(self, type_: str, names) -> Batch:
         """A :class:`Batch` of the named variables (all of ``type_``), bound to this instance once instantiated."""

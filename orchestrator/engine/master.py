@@ -87,13 +87,19 @@ class Master:
 
     # ------------------------------------------------------------------------------
     def _instantiate_all(self) -> None:
-        """``fmi2Instantiate`` every FMU, then set its parameters (start values)."""
+        """``fmi2Instantiate`` every FMU, then set its parameters (start values); an FMI 3.0 FMU's structural
+        parameters first, in Configuration Mode."""
         for c in self.components:
             self.fmus[c].instantiate()
         for c in self.components:
             inst = self.fmus[c]
-            for name, value in self.parameters.get(c, {}).items():
-                inst.set_start_value(name, value)
+            values = self.parameters.get(c, {})
+            structural = {n: x for n, x in values.items() if inst.variables[n].causality == "structuralParameter"}
+            if structural:  # FMI 3.0: the sizes of arrays first, in Configuration Mode
+                inst.configure(structural)
+            for name, value in values.items():
+                if name not in structural:
+                    inst.set_start_value(name, value)
 
     def _initialize(self, ports, buf) -> None:
         """``fmi2SetupExperiment``, initialization mode with connected values propagated once (an algebraic loop

@@ -44,12 +44,22 @@ def _number(x: float) -> str:
     return repr(float(x))
 
 
+#: the model variable types an SSP 1.0 parameter set carries
+_SSV_TYPES = ("Real", "Integer", "Enumeration", "Boolean", "String")
+
+
 def parameter_set_element(name: str, values: dict, variables: dict):
     """``<ssv:ParameterSet>`` of one component: ``values`` {parameter: value in the FMU's unit}."""
     ps = etree.Element(_SSV + "ParameterSet", version="1.0", name=name)
     params = etree.SubElement(ps, _SSV + "Parameters")
     for pname, value in values.items():
         v = variables[pname]
+        if isinstance(value, list) or v.causality == "structuralParameter" or v.type not in _SSV_TYPES:
+            what = ("an FMI 3.0 array" if isinstance(value, list) else
+                    "an FMI 3.0 structural parameter" if v.causality == "structuralParameter" else f"of type {v.type}")
+            raise OutputError(f"{name}.{pname} is {what}: an SSP 1.0 parameter set holds scalar Real, Integer, "
+                              "Boolean and String values only; run the scenario with `python -m orchestrator run` "
+                              "instead, or leave the parameter at its start value")
         p = etree.SubElement(params, _SSV + "Parameter", name=pname)
         if v.type == "Real":
             # in the FMU's own (SI) unit; no unit attribute, which would have to name an ssv:Unit of this set

@@ -10,6 +10,7 @@ import math
 from dataclasses import dataclass
 
 from ..errors import WiringError
+from . import arrays
 from .units import IncompatibleUnits, conversion, describe
 from .values import check_range, from_unit, list_parameters, list_value, refuse_bare_number
 
@@ -143,11 +144,15 @@ def convert_parameter(component: str, fmu, name: str, pv, scenario_path) -> obje
         params = [n for n, x in fmu.variables.items() if x.causality in ("parameter", "input")]
         raise WiringError(f"{origin}: component {component!r} ({fmu.path.name}) has no parameter {name!r}"
                           f"{_suggest(name, params)}")
-    if v.causality not in ("parameter", "input") or v.variability == "constant":
+    if v.causality not in ("parameter", "input", arrays.STRUCTURAL) or v.variability == "constant":
         raise WiringError(f"{origin}: {component}.{name} is {v.causality} ({v.variability}); only parameters and "
                           "inputs take values from a scenario")
     value = pv.value
     cli = getattr(pv, "command_line", False)
+    if arrays.is_array(v):
+        return arrays.array_value(fmu, v, value, pv.unit, origin, f"{component}.{name}", cli)
+    if v.type in arrays.INTEGER_TYPES:
+        return arrays.integer_value(v, value, origin, f"{component}.{name}")
     if v.type == "String":
         if isinstance(value, list) or (name in list_parameters(fmu.path) and isinstance(value, str)):
             return list_value(fmu, name, value, pv.unit, origin, f"{component}.{name}", cli)
@@ -192,6 +197,8 @@ def check_parameters(scenario, system, fmus: dict, connected_inputs: set) -> dic
                 raise WiringError(f"{pv.origin}: {component}.{name} is a connected input; its value comes from the "
                                   "connection, so remove it from the scenario")
             values[name] = convert_parameter(component, fmu, name, pv, scenario.path)
+        arrays.complete_structural_parameters(component, fmu, values, {n: pv.origin or f"{scenario.path}: [parameters.{component}] {n}"
+                                                                      for n, pv in table.items()})
         out[component] = values
     if scenario.seed is not None:
         for component, fmu in fmus.items():

@@ -1,0 +1,120 @@
+"""FMI 3.0 array parameters, structural parameters and the integer types FMI 2.0 lacks, from a scenario.
+
+An FMI 3.0 FMU may declare a parameter as an array, ``<Float64 name="gains">
+<Dimension .../></Float64>``, whose size is fixed (``<Dimension start="2"/>``)
+or given by a structural parameter (``<Dimension valueReference="3"/>``, a
+variable of ``causality="structuralParameter"``, set in Configuration Mode).
+
+* A scenario gives an array parameter as a TOML list of numbers, each element
+  in the variable's unit (or the unit given with the value) and range; the
+  master sets it with one ``fmi3Set<Type>`` of all its elements (FMI 3.0 serialises
+  arrays in row-major order; the master accepts one-dimensional arrays).
+* A structural parameter that sizes a given array takes the list's length; given
+  in the scenario as well, it must equal that length. The master sets
+  structural parameters between ``fmi3EnterConfigurationMode`` and
+  ``fmi3ExitConfigurationMode``, right after instantiation, before the other
+  parameters (:meth:`orchestrator.engine.fmu.Fmu.configure`).
+* Scalar parameters of FMI 3.0's other integer types (Int8 ... UInt64) take
+  integers in their declared range.
+
+The project's own FMI 3.0 FMUs keep FMI 2.0's String-encoded lists (README, "FMI 3.0"): an SSP 1.0
+parameter set, which the ``.ssp`` export writes for libcosim and Ecos, holds scalar values only.
+"""
+from __future__ import annotations
+
+import math
+
+from ..engine.fmi3 import ELEMENT_TYPES
+from ..errors import WiringError
+from .values import check_range, from_unit
+
+#: FMI 3.0 number types an array parameter may have -> the Python type of its elements
+ARRAY_TYPES = {**ELEMENT_TYPES, "Real": float, "Integer": int}  # Float64/Int32 arrays keep their names; to be sure
+#: FMI 3.0 scalar integer types the master's FMI 2.0 view does not rename (Int32 is its Integer)
+INTEGER_TYPES = ("Int8", "UInt8", "Int16", "UInt16", "UInt32", "Int64", "UInt64")
+STRUCTURAL = "structuralParameter"
+
+
+def is_array(v) -> bool:
+    """Is the model variable ``v`` an FMI 3.0 array (it has ``<Dimension>`` elements)?"""
+    return bool(getattr(v, "dimensions", None))
+
+
+def _unit(v) -> str:
+    declared = getattr(v, "declaredType", None)
+    return getattr(v, "unit", None) or (getattr(declared, "unit", None) if declared is not None else None) or ""
+
+
+def array_value(fmu, v, value, given_unit: str, where: str, port: str, from_command_line: bool) -> list:
+    """The list ``value`` for the array parameter ``v`` of ``fmu``: its elements checked and in ``v``'s unit."""
+    if len(v.dimensions) != 1:
+        raise WiringError(f"{where}: {port} ({fmu.path.name}) is an array of {len(v.dimensions)} dimensions; the "
+                          "master sets one-dimensional array parameters (a list of numbers) only")
+    kind = ARRAY_TYPES.get(v.type)
+    if kind is None:
+        raise WiringError(f"{where}: {port} ({fmu.path.name}) is an array of {v.type}; the master sets arrays of "
+                          "numbers (Float64, Float32, Int8 ... UInt64)")
+    example = "[1.0, 2.0]" if kind is float else "[1, 2]"
+    if not isinstance(value, list) or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in value):
+        raise WiringError(f"{where}: {port} ({fmu.path.name}) is an FMI 3.0 array of {v.type}; give a list of "
+                          f"numbers, e.g. {example}")
+    size = v.dimensions[0].start
+    if size is not None and len(value) != int(size):
+        raise WiringError(f"{where}: {port} ({fmu.path.name}) holds {int(size)} elements (Dimension start = "
+                          f"{int(size)}); give a list of {int(size)} numbers, not {len(value)}")
+    unit = _unit(v) if kind is float else ""
+    if from_command_line and unit and not given_unit and value:
+        from .values import refuse_bare_number
+
+        refuse_bare_number(fmu.md, unit, value, where, port)
+    out = []
+    for i, x in enumerate(value):
+        if kind is int:
+            if not isinstance(x, int):
+                raise WiringError(f"{where}: element {i} of {port} is {x!r}; {port} is an array of {v.type}: give "
+                                  "integers")
+        else:
+            x = from_unit(fmu.md, unit, given_unit, float(x), where, port) if unit or given_unit else float(x)
+            if not math.isfinite(x):
+                raise WiringError(f"{where}: element {i} of {port} is {x!r}; give finite numbers")
+        check_range(x, getattr(v, "min", None), getattr(v, "max", None), where, f"{port}[{i}]", unit)
+        out.append(x)
+    return out
+
+
+def integer_value(v, value, where: str, port: str) -> int:
+    """A scalar parameter of one of FMI 3.0's :data:`INTEGER_TYPES`: an integer in its declared range."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise WiringError(f"{where}: {port} is {v.type}; give an integer, not {value!r}")
+    check_range(value, getattr(v, "min", None), getattr(v, "max", None), where, port, "")
+    if v.type.startswith("UInt") and value < 0:
+        raise WiringError(f"{where}: {port} is {v.type}; give an integer >= 0, not {value}")
+    return value
+
+
+def complete_structural_parameters(component: str, fmu, values: dict, origins: dict) -> None:
+    """Add to ``values`` each structural parameter that sizes an array given in it (the list's length); refuse
+    one given too with another value. ``origins`` names where each value came from, for the messages."""
+    by_vr = {v.valueReference: v for v in fmu.md.modelVariables}
+    for name, value in list(values.items()):
+        v = fmu.variables[name]
+        if not is_array(v) or v.dimensions[0].valueReference is None:
+            continue
+        sizing = by_vr[v.dimensions[0].valueReference]
+        n = len(value)
+        where = origins.get(name, f"[parameters.{component}] {name}")
+        if sizing.name in values:
+            if values[sizing.name] != n:
+                raise WiringError(
+                    f"{where}: {component}.{name} holds {n} elements, but {component}.{sizing.name} = "
+                    f"{values[sizing.name]} sizes it ({fmu.path.name}: <Dimension valueReference="
+                    f"\"{sizing.valueReference}\"/>); give {values[sizing.name]} elements, set {sizing.name} = {n}, "
+                    f"or leave {sizing.name} out (it takes the list's length)")
+            continue
+        if sizing.causality != STRUCTURAL:
+            raise WiringError(f"{where}: {component}.{name} is sized by {sizing.name}, which {fmu.path.name} declares "
+                              f"{sizing.causality}, not structuralParameter; its size cannot be changed: give "
+                              f"{sizing.start} elements")
+        check_range(n, getattr(sizing, "min", None), getattr(sizing, "max", None), where,
+                    f"{component}.{sizing.name} (the length of {name})", "")
+        values[sizing.name] = n
