@@ -148,12 +148,13 @@ def build_one(spec, out_dir: Path) -> Path:
 
 
 def _install_python_host(name: str, path: Path) -> None:
-    """Replace pythonfmu's linux64 binary of ``path`` by the project's (kept where there is no C compiler)."""
+    """Replace pythonfmu's linux64 (pythonfmu3's x86_64-linux) binary of ``path`` by the project's binary of the
+    FMU's FMI version (kept where there is no C compiler)."""
     from build_native import find_compiler
-    from build_python_host import PythonHostError, host_binary, install
+    from build_python_host import PythonHostError, fmi_version, host_binary, install
 
     try:
-        install(path, host_binary(find_compiler()))
+        install(path, host_binary(find_compiler(), fmi=fmi_version(path)))
     except PythonHostError as exc:
         raise BuildError(f"{name}: {exc}") from None
 

@@ -1,5 +1,6 @@
 /*
- * python_api.h: the part of the CPython C API the Python FMUs' binary calls, resolved at run time.
+ * python_api.h: the part of the CPython C API the Python FMUs' binaries (FMI 2.0 and 3.0) call, resolved at
+ * run time.
  *
  * The binary is compiled without Python.h and linked against libc and libdl only:
  * every CPython function below is looked up with dlsym when the first instance is
@@ -55,6 +56,10 @@ typedef struct {
     PyObject *(*PyLong_FromLong)(long x);
     PyObject *(*PyLong_FromUnsignedLong)(unsigned long x);
     long (*PyLong_AsLong)(PyObject *o);
+    PyObject *(*PyLong_FromLongLong)(long long x);
+    PyObject *(*PyLong_FromUnsignedLongLong)(unsigned long long x);
+    long long (*PyLong_AsLongLong)(PyObject *o);
+    unsigned long long (*PyLong_AsUnsignedLongLong)(PyObject *o);
     PyObject *(*PyFloat_FromDouble)(double x);
     double (*PyFloat_AsDouble)(PyObject *o);
     PyObject *(*PyBool_FromLong)(long x);

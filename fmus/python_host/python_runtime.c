@@ -60,6 +60,8 @@ static const struct {
     SYMBOL(PyDict_New), SYMBOL(PyDict_SetItemString), SYMBOL(PyDict_GetItemString), SYMBOL(PyList_New),
     SYMBOL(PyList_SetItem), SYMBOL(PyList_GetItem), SYMBOL(PyList_Size), SYMBOL(PyList_SetSlice),
     SYMBOL(PySequence_List), SYMBOL(PyLong_FromLong), SYMBOL(PyLong_FromUnsignedLong), SYMBOL(PyLong_AsLong),
+    SYMBOL(PyLong_FromLongLong), SYMBOL(PyLong_FromUnsignedLongLong), SYMBOL(PyLong_AsLongLong),
+    SYMBOL(PyLong_AsUnsignedLongLong),
     SYMBOL(PyFloat_FromDouble), SYMBOL(PyFloat_AsDouble), SYMBOL(PyBool_FromLong), SYMBOL(PyUnicode_FromString),
     SYMBOL(PyUnicode_AsUTF8), SYMBOL(PyBytes_FromStringAndSize), SYMBOL(PyBytes_AsStringAndSize),
     SYMBOL(PyErr_Occurred), SYMBOL(PyErr_Fetch), SYMBOL(PyErr_NormalizeException), SYMBOL(PyErr_Clear),
@@ -107,7 +109,7 @@ static int read_config(const char *resources, const char *key, char *out, size_t
     snprintf(path, sizeof path, "%s/%s", resources, CONFIG_FILE);
     f = fopen(path, "r");
     if (f == NULL)
-        return fail("cannot read %s (%s): is %s the FMU's resources folder? (the host passes it to fmi2Instantiate)",
+        return fail("cannot read %s (%s): is %s the FMU's resources folder? (the host passes it when it instantiates the FMU)",
                     path, strerror(errno), resources);
     while (fgets(line, sizeof line, f) != NULL) {
         line[strcspn(line, "\r\n")] = '\0';
