@@ -115,7 +115,7 @@ def status(compiler: str | None, fmi: int = 2) -> str | None:
         minor = f"{sys.version_info.major}.{sys.version_info.minor}"
         return (f"{_python_description()} has no shared libpython (it was built without --enable-shared): the "
                 f"Python FMUs run in Python hosts (fmpy, our master, libcosimpy), but in a C/C++ FMI tool their "
-                f"{"fmi2Instantiate" if fmi == 2 else "fmi3InstantiateCoSimulation"} fails with a message unless SFTC_PYTHON names a Python that has one. Install "
+                f"{'fmi2Instantiate' if fmi == 2 else 'fmi3InstantiateCoSimulation'} fails with a message unless SFTC_PYTHON names a Python that has one. Install "
                 f"such a Python -- Debian/Ubuntu: `apt-get install libpython{minor}`; pyenv: "
                 f"`PYTHON_CONFIGURE_OPTS=--enable-shared pyenv install {sys.version.split()[0]}`; conda's Python has "
                 f"one -- and rebuild with it")
