@@ -34,7 +34,7 @@ const SftcProtocol sftc_protocol = {
      "get_real", "get_integer", NULL, NULL, "get_boolean", "get_string",
      "set_real", "set_integer", NULL, NULL, "set_boolean", "set_string",
      "_get_fmu_state", "_set_fmu_state", "_fmu_state_to_bytes", "_fmu_state_from_bytes"},
-    "def find_class(module):\n"
+    "def find_class(module, script):\n"
     "    found, depth = None, 0\n"
     "    for obj in list(vars(module).values()):\n"
     "        if isinstance(obj, type):\n"

@@ -42,13 +42,13 @@ const SftcProtocol sftc_protocol = {
      "get_float64", "get_int32", "get_int64", "get_uint64", "get_boolean", "get_string",
      "set_float64", "set_int32", "set_int64", "set_uint64", "set_boolean", "set_string",
      "_get_fmu_state", "_set_fmu_state", "_fmu_state_to_bytes", "_fmu_state_from_bytes"},
-    "def find_class(module):\n"
+    "def find_class(module, script):\n"
     "    import re\n"
-    "    with open(module.__file__) as f:\n"
+    "    with open(script) as f:\n"
     "        match = re.search(r'class (\\w+)\\(([^)]*\\bFmi3Slave(?:Base)?\\b[^)]*)\\)\\s*:', f.read())\n"
     "    cls = getattr(module, match.group(1), None) if match else None\n"
     "    if not isinstance(cls, type):\n"
-    "        raise LookupError(f'{module.__file__} has no class NAME(...Fmi3Slave...): line naming a class of the '\n"
+    "        raise LookupError(f'{script} has no class NAME(...Fmi3Slave...): line naming a class of the '\n"
     "                          'module (the rule pythonfmu3 builds the FMU by)')\n"
     "    return cls\n",
     0,

@@ -4,7 +4,8 @@
  * The FMU's model lives in resources/<module>.py, a script whose class derives from
  * pythonfmu's Fmi2Slave or pythonfmu3's Fmi3Slave, as those packages build it:
  *   - resources/slavemodule.txt names the module; resources/ goes on sys.path; the
- *     slave class is what the protocol's find_class picks from the module;
+ *     slave class is what the protocol's find_class(module, script) picks (script:
+ *     this FMU's resources/<module>.py; the module may come from another copy);
  *   - it is constructed as cls(instance_name=..., resources=<folder path>,
  *     visible=<bool>); Reset constructs it again;
  *   - FMI calls map to its methods (SftcProtocol.method_names);
@@ -32,8 +33,8 @@ static const char HELPERS[] =
     "def load_slave(resources, module_name):\n"
     "    if resources not in sys.path:\n"
     "        sys.path.insert(0, resources)\n"
-    "    import importlib\n"
-    "    return find_class(importlib.import_module(module_name))\n"
+    "    import importlib, os\n"
+    "    return find_class(importlib.import_module(module_name), os.path.join(resources, module_name + '.py'))\n"
     "def describe(prefix, kind, value, tb):\n"
     "    if value is None:\n"
     "        return f'{prefix} {getattr(kind, \"__name__\", kind)}'\n"
