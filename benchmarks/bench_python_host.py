@@ -17,6 +17,13 @@ process with fmpy and timed side by side, alternating (which goes first too),
 
 Per operation: the median of the repeats in microseconds per call, and ours /
 pythonfmu's (the ratio of the medians). Results go to stdout and benchmarks/latest_python_host.txt.
+
+``--fmi 3``: the FMI 3.0 binary instead, on the pythonfmu3 test slave of
+tests/pyfmu3/sftc_probe3.py (2 Float64 outputs, 1 Float64 input, a one-line
+``do_step``) built by pythonfmu3, with our binary against pythonfmu3's, the same
+operations through fmpy's ``FMU3Slave`` and as direct ctypes calls
+(``fmi3GetFloat64``/``fmi3SetFloat64`` with nValues, ``fmi3DoStep`` with its four
+out-arguments); results to benchmarks/latest_python_host3.txt.
 """
 from __future__ import annotations
 
@@ -111,22 +118,83 @@ class Loaded:
         shutil.rmtree(self.dir, ignore_errors=True)
 
 
+class Loaded3:
+    """One instance of an FMI 3.0 FMU in fmpy, initialised: outputs y, x and input u of the probe slave."""
+
+    def __init__(self, fmu: Path, name: str):
+        from fmpy import extract, read_model_description
+        from fmpy.fmi3 import FMU3Slave
+
+        md = read_model_description(str(fmu))
+        self.dir = extract(str(fmu))
+        self.fmu = FMU3Slave(guid=md.guid, unzipDirectory=self.dir, modelIdentifier=md.coSimulation.modelIdentifier,
+                             instanceName=name)
+        self.fmu.instantiate()
+        self.fmu.enterInitializationMode(startTime=0.0)
+        self.fmu.exitInitializationMode()
+        self.outputs, self.inputs, self.k = [7, 8], [1], 0
+        raw = self.fmu._functions
+        untyped = ctypes.PYFUNCTYPE(ctypes.c_int)
+        component = ctypes.c_void_p(self.fmu.component)
+        out_vr = (ctypes.c_uint32 * 2)(*self.outputs)
+        in_vr = (ctypes.c_uint32 * 1)(*self.inputs)
+        self.out_values = (ctypes.c_double * 2)()
+        self.in_values = (ctypes.c_double * 1)(0.5)
+        self.get_direct = functools.partial(untyped(ctypes.cast(raw["fmi3GetFloat64"], ctypes.c_void_p).value),
+                                            component, out_vr, ctypes.c_size_t(2), self.out_values, ctypes.c_size_t(2))
+        self.set_direct = functools.partial(untyped(ctypes.cast(raw["fmi3SetFloat64"], ctypes.c_void_p).value),
+                                            component, in_vr, ctypes.c_size_t(1), self.in_values, ctypes.c_size_t(1))
+        flag, last = ctypes.c_bool(), ctypes.c_double()
+        self._out = (flag, last)
+        step = ctypes.PYFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_bool,
+                                 ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p)
+        raw_step = step(ctypes.cast(raw["fmi3DoStep"], ctypes.c_void_p).value)
+        p_flag, p_last = ctypes.addressof(flag), ctypes.addressof(last)
+        self.step_direct = lambda t, h, no_set: raw_step(self.fmu.component, t, h, no_set, p_flag, p_flag, p_flag,
+                                                          p_last)
+
+    def close(self):
+        self.fmu.terminate()
+        self.fmu.freeInstance()
+        shutil.rmtree(self.dir, ignore_errors=True)
+
+
+def probe_pair(out_dir: Path) -> tuple:
+    """The pythonfmu3 probe FMU twice: (pythonfmu3's binary, ours)."""
+    from pythonfmu3.builder import FmuBuilder
+
+    from build_native import find_compiler
+    from build_python_host import host_binary, install
+
+    try:
+        fmu = Path(FmuBuilder.build_FMU(ROOT / "tests" / "pyfmu3" / "sftc_probe3.py", dest=out_dir))
+    finally:
+        sys.modules.pop("sftc_probe3", None)
+    theirs = out_dir / "theirs.fmu"
+    shutil.copy(fmu, theirs)
+    install(fmu, host_binary(find_compiler(), fmi=3))
+    return theirs, fmu
+
+
 def _time(loop, n: int) -> float:
     t0 = time.perf_counter()
     loop(n)
     return (time.perf_counter() - t0) / n * 1e6
 
 
-def operations(x: Loaded) -> dict:
-    fmu, outputs, inputs, values = x.fmu, x.outputs, x.inputs, [0.0, 0.0, 3.8e-3]
+def operations(x) -> dict:
+    fmu, outputs, inputs = x.fmu, x.outputs, x.inputs
+    fmi3 = isinstance(x, Loaded3)
+    values = [0.5] if fmi3 else [0.0, 0.0, 3.8e-3]
+    get, put = (fmu.getFloat64, fmu.setFloat64) if fmi3 else (fmu.getReal, fmu.setReal)
 
     def fmpy_get(n):
         for _ in range(n):
-            fmu.getReal(outputs)
+            get(outputs)
 
     def fmpy_set(n):
         for _ in range(n):
-            fmu.setReal(inputs, values)
+            put(inputs, values)
 
     def fmpy_step(n):
         k = x.k
@@ -145,9 +213,13 @@ def operations(x: Loaded) -> dict:
         k, step = x.k, x.step_direct
         for i in range(n):
             if step((k + i) * H, H, 1):
-                raise RuntimeError("fmi2DoStep failed")
+                raise RuntimeError("doStep failed")
         x.k = k + n
 
+    if fmi3:
+        return {"fmpy getFloat64 (2)": fmpy_get, "fmpy setFloat64 (1)": fmpy_set, "fmpy doStep": fmpy_step,
+                "direct getFloat64 (2)": direct(x.get_direct), "direct setFloat64 (1)": direct(x.set_direct),
+                "direct doStep": direct_step}
     return {"fmpy getReal (6)": fmpy_get, "fmpy setReal (3)": fmpy_set, "fmpy doStep": fmpy_step,
             "master getReal (6)": direct(x.get_direct), "master setReal (3)": direct(x.set_direct),
             "master doStep": direct_step}
@@ -157,7 +229,10 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--calls", type=int, default=100_000, help="calls per operation and repeat")
     ap.add_argument("--repeats", type=int, default=5, help="alternating repeats (the median counts)")
+    ap.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="3: the FMI 3.0 binary on a pythonfmu3 FMU")
     args = ap.parse_args(argv)
+    if args.fmi == 3:
+        return main3(args)
 
     import build_fmus
 
@@ -207,6 +282,48 @@ def main(argv=None) -> int:
     text = "\n".join(lines) + "\n"
     print(text, end="")
     (ROOT / "benchmarks" / "latest_python_host.txt").write_text(text, encoding="utf-8")
+    return 0
+
+
+def main3(args) -> int:
+    """The FMI 3.0 rows: the probe FMU with pythonfmu3's binary and with ours, side by side, alternating."""
+    load = os.getloadavg()
+    with tempfile.TemporaryDirectory(prefix="sftc_bench_host3_") as tmp:
+        theirs, ours = probe_pair(Path(tmp))
+        loaded = {"pythonfmu3": Loaded3(theirs, "probe_theirs"), "ours": Loaded3(ours, "probe_ours")}
+        ops = {k: operations(v) for k, v in loaded.items()}
+        names = list(ops["ours"])
+        for name in names:
+            for k in ops:
+                ops[k][name](1000)
+        times = {(k, name): [] for k in ops for name in names}
+        for r in range(args.repeats):
+            for name in names:
+                for k in (("pythonfmu3", "ours") if r % 2 == 0 else ("ours", "pythonfmu3")):
+                    times[k, name].append(_time(ops[k][name], args.calls))
+        x, y = loaded["ours"], loaded["pythonfmu3"]
+        same = x.fmu.getFloat64(x.outputs) == y.fmu.getFloat64(y.outputs) and x.k == y.k
+        steps = x.k
+        for v in loaded.values():
+            v.close()
+    end = os.getloadavg()
+    lines = [
+        f"Python FMUs' FMI 3.0 binary, per call: {platform.processor() or platform.machine()}, {os.cpu_count()} "
+        f"logical CPUs, Linux {platform.release()}, Python {sys.version.split()[0]}; load average at start "
+        f"{load[0]:.2f} {load[1]:.2f} {load[2]:.2f}, at end {end[0]:.2f}",
+        f"{args.calls} calls per operation, median of {args.repeats} alternating repeats; the two probe instances "
+        f"(tests/pyfmu3/sftc_probe3.py, built by pythonfmu3) took {steps} steps each and their 2 outputs agree "
+        f"bit for bit: {same}",
+        "",
+        "| FMU | operation | pythonfmu3 [us/call] | ours [us/call] | ours / pythonfmu3 |",
+        "|---|---|---|---|---|",
+    ]
+    for name in names:
+        a, b = statistics.median(times["pythonfmu3", name]), statistics.median(times["ours", name])
+        lines.append(f"| probe3 (FMI 3.0) | {name} | {a:.2f} | {b:.2f} | {b / a:.2f} |")
+    text = "\n".join(lines) + "\n"
+    print(text, end="")
+    (ROOT / "benchmarks" / "latest_python_host3.txt").write_text(text, encoding="utf-8")
     return 0
 
 
