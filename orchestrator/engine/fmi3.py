@@ -7,8 +7,10 @@ and 32-bit integers), ``Boolean`` and ``String`` keep their names.
 description once, at reading, so that wiring, units, ranges, batching and
 recording treat 2.0 and 3.0 FMUs alike and connect them port to port. Other
 FMI 3.0 types (Float32, Int8 ... UInt64, Binary, Clock) and array variables
-keep their FMI 3.0 type names, which no connection or parameter accepts
-(a clear error names them); the independent variable (``time``) is not a port.
+keep their FMI 3.0 type names, which no connection accepts (a clear error
+names them); parameters of those number types, arrays among them, and
+structural parameters are set from a scenario (:mod:`orchestrator.system.arrays`).
+The independent variable (``time``) is not a port.
 
 The calls go through fmpy's public :class:`fmpy.fmi3.FMU3Slave`
 (``getFloat64``/``setFloat64`` ..., ``doStep``): :data:`CALL_NAMES` maps the
@@ -21,6 +23,9 @@ from __future__ import annotations
 SCALAR_TYPES = {"Float64": "Real", "Int32": "Integer", "Boolean": "Boolean", "String": "String"}
 #: the master's type name -> fmpy's FMU3Slave method suffix (getFloat64, setInt32, ...)
 CALL_NAMES = {"Real": "Float64", "Integer": "Int32", "Enumeration": "Int32", "Boolean": "Boolean", "String": "String"}
+#: FMI 3.0 number types the master sets as parameters (arrays, structural parameters) -> the Python type
+ELEMENT_TYPES = {"Float64": float, "Float32": float, "Int8": int, "UInt8": int, "Int16": int, "UInt16": int,
+                 "Int32": int, "UInt32": int, "Int64": int, "UInt64": int}
 #: FMI 2.0 function names the master's messages use -> the FMI 3.0 ones
 FUNCTION_NAMES = {
     "fmi2GetReal": "fmi3GetFloat64", "fmi2SetReal": "fmi3SetFloat64", "fmi2GetInteger": "fmi3GetInt32",
@@ -29,6 +34,35 @@ FUNCTION_NAMES = {
     "fmi2EnterInitializationMode": "fmi3EnterInitializationMode",
     "fmi2ExitInitializationMode": "fmi3ExitInitializationMode",
 }
+
+
+class StepEndedEarly(Exception):
+    """``fmi3DoStep`` returned (ok, warning or discard) with ``terminateSimulation`` or ``earlyReturn`` set.
+
+    The master instantiates with ``eventModeUsed = false`` and ``earlyReturnAllowed = false``, so
+    ``eventHandlingNeeded`` is the FMU's own business (it handles its events inside the step), while either
+    of these two ends the run: the FMU asks to stop, or it broke the standard by returning early.
+    """
+
+    def __init__(self, status: int, terminate: bool, early_return: bool, last_successful_time: float) -> None:
+        super().__init__(status, terminate, early_return, last_successful_time)
+        self.status, self.terminate = status, bool(terminate)
+        self.early_return, self.last_successful_time = bool(early_return), float(last_successful_time)
+
+    def describe(self) -> str:
+        """What the FMU reported, for a message: the flags and, when it returned early, where it stopped."""
+        if self.terminate:
+            return "asked to end the simulation (terminateSimulation = true)"
+        return (f"returned early at lastSuccessfulTime = {self.last_successful_time:.6g} s (earlyReturn = true) "
+                "although the master instantiated it with earlyReturnAllowed = false")
+
+
+def check_step_flags(status: int, terminate: bool, early_return: bool, last_successful_time: float) -> int:
+    """``status`` of an ``fmi3DoStep``; raises :class:`StepEndedEarly` when it did not end the step as asked
+    (an error status is returned as it is: the status says more than the flags)."""
+    if (terminate or early_return) and status <= 2:
+        raise StepEndedEarly(status, terminate, early_return, last_successful_time)
+    return status
 
 
 def is_fmi3(md) -> bool:
@@ -85,8 +119,8 @@ class PublicCalls3:
         self._fmu = fmu
 
     def do_step(self, time: float, step: float, no_set_fmu_state_prior: int) -> int:
-        self._fmu.doStep(time, step, bool(no_set_fmu_state_prior))
-        return 0
+        _, terminate, early_return, last_time = self._fmu.doStep(time, step, bool(no_set_fmu_state_prior))
+        return check_step_flags(0, terminate, early_return, last_time)
 
     def getter(self, batch):
         get = getattr(self._fmu, "get" + CALL_NAMES[batch.type])
