@@ -64,7 +64,7 @@ def export(scenario: Path, seconds: float, fmus, out: Path) -> Path:
 
 def system_table(title: str, scenario: Path, mixed: tuple, seconds: float, repeats: int, work: Path,
                  python: bool) -> list:
-    from orchestrator.system.fmi3_swaps import fmi3_overrides
+    from orchestrator.system.fmi_version import fmi3_overrides
     from orchestrator.system.native import native_overrides
 
     steps = int(round(seconds / H))

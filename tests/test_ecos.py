@@ -38,7 +38,7 @@ from orchestrator.errors import ScenarioError  # noqa: E402
 from orchestrator.interop.cross_tools import ToolClockMaster, ecos_clock  # noqa: E402
 from orchestrator.interop.ecos import parameter_set_name, run_ecos  # noqa: E402
 from orchestrator.engine.schedule import feedthrough_outputs  # noqa: E402
-from orchestrator.system.fmi3_swaps import fmi3_overrides  # noqa: E402
+from orchestrator.system.fmi_version import fmi3_overrides  # noqa: E402
 from orchestrator.system.ssp_archive import load_ssp  # noqa: E402
 from tool_comparison import (EPS, SYSTEMS, aligned, assert_identical, clock_effect, first_clock_difference,  # noqa: E402
                              omega, phase)

@@ -52,3 +52,26 @@ def use_fmi3_fmus(scenario, origin: str = "--fmi 3", keep_origins=("--native",))
         scenario.fmus[name] = build
         scenario.fmu_origins[name] = origin
     return swaps
+
+
+def fmi3_overrides(scenario_path, native: bool = True, only=None) -> list:
+    """``["component=build/fmus3/<file>.fmu", ...]``: the FMI 3.0 build of each component of the scenario's system
+    (or of the components in ``only``: a mixed 2.0/3.0 system), of its native twin (``native``) or of its own FMU,
+    as ``--fmu`` swaps for ``load_scenario(fmus=...)`` (what the Ecos check and the FMI 3.0 benchmark pass)."""
+    from .native import native_twin
+    from .scenario import load_scenario
+    from .ssd import read_system
+
+    system = read_system(load_scenario(scenario_path).system)
+    chosen = list(system.components) if only is None else list(only)
+    unknown = [c for c in chosen if c not in system.components]
+    if unknown:
+        raise ScenarioError(f"{scenario_path}: no component {', '.join(map(repr, unknown))} in {system.name}; "
+                            f"components: {', '.join(system.components)}")
+    builds = {c: fmi3_build(native_twin(system.components[c].source) if native else system.components[c].source)
+              for c in chosen}
+    missing = [f"component {c!r}: {path} is not there" for c, path in builds.items() if not path.is_file()]
+    if missing:
+        raise ScenarioError(f"{scenario_path}: {system.name} has no FMI 3.0 build for " + "; ".join(missing)
+                            + ". Build them with `python3 build_fmus.py --fmi 3` (into build/fmus3/)")
+    return [f"{c}={path}" for c, path in builds.items()]
