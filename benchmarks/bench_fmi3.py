@@ -68,8 +68,11 @@ def system_table(title: str, scenario: Path, mixed: tuple, seconds: float, repea
     from orchestrator.system.native import native_overrides
 
     steps = int(round(seconds / H))
-    kinds = {"native FMI 2.0": native_overrides(scenario), "native FMI 3.0": fmi3_overrides(scenario),
-             "mixed 2.0/3.0": fmi3_overrides(scenario, only=mixed)}
+    native2 = native_overrides(scenario)
+    # mixed: the components in ``mixed`` as native FMI 3.0 FMUs, the others as native FMI 2.0 ones
+    kinds = {"native FMI 2.0": native2, "native FMI 3.0": fmi3_overrides(scenario),
+             "mixed 2.0/3.0": [s for s in native2 if s.split("=", 1)[0] not in mixed]
+             + fmi3_overrides(scenario, only=mixed)}
     if python:
         kinds["Python FMI 2.0"] = []
         kinds["Python FMI 3.0"] = fmi3_overrides(scenario, native=False)
