@@ -1,10 +1,10 @@
-"""Build the project's FMI 2.0 co-simulation FMUs with pythonfmu (and the project's binary for them).
+"""Build the project's co-simulation FMUs: FMI 2.0 with pythonfmu (and the project's binary), FMI 3.0 with pythonfmu3.
 
     python build_fmus.py                 # every FMU into build/fmus/
     python build_fmus.py --out DIR       # somewhere else
     python build_fmus.py --only plant_maccepa controller_maccepa
     python build_fmus.py --q 4 --out build/fmus_q4   # +SPEA with 4 units
-    python build_fmus.py --fmi 3         # the native FMUs as FMI 3.0 FMUs into build/fmus3/
+    python build_fmus.py --fmi 3         # every FMU as an FMI 3.0 FMU into build/fmus3/ (same file names)
 
 Each FMU is staged in a temporary folder that holds
 
@@ -28,8 +28,16 @@ which also loads in C/C++ FMI tools, with ``resources/sftc_python.txt`` naming
 the Python that built the FMU. Without a C compiler pythonfmu's binary stays
 and the build says what that costs.
 
-The native FMUs (``fmus/plant_maccepa_c/``, ``fmus/plant_spea_c/``, C against the
-FMI 2.0 headers) are compiled by :mod:`build_native` when a C compiler is present.
+``--fmi 3`` builds the same scripts with pythonfmu3: the staged script imports
+the FMI 3.0 adapter (``sftc_fmu.fmi3.Fmi3BlockSlave``) in place of the FMI 2.0
+one and names ``Fmi3Slave`` among its class's bases (pythonfmu3's builder and
+binary find the FMU's class by that text); the bundled ``sftc_fmu`` leaves out
+the other standard's adapter, the module names' tag covers the FMI version (a
+process that loads a component's 2.0 and 3.0 FMUs imports two modules), and
+pythonfmu3's own binary stays.
+
+The native FMUs (``fmus/*_c/``, one C source per FMU for both FMI versions)
+are compiled by :mod:`build_native` when a C compiler is present.
 
 The script's ``import sftc_core`` / ``import sftc_fmu`` lines are rewritten to
 the bundled names; the packages use relative imports internally.
@@ -45,6 +53,8 @@ import shutil
 import sys
 import tempfile
 from pathlib import Path
+
+from sftc_fmu.requirements import BUILDERS, requirement_lines
 
 ROOT = Path(__file__).resolve().parent
 DEFAULT_OUT = ROOT / "build" / "fmus"
@@ -63,9 +73,12 @@ def _rewrite_imports(source: str, suffix: str) -> str:
     return source
 
 
-def source_tag(script: Path, config: dict) -> str:
-    """8 hex digits of a hash of everything an FMU bundles: the same code gives the same module names."""
+def source_tag(script: Path, config: dict, fmi: int = 2) -> str:
+    """8 hex digits of a hash of everything an FMU bundles (and of its FMI version, if 3): the same code gives
+    the same module names."""
     digest = hashlib.sha256(script.read_bytes())
+    if fmi != 2:
+        digest.update(f"FMI {fmi}".encode())
     digest.update(json.dumps(config, sort_keys=True).encode())
     for package in BUNDLED_PACKAGES:
         for path in sorted((ROOT / package).rglob("*.py")):
@@ -74,7 +87,7 @@ def source_tag(script: Path, config: dict) -> str:
     return digest.hexdigest()[:8]
 
 
-def _insert_requirement_check(source: str, suffix: str, fmu: str) -> str:
+def _insert_requirement_check(source: str, suffix: str, fmu: str, fmi: int = 2) -> str:
     """Put the requirement check before the script's first import (after its docstring and __future__ imports)."""
     tree = ast.parse(source)
     line = 0
@@ -87,63 +100,90 @@ def _insert_requirement_check(source: str, suffix: str, fmu: str) -> str:
             break
     lines = source.splitlines(keepends=True)
     check = (
-        "# inserted by build_fmus.py: a missing or too-old package of resources/requirements.txt is an fmi2Error\n"
+        f"# inserted by build_fmus.py: a missing or too-old package of resources/requirements.txt is an fmi{fmi}Error\n"
         "import os as _os\n"
         f"from sftc_fmu_{suffix}.requirements import check_requirements as _check_requirements\n"
-        f"_check_requirements(_os.path.dirname(_os.path.abspath(__file__)), {fmu!r})\n"
+        f"_check_requirements(_os.path.dirname(_os.path.abspath(__file__)), {fmu!r}, {BUILDERS[fmi]!r})\n"
     )
     return "".join(lines[:line]) + check + "".join(lines[line:])
 
 
-def _requirements_text(spec) -> str:
-    import pythonfmu
+def _requirements_text(spec, fmi: int = 2) -> str:
+    import importlib
 
-    from sftc_fmu.requirements import requirement_lines
-
-    lines = requirement_lines(spec.requires, pythonfmu.__version__)
-    return (f"# run-time requirements of {spec.name}.fmu; install with `pythonfmu deploy -f {spec.name}.fmu`\n"
+    tool = BUILDERS[fmi]
+    lines = requirement_lines(spec.requires, importlib.import_module(tool).__version__, tool)
+    return (f"# run-time requirements of {spec.name}.fmu; install with `{tool} deploy -f {spec.name}.fmu`\n"
             + "\n".join(lines) + "\n")
 
 
-def _copy_package(name: str, dest: Path) -> None:
-    shutil.copytree(ROOT / name, dest, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+#: the other standard's adapter, left out of an FMU's bundled sftc_fmu (it imports the other library)
+OTHER_ADAPTER = {2: "fmi3.py", 3: "slave.py"}
 
 
-def build_one(spec, out_dir: Path) -> Path:
-    """Build the FMU described by ``spec`` (a :class:`sftc_core.blocks.registry.FmuSpec`) into ``out_dir``."""
-    from pythonfmu.builder import FmuBuilder
+def _copy_package(name: str, dest: Path, fmi: int = 2) -> None:
+    skip = (OTHER_ADAPTER[fmi],) if name == "sftc_fmu" else ()
+    shutil.copytree(ROOT / name, dest, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", *skip))
+
+
+def _fmi3_script(source: str, suffix: str, name: str) -> str:
+    """The staged script of an FMI 3.0 FMU: the FMI 3.0 adapter in place of the 2.0 one, ``Fmi3Slave`` named
+    among the class's bases (pythonfmu3 finds the FMU's class by the text ``class X(... Fmi3Slave ...):``)."""
+    package = f"sftc_fmu_{suffix}"
+    source, n_import = re.subn(
+        rf"^from {package} import BlockSlave[ \t]*$",
+        f"from pythonfmu3 import Fmi3Slave\nfrom {package}.fmi3 import Fmi3BlockSlave as BlockSlave  "
+        "# FMI 3.0 (build_fmus.py --fmi 3)", source, flags=re.M)
+    source, n_class = re.subn(r"^class (\w+)\(BlockSlave\):", r"class \1(BlockSlave, Fmi3Slave):", source, flags=re.M)
+    if (n_import, n_class) != (1, 1):
+        raise BuildError(f"{name}: for FMI 3.0 the FMU script must have one `from sftc_fmu import BlockSlave` and "
+                         f"one `class X(BlockSlave):` (found {n_import} and {n_class}); write it like "
+                         "fmus/controller/sftc_controller.py")
+    return source
+
+
+def build_one(spec, out_dir: Path, fmi: int = 2) -> Path:
+    """Build the FMU described by ``spec`` (a :class:`sftc_core.blocks.registry.FmuSpec`) into ``out_dir``, as an
+    FMI ``fmi`` (2 or 3) FMU."""
+    if fmi == 3:
+        from pythonfmu3.builder import FmuBuilder
+    else:
+        from pythonfmu.builder import FmuBuilder
 
     script = ROOT / spec.script
     if not script.is_file():
         raise BuildError(f"{spec.name}: FMU script {script} is missing")
     config = dict(spec.config, model_name=spec.name)
-    suffix = f"{spec.name}_{source_tag(script, config)}"
+    suffix = f"{spec.name}_{source_tag(script, config, fmi)}"
     with tempfile.TemporaryDirectory(prefix=f"sftc_{spec.name}_") as tmp:
         stage = Path(tmp)
         module = stage / f"sftc_{suffix}.py"
         source = _rewrite_imports(script.read_text(encoding="utf-8"), suffix)
-        module.write_text(_insert_requirement_check(source, suffix, spec.name), encoding="utf-8")
+        if fmi == 3:
+            source = _fmi3_script(source, suffix, spec.name)
+        module.write_text(_insert_requirement_check(source, suffix, spec.name, fmi), encoding="utf-8")
         project_files = []
         for package in BUNDLED_PACKAGES:
             target = stage / f"{package}_{suffix}"
-            _copy_package(package, target)
+            _copy_package(package, target, fmi)
             project_files.append(target)
         config_file = stage / "fmu_config.json"
         config_file.write_text(json.dumps(config, indent=2, sort_keys=True), encoding="utf-8")
         project_files.append(config_file)
         requirements = stage / "requirements.txt"
-        requirements.write_text(_requirements_text(spec), encoding="utf-8")
+        requirements.write_text(_requirements_text(spec, fmi), encoding="utf-8")
         project_files.append(requirements)
         out_dir.mkdir(parents=True, exist_ok=True)
         try:
             path = FmuBuilder.build_FMU(module, dest=out_dir, project_files=project_files)
         except Exception as exc:  # pythonfmu reports plain exceptions; name the FMU
-            raise BuildError(f"{spec.name}: pythonfmu could not build {script}: {exc}") from exc
+            raise BuildError(f"{spec.name}: {BUILDERS[fmi]} could not build {script}: {exc}") from exc
         finally:
             sys.modules.pop(module.stem, None)
             if str(stage) in sys.path:
                 sys.path.remove(str(stage))
-    _install_python_host(spec.name, Path(path))
+    if fmi == 2:  # FMI 3.0: pythonfmu3's binary stays
+        _install_python_host(spec.name, Path(path))
     return Path(path)
 
 
@@ -161,7 +201,7 @@ def _install_python_host(name: str, path: Path) -> None:
 def build(out_dir: Path = DEFAULT_OUT, only=None, quiet: bool = False, q: int = 3, fmi: int = 2) -> list:
     """Build every FMU (or those named in ``only``) into ``out_dir``; ``q`` units for the +SPEA; return the paths.
 
-    ``fmi=3`` builds the native FMUs as FMI 3.0 FMUs (the Python FMUs are FMI 2.0 only so far).
+    ``fmi=3`` builds them as FMI 3.0 FMUs (the Python ones with pythonfmu3), with the 2.0 ones' file names.
     """
     from sftc_core.blocks.registry import fmu_specs
 
@@ -178,16 +218,8 @@ def build(out_dir: Path = DEFAULT_OUT, only=None, quiet: bool = False, q: int = 
         if unknown:
             raise BuildError(f"unknown FMU(s) {', '.join(unknown)}; the project builds {', '.join(names)}")
         specs = [s for s in specs if s.name in only]
-    if fmi == 3 and specs:
-        python = ", ".join(s.name for s in specs)
-        if only:
-            raise BuildError(f"--fmi 3: {python} are Python FMUs, built for FMI 2.0 only; the FMI 3.0 FMUs are the "
-                             f"native ones ({', '.join(NATIVE_FMUS)})")
-        if not quiet:
-            print("note: --fmi 3 builds the native FMUs only; the Python FMUs are FMI 2.0 (build them without --fmi 3)")
-        specs = []
     paths = []
-    if specs and not quiet:
+    if specs and not quiet and fmi == 2:
         from build_native import find_compiler
         from build_python_host import status
 
@@ -195,7 +227,7 @@ def build(out_dir: Path = DEFAULT_OUT, only=None, quiet: bool = False, q: int = 
         if note:
             print(f"note: {note}")
     for spec in specs:
-        path = build_one(spec, Path(out_dir))
+        path = build_one(spec, Path(out_dir), fmi)
         if not quiet:
             print(f"built {path}")
         paths.append(path)
@@ -212,7 +244,7 @@ def main(argv=None) -> int:
     parser.add_argument("--only", nargs="+", metavar="FMU", help="build only these FMUs")
     parser.add_argument("--q", type=int, default=3, help="number of +SPEA units, q >= 2 (default 3)")
     parser.add_argument("--fmi", type=int, choices=(2, 3), default=2,
-                        help=f"FMI version (default 2); 3: the native FMUs as FMI 3.0 FMUs, by default into "
+                        help=f"FMI version (default 2); 3: every FMU as an FMI 3.0 FMU, by default into "
                              f"{DEFAULT_OUT_FMI3.relative_to(ROOT)}")
     args = parser.parse_args(argv)
     out = args.out or (DEFAULT_OUT_FMI3 if args.fmi == 3 else DEFAULT_OUT)

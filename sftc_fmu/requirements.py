@@ -1,11 +1,12 @@
 """Run-time requirements of the FMUs: written into ``resources/requirements.txt``, checked at instantiation.
 
-A pythonfmu FMU runs in whatever Python its importer embeds, so each FMU
-carries the list of packages its bundled code imports (``pythonfmu deploy -f
-X.fmu`` installs it with pip). ``build_fmus.py`` writes that file and puts a call
+A pythonfmu (FMI 2.0) or pythonfmu3 (FMI 3.0) FMU runs in whatever Python its
+importer embeds, so each FMU carries the list of packages its bundled code
+imports, with the builder (``pythonfmu deploy -f X.fmu`` or ``pythonfmu3 deploy
+-f X.fmu`` installs it with pip). ``build_fmus.py`` writes that file and puts a call
 to :func:`check_requirements` at the top of the FMU's script, before any other
-import: a missing or too-old package then makes ``fmi2Instantiate`` fail with
-an ``fmi2Error`` log message naming the FMU, the package, the version found and
+import: a missing or too-old package then makes ``fmi2Instantiate`` (``fmi3InstantiateCoSimulation``) fail with
+an error log message naming the FMU, the package, the version found and
 the version required, and the fix -- instead of an ``ImportError`` deep in a
 traceback, or a crash inside the package.
 
@@ -32,21 +33,27 @@ class RequirementError(ImportError):
     """A package an FMU needs is missing or has the wrong version; the message says which and how to fix it."""
 
 
-def pythonfmu_requirement(version: str) -> str:
-    """``pythonfmu>=X.Y.Z,<X.(Y+1)``: the Python side must match the pythonfmu that built the FMU's binary."""
+#: the FMI version of an FMU -> the package that built it (its Python side and its binary)
+BUILDERS = {2: "pythonfmu", 3: "pythonfmu3"}
+
+
+def pythonfmu_requirement(version: str, tool: str = "pythonfmu") -> str:
+    """``pythonfmu>=X.Y.Z,<X.(Y+1)``: the Python side must match the ``tool`` (pythonfmu for FMI 2.0 FMUs,
+    pythonfmu3 for FMI 3.0 ones) that built the FMU's binary."""
     parts = version_tuple(version)
     major, minor = (parts + (0, 0))[:2]
-    return f"pythonfmu>={version},<{major}.{minor + 1}"
+    return f"{tool}>={version},<{major}.{minor + 1}"
 
 
-def requirement_lines(packages, pythonfmu_version: str) -> list:
-    """The requirement specifiers of an FMU whose bundled code imports ``packages`` (pythonfmu always)."""
+def requirement_lines(packages, pythonfmu_version: str, tool: str = "pythonfmu") -> list:
+    """The requirement specifiers of an FMU whose bundled code imports ``packages`` (``tool`` always: pythonfmu,
+    or pythonfmu3 for an FMI 3.0 FMU, in the version ``pythonfmu_version`` that built it)."""
     lines = []
     for name in packages:
         if name not in MINIMUM_VERSIONS:
             raise KeyError(f"no minimum version for {name!r}; add it to sftc_fmu.requirements.MINIMUM_VERSIONS")
         lines.append(f"{name}>={MINIMUM_VERSIONS[name]}")
-    lines.append(pythonfmu_requirement(pythonfmu_version))
+    lines.append(pythonfmu_requirement(pythonfmu_version, tool))
     return lines
 
 
@@ -123,8 +130,9 @@ def read_requirements(resources: str) -> list:
         return [ln.split("#", 1)[0].strip() for ln in f if ln.split("#", 1)[0].strip()]
 
 
-def check_requirements(resources: str, fmu: str) -> None:
-    """Raise :class:`RequirementError` if this Python lacks a package of ``resources/requirements.txt``."""
+def check_requirements(resources: str, fmu: str, tool: str = "pythonfmu") -> None:
+    """Raise :class:`RequirementError` if this Python lacks a package of ``resources/requirements.txt``;
+    ``tool`` (pythonfmu, or pythonfmu3 for an FMI 3.0 FMU) names the command that installs them."""
     problems = find_problems(read_requirements(resources))
     if not problems:
         return
@@ -133,5 +141,5 @@ def check_requirements(resources: str, fmu: str) -> None:
     specs = " ".join(f"'{name}{spec}'" for name, spec, _ in problems)
     raise RequirementError(
         f"{details}. Fix: install the FMU's requirements into the {python} that runs it, with "
-        f"`pythonfmu deploy -f {fmu}.fmu` (installs resources/{REQUIREMENTS_FILE}) or "
+        f"`{tool} deploy -f {fmu}.fmu` (installs resources/{REQUIREMENTS_FILE}) or "
         f"`python{sys.version_info.major}.{sys.version_info.minor} -m pip install {specs}`")

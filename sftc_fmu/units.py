@@ -1,6 +1,6 @@
-"""Units used by the project's FMUs, as FMI 2.0 ``UnitDefinitions``.
+"""Units used by the project's FMUs, as FMI 2.0 and 3.0 ``UnitDefinitions`` (the same elements in both).
 
-Each unit lists its SI base-unit exponents (FMI 2.0 section 2.2.2) and display
+Each unit lists its SI base-unit exponents (FMI 2.0 section 2.2.2; FMI 3.0 keeps the elements) and display
 units with ``factor`` so that ``display = factor * value + offset``. The master
 uses the display units to accept scenario values such as ``3.8 mm`` or ``30 deg``.
 """
@@ -9,8 +9,9 @@ from __future__ import annotations
 import math
 from xml.etree.ElementTree import Element, SubElement, register_namespace
 
-#: the ``VendorAnnotations`` tool under which an FMU states the element unit and range of its list parameters,
-#: and the XML namespace of that annotation (FMI 2.0 allows one element of another namespace per tool)
+#: the ``VendorAnnotations`` tool (FMI 2.0; FMI 3.0: the ``Annotation`` type) under which an FMU states the element
+#: unit and range of its list parameters, and the XML namespace of that annotation (one element of another
+#: namespace per tool)
 LIST_TOOL = "sftc-cosim"
 LIST_NS = "urn:sftc-cosim:list-parameters"
 register_namespace("sftc", LIST_NS)
@@ -64,20 +65,39 @@ def unit_definitions_element(names) -> Element:
     return root
 
 
-def list_parameters_element(ports):
-    """``<VendorAnnotations><Tool name="sftc-cosim"><Lists xmlns="urn:..."><ListParameter name= unit= min= max=/>``
-    for the String parameters that hold lists of numbers with a unit or a range (FMI 2.0 has no arrays), or None."""
+def _list_parameters(ports):
+    """``<Lists xmlns="urn:..."><ListParameter name= unit= min= max=/>...`` for the String parameters that hold
+    lists of numbers with a unit or a range (the FMUs' scalar ports carry no arrays), or None."""
     lists = [p for p in ports if p.type == "String" and p.causality == "parameter"
              and (p.unit or p.min is not None or p.max is not None)]
     if not lists:
         return None
-    root = Element("VendorAnnotations")
-    tool = SubElement(SubElement(root, "Tool", {"name": LIST_TOOL}), f"{{{LIST_NS}}}Lists")
+    root = Element(f"{{{LIST_NS}}}Lists")
     for p in lists:
         attrs = {"name": p.name, "unit": p.unit or ""}
         if p.min is not None:
             attrs["min"] = repr(float(p.min))
         if p.max is not None:
             attrs["max"] = repr(float(p.max))
-        SubElement(tool, f"{{{LIST_NS}}}ListParameter", attrs)
+        SubElement(root, f"{{{LIST_NS}}}ListParameter", attrs)
+    return root
+
+
+def list_parameters_element(ports):
+    """FMI 2.0: ``<VendorAnnotations><Tool name="sftc-cosim"><Lists ...>`` (:func:`_list_parameters`), or None."""
+    lists = _list_parameters(ports)
+    if lists is None:
+        return None
+    root = Element("VendorAnnotations")
+    SubElement(root, "Tool", {"name": LIST_TOOL}).append(lists)
+    return root
+
+
+def list_parameters_annotations(ports):
+    """FMI 3.0: ``<Annotations><Annotation type="sftc-cosim"><Lists ...>`` (:func:`_list_parameters`), or None."""
+    lists = _list_parameters(ports)
+    if lists is None:
+        return None
+    root = Element("Annotations")
+    SubElement(root, "Annotation", {"type": LIST_TOOL}).append(lists)
     return root

@@ -7,8 +7,8 @@
   a user who reads ``3.8 mm`` in a scenario file types ``3.8``.
 * A list parameter (FMI 2.0 has no arrays: a String of numbers) states the
   unit and range of its elements in the FMU's model description
-  (``VendorAnnotations``, tool ``sftc-cosim``, written by
-  :func:`sftc_fmu.units.list_parameters_element`); each element is converted
+  (``VendorAnnotations``, tool ``sftc-cosim``; FMI 3.0: ``Annotations``, type ``sftc-cosim``; written by
+  :mod:`sftc_fmu.units`); each element is converted
   and range-checked like a scalar.
 """
 from __future__ import annotations
@@ -35,9 +35,10 @@ def _list_parameters(path: str, mtime_ns: int) -> dict:
     except (OSError, KeyError, zipfile.BadZipFile, etree.XMLSyntaxError):
         return {}
     out = {}
-    for tool in root.iterfind("VendorAnnotations/Tool"):
-        if tool.get("name") != LIST_TOOL:
-            continue
+    # FMI 2.0: <VendorAnnotations><Tool name=...>; FMI 3.0: <Annotations><Annotation type=...>
+    tools = [t for t in root.iterfind("VendorAnnotations/Tool") if t.get("name") == LIST_TOOL]
+    tools += [t for t in root.iterfind("Annotations/Annotation") if t.get("type") == LIST_TOOL]
+    for tool in tools:
         for el in tool.iter(f"{{{LIST_NS}}}ListParameter"):
             lo, hi = el.get("min"), el.get("max")
             out[el.get("name")] = (el.get("unit") or "", float(lo) if lo is not None else None,
