@@ -17,7 +17,13 @@ The same block, ports and timing as the FMI 2.0 adapter (:mod:`.slave`), so the
   ``sftc-cosim``), and ``canHandleVariableCommunicationStepSize="true"``
   (pythonfmu3 0.3.4 writes the value of another option there);
 * a failed ``fmi3DoStep`` returns ``fmi3Error`` (pythonfmu3's
-  ``Fmi3StepResult``) after the reason was logged.
+  ``Fmi3StepResult``) after the reason was logged;
+* pythonfmu3 0.3.4's binary does not pass ``fmi3EnterInitializationMode``'s
+  ``startTime`` on (it never calls ``setup_experiment``): the block starts at
+  0 s, so a first ``fmi3DoStep`` at another time is refused with that reason
+  instead of running from the wrong start (a binary that calls
+  ``setup_experiment(startTime)`` first, as pythonfmu3's ``Fmi3Slave``
+  protocol allows, starts anywhere).
 
 pythonfmu3's binary calls ``_fmu_state_to_bytes`` and ``_fmu_state_from_bytes``
 on the class, not on an instance (as pythonfmu3's own ``Fmi3Slave`` has them:
@@ -62,6 +68,7 @@ class Fmi3BlockSlave(BlockDriver, Fmi3Slave):
             setattr(self, key, getattr(type(self), key))
         self.default_experiment = DefaultExperiment(start_time=0.0, step_size=STEP_SIZE)
         self._time = 0.0  # [s] the communication point
+        self._first_step = False  # the next doStep is the first after initialisation: check its time
         self._start_driving()
         time = Float64(TIME, causality=Fmi3Causality.independent, variability=Fmi3Variability.continuous,
                        description="simulation time", unit="s", getter=lambda: self._time)
@@ -95,7 +102,19 @@ class Fmi3BlockSlave(BlockDriver, Fmi3Slave):
         super().setup_experiment(start_time)
         self._time = self._start_time
 
+    def exit_initialization_mode(self):
+        super().exit_initialization_mode()
+        self._first_step = True
+
     def do_step(self, current_time, step_size):
+        if self._first_step:
+            self._first_step = False
+            if abs(current_time - self._start_time) > 1e-9 * max(1.0, abs(current_time)):
+                self._log_error(
+                    f"{self.modelName}: the first fmi3DoStep is at t = {current_time:.6g} s, but the FMU started at "
+                    f"t = {self._start_time:.6g} s: pythonfmu3's binary does not pass fmi3EnterInitializationMode's "
+                    "startTime on. Start the simulation at 0 s, or use the FMI 2.0 build of this FMU")
+                return Fmi3StepResult(status=Fmi3Status.error)
         if self._step(current_time, step_size):
             self._time = current_time + step_size
             return Fmi3StepResult()
@@ -108,6 +127,7 @@ class Fmi3BlockSlave(BlockDriver, Fmi3Slave):
     def _set_fmu_state(self, state):
         super()._set_fmu_state(state)
         self._time = state.get("time", self._start_time)
+        self._first_step = False
 
     @classmethod
     def _live_instances(cls):

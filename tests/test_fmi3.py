@@ -58,7 +58,19 @@ def builds(tmp_path_factory):
 def test_every_fmi3_fmu_is_valid_and_keeps_the_fmi2_ports(builds, name):
     path3 = builds[3][name]
     assert validate_fmu(str(path3)) == []
-    md2, md3 = read_model_description(str(builds[2][name])), read_model_description(str(path3))
+    assert_fmi3_keeps_the_fmi2_ports(builds[2][name], path3, name)
+    with zipfile.ZipFile(path3) as zf:
+        files = set(zf.namelist())
+    assert {"sources/buildDescription.xml", f"sources/{name}.c", "sources/fmi3_plumbing.h",
+            "sources/fmi3Functions.h", "sources/fmi2Functions.h"} <= files
+    assert f"binaries/{fmpy.platform_tuple}/{name}{fmpy.sharedLibraryExtension}" in files  # FMI 3.0's platform tuple
+
+
+def assert_fmi3_keeps_the_fmi2_ports(path2, path3, name):
+    """The FMI 3.0 FMU ``path3`` declares the FMI 2.0 FMU ``path2``'s ports (names, value references, causalities,
+    variabilities, units, display units, ranges, start values, output dependencies, initial unknowns, unit
+    definitions) plus the independent variable ``time`` at the first free value reference."""
+    md2, md3 = read_model_description(str(path2)), read_model_description(str(path3))
     assert (md2.fmiVersion, md3.fmiVersion) == ("2.0", "3.0")
     assert md3.coSimulation.modelIdentifier == name and md3.modelName == md2.modelName
     assert md3.guid != md2.guid  # the token covers the FMI 3.0 description: another binary, another token
@@ -82,15 +94,10 @@ def test_every_fmi3_fmu_is_valid_and_keeps_the_fmi2_ports(builds, name):
     units2 = {u.name: [(d.name, d.factor, d.offset) for d in u.displayUnits] for u in md2.unitDefinitions}
     units3 = {u.name: [(d.name, d.factor, d.offset) for d in u.displayUnits] for u in md3.unitDefinitions}
     assert units3 == {**units2, "s": units3["s"]}
-    with zipfile.ZipFile(path3) as zf:
-        files = set(zf.namelist())
-    assert {"sources/buildDescription.xml", f"sources/{name}.c", "sources/fmi3_plumbing.h",
-            "sources/fmi3Functions.h", "sources/fmi2Functions.h"} <= files
-    assert f"binaries/{fmpy.platform_tuple}/{name}{fmpy.sharedLibraryExtension}" in files  # FMI 3.0's platform tuple
 
 
 class Slave3:
-    """controller_maccepa_c as an FMI 3.0 FMU through fmpy's public FMU3Slave, its messages kept."""
+    """An FMI 3.0 FMU (controller_maccepa_c ...) through fmpy's public FMU3Slave, its messages kept."""
 
     def __init__(self, path, tmp_path, event_mode=False):
         from fmpy import extract
@@ -152,15 +159,17 @@ def test_fmi3_messages_name_the_fmi3_functions(builds, tmp_path):
         Slave3(builds[3]["controller_maccepa_c"], tmp_path / "event", event_mode=True)
 
 
-def fig5(root, builds, versions: dict, out, stop_time=5.0, algorithm=None, call_path="direct"):
-    """results.csv of Fig. 5 with each component's native FMU of the FMI version ``versions[c]`` (default 2),
-    every FMU called through ``call_path`` (fmpy's loaded entry points, or its public methods)."""
-    fmus = [f"{c}={builds[versions.get(c, 2)][name]}" for c, name in MACCEPA.items()]
+def fig5(root, builds, versions: dict, out, stop_time=5.0, algorithm=None, call_path="direct", names=MACCEPA):
+    """results.csv of Fig. 5 with each component's FMU ``names[c]`` (native by default) of the FMI version
+    ``versions[c]`` (default 2), every FMU called through ``call_path`` (fmpy's loaded entry points, or its
+    public methods; None: not checked)."""
+    fmus = [f"{c}={builds[versions.get(c, 2)][name]}" for c, name in names.items()]
     master = Master(load_scenario(root / "scenarios" / "maccepa_fig5.toml", stop_time=stop_time, algorithm=algorithm,
                                   fmus=fmus))
-    assert {c: master.fmus[c].fmi3 for c in MACCEPA} == {c: versions.get(c, 2) == 3 for c in MACCEPA}
+    assert {c: master.fmus[c].fmi3 for c in names} == {c: versions.get(c, 2) == 3 for c in names}
     master.run(out, progress=False)
-    assert {f.call_path for f in master.fmus.values()} == {call_path}
+    if call_path is not None:
+        assert {f.call_path for f in master.fmus.values()} == {call_path}
     return results_table(out / "results.csv")
 
 
@@ -234,13 +243,6 @@ def test_a_fmi3_fmu_rebuilt_from_its_sources_runs_the_same(builds, tmp_path):
         s.fmu.terminate()
         s.fmu.freeInstance()
     assert outs[0] == outs[1]
-
-
-def test_build_fmus_fmi3_refuses_a_python_fmu(capsys):
-    import build_fmus
-
-    assert build_fmus.main(["--fmi", "3", "--only", "controller_maccepa", "--out", "/nonexistent"]) == 2
-    assert "Python FMUs, built for FMI 2.0 only" in capsys.readouterr().err
 
 
 def test_a_mixed_loop_exports_as_ssp_and_runs_from_it_as_before(root, builds, tmp_path):
