@@ -187,6 +187,19 @@ def test_build_fmus_fmi3_builds_a_python_fmu_alone(tmp_path, capsys):
     assert validate_fmu(str(tmp_path / "controller_maccepa.fmu")) == []
 
 
+def test_a_script_not_written_on_blockslave_is_refused_for_fmi3_with_the_pattern(tmp_path):
+    """tests/fixtures/gain_fmu.py derives from pythonfmu's Fmi2Slave: no FMI 3.0 build of it, and the message shows
+    the two lines the build rewrites."""
+    import build_fmus
+    from sftc_core.blocks.registry import FmuSpec
+
+    with pytest.raises(build_fmus.BuildError, match=r"rel_gain: for FMI 3\.0 the FMU script must have one `from "
+                                                     r"sftc_fmu import BlockSlave` and one `class X\(BlockSlave\):` "
+                                                     r"\(found 0 and 0\)"):
+        build_fmus.build_one(FmuSpec("rel_gain", "tests/fixtures/gain_fmu.py"), tmp_path, fmi=3)
+    assert list(tmp_path.iterdir()) == []
+
+
 @pytest.fixture(scope="module")
 def fig5_fmi2(builds, root, tmp_path_factory):
     """The all-FMI 2.0 Python-FMU Fig. 5 run, 5 s."""
