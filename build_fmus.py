@@ -182,8 +182,7 @@ def build_one(spec, out_dir: Path, fmi: int = 2) -> Path:
             sys.modules.pop(module.stem, None)
             if str(stage) in sys.path:
                 sys.path.remove(str(stage))
-    if fmi == 2:  # FMI 3.0: pythonfmu3's binary stays
-        _install_python_host(spec.name, Path(path))
+    _install_python_host(spec.name, Path(path))
     return Path(path)
 
 

@@ -71,7 +71,7 @@ def test_the_ssp_export_refuses_an_array_parameter_with_the_reason(poly_scenario
     from orchestrator.interop.ssp_export import export_ssp
 
     master = Master(load_scenario(poly_scenario("bias = [0.05, 0.01]\n")))
-    with pytest.raises(OutputError, match=r"poly\.fault\.bias is an FMI 3\.0 array: an SSP 1\.0 parameter set holds "
+    with pytest.raises(OutputError, match=r"poly: fault\.bias is an FMI 3\.0 array: an SSP 1\.0 parameter set holds "
                                           r"scalar Real, Integer, Boolean and String values only"):
         export_ssp(master, tmp_path / "poly.ssp")
 

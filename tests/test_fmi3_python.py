@@ -181,12 +181,26 @@ def test_fmi3_python_plant_advances_in_do_step_only_and_a_failed_step_names_the_
         in s.messages[-1]
 
 
-def test_a_start_time_pythonfmu3s_binary_drops_is_refused_at_the_first_step(builds, tmp_path):
-    """pythonfmu3 0.3.4's fmi3EnterInitializationMode ignores startTime: the block starts at 0 s; a first step
-    at 0.5 s would run a wrong start, so it is an fmi3Error saying why."""
-    from fmpy.fmi1 import FMICallException
-
+def test_the_fmu_starts_at_fmi3enterinitializationmodes_start_time(builds, tmp_path):
+    """The project's FMI 3.0 binary passes startTime on (``setup_experiment``): a first step at 0.5 s is the
+    block's first step, and ``time`` follows from there."""
     s = Slave3(builds[3]["controller_maccepa"], tmp_path)
+    s.fmu.enterInitializationMode(startTime=0.5)
+    s.fmu.exitInitializationMode()
+    s.fmu.doStep(0.5, 1e-3)
+    assert s.fmu.getFloat64([s.vr["time"]]) == [0.501]
+
+
+def test_a_start_time_pythonfmu3s_binary_drops_is_refused_at_the_first_step(tmp_path, monkeypatch):
+    """Built without a C compiler the FMU keeps pythonfmu3 0.3.4's binary, whose fmi3EnterInitializationMode
+    ignores startTime: the block would start at 0 s, so a first step at 0.5 s is an fmi3Error saying why."""
+    import build_fmus
+    from fmpy.fmi1 import FMICallException
+    from sftc_core.blocks.registry import spec
+
+    monkeypatch.setattr(build_fmus, "_install_python_host", lambda name, path: None)  # pythonfmu3's binary stays
+    path = build_fmus.build_one(spec("controller_maccepa"), tmp_path / "fmus", fmi=3)
+    s = Slave3(path, tmp_path)
     s.fmu.enterInitializationMode(startTime=0.5)
     s.fmu.exitInitializationMode()
     with pytest.raises(FMICallException, match=r"fmi3DoStep failed with status 3 \(error\)"):

@@ -50,8 +50,9 @@ def _number(x: float) -> str:
 _SSV_TYPES = ("Real", "Integer", "Enumeration", "Boolean", "String")
 
 
-def parameter_set_element(name: str, values: dict, variables: dict):
-    """``<ssv:ParameterSet>`` of one component: ``values`` {parameter: value in the FMU's unit}."""
+def parameter_set_element(name: str, values: dict, variables: dict, component: str = ""):
+    """``<ssv:ParameterSet>`` of one component: ``values`` {parameter: value in the FMU's unit}; ``component``
+    names it in messages."""
     ps = etree.Element(_SSV + "ParameterSet", version="1.0", name=name)
     params = etree.SubElement(ps, _SSV + "Parameters")
     for pname, value in values.items():
@@ -59,7 +60,7 @@ def parameter_set_element(name: str, values: dict, variables: dict):
         if isinstance(value, list) or v.causality == "structuralParameter" or v.type not in _SSV_TYPES:
             what = ("an FMI 3.0 array" if isinstance(value, list) else
                     "an FMI 3.0 structural parameter" if v.causality == "structuralParameter" else f"of type {v.type}")
-            raise OutputError(f"{name}.{pname} is {what}: an SSP 1.0 parameter set holds scalar Real, Integer, "
+            raise OutputError(f"{name}: {component or 'a component'}.{pname} is {what}: an SSP 1.0 parameter set holds scalar Real, Integer, "
                               "Boolean and String values only; run the scenario with `python -m orchestrator run` "
                               "instead, or leave the parameter at its start value")
         p = etree.SubElement(params, _SSV + "Parameter", name=pname)
@@ -109,7 +110,7 @@ def ssd_tree(master):
         bindings = etree.Element(_SSD + "ParameterBindings")
         binding = etree.SubElement(bindings, _SSD + "ParameterBinding")
         pv = etree.SubElement(binding, _SSD + "ParameterValues")
-        pv.append(parameter_set_element(sc.path.stem, values, master.fmus[el.get("name")].variables))
+        pv.append(parameter_set_element(sc.path.stem, values, master.fmus[el.get("name")].variables, el.get("name")))
         el.find(_SSD + "Connectors").addnext(bindings)
     experiment = _default_experiment(sc)
     units = root.find(_SSD + "Units")
