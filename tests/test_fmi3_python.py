@@ -275,3 +275,54 @@ def test_fig5_and_fig8_over_20_s_through_fmi3_python_fmus_equal_the_fmi2_runs(ro
                                                 for fmi in (2, 3))
     assert columns3 == columns2 and values2.shape == (20001, len(columns2))
     assert np.array_equal(values3, values2)
+
+
+def test_an_fmi3_python_fmu_runs_in_a_plain_c_host_as_in_fmpy(builds, tmp_path):
+    """The FMI 3.0 controller_maccepa (the project's FMI 3.0 binary, pythonfmu3's Python side) in the plain C
+    host tests/c_host/fmi3_host.c with nothing preloaded: 200 steps of 1 ms at a fixed tracking error, the FMU
+    state saved halfway, serialised and restored to the same end (``-s``); its outputs equal those of the same
+    calls through fmpy's FMU3Slave bit for bit (the host prints %.17g, which round-trips a double)."""
+    import subprocess
+
+    from fmpy import extract, read_model_description
+    from fmpy.fmi3 import FMU3Slave
+
+    from conftest import ROOT
+    from test_c_host import host_env
+    pytest.importorskip("pythonfmu3")
+    from build_native import find_compiler, fmi2_header_dir
+
+    compiler = find_compiler()
+    if compiler is None:
+        pytest.skip("no C compiler for the C host")
+    exe = tmp_path / "fmi3_host"
+    subprocess.run([compiler, "-std=c99", f"-I{fmi2_header_dir()}", str(ROOT / "tests" / "c_host" / "fmi3_host.c"),
+                    "-o", str(exe), "-ldl"], check=True, capture_output=True)
+    fmu = builds[3]["controller_maccepa"]
+    md = read_model_description(str(fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    inputs = {"phi_o_d": 0.3, "phi_o": 0.25, "phi_i": 0.2, "dphi_o": 0.1, "P_hat": 0.0038}
+    outputs = ["tau_i", "phi_i_d", "alpha_d", "k_c", "k_s_used"]
+    folder = tmp_path / "unzipped"
+    extract(str(fmu), str(folder))
+    library = folder / "binaries" / "x86_64-linux" / f"{md.coSimulation.modelIdentifier}.so"
+    proc = subprocess.run([str(exe), "-s", str(library), md.guid, f"{folder / 'resources'}/", "0.001", "200",
+                           *(f"f:{vr[n]}={x!r}" for n, x in inputs.items()), "--", *(str(vr[n]) for n in outputs)],
+                          capture_output=True, text=True, cwd=tmp_path, env=host_env(), timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.splitlines()
+    assert lines[-1] == "state ok", proc.stdout
+    host = {int(a): float(b) for a, b in (line.split() for line in lines[:-1])}
+    f = FMU3Slave(guid=md.guid, unzipDirectory=str(extract(str(fmu), str(tmp_path / "fmpy"))),
+                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName="c")
+    f.instantiate()
+    f.setFloat64([vr[n] for n in inputs], list(inputs.values()))
+    f.enterInitializationMode(startTime=0.0)
+    f.exitInitializationMode()
+    for k in range(200):
+        f.doStep(k * 1e-3, 1e-3)
+    seen = f.getFloat64([vr[n] for n in outputs])
+    f.terminate()
+    f.freeInstance()
+    assert [host[vr[n]] for n in outputs] == seen
+    assert seen[0] != 0.0  # a tracking error gives a torque: the comparison is not of start values
