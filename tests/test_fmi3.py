@@ -38,17 +38,15 @@ MACCEPA = {"plant": "plant_maccepa_c", "observer": "observer_maccepa_c", "contro
 
 
 @pytest.fixture(scope="module")
-def builds(tmp_path_factory):
-    """``{2: {name: path}, 3: {name: path}}``: every native FMU built for FMI 2.0 and for FMI 3.0."""
-    from build_native import NATIVE_FMUS, build_native, find_compiler
+def builds(built_fmus, built_fmus3):
+    """``{2: {name: path}, 3: {name: path}}``: every native FMU built for FMI 2.0 (build/fmus) and for FMI 3.0
+    (build/fmus3), the session's builds."""
+    from build_native import NATIVE_FMUS
 
-    if find_compiler() is None:
-        pytest.skip("no C compiler: the native FMUs are not built")
-    out = {}
+    out = {fmi: {n: paths[n] for n in NATIVE_FMUS if n in paths} for fmi, paths in ((2, built_fmus), (3, built_fmus3))}
     for fmi in (2, 3):
-        paths = build_native(tmp_path_factory.mktemp(f"native_fmi{fmi}"), quiet=True, fmi=fmi)
-        out[fmi] = {p.stem: p for p in paths}
-        assert set(out[fmi]) == set(NATIVE_FMUS)
+        if set(out[fmi]) != set(NATIVE_FMUS):
+            pytest.skip("no C compiler: the native FMUs are not built")
     return out
 
 

@@ -71,19 +71,8 @@ def test_an_fmi3_step_that_ends_the_run_stops_it_with_the_fmus_reason(stop_syste
     assert (summary["status"], summary["error_type"], summary["component"]) == ("failed", "FmuTerminated", "fault")
 
 
-@pytest.fixture(scope="session")
-def built_native_fmi3():
-    """The native FMUs built as FMI 3.0 FMUs into build/fmus3/, where ``--fmi 3`` looks."""
-    from build_fmus import DEFAULT_OUT_FMI3
-    from build_native import build_native, find_compiler
-
-    if find_compiler() is None:
-        pytest.skip("no C compiler: the native FMUs are not built")
-    return {p.stem: p for p in build_native(DEFAULT_OUT_FMI3, quiet=True, fmi=3)}
-
-
 def test_run_native_fmi3_runs_every_component_as_its_fmi3_build_and_equals_the_fmi2_run(root, built_fmus,
-                                                                                        built_native_fmi3, tmp_path):
+                                                                                        built_fmus3, tmp_path):
     """``run --native --fmi 3`` takes each component's native twin from build/fmus3/ (the summary names each FMU
     and its FMI version) and equals ``run --native`` bit for bit (the same C code: see tests/test_fmi3.py)."""
     import json
@@ -97,7 +86,7 @@ def test_run_native_fmi3_runs_every_component_as_its_fmi3_build_and_equals_the_f
                      str(tmp_path / name)]) == 0
     fmus = json.loads((tmp_path / "fmi3" / "summary.json").read_text())["fmus"]
     assert {c: (f["path"], f["fmi_version"]) for c, f in fmus.items()} == {
-        c: (str(built_native_fmi3[m].resolve()), "3.0") for c, m in
+        c: (str(built_fmus3[m].resolve()), "3.0") for c, m in
         (("plant", "plant_maccepa_c"), ("observer", "observer_maccepa_c"), ("controller", "controller_maccepa_c"),
          ("scenario", "scenario_maccepa_c"))}
     (columns2, values2), (columns3, values3) = (results_table(tmp_path / n / "results.csv") for n in ("fmi2", "fmi3"))
@@ -105,7 +94,7 @@ def test_run_native_fmi3_runs_every_component_as_its_fmi3_build_and_equals_the_f
     assert np.array_equal(values3, values2)
 
 
-def test_fmi3_keeps_an_explicit_fmu_swap_and_names_a_missing_fmi3_build(root, built_fmus, built_native_fmi3,
+def test_fmi3_keeps_an_explicit_fmu_swap_and_names_a_missing_fmi3_build(root, built_fmus, built_fmus3,
                                                                         monkeypatch):
     from orchestrator.errors import ScenarioError
     from orchestrator.system import fmi_version

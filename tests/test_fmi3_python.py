@@ -40,12 +40,10 @@ SPEA = {"plant": "plant_spea", "observer_1": "observer_spea_unit", "observer_2":
 
 
 @pytest.fixture(scope="module")
-def builds(built_fmus, tmp_path_factory):
-    """``{2: {name: path}, 3: {name: path}}``: the Python FMUs built for FMI 2.0 (build/fmus) and for FMI 3.0."""
-    import build_fmus
-
-    paths = build_fmus.build(tmp_path_factory.mktemp("python_fmi3"), only=list(FMU_NAMES), quiet=True, fmi=3)
-    return {2: {n: built_fmus[n] for n in FMU_NAMES}, 3: {p.stem: p for p in paths}}
+def builds(built_fmus, built_fmus3):
+    """``{2: {name: path}, 3: {name: path}}``: the Python FMUs built for FMI 2.0 (build/fmus) and for FMI 3.0
+    (build/fmus3), the session's builds."""
+    return {2: {n: built_fmus[n] for n in FMU_NAMES}, 3: {n: built_fmus3[n] for n in FMU_NAMES}}
 
 
 @pytest.mark.parametrize("name", FMU_NAMES)
