@@ -275,11 +275,13 @@ def test_fig5_and_fig8_over_20_s_through_fmi3_python_fmus_equal_the_fmi2_runs(ro
     assert np.array_equal(values3, values2)
 
 
-def test_an_fmi3_python_fmu_runs_in_a_plain_c_host_as_in_fmpy(builds, tmp_path):
-    """The FMI 3.0 controller_maccepa (the project's FMI 3.0 binary, pythonfmu3's Python side) in the plain C
-    host tests/c_host/fmi3_host.c with nothing preloaded: 200 steps of 1 ms at a fixed tracking error, the FMU
-    state saved halfway, serialised and restored to the same end (``-s``); its outputs equal those of the same
-    calls through fmpy's FMU3Slave bit for bit (the host prints %.17g, which round-trips a double)."""
+@pytest.mark.parametrize("name", ["controller_maccepa", "controller_maccepa_c"])
+def test_an_fmi3_fmu_runs_in_a_plain_c_host_as_in_fmpy(built_fmus3, tmp_path, name):
+    """The FMI 3.0 controller_maccepa (the project's FMI 3.0 binary, pythonfmu3's Python side) and its native
+    twin (fmi3_plumbing.h) in the plain C host tests/c_host/fmi3_host.c with nothing preloaded: 200 steps of
+    1 ms at a fixed tracking error, the FMU state saved halfway, serialised and restored to the same end
+    (``-s``); the outputs equal those of the same calls through fmpy's FMU3Slave bit for bit (the host prints
+    %.17g, which round-trips a double)."""
     import subprocess
 
     from fmpy import extract, read_model_description
@@ -287,7 +289,6 @@ def test_an_fmi3_python_fmu_runs_in_a_plain_c_host_as_in_fmpy(builds, tmp_path):
 
     from conftest import ROOT
     from test_c_host import host_env
-    pytest.importorskip("pythonfmu3")
     from build_native import find_compiler, fmi2_header_dir
 
     compiler = find_compiler()
@@ -296,7 +297,7 @@ def test_an_fmi3_python_fmu_runs_in_a_plain_c_host_as_in_fmpy(builds, tmp_path):
     exe = tmp_path / "fmi3_host"
     subprocess.run([compiler, "-std=c99", f"-I{fmi2_header_dir()}", str(ROOT / "tests" / "c_host" / "fmi3_host.c"),
                     "-o", str(exe), "-ldl"], check=True, capture_output=True)
-    fmu = builds[3]["controller_maccepa"]
+    fmu = built_fmus3[name]
     md = read_model_description(str(fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}
     inputs = {"phi_o_d": 0.3, "phi_o": 0.25, "phi_i": 0.2, "dphi_o": 0.1, "P_hat": 0.0038}
