@@ -14,7 +14,7 @@ plot DIR                   figures in the style of the paper from DIR/results.cs
 metrics DIR                DIR/metrics.json again from the run's results
 export DIR                 the run's results as Parquet (DIR/results.parquet)
 demo [--out DIR]           build the FMUs, run the default MACCEPA fault experiment (Fig. 5), plot it
-build [--out DIR --fmi 3]   build the FMUs (same as python build_fmus.py; --q Q, --fmi 3: FMI 3.0 native FMUs)
+build [--out DIR --fmi 3]   build the FMUs (same as python build_fmus.py; --q Q, --fmi 3: as FMI 3.0 FMUs)
 stability SCENARIO         sampled-data eigenvalue check of the MACCEPA or +SPEA loop a scenario configures
 lever [--out DIR]          Figs. 11-12: both inertia-shaping variants, unmodelled friction on/off, figures + RMS table
 stiffness --actuator A     measure the static interaction stiffness tau_int / phi~_o before and after a fault
@@ -148,7 +148,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=None, help="output folder (default build/fmus, with --fmi 3 build/fmus3)")
     p.add_argument("--q", type=int, default=3, help="number of +SPEA units, q >= 2 (default 3)")
     p.add_argument("--fmi", type=int, choices=(2, 3), default=2,
-                   help="FMI version (default 2); 3: the native FMUs as FMI 3.0 FMUs")
+                   help="FMI version (default 2); 3: every FMU as an FMI 3.0 FMU, into build/fmus3")
     p.set_defaults(func=maintenance.build)
 
     p = sub.add_parser("stability", help="sampled-data stability check of a MACCEPA or +SPEA scenario")
