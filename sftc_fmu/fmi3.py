@@ -21,9 +21,10 @@ The same block, ports and timing as the FMI 2.0 adapter (:mod:`.slave`), so the
 * pythonfmu3 0.3.4's binary does not pass ``fmi3EnterInitializationMode``'s
   ``startTime`` on (it never calls ``setup_experiment``): the block starts at
   0 s, so a first ``fmi3DoStep`` at another time is refused with that reason
-  instead of running from the wrong start (a binary that calls
-  ``setup_experiment(startTime)`` first, as pythonfmu3's ``Fmi3Slave``
-  protocol allows, starts anywhere).
+  instead of running from the wrong start. The project's FMI 3.0 binary
+  (``fmus/python_host/fmi3_python.c``, installed by ``build_fmus.py`` where a
+  C compiler is present) calls ``setup_experiment(startTime)`` first, as
+  pythonfmu3's ``Fmi3Slave`` protocol allows: its FMUs start anywhere.
 
 pythonfmu3's binary calls ``_fmu_state_to_bytes`` and ``_fmu_state_from_bytes``
 on the class, not on an instance (as pythonfmu3's own ``Fmi3Slave`` has them:
