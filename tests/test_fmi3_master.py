@@ -115,3 +115,38 @@ def test_fmi3_keeps_an_explicit_fmu_swap_and_names_a_missing_fmi3_build(root, bu
                                             r".*build/fmus_without_fmi3/plant_maccepa\.fmu is not there; .*Build them with "
                                             r"`python3 build_fmus\.py --fmi 3`"):
         use_fmi3_fmus(load_scenario(fig5))
+
+
+def test_sweep_fmi3_passes_each_run_the_fmi3_builds_and_keeps_a_campaigns_own_swap(root, built_fmus, built_fmus3):
+    from orchestrator.system.fmi_version import fmi3_run_overrides
+
+    fig5 = root / "scenarios" / "maccepa_fig5.toml"
+    names = {"plant": "plant_maccepa", "observer": "observer_maccepa", "controller": "controller_maccepa",
+             "scenario": "scenario_maccepa"}
+    assert fmi3_run_overrides(fig5, native=True) == [f"{c}={built_fmus3[m + '_c']}" for c, m in names.items()]
+    assert fmi3_run_overrides(fig5) == [f"{c}={built_fmus3[m]}" for c, m in names.items()]
+    own = f"plant={built_fmus['plant_maccepa']}"
+    assert fmi3_run_overrides(fig5, [own], native=True) == [own] + [
+        f"{c}={built_fmus3[m + '_c']}" for c, m in names.items() if c != "plant"]
+
+
+@pytest.mark.long
+def test_a_sweep_through_the_fmi3_builds_gives_the_fmi2_sweeps_table(root, built_fmus, built_fmus3, tmp_path):
+    """``sweep --native --fmi 3`` against ``sweep --native``: the 4-run campaign of tests/test_sweep.py on Dask,
+    every metric of every run equal (each run is bit-identical, tests/test_fmi3.py), the failed run failing
+    alike; each run's summary names FMI 3.0 FMUs."""
+    import json
+
+    import pandas as pd
+
+    from orchestrator.campaigns.sweep import run_sweep
+    from test_sweep import FOUR_RUNS, _campaign, _check_table
+
+    campaign = _campaign(tmp_path, root, FOUR_RUNS)
+    tables = {}
+    for fmi in (2, 3):
+        res = run_sweep(campaign, tmp_path / f"fmi{fmi}", workers=2, progress=False, native=True, fmi=fmi, plot=False)
+        tables[fmi] = _check_table(res)
+    summary = json.loads((tmp_path / "fmi3" / "runs" / "run_0000" / "summary.json").read_text())
+    assert {f["fmi_version"] for f in summary["fmus"].values()} == {"3.0"}
+    pd.testing.assert_frame_equal(tables[3].drop(columns="wall_time"), tables[2].drop(columns="wall_time"))

@@ -176,11 +176,12 @@ def _client(scheduler, workers: int):
 
 def run_sweep(campaign_path, out_dir, scheduler=None, workers: int = 2, runs: int | None = None,
               stop_time: float | None = None, progress: bool = True, keep_results: bool = False,
-              plot: bool = True, claims: bool = False, log=None, native: bool = False) -> dict:
+              plot: bool = True, claims: bool = False, log=None, native: bool = False, fmi: int = 2) -> dict:
     """Run a campaign; return ``{"table": path, "figure": path or None, "rows": [...], "wall_time": s}``.
 
     ``native``: every run with the native C twins of its system's FMUs (``--native``,
-    :mod:`orchestrator.system.native`), after the campaign's own FMU swaps.
+    :mod:`orchestrator.system.native`), after the campaign's own FMU swaps. ``fmi=3``: every run with the FMI 3.0
+    builds of those FMUs (``--fmi 3``, :mod:`orchestrator.system.fmi_version`; a campaign's own swaps kept).
 
     ``claims``: evaluate each run's scenario claims in its worker (rows ``claims`` and ``model``); always on
     for a campaign of named cases (``sampling = "cases"``). ``log`` (default: standard error) gets the warning
@@ -205,13 +206,15 @@ def run_sweep(campaign_path, out_dir, scheduler=None, workers: int = 2, runs: in
         base = base_values(Master(load_scenario(campaign.scenario, fixed_sets, campaign.stop_time, origins=origins)))
         tasks = [(i, run, str(campaign.scenario), run_overrides(campaign, run, base), [])
                  for i, run in enumerate(campaign.runs)]
-    if native:
+    if native or fmi == 3:
+        from ..system.fmi_version import fmi3_run_overrides
         from ..system.native import native_overrides
 
-        twins = {}  # (scenario, its own swaps) -> those swaps and the native twins of the other components
+        twins = {}  # (scenario, its own swaps) -> those swaps and the native twins (FMI 3.0 builds) of the others
         for _, _, scenario, _, fmus in tasks:
             if (scenario, tuple(fmus)) not in twins:
-                twins[scenario, tuple(fmus)] = native_overrides(scenario, fmus, origin="sweep --native")
+                twins[scenario, tuple(fmus)] = (fmi3_run_overrides(scenario, fmus, native) if fmi == 3 else
+                                                native_overrides(scenario, fmus, origin="sweep --native"))
         tasks = [(i, run, scenario, sets, twins[scenario, tuple(fmus)]) for i, run, scenario, sets, fmus in tasks]
     if tasks:  # the first run's schedule (knobs such as fault.time applied) against the stop time
         from ..analyses.event_windows import warn_missed_events

@@ -51,7 +51,7 @@ def sweep(args) -> int:
     out = args.out or Path("runs") / f"sweep_{Path(args.campaign).stem}"
     res = run_sweep(args.campaign, out, scheduler=args.scheduler, workers=args.workers, runs=args.runs,
                     stop_time=args.stop_time, progress=not args.quiet, keep_results=args.keep_results,
-                    native=args.native)
+                    native=args.native, fmi=args.fmi)
     rows = res["rows"]
     failed = [r for r in rows if r["status"] != "completed"]
     print(f"{len(rows)} runs in {res['wall_time']:.1f} s wall ({len(failed)} failed); table: {res['table']}"

@@ -111,6 +111,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--keep-results", action="store_true", help="keep each run's results.csv")
     p.add_argument("--native", action="store_true",
                    help="every run with the native C twins of the FMUs (build/fmus/<model>_c.fmu)")
+    p.add_argument("--fmi", type=int, choices=(2, 3), default=2,
+                   help="FMI version of the project's FMUs (default 2); 3: every run with the FMI 3.0 builds "
+                        "(build/fmus3/, `python3 build_fmus.py --fmi 3`)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=analyses.sweep)
 

@@ -75,3 +75,17 @@ def fmi3_overrides(scenario_path, native: bool = True, only=None) -> list:
         raise ScenarioError(f"{scenario_path}: {system.name} has no FMI 3.0 build for " + "; ".join(missing)
                             + ". Build them with `python3 build_fmus.py --fmi 3` (into build/fmus3/)")
     return [f"{c}={path}" for c, path in builds.items()]
+
+
+def fmi3_run_overrides(scenario_path, fmus=(), native: bool = False, origin: str = "sweep --fmi 3") -> list:
+    """``fmus`` (``component=path.fmu`` swaps) plus one swap per other component of the scenario's system for its
+    FMI 3.0 build (of its native twin with ``native``): what ``sweep --fmi 3`` passes to each of its runs."""
+    from .native import use_native_fmus
+    from .scenario import load_scenario
+
+    scenario = load_scenario(scenario_path, fmus=fmus)
+    native_origin = "sweep --native"
+    if native:
+        use_native_fmus(scenario, native_origin)
+    swaps = use_fmi3_fmus(scenario, origin, keep_origins=(native_origin,))
+    return [*fmus, *(f"{name}={path}" for name, path in swaps.items())]
