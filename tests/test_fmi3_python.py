@@ -139,25 +139,24 @@ def test_fmi3_python_observer_state_round_trip_restores_the_filter(builds, tmp_p
     f.freeInstance()
 
 
-def test_fmi3_adapter_refuses_foreign_state_bytes_with_the_reason(root, tmp_path):
-    """In-process (pythonfmu3 0.3.4's binary releases the instance's Python objects on any exception and again in
-    fmi3FreeInstance, so a refused state is not driven through it here): the adapter's class method -- the call
-    pythonfmu3's binary makes -- raises StateError with the FMI 2.0 check's reason."""
-    import importlib.util
+def test_fmi3_python_fmu_refuses_foreign_state_bytes_with_the_reason_and_keeps_running(builds, tmp_path):
+    """fmi3DeserializeFMUState of bytes that are not an sftc-fmu-state (a pickle payload's format name): fmi3Error
+    with the FMI 2.0 check's reason, through the project's binary; the instance keeps its state, steps on and is
+    freed once (pythonfmu3's own binary releases the instance's objects twice after an exception)."""
+    from fmpy.fmi1 import FMICallException
 
-    from sftc_fmu.state import StateError
-
-    (tmp_path / "fmu_config.json").write_text(json.dumps({"model_name": "observer_maccepa"}))
-    source = (root / "fmus/observer_maccepa/sftc_observer_maccepa.py").read_text()
-    source = source.replace("from sftc_fmu import BlockSlave", "from sftc_fmu import Fmi3BlockSlave as BlockSlave")
-    module = importlib.util.module_from_spec(importlib.util.spec_from_loader("sftc_test_observer3", loader=None))
-    exec(compile(source, "sftc_observer_maccepa.py", "exec"), module.__dict__)
-    cls = next(v for v in vars(module).values() if isinstance(v, type) and v.__module__ == module.__name__)
-    slave = cls(instance_name="o", resources=str(tmp_path))
-    with pytest.raises(StateError, match="format 'pickle' instead of 'sftc-fmu-state'"):
-        cls._fmu_state_from_bytes(b'{"format": "pickle"}')
-    restored = cls._fmu_state_from_bytes(cls._fmu_state_to_bytes(slave._get_fmu_state()))
-    assert restored["time"] == 0.0 and restored["started"] is False
+    s = Slave3(builds[3]["observer_maccepa"], tmp_path)
+    f, vr = s.fmu, s.vr
+    f.enterInitializationMode(startTime=0.0)
+    f.exitInitializationMode()
+    f.doStep(0.0, 1e-3)
+    with pytest.raises(FMICallException):
+        f.deserializeFMUState(b'{"format": "pickle"}')
+    assert any("format 'pickle' instead of 'sftc-fmu-state'" in m for m in s.messages), s.messages
+    f.doStep(1e-3, 1e-3)
+    assert f.getFloat64([vr["time"]]) == [2e-3]
+    f.terminate()
+    f.freeInstance()
 
 
 def test_fmi3_python_plant_advances_in_do_step_only_and_a_failed_step_names_the_fmu_time_and_input(builds,
