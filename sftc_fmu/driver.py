@@ -47,6 +47,13 @@ def format_number(value) -> str:
     return repr(float(value))
 
 
+def range_attributes(port) -> dict:
+    """``min``/``max`` model-description attributes of a Real port's declared range (those it declares)."""
+    if port.type != "Real":
+        return {}
+    return {key: format_number(value) for key, value in (("min", port.min), ("max", port.max)) if value is not None}
+
+
 class BlockDriver:
     """The version-neutral driving of a block; see the module docstring. Subclasses (the FMU scripts) set
     ``model_name`` and ``description`` and implement :meth:`make_block` (it receives the configuration dict)."""

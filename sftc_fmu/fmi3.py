@@ -41,7 +41,7 @@ import weakref
 from pythonfmu3 import (Boolean, DefaultExperiment, Fmi3Causality, Fmi3Slave, Fmi3SlaveBase, Fmi3Status,
                         Fmi3StepResult, Fmi3Variability, Float64, Int32, String)
 
-from .driver import STEP_SIZE, BlockDriver, format_number
+from .driver import STEP_SIZE, BlockDriver, range_attributes
 from .state import StateError
 from .units import list_parameters_annotations, unit_definitions_element
 
@@ -188,11 +188,8 @@ class Fmi3BlockSlave(BlockDriver, Fmi3Slave):
             port = ports.get(variable.get("name"))
             if port is None:  # time
                 continue
-            if port.type == "Real":
-                if port.min is not None:
-                    variable.set("min", format_number(port.min))
-                if port.max is not None:
-                    variable.set("max", format_number(port.max))
+            for key, value in range_attributes(port).items():
+                variable.set(key, value)
             if port.causality == "input":
                 inputs.append(variable.get("valueReference"))
         deps = " ".join(inputs) if self.block.direct_feedthrough else ""

@@ -6,7 +6,7 @@ from xml.etree.ElementTree import SubElement
 from pythonfmu import Boolean, DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
 
-from .driver import CONFIG_FILE, STEP_SIZE, BlockDriver, format_number as _format_number, read_fmu_config
+from .driver import CONFIG_FILE, STEP_SIZE, BlockDriver, range_attributes, read_fmu_config
 from .units import list_parameters_element, unit_definitions_element
 
 __all__ = ["BlockSlave", "CONFIG_FILE", "STEP_SIZE", "read_fmu_config"]
@@ -103,13 +103,10 @@ class BlockSlave(BlockDriver, Fmi2Slave):
         for index, sv in enumerate(root.find("ModelVariables"), start=1):
             port = ports[sv.get("name")]
             typed = sv[0]
-            if port.type == "Real":
-                if port.unit:
-                    typed.set("unit", port.unit)
-                if port.min is not None:
-                    typed.set("min", _format_number(port.min))
-                if port.max is not None:
-                    typed.set("max", _format_number(port.max))
+            if port.type == "Real" and port.unit:
+                typed.set("unit", port.unit)
+            for key, value in range_attributes(port).items():
+                typed.set(key, value)
             if port.causality == "input":
                 inputs.append(index)
             elif port.causality == "output":

@@ -117,65 +117,65 @@ def gain_fmu(tmp_path_factory):
     return build_fmus.build_one(FmuSpec("rel_gain", "tests/fixtures/gain_fmu.py"), tmp_path_factory.mktemp("gain_fmu"))
 
 
-@pytest.fixture(scope="session")
-def error_fmu(tmp_path_factory):
-    """The test-only C FMU ``rel_error`` (tests/fixtures/error_fmu.c), compiled once per session; skip without gcc."""
-    import shutil
+def _c_fixture(tmp_path_factory, model: str, source: str, fmi: int):
+    """Compile the test-only C FMU ``model`` (FMI ``fmi``) from tests/fixtures/<source>.c and .xml into an FMU;
+    skip without a C compiler."""
     import subprocess
     import zipfile
 
     import fmpy
 
-    gcc = shutil.which("gcc") or shutil.which("cc")
-    if gcc is None:
-        pytest.skip("no C compiler to build the fmi2Error test FMU")
-    out = tmp_path_factory.mktemp("error_fmu")
-    lib = out / "rel_error.so"
-    headers = Path(fmpy.__file__).parent / "c-code"
-    subprocess.run([gcc, "-shared", "-fPIC", "-O1", f"-I{headers}", "-o", str(lib),
-                    str(ROOT / "tests" / "fixtures" / "error_fmu.c")], check=True, capture_output=True)
-    fmu = out / "rel_error.fmu"
-    with zipfile.ZipFile(fmu, "w") as zf:
-        zf.write(ROOT / "tests" / "fixtures" / "error_fmu.xml", "modelDescription.xml")
-        zf.write(lib, "binaries/linux64/rel_error.so")
-    return fmu
+    from build_native import find_compiler, fmi2_header_dir
 
-
-def _fmi3_fixture(tmp_path_factory, model: str, source: str):
-    """Compile the test-only FMI 3.0 C FMU ``model`` from tests/fixtures/<source>.c and .xml; skip without a C
-    compiler."""
-    import shutil
-    import subprocess
-    import zipfile
-
-    import fmpy
-
-    from build_native import fmi2_header_dir
-
-    gcc = shutil.which("gcc") or shutil.which("cc")
-    if gcc is None:
-        pytest.skip("no C compiler to build the FMI 3.0 test FMUs")
+    cc = find_compiler()
+    if cc is None:
+        pytest.skip(f"no C compiler to build the test FMU {model}")
     out = tmp_path_factory.mktemp(model)
     lib = out / f"{model}.so"
-    subprocess.run([gcc, "-std=c99", "-shared", "-fPIC", "-O1", f"-I{fmi2_header_dir()}", "-o", str(lib),
+    subprocess.run([cc, "-std=c99", "-shared", "-fPIC", "-O1", f"-I{fmi2_header_dir()}", "-o", str(lib),
                     str(ROOT / "tests" / "fixtures" / f"{source}.c")], check=True, capture_output=True)
     fmu = out / f"{model}.fmu"
+    platform = fmpy.platform_tuple if fmi == 3 else fmpy.platform
     with zipfile.ZipFile(fmu, "w") as zf:
         zf.write(ROOT / "tests" / "fixtures" / f"{source}.xml", "modelDescription.xml")
-        zf.write(lib, f"binaries/{fmpy.platform_tuple}/{model}.so")
+        zf.write(lib, f"binaries/{platform}/{model}.so")
     return fmu
+
+
+@pytest.fixture(scope="session")
+def error_fmu(tmp_path_factory):
+    """The test-only C FMU ``rel_error`` (tests/fixtures/error_fmu.c): its fmi2DoStep returns fmi2Error."""
+    return _c_fixture(tmp_path_factory, "rel_error", "error_fmu", fmi=2)
 
 
 @pytest.fixture(scope="session")
 def stop_fmu3(tmp_path_factory):
     """The test-only FMI 3.0 C FMU ``rel_stop`` (tests/fixtures/stop_fmu3.c): its fmi3DoStep ends the run."""
-    return _fmi3_fixture(tmp_path_factory, "rel_stop", "stop_fmu3")
+    return _c_fixture(tmp_path_factory, "rel_stop", "stop_fmu3", fmi=3)
 
 
 @pytest.fixture(scope="session")
 def array_fmu3(tmp_path_factory):
     """The test-only FMI 3.0 C FMU ``rel_poly`` (tests/fixtures/array_fmu3.c): array and structural parameters."""
-    return _fmi3_fixture(tmp_path_factory, "rel_poly", "array_fmu3")
+    return _c_fixture(tmp_path_factory, "rel_poly", "array_fmu3", fmi=3)
+
+
+@pytest.fixture(scope="session")
+def host3(tmp_path_factory):
+    """tests/c_host/fmi3_host.c, the plain C FMI 3.0 host, compiled once (warnings are errors)."""
+    import subprocess
+
+    from build_native import find_compiler, fmi2_header_dir
+
+    cc = find_compiler()
+    if cc is None:
+        pytest.skip("no C compiler on this machine (set CC or install gcc)")
+    exe = tmp_path_factory.mktemp("c_host3") / "fmi3_host"
+    proc = subprocess.run([cc, "-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror", f"-I{fmi2_header_dir()}",
+                           str(ROOT / "tests" / "c_host" / "fmi3_host.c"), "-o", str(exe), "-ldl"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    return exe
 
 
 def _fault_system(built_fmus, fmu, tmp_path):

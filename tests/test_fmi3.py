@@ -35,6 +35,8 @@ from orchestrator.system.scenario import load_scenario
 
 MACCEPA = {"plant": "plant_maccepa_c", "observer": "observer_maccepa_c", "controller": "controller_maccepa_c",
            "scenario": "scenario_maccepa_c"}
+SPEA = {"plant": "plant_spea_c", "observer_1": "observer_spea_unit_c", "observer_2": "observer_spea_unit_c",
+        "controller": "controller_spea_c", "scenario": "scenario_spea_c"}
 
 
 @pytest.fixture(scope="module")
@@ -192,12 +194,10 @@ def test_fig5_through_fmi3_fmus_equals_the_fmi2_run_bit_for_bit(root, builds, fm
 
 def test_fig8_spea_through_fmi3_fmus_equals_the_fmi2_run_bit_for_bit(root, builds, tmp_path):
     """The +SPEA loop (q = 3: two instances of one FMI 3.0 observer FMU in the process), 5 s."""
-    spea = {"plant": "plant_spea_c", "observer_1": "observer_spea_unit_c", "observer_2": "observer_spea_unit_c",
-            "controller": "controller_spea_c", "scenario": "scenario_spea_c"}
     runs = []
     for fmi in (2, 3):
         master = Master(load_scenario(root / "scenarios" / "spea_fig8.toml", stop_time=5.0,
-                                      fmus=[f"{c}={builds[fmi][name]}" for c, name in spea.items()]))
+                                      fmus=[f"{c}={builds[fmi][name]}" for c, name in SPEA.items()]))
         assert {f.fmi3 for f in master.fmus.values()} == {fmi == 3}
         master.run(tmp_path / f"fmi{fmi}", progress=False)
         runs.append(results_table(tmp_path / f"fmi{fmi}" / "results.csv"))
@@ -283,12 +283,10 @@ def test_fig5_and_fig8_over_20_s_through_fmi3_fmus_equal_the_fmi2_runs(root, bui
     for name in ("fmi3", "mixed"):
         assert runs[name][0] == runs["fmi2"][0]
         assert np.array_equal(runs[name][1], runs["fmi2"][1]), name
-    spea = {"plant": "plant_spea_c", "observer_1": "observer_spea_unit_c", "observer_2": "observer_spea_unit_c",
-            "controller": "controller_spea_c", "scenario": "scenario_spea_c"}
     tables = []
     for fmi in (2, 3):
         Master(load_scenario(root / "scenarios" / "spea_fig8.toml", stop_time=20.0,
-                             fmus=[f"{c}={builds[fmi][name]}" for c, name in spea.items()])).run(
+                             fmus=[f"{c}={builds[fmi][name]}" for c, name in SPEA.items()])).run(
             tmp_path / f"fig8_fmi{fmi}", progress=False)
         tables.append(results_table(tmp_path / f"fig8_fmi{fmi}" / "results.csv"))
     assert tables[0][1].shape == (20001, len(tables[0][0])) and tables[1][0] == tables[0][0]

@@ -275,7 +275,7 @@ def test_fig5_and_fig8_over_20_s_through_fmi3_python_fmus_equal_the_fmi2_runs(ro
 
 
 @pytest.mark.parametrize("name", ["controller_maccepa", "controller_maccepa_c"])
-def test_an_fmi3_fmu_runs_in_a_plain_c_host_as_in_fmpy(built_fmus3, tmp_path, name):
+def test_an_fmi3_fmu_runs_in_a_plain_c_host_as_in_fmpy(built_fmus3, host3, tmp_path, name):
     """The FMI 3.0 controller_maccepa (the project's FMI 3.0 binary, pythonfmu3's Python side) and its native
     twin (fmi3_plumbing.h) in the plain C host tests/c_host/fmi3_host.c with nothing preloaded: 200 steps of
     1 ms at a fixed tracking error, the FMU state saved halfway, serialised and restored to the same end
@@ -286,16 +286,8 @@ def test_an_fmi3_fmu_runs_in_a_plain_c_host_as_in_fmpy(built_fmus3, tmp_path, na
     from fmpy import extract, read_model_description
     from fmpy.fmi3 import FMU3Slave
 
-    from conftest import ROOT
     from test_c_host import host_env
-    from build_native import find_compiler, fmi2_header_dir
 
-    compiler = find_compiler()
-    if compiler is None:
-        pytest.skip("no C compiler for the C host")
-    exe = tmp_path / "fmi3_host"
-    subprocess.run([compiler, "-std=c99", f"-I{fmi2_header_dir()}", str(ROOT / "tests" / "c_host" / "fmi3_host.c"),
-                    "-o", str(exe), "-ldl"], check=True, capture_output=True)
     fmu = built_fmus3[name]
     md = read_model_description(str(fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}
@@ -304,7 +296,7 @@ def test_an_fmi3_fmu_runs_in_a_plain_c_host_as_in_fmpy(built_fmus3, tmp_path, na
     folder = tmp_path / "unzipped"
     extract(str(fmu), str(folder))
     library = folder / "binaries" / "x86_64-linux" / f"{md.coSimulation.modelIdentifier}.so"
-    proc = subprocess.run([str(exe), "-s", str(library), md.guid, f"{folder / 'resources'}/", "0.001", "200",
+    proc = subprocess.run([str(host3), "-s", str(library), md.guid, f"{folder / 'resources'}/", "0.001", "200",
                            *(f"f:{vr[n]}={x!r}" for n, x in inputs.items()), "--", *(str(vr[n]) for n in outputs)],
                           capture_output=True, text=True, cwd=tmp_path, env=host_env(), timeout=300)
     assert proc.returncode == 0, proc.stderr

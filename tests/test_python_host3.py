@@ -61,17 +61,6 @@ def probe(tmp_path_factory, compiler):
     return {"ours": fmu, "theirs": theirs}
 
 
-@pytest.fixture(scope="module")
-def host3(tmp_path_factory, compiler):
-    from build_native import fmi2_header_dir
-
-    exe = tmp_path_factory.mktemp("c_host3") / "fmi3_host"
-    proc = subprocess.run([compiler, "-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror", f"-I{fmi2_header_dir()}",
-                           str(HERE / "c_host" / "fmi3_host.c"), "-o", str(exe), "-ldl"], capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stderr
-    return exe
-
-
 def test_the_fmi3_binary_compiles_without_warnings_and_exports_every_fmi3_function(tmp_path, compiler):
     """C99, -Wall -Wextra -pedantic as errors; every function type of fmi3FunctionTypes.h is an exported symbol."""
     import re

@@ -28,10 +28,8 @@ from ..engine.fmi3 import ELEMENT_TYPES
 from ..errors import WiringError
 from .values import check_range, from_unit
 
-#: FMI 3.0 number types an array parameter may have -> the Python type of its elements
-ARRAY_TYPES = {**ELEMENT_TYPES, "Real": float, "Integer": int}  # Float64/Int32 arrays keep their names; to be sure
 #: FMI 3.0 scalar integer types the master's FMI 2.0 view does not rename (Int32 is its Integer)
-INTEGER_TYPES = ("Int8", "UInt8", "Int16", "UInt16", "UInt32", "Int64", "UInt64")
+INTEGER_TYPES = tuple(t for t, kind in ELEMENT_TYPES.items() if kind is int and t != "Int32")
 STRUCTURAL = "structuralParameter"
 
 
@@ -50,7 +48,7 @@ def array_value(fmu, v, value, given_unit: str, where: str, port: str, from_comm
     if len(v.dimensions) != 1:
         raise WiringError(f"{where}: {port} ({fmu.path.name}) is an array of {len(v.dimensions)} dimensions; the "
                           "master sets one-dimensional array parameters (a list of numbers) only")
-    kind = ARRAY_TYPES.get(v.type)
+    kind = ELEMENT_TYPES.get(v.type)  # scalar_view renames no array: its type keeps the FMI 3.0 name
     if kind is None:
         raise WiringError(f"{where}: {port} ({fmu.path.name}) is an array of {v.type}; the master sets arrays of "
                           "numbers (Float64, Float32, Int8 ... UInt64)")

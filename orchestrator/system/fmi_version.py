@@ -26,6 +26,17 @@ def fmi3_build(fmu: Path) -> Path:
     return fmu.parent.with_name(fmu.parent.name + FOLDER_SUFFIX) / fmu.name
 
 
+def fmi3_builds(sources: dict, where: str, alternative: str = "") -> dict:
+    """``{component: FMI 3.0 build}`` of ``{component: FMU}``; a :class:`ScenarioError` that names every missing
+    build, ``where`` (the command or file and the system) first and ``alternative`` after the fix."""
+    builds = {name: fmi3_build(source) for name, source in sources.items()}
+    missing = [f"component {name!r}: {build} is not there" for name, build in builds.items() if not build.is_file()]
+    if missing:
+        raise ScenarioError(f"{where} has no FMI 3.0 build for " + "; ".join(missing)
+                            + ". Build them with `python3 build_fmus.py --fmi 3` (into build/fmus3/)" + alternative)
+    return builds
+
+
 def use_fmi3_fmus(scenario, origin: str = "--fmi 3", keep_origins=("--native",)) -> dict:
     """Swap every component of ``scenario``'s system for its FMI 3.0 build, except those swapped explicitly.
 
@@ -35,19 +46,9 @@ def use_fmi3_fmus(scenario, origin: str = "--fmi 3", keep_origins=("--native",))
     from .ssd import read_system
 
     system = read_system(scenario.system)
-    swaps, missing = {}, []
-    for name, component in system.components.items():
-        if name in scenario.fmus and scenario.fmu_origins.get(name) not in keep_origins:
-            continue
-        build = fmi3_build(scenario.fmus.get(name, component.source))
-        if not build.is_file():
-            missing.append(f"component {name!r}: {build} is not there")
-            continue
-        swaps[name] = build
-    if missing:
-        raise ScenarioError(
-            f"{origin}: {scenario.system.name} has no FMI 3.0 build for " + "; ".join(missing)
-            + ". Build them with `python3 build_fmus.py --fmi 3` (into build/fmus3/), or run without --fmi 3")
+    sources = {name: scenario.fmus.get(name, component.source) for name, component in system.components.items()
+               if name not in scenario.fmus or scenario.fmu_origins.get(name) in keep_origins}
+    swaps = fmi3_builds(sources, f"{origin}: {scenario.system.name}", ", or run without --fmi 3")
     for name, build in swaps.items():
         scenario.fmus[name] = build
         scenario.fmu_origins[name] = origin
@@ -68,12 +69,9 @@ def fmi3_overrides(scenario_path, native: bool = True, only=None) -> list:
     if unknown:
         raise ScenarioError(f"{scenario_path}: no component {', '.join(map(repr, unknown))} in {system.name}; "
                             f"components: {', '.join(system.components)}")
-    builds = {c: fmi3_build(native_twin(system.components[c].source) if native else system.components[c].source)
-              for c in chosen}
-    missing = [f"component {c!r}: {path} is not there" for c, path in builds.items() if not path.is_file()]
-    if missing:
-        raise ScenarioError(f"{scenario_path}: {system.name} has no FMI 3.0 build for " + "; ".join(missing)
-                            + ". Build them with `python3 build_fmus.py --fmi 3` (into build/fmus3/)")
+    sources = {c: native_twin(system.components[c].source) if native else system.components[c].source
+               for c in chosen}
+    builds = fmi3_builds(sources, f"{scenario_path}: {system.name}")
     return [f"{c}={path}" for c, path in builds.items()]
 
 
