@@ -1,4 +1,14 @@
-"""Shared fixtures: the FMUs are built once per test session into build/fmus (where systems/*.ssd look)."""
+"""Shared fixtures: the FMUs are built once per test session into build/fmus (where systems/*.ssd look).
+
+Capabilities and SFTC_REQUIRE (tests/capabilities.py): a test that needs something the machine may lack skips
+through ``capabilities.require(name, reason)`` or the marker ``capabilities.skip_unless(name, reason)``, never a
+bare ``pytest.skip``, so that the skip names the capability. The names: ``cc`` (a C compiler), ``valgrind``,
+``libpython`` (a shared libpython of the test Python), ``ecos`` (ecospy and libtbb.so.12), ``cross`` (the
+aarch64 cross compiler and qemu-user); a new one (``wine``, ``mingw``, ...) is any lower-case word, best added
+to capabilities.CAPABILITIES. ``SFTC_REQUIRE=cc,valgrind,...`` (.ci/run sets it per tier) turns a skip of a
+listed capability into a failure with its reason (the hooks of tests/capabilities.py, a plugin of this conftest);
+unset, nothing is required. The run's header shows what is required; addopts' ``-rfEs`` lists every skip and why.
+"""
 import sys
 from pathlib import Path
 
@@ -7,6 +17,12 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
+
+pytest.register_assert_rewrite("capabilities")  # before its import here: it is also a plugin (pytest_plugins)
+import capabilities  # noqa: E402  (tests/ is on sys.path: pytest puts a conftest's folder there)
+
+#: pytester: tests/test_capabilities.py runs pytest inside pytest; capabilities: SFTC_REQUIRE's hooks
+pytest_plugins = ["pytester", "capabilities"]
 
 FMU_NAMES = ("plant_maccepa", "observer_maccepa", "controller_maccepa", "scenario_maccepa",
              "plant_spea", "observer_spea_unit", "controller_spea", "scenario_spea")
@@ -19,6 +35,18 @@ def built_fmus():
 
     paths = build_fmus.build(build_fmus.DEFAULT_OUT, quiet=True)
     return {p.stem: p for p in paths}
+
+
+@pytest.fixture(scope="session")
+def valgrind():
+    """The valgrind executable on PATH (``valgrind``: required in CI; list this fixture first, so that a missing
+    valgrind skips, or fails, before the FMUs are built)."""
+    import shutil
+
+    path = shutil.which("valgrind")
+    if path is None:
+        capabilities.require("valgrind", "valgrind is not on PATH (Debian: apt-get install valgrind; .ci/run does)")
+    return path
 
 
 @pytest.fixture(scope="session")
@@ -44,7 +72,7 @@ def built_fmus3(built_fmus):
     from build_native import find_compiler
 
     if find_compiler() is None:
-        pytest.skip("no C compiler: the native FMUs (the FMI 3.0 builds) are not built")
+        capabilities.require("cc", "no C compiler: the native FMUs (the FMI 3.0 builds) are not built")
     paths = build_fmus.build(build_fmus.DEFAULT_OUT_FMI3, quiet=True, fmi=3)
     return {p.stem: p for p in paths}
 
@@ -129,7 +157,7 @@ def _c_fixture(tmp_path_factory, model: str, source: str, fmi: int):
 
     cc = find_compiler()
     if cc is None:
-        pytest.skip(f"no C compiler to build the test FMU {model}")
+        capabilities.require("cc", f"no C compiler to build the test FMU {model}")
     out = tmp_path_factory.mktemp(model)
     lib = out / f"{model}.so"
     subprocess.run([cc, "-std=c99", "-shared", "-fPIC", "-O1", f"-I{fmi2_header_dir()}", "-o", str(lib),
@@ -169,7 +197,7 @@ def host3(tmp_path_factory):
 
     cc = find_compiler()
     if cc is None:
-        pytest.skip("no C compiler on this machine (set CC or install gcc)")
+        capabilities.require("cc", "no C compiler on this machine (set CC or install gcc)")
     exe = tmp_path_factory.mktemp("c_host3") / "fmi3_host"
     proc = subprocess.run([cc, "-std=c99", "-Wall", "-Wextra", "-pedantic", "-Werror", f"-I{fmi2_header_dir()}",
                            str(ROOT / "tests" / "c_host" / "fmi3_host.c"), "-o", str(exe), "-ldl"],

@@ -16,8 +16,9 @@ What is checked, and why it must hold:
 * exactly one fault, on unit 1 at 6 s, attributed to ``observer_1``, detected within the claims' 0.5 s
   (Fig. 8's fault through the same detector; the full q = 3 run detects it in 0.25 s) and no false alarm on
   the healthy units (their springs do not change);
-* the claims "tracking" (RMS <= 1 deg from 5 s), "fault detection delay" and "false alarms" are met: the
-  controller allocates the load over whatever units there are (least squares), so tracking holds for any q.
+* the claims "tracking" (RMS <= 0.5 deg from 5 s: claims.TRACKING_DEG, our bound), "fault detection delay" and
+  "false alarms" are met: the controller allocates the load over whatever units there are (least squares), so
+  tracking holds for any q.
 """
 import json
 import os

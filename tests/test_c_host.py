@@ -22,6 +22,8 @@ from pathlib import Path
 
 import pytest
 
+from capabilities import require, require_python_in_c_host
+
 HERE = Path(__file__).resolve().parent
 H = 1e-3
 DEG30 = math.radians(30.0)
@@ -64,7 +66,7 @@ def _compile(tmp_path_factory, name: str) -> Path:
 
     cc = find_compiler()
     if cc is None:
-        pytest.skip("no C compiler on this machine (set CC or install gcc)")
+        require("cc", "no C compiler on this machine (set CC or install gcc)")
     exe = tmp_path_factory.mktemp("c_host") / name
     proc = subprocess.run([cc, "-std=c99", "-Wall", "-Wextra", "-Werror", f"-I{fmi2_header_dir()}",
                            str(HERE / "c_host" / f"{name}.c"), "-o", str(exe), "-ldl"], capture_output=True, text=True)
@@ -86,12 +88,7 @@ def calls(tmp_path_factory, built_fmus):
 @pytest.fixture(scope="module")
 def python_host(built_fmus):
     """Skip unless the Python FMUs carry the project's binary with a shared libpython to start."""
-    from build_python_host import shared_libpython
-
-    if not python_fmus_carry_our_binary(built_fmus):
-        pytest.skip("the Python FMUs keep pythonfmu's binary on this machine (no C compiler or not linux64)")
-    if shared_libpython() is None:
-        pytest.skip("this Python has no shared libpython (built without --enable-shared): a C host cannot start it")
+    require_python_in_c_host(python_fmus_carry_our_binary(built_fmus))
 
 
 def host_env(**extra) -> dict:
@@ -147,12 +144,9 @@ def test_fmu_loads_and_steps_in_the_c_host(host, built_fmus, tmp_path, name):
     from fmpy import simulate_fmu
 
     if name not in built_fmus:
-        pytest.skip(f"{name} was not built (no C compiler)")
+        require("cc", f"{name} was not built (no C compiler)")
     if name not in NATIVE:
-        from build_python_host import shared_libpython
-
-        if not python_fmus_carry_our_binary(built_fmus) or shared_libpython() is None:
-            pytest.skip("the Python FMUs cannot start Python in a C host on this machine (see build_fmus.py's note)")
+        require_python_in_c_host(python_fmus_carry_our_binary(built_fmus))
     start, steps, outputs, physical = CASES[name]
     proc, rows = run_host(host, built_fmus[name], start, steps, outputs, tmp_path)
     assert proc.returncode == 0, proc.stderr
@@ -188,7 +182,7 @@ def test_the_binary_compiles_without_warnings(tmp_path):
 
     cc = find_compiler()
     if cc is None:
-        pytest.skip("no C compiler")
+        require("cc", "no C compiler")
     lib = compile_binary(tmp_path / "python_host.so", cc, extra_flags=("-Werror",))
     assert lib.stat().st_size > 0
 
@@ -306,11 +300,8 @@ def test_every_fmi_function_of_a_python_fmu_from_c(calls, built_fmus, python_hos
     assert "fmi2GetReal: the slave's get_real raised TypeError: Variable with valueReference=999999" in proc.stderr
 
 
-def _valgrind(cmd, workdir, env):
-    """Run ``cmd`` under valgrind (Python's allocations through malloc, tests/c_host/valgrind.supp)."""
-    valgrind = shutil.which("valgrind")
-    if valgrind is None:
-        pytest.skip("valgrind is not installed (.ci/run installs Debian's)")
+def _valgrind(valgrind, cmd, workdir, env):
+    """Run ``cmd`` under ``valgrind`` (Python's allocations through malloc, tests/c_host/valgrind.supp)."""
     proc = subprocess.run([valgrind, f"--suppressions={HERE / 'c_host' / 'valgrind.supp'}", *cmd], capture_output=True,
                           text=True, cwd=workdir, env=dict(env, PYTHONMALLOC="malloc"), timeout=900)
     summary = re.search(r"ERROR SUMMARY: (\d+) errors from (\d+) contexts \(suppressed: (\d+) from (\d+)\)", proc.stderr)
@@ -320,24 +311,24 @@ def _valgrind(cmd, workdir, env):
     return proc
 
 
-def test_valgrind_finds_no_error_in_every_call_and_a_failed_instantiation(calls, host, built_fmus, python_host,
-                                                                         tmp_path):
-    proc = _valgrind(calls_command(calls, built_fmus["plant_maccepa"], tmp_path), tmp_path, host_env())
+def test_valgrind_finds_no_error_in_every_call_and_a_failed_instantiation(valgrind, calls, host, built_fmus,
+                                                                         python_host, tmp_path):
+    proc = _valgrind(valgrind, calls_command(calls, built_fmus["plant_maccepa"], tmp_path), tmp_path, host_env())
     assert proc.returncode == 0 and proc.stdout.endswith("ok all\n"), proc.stdout + proc.stderr[-3000:]
     fake = tmp_path / "shadow" / "numpy"
     fake.mkdir(parents=True)
     (fake / "__init__.py").write_text('__version__ = "1.2.0"\n')
-    proc = _valgrind(host_command(host, built_fmus["observer_maccepa"], {}, 1, ("P_hat",), tmp_path), tmp_path,
+    proc = _valgrind(valgrind, host_command(host, built_fmus["observer_maccepa"], {}, 1, ("P_hat",), tmp_path), tmp_path,
                      host_env(PYTHONPATH=str(fake.parent)))
     assert proc.returncode == 4 and "needs numpy>=2.1.3 but version 1.2.0 is installed" in proc.stderr
 
 
 @pytest.mark.long
 @pytest.mark.parametrize("name", OBSERVERS)
-def test_valgrind_finds_no_error_in_an_observer_run(host, built_fmus, python_host, tmp_path, name):
+def test_valgrind_finds_no_error_in_an_observer_run(valgrind, host, built_fmus, python_host, tmp_path, name):
     """numpy, scipy and filterpy loaded and used for 50 steps, then the process exits."""
     start, steps, outputs, physical = CASES[name]
-    proc = _valgrind(host_command(host, built_fmus[name], start, steps, outputs, tmp_path), tmp_path, host_env())
+    proc = _valgrind(valgrind, host_command(host, built_fmus[name], start, steps, outputs, tmp_path), tmp_path, host_env())
     got = dict(zip(outputs, (float(line.split()[1]) for line in proc.stdout.splitlines())))
     assert proc.returncode == 0 and physical(got), proc.stdout + proc.stderr[-3000:]
 

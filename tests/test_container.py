@@ -20,6 +20,7 @@ from conftest import results_table
 from orchestrator.interop.container import export_container, fmu_platforms
 from orchestrator.engine.master import Master
 from orchestrator.system.scenario import load_scenario
+from capabilities import require
 
 #: Fig. 5 with its first fault (3.8 -> 2.8 mm) at 1 s and the detector armed from 0.5 s: the observer's
 #: fault_alarm rises within 10 ms of the fault in our Gauss-Seidel run (measured), so 1.5 s show it off and on
@@ -79,11 +80,10 @@ def alarm_run(built_fmus, root, tmp_path_factory):
 @pytest.fixture(scope="module")
 def c_host(tmp_path_factory, built_fmus):
     """tests/c_host/fmi2_host.c compiled; skip where the Python FMUs cannot start Python in a C host."""
-    from build_python_host import shared_libpython
+    from capabilities import require_python_in_c_host
     from test_c_host import _compile, python_fmus_carry_our_binary
 
-    if not python_fmus_carry_our_binary(built_fmus) or shared_libpython() is None:
-        pytest.skip("the Python FMUs cannot start Python in a C host on this machine (see build_fmus.py's note)")
+    require_python_in_c_host(python_fmus_carry_our_binary(built_fmus))
     return _compile(tmp_path_factory, "fmi2_host")
 
 
@@ -179,7 +179,7 @@ def test_container_with_the_native_plant_carries_only_linux64(built_fmus, root, 
     from fmpy.validation import validate_fmu
 
     if "plant_maccepa_c" not in built_fmus:
-        pytest.skip("the native plant was not built (no C compiler)")
+        require("cc", "the native plant was not built (no C compiler)")
     master = Master(load_scenario(root / "scenarios" / "maccepa_fig5.toml", stop_time=0.1, algorithm="jacobi",
                                   fmus=[f"plant={built_fmus['plant_maccepa_c']}"]))
     fmu = export_container(master, tmp_path / "loop.fmu")

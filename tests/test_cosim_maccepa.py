@@ -1,16 +1,16 @@
 """Tier 4: full MACCEPA co-simulations through the fmpy master, against the paper and the in-process loop.
 
-The paper's numbers these tests hold the project to (issue 2's acceptance):
+The bounds these tests hold the project to (issue 2's acceptance) are ours: the paper gives no number, it says
+the pretension was "accurately estimated" and the trajectory "accurately tracked" (Fig. 5):
 
 * Fig. 5 with torque noise of variance 0.7 N^2 m^2: pretension estimate RMS
-  within 3 % at 3.8 and 2.8 mm and 4 % at 1.7 mm over [step + 2 s, next step)
-  (an independent UKF-only check gave 1.3, 1.6, 2.4 %); tracking RMS over
-  [5 s, end] within 0.5 deg (the paper: "accurately tracked").
+  within 3 % at 3.8 and 2.8 mm and 4 % at 1.7 mm over [step + 2 s, next step);
+  tracking RMS over [5 s, end] within 0.5 deg.
 * Estimate feedback off: tracking after the last fault at least 2x worse.
 * Figs. 6, 7: within 5 s of the end of every interaction, estimate back within 3 % and
   tracking back within 0.5 deg RMS (1 s window): the report's claim "recovery after pushes".
 
-The paper's claims are asserted through :mod:`orchestrator.analyses.claims`, the same code the report
+The claims are asserted through :mod:`orchestrator.analyses.claims`, the same code the report
 evaluates, with the times read from each scenario.
 """
 import json
@@ -34,7 +34,7 @@ def fig5(built_fmus, root, tmp_path_factory):
     return run_scenario(root, tmp_path_factory, "maccepa_fig5")
 
 
-def test_fig5_pretension_estimates_within_paper_bounds(fig5):
+def test_fig5_pretension_estimates_within_our_bounds(fig5):
     """3 % RMS over [2, 33) and [35, 68) s, 4 % over [70, 100) s (P = 1.7 mm), windows from the scenario's faults."""
     assert_claim(fig5[2], "maccepa_fig5", "pretension estimate")
 

@@ -3,16 +3,19 @@
 Numbers held to, and why:
 
 * Fig. 8 with the paper's EKF tuning (Q_k = 5e-11): k-hat_1 55 s after the fault
-  within 3 % of the paper's reported 5.8 N m/rad (an EKF-only check gave 5.83),
-  and still approaching the true 5.55 (its mean error falls in each of four
-  windows from fault + 5 s to the end: a k-hat_1 frozen at 5.8 fails), k-hat_2
-  within 3 % RMS of 7.8 over [2 s, end], tracking RMS over [5 s, end] within 0.5 deg.
+  within 3 % of the paper's reported 5.8 N m/rad, and still approaching the true
+  5.55 (its mean error falls in each of four windows from fault + 5 s to the end:
+  a k-hat_1 frozen at 5.8 fails), k-hat_2 within 3 % RMS of 7.8 over [2 s, end],
+  tracking RMS over [5 s, end] within 0.5 deg.
 * fast tuning (Q_k = 5e-9), against the true 5.55: within 3 % within 10 s of the
   fault and staying there, RMS error over the last 20 s within 1 %.
 * Fig. 9: after each push, tracking and both estimates back within bounds within 5 s.
 * allocation: the rigid unit's RMS torque with least squares at most 10 % of
   the run with the springs held at phi_o.
 * after the fault the stiffer unit 2 deflects more (the paper's Fig. 8 remark).
+
+The 5.8 N m/rad is the paper's; every bound (3 %, 0.5 deg, 5 s, 10 s, 1 %, 10 %) is ours: the paper says the
+output was "accurately tracked" and the estimates "coincided with expected values" (Fig. 8), with no number.
 
 The claims are asserted through :mod:`orchestrator.analyses.claims` (the report's code), with fault
 times, units and windows read from each scenario.

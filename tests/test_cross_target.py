@@ -29,6 +29,7 @@ import pytest
 
 from native_drive import ROOT, drive_native, recorded_run
 from test_native_portability import sources, standard_headers  # noqa: F401  (standard_headers is a fixture)
+from capabilities import require
 
 #: native component -> (the run whose inputs it replays, its component name in that run)
 TARGETS = {"controller_maccepa_c": ("maccepa_fig5", "controller"), "controller_spea_c": ("spea_fig8", "controller"),
@@ -44,7 +45,8 @@ def cross():
              "qemu": shutil.which("qemu-aarch64")}
     missing = [k for k, v in tools.items() if v is None]
     if missing:
-        pytest.skip(f"no {', '.join(missing)} on this machine: {INSTALL} (.ci/run does before the long tier)")
+        require("cc" if missing == ["cc"] else "cross",
+                f"no {', '.join(missing)} on this machine: {INSTALL} (.ci/run does before the long tier)")
     return tools
 
 
@@ -90,7 +92,7 @@ def replay(command, text, n_out) -> np.ndarray:
 def test_the_aarch64_build_under_qemu_gives_the_x86_64_outputs_bit_for_bit(built_fmus, cross, standard_headers,
                                                                            name, tmp_path):
     if name not in built_fmus:
-        pytest.skip(f"no C compiler: build_fmus.py skipped {name}")
+        require("cc", f"no C compiler: build_fmus.py skipped {name}")
     run, component = TARGETS[name]
     parameters, input_names, inputs, names, _ = recorded_run(run, component, STOP_TIME)
     from fmpy import read_model_description

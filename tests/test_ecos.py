@@ -27,21 +27,19 @@ import zipfile
 import numpy as np
 import pytest
 
-from orchestrator.interop.ecos import unavailable
+from capabilities import skip_unless
+from conftest import ROOT, results_table
+from orchestrator.errors import ScenarioError
+from orchestrator.interop.cross_tools import ToolClockMaster, ecos_clock
+from orchestrator.interop.ecos import parameter_set_name, run_ecos, unavailable
+from orchestrator.engine.schedule import feedthrough_outputs
+from orchestrator.system.fmi_version import fmi3_overrides
+from orchestrator.system.ssp_archive import load_ssp
+from tool_comparison import EPS, SYSTEMS, aligned, assert_identical, clock_effect, first_clock_difference, omega, phase
 
-REASON = unavailable()
-if REASON:
-    pytest.skip(REASON, allow_module_level=True)
-
-from conftest import ROOT, results_table  # noqa: E402
-from orchestrator.errors import ScenarioError  # noqa: E402
-from orchestrator.interop.cross_tools import ToolClockMaster, ecos_clock  # noqa: E402
-from orchestrator.interop.ecos import parameter_set_name, run_ecos  # noqa: E402
-from orchestrator.engine.schedule import feedthrough_outputs  # noqa: E402
-from orchestrator.system.fmi_version import fmi3_overrides  # noqa: E402
-from orchestrator.system.ssp_archive import load_ssp  # noqa: E402
-from tool_comparison import (EPS, SYSTEMS, aligned, assert_identical, clock_effect, first_clock_difference,  # noqa: E402
-                             omega, phase)
+#: the tests that run Ecos skip (before any FMU is built) where ecospy cannot run: not installed, or its engine
+#: library does not load; a failure where SFTC_REQUIRE names ``ecos`` (.ci/run). The last test runs anywhere.
+needs_ecos = skip_unless("ecos", unavailable())
 
 #: the mixed system: the plant (and scenario) FMI 2.0, the controller and observer FMI 3.0
 MIXED = {"maccepa_fig5": ("controller", "observer"), "spea_fig8": ("controller", "observer_1", "observer_2")}
@@ -80,6 +78,7 @@ def ecos_against_jacobi(interop_runs, name, stop, kind, tmp_path):
     return master, sc, ours, shown
 
 
+@needs_ecos
 @pytest.mark.parametrize("name", SYSTEMS)
 def test_ecos_runs_the_fmi3_archive_like_our_jacobi_mode_on_its_clock(built_fmus3, interop_runs, name, tmp_path):
     master, sc, ours, shown = ecos_against_jacobi(interop_runs, name, 2.0, "fmi3", tmp_path)
@@ -100,12 +99,14 @@ def test_ecos_runs_the_fmi3_archive_like_our_jacobi_mode_on_its_clock(built_fmus
     clock_effect(f"{name} Ecos's clock", ours, on_clock, k, offset, omega(master), phase(master))
 
 
+@needs_ecos
 @pytest.mark.parametrize("name, kind", [("maccepa_fig5", "mixed"), ("maccepa_fig5", "fmi2"),
                                         ("maccepa_fig5", "fmi3-python"), ("spea_fig8", "fmi3-python")])
 def test_ecos_runs_mixed_and_fmi2_archives_like_our_jacobi_mode(built_fmus3, interop_runs, name, kind, tmp_path):
     ecos_against_jacobi(interop_runs, name, 2.0, kind, tmp_path)
 
 
+@needs_ecos
 @pytest.mark.long
 @pytest.mark.parametrize("stop", [10.0, 20.0])
 @pytest.mark.parametrize("name", SYSTEMS)
@@ -122,6 +123,7 @@ def _rewritten(ssp, out, old, new):
     return out
 
 
+@needs_ecos
 def test_an_archive_binding_parameter_sets_of_two_names_is_refused_for_ecos(built_fmus3, interop_runs, tmp_path):
     _, ssp, _ = interop_runs("maccepa_fig5", 2.0, swaps("maccepa_fig5", "fmi3"))
     other = _rewritten(ssp, tmp_path / "two_sets.ssp", b'ParameterSet version="1.0" name="maccepa_fig5"',
@@ -132,6 +134,7 @@ def test_an_archive_binding_parameter_sets_of_two_names_is_refused_for_ecos(buil
         run_ecos(other)
 
 
+@needs_ecos
 def test_an_archive_starting_after_zero_is_refused_for_ecos(built_fmus3, interop_runs, tmp_path):
     _, ssp, _ = interop_runs("maccepa_fig5", 2.0, swaps("maccepa_fig5", "fmi3"))
     late = _rewritten(ssp, tmp_path / "late.ssp", b'startTime="0.0"', b'startTime="1.0"')

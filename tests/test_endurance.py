@@ -68,8 +68,10 @@ def test_a_long_run_keeps_memory_flat(root, built_fmus, tmp_path):
     """RSS at 10 min, at the end of 1 h simulated (Fig. 5 system, 1 ms) and the whole-life peak within 10 %.
 
     The compiled plant (when built) makes each step about 1.5x cheaper (benchmarks: 74 against 114 us); the
-    master, the recorder and the three Python FMUs run as always. 10 % of ~115 MiB over the 3 million
-    steps after 10 min catches a leak of 4 bytes per step. The peak is the
+    master, the recorder and the three Python FMUs run as always. The leak this catches: 10 % of the RSS at
+    10 min (116.4 MiB measured, so 11.6 MiB = 12.2e6 B) over the at least 2.94 million steps between 600 s and
+    the last sample (taken after 3540 s) is 4.15 B per step, so a leak of 5 bytes per step (14.0 MiB) fails it
+    and one of 4 (11.2 MiB) may not. The peak is the
     child's own ``VmHWM`` at exit, so it covers the end of the run -- the metrics that once loaded the
     whole results file -- which a sampler can miss; it is not ``ru_maxrss``, which on Linux includes this
     pytest process's peak (284 MiB in CI after the other long tests, against the run's own 123 MiB).

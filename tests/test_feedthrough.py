@@ -235,10 +235,9 @@ def test_get_after_set_follows_the_inputs_in_a_c_host(probe_host, built_fmus, tm
     from fmpy import platform, read_model_description, sharedLibraryExtension
     from test_c_host import host_env, python_fmus_carry_our_binary, unzip
 
-    from build_python_host import shared_libpython
+    from capabilities import require_python_in_c_host
 
-    if not python_fmus_carry_our_binary(built_fmus) or shared_libpython() is None:
-        pytest.skip("the Python FMUs cannot start Python in a C host on this machine (see build_fmus.py's note)")
+    require_python_in_c_host(python_fmus_carry_our_binary(built_fmus))
     parameters, a, b = CASES[name]
     first = FIRST_FOLLOWING.get(name, {})
     path = built_fmus[name]

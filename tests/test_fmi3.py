@@ -27,6 +27,7 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
+from capabilities import require
 
 from conftest import results_table
 from orchestrator.engine.master import Master
@@ -48,7 +49,7 @@ def builds(built_fmus, built_fmus3):
     out = {fmi: {n: paths[n] for n in NATIVE_FMUS if n in paths} for fmi, paths in ((2, built_fmus), (3, built_fmus3))}
     for fmi in (2, 3):
         if set(out[fmi]) != set(NATIVE_FMUS):
-            pytest.skip("no C compiler: the native FMUs are not built")
+            require("cc", "no C compiler: the native FMUs are not built")
     return out
 
 

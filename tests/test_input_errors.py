@@ -182,15 +182,11 @@ def test_interaction_stiffness_not_positive(built_fmus, root, tmp_path):
 def test_interaction_stiffness_above_the_spring_stiffness(built_fmus, root, tmp_path):
     """Eq. (12), upper side: k_int,d above k_s (~190 N m/rad at 3.8 mm).
 
-    The controller saturates (README, 'Choices the paper leaves open'): k_s is held at 1.25 k_int,d and
-    ``adaptation_saturated`` is true at every step. A version that refuses the value instead must name k_int_d.
+    The controller saturates, it does not refuse the value (README, 'Choices the paper leaves open'): the run
+    completes, k_s is held at 1.25 k_int,d and ``adaptation_saturated`` is true at every step.
     """
     path = _scenario(tmp_path, root, "[parameters.controller]\nk_int_d = 500.0\n")
-    try:
-        Master(load_scenario(path)).run(tmp_path / "out", progress=False)
-    except SftcError as exc:
-        assert "k_int_d" in str(exc)
-        return
+    Master(load_scenario(path)).run(tmp_path / "out", progress=False)
     df = pd.read_csv(tmp_path / "out" / "results.csv")
     assert df["controller.adaptation_saturated"].eq(1).all()
     # Eq. (17) at the floor k_s = 1.25 k_int,d = 625: k_c = 625 * 500 / (625 - 500) = 2500 N m/rad = 5 k_int,d

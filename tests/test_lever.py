@@ -127,6 +127,10 @@ def test_paper_d_c_zero_is_lossless_and_unstable_once_sampled(built_fmus):
     off = ("plant.unmodelled_friction=false", "controller.d_c=0")
     w = _radius("fig11", "off", *off)
     assert abs(w.max_real) < 1e-6
+    # the three radii below are regression values, not closed forms: what check_scenario (sftc_core.stability's
+    # eigenvalues of the sampled loop) computed for these scenarios when the test was written (commit 37baa73,
+    # numpy/scipy's LAPACK); +-5e-6 is a last-digit allowance for another LAPACK. The physics asserted is > 1.
+    assert w.spectral_radius > 1.0
     assert w.spectral_radius == pytest.approx(1.000110, abs=5e-6)
     # shaping on is further from stable and a 20x smaller step does not fix it (radius 1.0946 -> 1.0008)
     assert _radius("fig11", "on", *off).spectral_radius == pytest.approx(1.094593, abs=5e-6)

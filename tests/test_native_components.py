@@ -36,6 +36,7 @@ import glob
 import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
+from capabilities import require
 
 from orchestrator.system.contract import check_fmu
 from orchestrator.engine.fmu import load_model_description
@@ -54,7 +55,7 @@ RUNS = {"controller_maccepa_c": "maccepa_fig5", "controller_spea_c": "spea_fig8"
 def native(built_fmus):
     missing = [n for n in COMPONENTS if n not in built_fmus]
     if missing:
-        pytest.skip(f"no C compiler: build_fmus.py skipped {', '.join(missing)}")
+        require("cc", f"no C compiler: build_fmus.py skipped {', '.join(missing)}")
     return built_fmus
 
 

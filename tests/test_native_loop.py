@@ -1,5 +1,5 @@
-"""The loop with every component native (``--native``): the paper's numbers, a container FMU that runs in a C
-host with an empty environment, and campaigns.
+"""The loop with every component native (``--native``): the report's claims (their bounds ours, as in
+tests/test_cosim_maccepa.py), a container FMU that runs in a C host with an empty environment, and campaigns.
 
 * Fig. 5 (100 s) and Fig. 8 (the scenario's length) with plant, observer(s),
   controller and scenario all C twins, through our Gauss-Seidel master: every
@@ -20,6 +20,7 @@ import zipfile
 
 import pytest
 from fmpy.validation import validate_fmu
+from capabilities import require
 
 from conftest import results_table
 from cosim_runs import assert_claim
@@ -40,7 +41,7 @@ CLAIMED = ("maccepa_fig5", "spea_fig8")
 def native(built_fmus):
     missing = [n for n in NATIVE if n not in built_fmus]
     if missing:
-        pytest.skip(f"no C compiler: build_fmus.py skipped {', '.join(missing)}")
+        require("cc", f"no C compiler: build_fmus.py skipped {', '.join(missing)}")
     return built_fmus
 
 

@@ -39,6 +39,7 @@ import math
 import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
+from capabilities import require
 
 from orchestrator.engine.fmu import load_model_description
 from orchestrator.engine.master import Master
@@ -54,7 +55,7 @@ OUTPUTS = ("P_hat", "P_hat_std", "k_s_hat", "fault_alarm", "fault_severity", "fa
 @pytest.fixture(scope="module")
 def native(built_fmus):
     if NAME not in built_fmus:
-        pytest.skip(f"no C compiler: build_fmus.py skipped {NAME}")
+        require("cc", f"no C compiler: build_fmus.py skipped {NAME}")
     return built_fmus
 
 

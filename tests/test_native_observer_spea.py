@@ -45,6 +45,7 @@ from native_drive import (H, ROOT, NativeFmu, drive_native, drive_python, python
 from orchestrator.engine.fmu import load_model_description
 from orchestrator.engine.master import Master
 from orchestrator.system.scenario import load_scenario
+from capabilities import require
 
 NAME, CONTRACT = "observer_spea_unit_c", "observer_spea_unit"
 OBSERVERS = ("observer_1", "observer_2")
@@ -54,7 +55,7 @@ REL, ABS = 1e-9, 1e-12  # the issue's agreement: relative, with an absolute floo
 @pytest.fixture(scope="module")
 def native(built_fmus):
     if NAME not in built_fmus:
-        pytest.skip(f"no C compiler: build_fmus.py skipped {NAME}")
+        require("cc", f"no C compiler: build_fmus.py skipped {NAME}")
     return built_fmus
 
 

@@ -32,6 +32,7 @@ from orchestrator.engine.master import Master
 from orchestrator.analyses.metrics import tracking_rms_deg
 from orchestrator.analyses.plotting import read_results
 from orchestrator.system.scenario import load_scenario
+from capabilities import require
 
 from fmu_drive import open_loop as drive_fmu
 
@@ -42,7 +43,7 @@ STATES = ("phi_o", "phi_i", "dphi_o", "dphi_i", "alpha", "tau_i_meas")
 @pytest.fixture(scope="module")
 def plants(built_fmus):
     if "plant_maccepa_c" not in built_fmus:
-        pytest.skip("no C compiler: build_fmus.py skipped the native plant")
+        require("cc", "no C compiler: build_fmus.py skipped the native plant")
     return built_fmus["plant_maccepa"], built_fmus["plant_maccepa_c"]
 
 
@@ -227,7 +228,7 @@ def test_closed_loop_with_the_native_plant_tracks_as_with_ours(plants, root, tmp
     c2, d2 = _closed_loop(root, tmp_path / "native", fmus=[f"plant={native}"])
     ours, theirs = tracking_rms_deg(c1, d1, 5.0), tracking_rms_deg(c2, d2, 5.0)
     print(f"tracking RMS [5, 20] s: plant_maccepa {ours:.4f} deg, plant_maccepa_c {theirs:.4f} deg")
-    assert ours <= 0.5 and theirs <= 0.5  # the paper's "accurately tracked" bound
+    assert ours <= 0.5 and theirs <= 0.5  # our bound for the paper's "accurately tracked" (it gives no number)
     assert abs(ours - theirs) <= 0.1
 
 

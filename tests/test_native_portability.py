@@ -34,6 +34,7 @@ from pathlib import Path
 
 import pytest
 from fmpy import read_model_description
+from capabilities import require
 
 from native_drive import ROOT, NativeFmu
 
@@ -62,7 +63,7 @@ RUN = {"plant_maccepa_c": ("tau_i", 1.0, "phi_i"), "plant_spea_c": ("I_q", 1.0, 
 def compiler(built_fmus):
     cc = shutil.which("gcc") or shutil.which("cc")
     if cc is None or any(n not in built_fmus for n in NATIVE):
-        pytest.skip("no C compiler: build_fmus.py skipped the native FMUs")
+        require("cc", "no C compiler: build_fmus.py skipped the native FMUs")
     return cc
 
 

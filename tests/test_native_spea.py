@@ -34,6 +34,7 @@ from orchestrator.analyses.plotting import read_results
 from orchestrator.system.scenario import load_scenario
 from sftc_core.spea import PositionLoop, SpeaParams, SpeaPlant
 from sftc_core.loads import GravityLoad
+from capabilities import require
 
 from fmu_drive import open_loop
 
@@ -45,7 +46,7 @@ OUTPUTS = ("phi_o", "phi_1", "phi_2", "dphi_o", "dphi_1", "dphi_2", "I_1", "I_2"
 @pytest.fixture(scope="module")
 def plants(built_fmus):
     if "plant_spea_c" not in built_fmus:
-        pytest.skip("no C compiler: build_fmus.py skipped the native plant")
+        require("cc", "no C compiler: build_fmus.py skipped the native plant")
     return built_fmus["plant_spea"], built_fmus["plant_spea_c"]
 
 
@@ -171,7 +172,7 @@ def test_fig8_closed_loop_with_the_native_plant_is_the_same_run(plants, root, tm
     print(f"Fig. 8, 10 s: tracking RMS [2, 10] s plant_spea {ours:.6f} deg, plant_spea_c {theirs:.6f} deg; "
           f"max |phi_o difference| {np.max(np.abs(d1[:, i] - d2[:, i])):.3g} rad")
     assert c1 == c2
-    assert ours <= 0.5  # the paper's "accurately tracked" bound
+    assert ours <= 0.5  # our bound for the paper's "accurately tracked" (it gives no number)
     assert np.array_equal(d1, d2)
 
 

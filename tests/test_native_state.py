@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 
 from native_drive import H, NativeFmu
+from capabilities import require
 
 WARM = "controller_maccepa_c"
 SINE_INPUTS = ("phi_o_d", "dphi_o_d", "ddphi_o_d", "phi_o", "phi_i", "P_hat")
@@ -30,7 +31,7 @@ SINE_INPUTS = ("phi_o_d", "dphi_o_d", "ddphi_o_d", "phi_o", "phi_i", "P_hat")
 def native(built_fmus):
     names = ("controller_maccepa_c", "controller_spea_c", "scenario_maccepa_c", "scenario_spea_c", "observer_maccepa_c")
     if any(n not in built_fmus for n in names):
-        pytest.skip("no C compiler: build_fmus.py skipped the native components")
+        require("cc", "no C compiler: build_fmus.py skipped the native components")
     return built_fmus
 
 
@@ -177,7 +178,7 @@ def test_every_call_is_memory_clean(native, plants, tmp_path, name, checker):
     cc = shutil.which("gcc") or shutil.which("cc")
     valgrind = shutil.which("valgrind")
     if checker == "valgrind" and valgrind is None:
-        pytest.skip("valgrind is not installed (Debian: apt-get install valgrind)")
+        require("valgrind", "valgrind is not installed (Debian: apt-get install valgrind)")
     exe = tmp_path / "native_exercise"
     subprocess.run([cc, "-std=c99", "-O1", "-g", f"-I{Path(fmpy.__file__).parent / 'c-code'}",
                     str(Path(__file__).parent / "fixtures" / "native_exercise.c"), "-o", str(exe), "-ldl", "-lm"],
@@ -233,7 +234,7 @@ def drive_plant(fmu, name, k0, k1, first_inputs_set=False):
 @pytest.fixture(scope="module")
 def plants(built_fmus):
     if any(n not in built_fmus for n in PLANTS):
-        pytest.skip("no C compiler: build_fmus.py skipped the native plants")
+        require("cc", "no C compiler: build_fmus.py skipped the native plants")
     return built_fmus
 
 

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import pytest
 
+from capabilities import require, require_libpython
 from test_c_host import _make_venv, _valgrind, host_env
 
 pythonfmu3 = pytest.importorskip("pythonfmu3")
@@ -35,7 +36,7 @@ def compiler():
 
     cc = find_compiler()
     if cc is None:
-        pytest.skip("no C compiler on this machine (set CC or install gcc)")
+        require("cc", "no C compiler on this machine (set CC or install gcc)")
     return cc
 
 
@@ -44,10 +45,9 @@ def probe(tmp_path_factory, compiler):
     """{"ours": FMU with our binary, "theirs": the same FMU with pythonfmu3's binary}."""
     from pythonfmu3.builder import FmuBuilder
 
-    from build_python_host import host_binary, install, shared_libpython
+    from build_python_host import host_binary, install
 
-    if shared_libpython() is None:
-        pytest.skip("this Python has no shared libpython (built without --enable-shared): a C host cannot start it")
+    require_libpython()
     out = tmp_path_factory.mktemp("probe3")
     try:
         fmu = Path(FmuBuilder.build_FMU(HERE / "pyfmu3" / "sftc_probe3.py", dest=out, canGetAndSetFMUState=True,
@@ -195,11 +195,12 @@ def test_a_missing_requirement_is_an_instantiation_error_in_the_c_host(probe, ho
 
 
 @pytest.mark.long
-def test_valgrind_finds_no_error_in_the_c_host_run_and_a_failed_instantiation(probe, host3, tmp_path):
+def test_valgrind_finds_no_error_in_the_c_host_run_and_a_failed_instantiation(valgrind, probe, host3, tmp_path):
     """Every call of the C host run above (state round trip and refusals included) under valgrind (about 25 s),
     and the missing-requirement instantiation."""
-    proc = _valgrind(host3_command(host3, probe["ours"], tmp_path, 8, "-s", "-u"), tmp_path, host_env())
+    proc = _valgrind(valgrind, host3_command(host3, probe["ours"], tmp_path, 8, "-s", "-u"), tmp_path, host_env())
     assert proc.returncode == 0 and proc.stdout.endswith("state ok\nunsupported ok\n"), proc.stdout
     python = _make_venv(tmp_path / "bare", system_site_packages=False)
-    proc = _valgrind(host3_command(host3, probe["ours"], tmp_path, 1), tmp_path, host_env(SFTC_PYTHON=str(python)))
+    proc = _valgrind(valgrind, host3_command(host3, probe["ours"], tmp_path, 1), tmp_path,
+                     host_env(SFTC_PYTHON=str(python)))
     assert proc.returncode == 4 and "No module named 'numpy'" in proc.stderr

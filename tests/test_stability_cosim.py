@@ -17,6 +17,7 @@ from orchestrator.analyses.metrics import tracking_rms_deg
 from orchestrator.analyses.plotting import read_results
 from orchestrator.system.scenario import load_scenario
 from orchestrator.analyses.stability_check import check_scenario
+from capabilities import require
 
 PAPER = ["controller.J_i_d=1.9e-4"]
 
@@ -101,7 +102,7 @@ def test_check_reads_the_plant_parameters_of_a_swapped_compiled_plant(built_fmus
     radius; the swapped plant must give exactly the Python plant's report for the same overrides.
     """
     if "plant_maccepa_c" not in built_fmus:
-        pytest.skip("no C compiler: build_fmus.py skipped the native plant")
+        require("cc", "no C compiler: build_fmus.py skipped the native plant")
     sets = PAPER + ["plant.J_i=3.8e-4"]
     scen = root / "scenarios" / "maccepa_fig5.toml"
     ours = check_scenario(Master(load_scenario(scen, sets, stop_time=1.0)))
