@@ -114,7 +114,7 @@ def test_fig8_fault_moved_early_is_detected_by_unit_1_only(root, built_fmus, tmp
 @pytest.mark.long
 @pytest.mark.parametrize("scenario, n_faults", [("maccepa_fig5.toml", 2), ("spea_fig8.toml", 1)])
 def test_paper_scenario_faults_are_detected_within_half_a_second(root, built_fmus, tmp_path, scenario, n_faults):
-    # Fig. 5: faults at 33 s and 68 s (measured delays 8 and 7 ms); Fig. 8: at 45 s (measured 213 ms).
+    # Fig. 5: faults at 33 s and 68 s (measured delays 6 and 4 ms); Fig. 8: at 45 s (measured 213 ms).
     _check_detected(_run(root, built_fmus, tmp_path, scenario, [], 70.0 if n_faults == 2 else 50.0), n_faults)
 
 
