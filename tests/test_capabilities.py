@@ -9,6 +9,8 @@ import os
 import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+#: the inner runs' plugins: ours; hypothesis's, whose start-up is most of a small in-process run, blocked
+PLUGINS = ("-p", "capabilities", "-p", "no:hypothesispytest")
 
 SUITE = {
     "test_kinds": '''
@@ -56,7 +58,7 @@ def run_suite(pytester, monkeypatch, required):
         monkeypatch.delenv("SFTC_REQUIRE", raising=False)
     else:
         monkeypatch.setenv("SFTC_REQUIRE", required)
-    return pytester.runpytest("-p", "capabilities", "-rfEs")
+    return pytester.runpytest(*PLUGINS, "-rfEs")
 
 
 def test_without_sftc_require_every_capability_skip_is_a_skip_listed_with_its_capability(pytester, monkeypatch):
@@ -97,7 +99,7 @@ def test_a_required_capability_that_is_missing_fails_with_its_reason(pytester, m
 def test_a_module_skipped_for_a_required_capability_alone_fails_the_run(pytester, monkeypatch):
     pytester.makepyfile(test_module_level=SUITE["test_module_level"])
     monkeypatch.setenv("SFTC_REQUIRE", "ecos")
-    result = pytester.runpytest("-p", "capabilities")
+    result = pytester.runpytest(*PLUGINS)
     result.assert_outcomes(skipped=1)
     assert result.ret == pytest.ExitCode.TESTS_FAILED  # pytest alone: 5, no test collected
 
@@ -134,6 +136,7 @@ def test_the_projects_tests_fail_without_valgrind_on_path_or_ecospy_when_both_ar
     monkeypatch.setenv("PATH", str(empty))
     monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(fake.parent), ROOT, os.environ.get("PYTHONPATH", "")]))
     monkeypatch.setenv("SFTC_REQUIRE", required)
+    monkeypatch.setenv("PYTEST_ADDOPTS", "-p no:hypothesispytest")  # PLUGINS: the selected tests use no hypothesis
     result = pytester.runpytest_subprocess(*args, timeout=300)
     result.assert_outcomes(passed=1, errors=2)
     assert result.ret == pytest.ExitCode.TESTS_FAILED
