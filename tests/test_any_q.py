@@ -6,7 +6,7 @@ For each q: ``python3 build_fmus.py --q Q`` (the four +SPEA FMUs), ``python3 -m 
 on Fig. 8's 30 deg swing at 0.2 Hz for q = 4 and half of it for q = 2 (with q = 2 the one elastic unit carries
 the whole elastic share, and at 30 deg it runs into its 15 A current limit after the fault: measured tracking
 0.50 deg RMS; at 15 deg q = 4's smaller deflections detect the fault only after 0.55 s).
-The run is scored as the paper's runs are: ``metrics.json`` (written by ``run``) and the claims of
+The run is scored as the runs of the paper's scenarios are: ``metrics.json`` (written by ``run``) and the claims of
 ``spea_fig8_fast`` evaluated on the run (:mod:`orchestrator.analyses.claims`), every unit's columns
 found from the system (``observer_j``, ``scenario.k_j``), none assumed.
 

@@ -23,6 +23,7 @@ from pathlib import Path
 import pytest
 
 from capabilities import require, require_python_in_c_host
+from test_valgrind_suppressions import unnamed_cpython_hint
 
 HERE = Path(__file__).resolve().parent
 H = 1e-3
@@ -307,7 +308,7 @@ def _valgrind(valgrind, cmd, workdir, env):
     summary = re.search(r"ERROR SUMMARY: (\d+) errors from (\d+) contexts \(suppressed: (\d+) from (\d+)\)", proc.stderr)
     assert summary, proc.stderr[-3000:]
     assert "Invalid read" not in proc.stderr and "Invalid write" not in proc.stderr, proc.stderr[-6000:]
-    assert summary.group(1) == "0", proc.stderr[-6000:]
+    assert summary.group(1) == "0", unnamed_cpython_hint() + proc.stderr[-6000:]
     return proc
 
 

@@ -3,8 +3,8 @@
 The paper's claim checked here: with friction the controller does not model,
 inertia shaping (J_i,d = 0.5 J_i) keeps ``tau_int`` closer to ``k_int,d phi~_o``
 than no shaping (J_i,d = J_i), for k_int,d = 20 and 50 N m/rad; without that
-friction both variants deviate about equally (within a factor 1.25: what is
-left is the lever's gravity stiffness, its inertia and the pretension
+friction both variants deviate about equally (within a factor 1.25, our bound:
+what is left is the lever's gravity stiffness, its inertia and the pretension
 estimate's jitter, which both variants share).
 """
 import math

@@ -12,12 +12,26 @@ report being inside libpython is what the former rule (any Cond report whose top
 import re
 import subprocess
 import sys
+from pathlib import Path
 
 from capabilities import require, require_libpython
 
-from test_c_host import HERE
-
+HERE = Path(__file__).resolve().parent
 SOURCE = HERE / "c_host" / "python_uninit.c"
+
+
+def unnamed_cpython_hint() -> str:
+    """Why valgrind may report CPython's own errors here: "" when this Python's shared libpython keeps its symbol
+    table (the suppressions name CPython's functions), else a line that says so and what to do."""
+    from build_python_host import shared_libpython
+
+    library = shared_libpython()
+    if library is None or b"\0.symtab\0" in library.read_bytes():
+        return ""
+    return (f"{library} has no symbol table (stripped), so valgrind cannot name CPython's internal functions "
+            "(maybe_small_long, Py_INCREF, ...) and tests/c_host/valgrind.supp does not suppress CPython's own "
+            "reports: use a Python that keeps its symbols (pyenv's or python.org's build) or install its debug "
+            "symbols\n")
 
 
 def test_uninitialised_memory_passed_into_python_is_reported_through_the_suppressions(valgrind, tmp_path):
@@ -39,7 +53,7 @@ def test_uninitialised_memory_passed_into_python_is_reported_through_the_suppres
     assert proc.returncode == 0 and proc.stdout == "positive\nnot positive\n", proc.stdout + proc.stderr[-3000:]
     summary = re.search(r"ERROR SUMMARY: (\d+) errors from (\d+) contexts \(suppressed: (\d+) from (\d+)\)", proc.stderr)
     assert summary, proc.stderr[-3000:]
-    assert (summary.group(1), summary.group(2)) == ("1", "1"), proc.stderr[-6000:]
+    assert (summary.group(1), summary.group(2)) == ("1", "1"), unnamed_cpython_hint() + proc.stderr[-6000:]
     assert int(summary.group(3)) > 0  # CPython's own reports were there, and suppressed
     lines = proc.stderr.splitlines()
     first = next(i for i, line in enumerate(lines) if "Conditional jump or move depends on uninitialised value" in line)
