@@ -2,7 +2,8 @@
 (SFTC_REQUIRE unset) it stays a skip, listed with its reason; an ordinary skip is never a failure.
 
 Run through pytest's ``pytester``: a made-up suite in-process (every way a test can skip for a capability), and
-the project's own valgrind and Ecos tests in a subprocess with valgrind off PATH and ecospy mocked away.
+the project's own valgrind and Ecos tests in a subprocess (docs/testing.md's command) with valgrind off PATH and
+ecospy mocked away.
 """
 import os
 
