@@ -86,6 +86,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "time; 2 = half speed); achieved factor, lateness and overruns printed and in summary.json")
     p.add_argument("--realtime-policy", choices=("count", "stop"), default="count",
                    help="a step late for its deadline: count it and go on (default) or stop the run")
+    p.add_argument("--junit", type=Path, metavar="FILE",
+                   help="write the scenario's [expect] results as a JUnit XML file (exit 1 when one is not met)")
     p.set_defaults(func=running.run)
 
     p = sub.add_parser("export-ssp", help="write a scenario as a standard SSP archive")

@@ -86,6 +86,7 @@ def _run(args) -> int:
         set_recording(scenario, args.record_every if args.record_every is not None else scenario.record_every,
                       args.record_format or scenario.record_format, "/".join(flags))
     master = Master(scenario)
+    expectations = scenario_expectations(scenario, master)
     for component, path in scenario.fmus.items():
         print(f"component {component!r} uses {path}")
     for kind, text in master.notes:  # assumed and converted units, ignored connectors, overrides: once, here
@@ -124,7 +125,38 @@ def _run(args) -> int:
         from ..analyses.plotting import plot_run
 
         print(f"figure: {plot_run(args.out)}")
-    return 0
+    return check_expectations(expectations, master, args.out, scenario.path.stem, getattr(args, "junit", None),
+                              s["wall_time"])
+
+
+def scenario_expectations(scenario, master) -> list:
+    """The scenario's ``[expect]``, checked against what ``master`` records (an SSP archive has none)."""
+    from ..analyses.expectations import expectations_of
+
+    return expectations_of(scenario, master=master) if getattr(scenario, "expect", None) else []
+
+
+def check_expectations(expectations, master, out, name: str, junit=None, wall: float = 0.0) -> int:
+    """Evaluate the expectations on the run in ``out``, print one line each, record them in ``summary.json``,
+    write ``junit``; 1 if one is not met, else 0."""
+    if not expectations and junit is None:
+        return 0
+    from ..analyses.expectations_eval import evaluate_run, record_outcomes
+    from ..analyses.scenario_facts import scenario_values
+
+    outcomes = evaluate_run(expectations, out, scenario_values(master))
+    record_outcomes(out, outcomes)
+    for o in outcomes:
+        print(o.line(name))
+    missed = [o.name for o in outcomes if o.met is False]
+    if outcomes:
+        print(f"expectations: {sum(o.met is True for o in outcomes)} met, {len(missed)} not met, "
+              f"{sum(o.met is None for o in outcomes)} not evaluated" + (f" ({', '.join(missed)})" if missed else ""))
+    if junit is not None:
+        from ..analyses.junit import Suite, cases_of, write_junit
+
+        print(f"junit: {write_junit(junit, [Suite(name, cases_of(name, outcomes, out), wall)])}")
+    return 1 if missed else 0
 
 
 def warn_if_unstable(master) -> None:

@@ -41,7 +41,7 @@ from pathlib import Path
 from ..errors import ScenarioError
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
-TOP_KEYS = ("description", "system", "experiment", "fmus", "parameters", "rates", "feedthrough")
+TOP_KEYS = ("description", "system", "experiment", "fmus", "parameters", "rates", "feedthrough", "expect")
 EXPERIMENT_KEYS = ("stop_time", "step", "algorithm", "seed", "record", "start_time", "record_every", "record_format",
                    "loop_tolerance", "loop_max_iterations")
 RECORD_FORMATS = ("csv", "arrow")
@@ -92,6 +92,8 @@ class Scenario:
     loop_max_iterations: int = 50
     #: per replaced component, where its FMU was given (``--fmu plant=x.fmu`` or the file's ``[fmus]``)
     fmu_origins: dict = field(default_factory=dict)
+    #: the ``[expect]`` table as written (:mod:`orchestrator.analyses.expectations` reads it)
+    expect: dict = field(default_factory=dict)
 
     @property
     def n_steps(self) -> int:
@@ -167,7 +169,8 @@ def load_scenario(path, overrides=(), stop_time=None, step=None, algorithm=None,
     unknown = sorted(set(exp) - set(EXPERIMENT_KEYS))
     if unknown:
         raise ScenarioError(f"{_where(path, 'experiment')}: unknown key(s) {', '.join(unknown)}; allowed: {', '.join(EXPERIMENT_KEYS)}")
-    sc = Scenario(path=path.resolve(), system=system, description=str(data.get("description", "")))
+    sc = Scenario(path=path.resolve(), system=system, description=str(data.get("description", "")),
+                  expect=data.get("expect", {}))
     exp_where = _where(path, "experiment")
     sc.start_time = _number(exp_where, "start_time", exp.get("start_time", 0.0))
     sc.stop_time = _number(exp_where, "stop_time", exp.get("stop_time", sc.stop_time), positive=True)
