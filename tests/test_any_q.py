@@ -16,7 +16,7 @@ What is checked, and why it must hold:
 * exactly one fault, on unit 1 at 6 s, attributed to ``observer_1``, detected within the claims' 0.5 s
   (Fig. 8's fault through the same detector; the full q = 3 run detects it in 0.25 s) and no false alarm on
   the healthy units (their springs do not change);
-* the claims "tracking" (RMS <= 1 deg from 5 s), "fault detection delay" and "false alarms" are met: the
+* the claims "tracking" (RMS <= 0.5 deg from 5 s), "detection_delay" and "false_alarms" are met: the
   controller allocates the load over whatever units there are (least squares), so tracking holds for any q.
 """
 import json
@@ -26,7 +26,7 @@ import sys
 
 import pytest
 
-from orchestrator.analyses.claims import claim, evaluate
+from cosim_runs import claim_outcome
 from orchestrator.analyses.scenario_facts import Run
 from orchestrator.engine.results_io import read_results, results_in
 
@@ -87,8 +87,9 @@ def test_spea_with_q_units_from_the_command_line_is_scored(built_fmus, root, tmp
     columns, data = read_results(results_in(run_dir))
     run = Run(columns, data, metrics, scenario_values(Master(load_scenario(scenario))), STOP)
     assert run.units == list(range(1, q))
-    for what in ("tracking", "fault detection delay", "false alarms"):
-        text, met = evaluate(claim("spea_fig8_fast", what), run)
+    run.folder = run_dir
+    for what in ("tracking", "detection_delay", "false_alarms"):  # spea_fig8_fast's [expect]
+        text, met = claim_outcome(run, "spea_fig8_fast", what)
         assert met, f"q = {q}, {what}: {text}"
     if "plant_spea_c" in built_fmus:  # built where there is a C compiler
         _native_plant_is_refused(root, scenario, built_fmus["plant_spea_c"], tmp_path, q)

@@ -1,18 +1,34 @@
 """The claims can fail: each is evaluated on synthetic runs that meet it and on runs broken the way a wrong
 build would break it (an estimate frozen at the paper's 5.8, a recovery slowed to 10 s, a slow filter), and
-each reads its times from the scenario, not from constants. The same claims are asserted on the real
-co-simulations (test_cosim_*.py) and listed by the report."""
+each reads its times from the scenario, not from constants. The claims a scenario states are read from its
+``[expect]`` (``scenarios/*.toml``) and evaluated from a run folder, as ``run`` and the report do; the rest
+come from :mod:`orchestrator.analyses.claims`. The same claims are asserted on the real co-simulations
+(test_cosim_*.py) and listed by the report."""
+import json
 import math
 
 import numpy as np
 import pytest
 
-from orchestrator.analyses.claims import (FAST_CONVERGE_S, PROMPT_S, approach_errors, claim, claims_for, convergence,
-                                          evaluate)
+from cosim_runs import stated
+from orchestrator.analyses.claims import approach_errors, claim, claims_for, evaluate
+from orchestrator.analyses.expectations_eval import evaluate_run
 from orchestrator.analyses.run_metrics import compute_metrics
 from orchestrator.analyses.scenario_facts import Run, initial_estimate_offsets, match_label, model_mismatch
 
 H = 1e-3
+
+
+def _outcome(run, stem, name, folder):
+    """Expectation ``name`` of ``scenarios/<stem>.toml`` on ``run`` written as a run folder."""
+    folder.mkdir()
+    np.savetxt(folder / "results.csv", run.data, delimiter=",", header=",".join(run.columns), comments="")
+    (folder / "summary.json").write_text(json.dumps({"start_time": 0.0, "stop_time": run.stop_time, "step": H,
+                                                     "time_reached": run.end}))
+    (folder / "metrics.json").write_text(json.dumps(run.metrics))
+    (o,) = evaluate_run([stated(stem)[name]], folder, run.values)
+    print(f"{stem}::{name}: {o.text}")
+    return o
 
 
 def _spea_values(fault=45.0, stop=120.0, after=5.55):
@@ -65,18 +81,20 @@ def test_k1_still_approaching_the_true_value_passes_and_an_estimate_frozen_at_th
     assert evaluate(claim("spea_fig8", "k-hat_1 at the end of the paper's run"), instant)[1] is False
 
 
-def test_fast_tuning_is_checked_against_the_true_value_for_convergence_time_and_final_error():
+def test_fast_tuning_is_checked_against_the_true_value_for_convergence_time_and_final_error(tmp_path):
     fast = _spea_run(_first_order(2.0))
-    t_conv, final = convergence(fast)
+    conv = _outcome(fast, "spea_fig8_fast", "k1_convergence", tmp_path / "fast")
     # |k-hat - 5.55| / 5.55 < 3 % once 1.85 exp(-t/2) < 0.1665: t = 2 ln(1.85 / 0.1665) = 4.82 s
-    assert t_conv == pytest.approx(2.0 * math.log(1.85 / (0.03 * 5.55)), abs=2 * H)
-    assert final < 1e-10
-    assert evaluate(claim("spea_fig8_fast", "k-hat_1 against the true value"), fast)[1] is True
-    slow = _spea_run(_first_order(6.0))  # converges in 14.5 s > FAST_CONVERGE_S
-    assert convergence(slow)[0] > FAST_CONVERGE_S
-    assert evaluate(claim("spea_fig8_fast", "k-hat_1 against the true value"), slow)[1] is False
+    assert conv.value == pytest.approx(2.0 * math.log(1.85 / (0.03 * 5.55)), abs=2 * H) and conv.met is True
+    final = _outcome(fast, "spea_fig8_fast", "k1_final_error", tmp_path / "fast_final")
+    assert final.value < 1e-10 and final.met is True
+    slow = _spea_run(_first_order(6.0))  # converges in 6 ln(1.85 / 0.1665) = 14.5 s > the 10 s bound
+    conv = _outcome(slow, "spea_fig8_fast", "k1_convergence", tmp_path / "slow")
+    assert conv.value == pytest.approx(6.0 * math.log(1.85 / (0.03 * 5.55)), abs=2 * H) and conv.met is False
     biased = _spea_run(lambda t: np.where(t < 45.0, 7.4, 5.55 * 1.02))  # within 3 % at once, 2 % off at the end
-    assert evaluate(claim("spea_fig8_fast", "k-hat_1 against the true value"), biased)[1] is False
+    assert _outcome(biased, "spea_fig8_fast", "k1_convergence", tmp_path / "biased").met is True
+    final = _outcome(biased, "spea_fig8_fast", "k1_final_error", tmp_path / "biased_final")
+    assert final.value == pytest.approx(0.02, rel=1e-9) and final.met is False
 
 
 def _maccepa_values(pushes=(16.0, 28.0), fault=46.0, stop=60.0):
@@ -104,18 +122,17 @@ def _recovering_run(recovery, pushes=(16.0, 28.0), fault=46.0, stop=60.0):
     return Run(cols, data, compute_metrics(cols, data), _maccepa_values(pushes, fault, stop), stop)
 
 
-def test_recovery_is_asserted_within_the_claimed_five_seconds():
-    c = claim("maccepa_fig6", "recovery after pushes")
-    text, met = evaluate(c, _recovering_run(2.0))
-    assert met is True, text
-    assert "after the pushes at 16-17.5 s, 28-29.5 s end" in text
+def test_recovery_is_asserted_within_the_claimed_five_seconds(tmp_path):
+    o = _outcome(_recovering_run(2.0), "maccepa_fig6", "recovery_after_pushes", tmp_path / "quick")
+    assert o.met is True, o.text
+    assert "after the pushes at 16-17.5 s, 28-29.5 s end" in o.text and "(bound <= 5 s)" in o.text
     # broken: the recovery slowed to 10 s; the window to the next event (10.5 s) would still let it settle
-    text, met = evaluate(c, _recovering_run(10.0))
-    assert met is False, text
-    assert PROMPT_S == 5.0
+    o = _outcome(_recovering_run(10.0), "maccepa_fig6", "recovery_after_pushes", tmp_path / "slow")
+    assert o.met is False, o.text
+    assert o.value > 5.0
 
 
-def test_claims_read_fault_push_and_window_times_from_the_scenario():
+def test_claims_read_fault_push_and_window_times_from_the_scenario(tmp_path):
     run = _spea_run(_first_order(25.7, fault=30.0), fault=30.0)
     assert [f.time for f in run.faults()] == [30.0] and run.faults()[0].observer == "observer_1"
     assert claim("spea_fig8", "k-hat_1 at the end of the paper's run").needs(run) == 85.0  # fault + 55 s
@@ -124,16 +141,18 @@ def test_claims_read_fault_push_and_window_times_from_the_scenario():
     # the pushes and the next event bound each recovery window: moved pushes are read as such
     moved = _recovering_run(2.0, pushes=(10.0, 33.0), fault=46.0)
     assert moved.pushes() == [(10.0, 11.5), (33.0, 34.5)]
-    assert "10-11.5 s, 33-34.5 s" in evaluate(claim("maccepa_fig6", "recovery after pushes"), moved)[0]
+    assert "10-11.5 s, 33-34.5 s" in _outcome(moved, "maccepa_fig6", "recovery_after_pushes", tmp_path / "moved").text
     # a run shorter than the claim needs is not evaluated
     short = _spea_run(_paper_like, stop=60.0)
     assert evaluate(claim("spea_fig8", "k-hat_1 at the end of the paper's run"), short)[1] is None
 
 
 def test_bounds_are_labelled_as_ours_and_paper_quotes_as_the_papers():
-    for c in claims_for("maccepa_fig5") + claims_for("spea_fig8"):
-        assert c.bound and "our" not in c.paper, c  # the paper column quotes; the bound is ours
-        assert c.paper.startswith(('"', "(", "faults detected")), c
+    quotes = [(c.paper, c.bound) for c in claims_for("spea_fig8")]
+    quotes += [(e.paper, e.bound.text) for stem in ("maccepa_fig5", "spea_fig8") for e in stated(stem).values()]
+    for paper, bound in quotes:
+        assert bound and not paper.startswith("our"), paper  # the paper column quotes; the bound is ours
+        assert paper.startswith(('"', "(", "faults detected")), paper
 
 
 def test_model_mismatch_is_labelled():

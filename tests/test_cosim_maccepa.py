@@ -21,7 +21,6 @@ import pytest
 from orchestrator.errors import DivergenceError
 from orchestrator.engine.inprocess import run_in_process
 from orchestrator.engine.master import Master
-from orchestrator.analyses.claims import recovery_times
 from orchestrator.analyses.metrics import tracking_rms_deg
 from orchestrator.analyses.plotting import plot_run, read_results
 from orchestrator.system.scenario import load_scenario
@@ -36,7 +35,8 @@ def fig5(built_fmus, root, tmp_path_factory):
 
 def test_fig5_pretension_estimates_within_paper_bounds(fig5):
     """3 % RMS over [2, 33) and [35, 68) s, 4 % over [70, 100) s (P = 1.7 mm), windows from the scenario's faults."""
-    assert_claim(fig5[2], "maccepa_fig5", "pretension estimate")
+    assert_claim(fig5[2], "maccepa_fig5", "pretension_estimate")
+    assert_claim(fig5[2], "maccepa_fig5", "pretension_estimate_soft_spring")
 
 
 def test_fig5_tracks_within_half_a_degree(fig5):
@@ -75,8 +75,7 @@ def test_fig5_without_estimate_feedback_tracks_at_least_twice_worse(fig5, root, 
 def test_interactions_are_corrected_within_five_seconds(built_fmus, root, tmp_path_factory, name):
     """After each push of the scenario ends: tracking and estimate back within bounds within 5 s (the claim)."""
     _, _, run = run_scenario(root, tmp_path_factory, name)
-    print(f"{name}: settling after each push [s]:", [s for _, s in recovery_times(run)])
-    assert_claim(run, name, "recovery after pushes")
+    assert_claim(run, name, "recovery_after_pushes")
 
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])

@@ -24,7 +24,6 @@ import pytest
 
 from orchestrator.engine.inprocess import run_in_process
 from orchestrator.engine.master import Master
-from orchestrator.analyses.claims import convergence, recovery_times
 from orchestrator.analyses.metrics import column, rms, tracking_rms_deg
 from orchestrator.analyses.plotting import plot_run, read_results
 from orchestrator.system.scenario import load_scenario
@@ -58,8 +57,8 @@ def test_fig8_stiffer_unit_takes_more_load_after_the_fault(fig8):
 def test_fig8_fast_tuning_converges_within_seconds(built_fmus, root, tmp_path_factory):
     _, (c, d), run = run_scenario(root, tmp_path_factory, "spea_fig8_fast")
     t = d[:, 0]
-    print("fast tuning: converged (3 %) after [s], final RMS:", convergence(run))
-    assert_claim(run, "spea_fig8_fast", "k-hat_1 against the true value")
+    assert_claim(run, "spea_fig8_fast", "k1_convergence")
+    assert_claim(run, "spea_fig8_fast", "k1_final_error")
     assert rms((column(c, d, "observer_2.k_hat")[t >= 2.0] - 7.8) / 7.8) <= 0.03
     assert_claim(run, "spea_fig8_fast", "tracking")
 
@@ -93,8 +92,7 @@ def test_allocation_figures_of_readme_and_the_printed_sign(built_fmus, root, tmp
 @pytest.mark.long
 def test_fig9_interactions_are_corrected_within_five_seconds(built_fmus, root, tmp_path_factory):
     _, _, run = run_scenario(root, tmp_path_factory, "spea_fig9")
-    print("fig9 settling after each push [s], unit 1:", [s for _, s in recovery_times(run, "scenario.k_1", "observer_1.k_hat")])
-    assert_claim(run, "spea_fig9", "recovery after pushes")
+    assert_claim(run, "spea_fig9", "recovery_after_pushes")
 
 
 def test_spea_fmu_cosimulation_equals_in_process_loop(built_fmus, root, tmp_path):

@@ -99,6 +99,7 @@ def test_expect_tables_that_cannot_be_checked_are_refused_with_the_fix():
 
 def _scenario(tmp_path, root, expect):
     text = (root / "scenarios" / "maccepa_fig5.toml").read_text().replace('"../systems/', f'"{root}/systems/')
+    text = text[:text.index("[expect]")]  # the paper's claims left out: only the two below
     path = tmp_path / "fig5_expect.toml"
     path.write_text(text + "\n[expect]\n" + expect)
     return path

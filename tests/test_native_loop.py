@@ -22,8 +22,7 @@ import pytest
 from fmpy.validation import validate_fmu
 
 from conftest import results_table
-from cosim_runs import assert_claim
-from orchestrator.analyses.claims import claims_for
+from cosim_runs import assert_claim, claim_names
 from orchestrator.analyses.plotting import read_results
 from orchestrator.analyses.scenario_facts import Run
 from orchestrator.engine.master import Master
@@ -59,15 +58,16 @@ def native_runs(native, root, tmp_path_factory):
         out = tmp_path_factory.mktemp(f"{name}_native")
         master.run(out, progress=False)
         runs[name] = Run.of(master, *read_results(out / "results.csv"))
+        runs[name].folder = out  # the [expect] claims are evaluated from the run's folder
     return runs
 
 
 @pytest.mark.parametrize("name", CLAIMED)
 def test_the_all_native_loop_meets_every_claim_of_the_python_loop(native_runs, name):
-    claims = claims_for(name)
+    claims = claim_names(name)
     assert claims, name
-    for c in claims:
-        assert_claim(native_runs[name], name, c.what)
+    for what in claims:
+        assert_claim(native_runs[name], name, what)
 
 
 def test_every_component_is_native_and_none_needs_python(native, root):

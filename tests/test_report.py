@@ -5,9 +5,8 @@ import re
 import numpy as np
 import pytest
 
-from orchestrator.analyses.claims import CLAIMS, claims_for
+from orchestrator.analyses.claims import CLAIMS
 from orchestrator.analyses.run_metrics import compute_metrics
-from orchestrator.analyses.scenario_facts import Run
 
 pytest.importorskip("distributed")
 
@@ -40,15 +39,24 @@ def test_metrics_of_a_known_run():
     assert m["static_interaction_stiffness"] is None
 
 
-def test_claims_are_evaluated_on_a_run_and_every_claim_names_a_scenario_file(root):
+def test_fig5_claims_are_read_from_its_expect_table_and_every_claim_names_a_scenario_file(root, tmp_path):
+    """The synthetic run written as a run folder: Fig. 5's [expect] detection delay (0.2 s after the 4 s fault,
+    within 0.5 s) is met and its false alarms (the alarm at 2 s, before any fault) is not."""
+    from cosim_runs import stated
+
+    from orchestrator.analyses.expectations_eval import evaluate_run
+
     cols, data = _synthetic()
+    np.savetxt(tmp_path / "results.csv", data, delimiter=",", header=",".join(cols), comments="")
+    (tmp_path / "summary.json").write_text(json.dumps({"start_time": 0.0, "stop_time": 10.0, "step": 1e-3,
+                                                       "time_reached": float(data[-1, 0])}))
+    (tmp_path / "metrics.json").write_text(json.dumps(compute_metrics(cols, data)))
     values = {"scenario": {"P_initial": 3.8e-3, "P_step_times": "4.0", "P_step_values": "0.0028"}, "observer": {}}
-    run = Run(cols, data, compute_metrics(cols, data), values)
-    (detect,) = [c for c in claims_for("maccepa_fig5") if c.what == "fault detection delay"]
-    text, met = detect.evaluate(run)
-    assert text == "200 ms after the faults at 4 s (observer)" and met is True
-    (false,) = [c for c in claims_for("maccepa_fig5") if c.what == "false alarms"]
-    assert false.evaluate(run) == ("1 false alarm(s) (observer at 2.00 s)", False)
+    fig5 = stated("maccepa_fig5")
+    detect, false = evaluate_run([fig5["detection_delay"], fig5["false_alarms"]], tmp_path, values)
+    assert detect.text == "0.2 s after the faults at 4 s (observer) (bound <= 0.5 s)" and detect.met is True
+    assert detect.value == pytest.approx(0.2, abs=1e-9)
+    assert (false.text, false.met) == ("1 false alarm(s) (observer at 2.00 s) (bound == 0)", False)
     stems = {p.stem for p in (root / "scenarios").glob("*.toml")}
     assert {c.scenario for c in CLAIMS} <= stems
 
@@ -82,7 +90,7 @@ def test_quick_report_of_one_scenario_per_actuator(root, built_fmus, tmp_path, c
     assert "## maccepa_fig6" not in text
     rows = [line for line in text.splitlines() if line.startswith("| maccepa_fig5 | matched | tracking")]
     assert len(rows) == 1 and ("**met**" in rows[0] or "**not met**" in rows[0])
-    assert "| maccepa_fig5 | matched | fault detection delay |" in text and "not evaluated: needs 68.5 s" in text
+    assert "| maccepa_fig5 | matched | detection_delay |" in text and "not evaluated: needs 68.5 s" in text
 
 
 @pytest.mark.long
@@ -104,7 +112,7 @@ def test_report_quick_runs_every_scenario(root, built_fmus, tmp_path, capsys):
     rows = [line for line in text.splitlines() if line.startswith("| maccepa_fig5 | matched | tracking")]
     assert len(rows) == 1 and ("**met**" in rows[0] or "**not met**" in rows[0])
     # the detection claim needs the last fault (68 s) + 0.5 s, read from the scenario
-    assert "| maccepa_fig5 | matched | fault detection delay |" in text and "not evaluated: needs 68.5 s" in text
+    assert "| maccepa_fig5 | matched | detection_delay |" in text and "not evaluated: needs 68.5 s" in text
 
 
 @pytest.mark.long

@@ -152,7 +152,7 @@ def test_mismatch_cases_run_on_dask_and_report_where_claims_stop(tmp_path, root,
                     f'[[cases]]\nscenario = "{fig5}"\nmodels = ["k"]\npercent = [-10.0, 10.0]\n')
     c = load_campaign(path)
     assert [r["case"] for r in c.runs] == ["matched", "k -10 %", "k +10 %"]
-    (_, sets, _), = [t for r, t in zip(c.runs, c.tasks) if r["case"] == "k +10 %"]
+    (_, sets, _, _), = [t for r, t in zip(c.runs, c.tasks) if r["case"] == "k +10 %"]
     assert sorted(sets) == ["controller.k=130130.00000000001", "observer.k=130130.00000000001"]  # 118300 x 1.1
     lines = mismatch_section(tmp_path / "out", False, 2, False, lambda line: None, campaign=path)
     text = "\n".join(lines)

@@ -126,7 +126,7 @@ class Outcome:
     def record(self) -> dict:
         """Its entry in ``summary.json``."""
         return {"name": self.name, "check": self.label, "met": self.met, "value": self.value, "bound": self.bound,
-                "text": self.text}
+                "text": self.text, "paper": self.paper}
 
     def line(self, scenario: str = "") -> str:
         """``NOT MET maccepa_fig5::tracking: 0.59 deg (bound <= 0.5 deg)``."""

@@ -138,7 +138,7 @@ class _Tracking(_Check):
         self.names = ("scenario.phi_o_d", self.out)
         a = reached - e.last if e.last is not None else (e.start if e.start is not None else TRACKING_FROM)
         self.rms = Rms(a, e.end if e.end is not None else math.inf)
-        self.needs = e.end if e.end is not None else a
+        self.needs = e.end if e.end is not None else (e.last if e.last is not None else a)
         self.pushes = [(s, x + e.exclude_pushes) for s, x in facts.pushes()] if e.exclude_pushes is not None else []
 
     def add(self, t, cols) -> None:
@@ -166,12 +166,12 @@ class _EstimateRms(_Check):
         if e.start is not None or e.end is not None or e.last is not None:
             a = reached - e.last if e.last is not None else (e.start or start_time)
             z = e.end if e.end is not None else facts.stop_time
-            wins = [(a, z, z if e.end is not None else a)]
+            wins = [(a, z, z if e.end is not None else (start_time + e.last if e.last is not None else a))]
         else:
             faults = [f.time for f in facts.faults() if f.truth == self.truth]
             starts = [start_time + ESTIMATE_SKIP] + [f + ESTIMATE_SKIP for f in faults]
-            ends = [min(f, facts.stop_time) for f in faults] + [facts.stop_time]
-            wins = [(a, z, z if i < len(faults) else a + ESTIMATE_MIN_WINDOW)
+            ends = faults + [facts.stop_time]  # a window before a fault needs the run to reach that fault
+            wins = [(a, min(z, facts.stop_time), z if i < len(faults) else a + ESTIMATE_MIN_WINDOW)
                     for i, (a, z) in enumerate(zip(starts, ends))]
             if e.windows is not None:
                 missing = [w for w in e.windows if w >= len(wins)]
@@ -179,7 +179,7 @@ class _EstimateRms(_Check):
                     self.missing = f"the scenario has estimate windows 0..{len(wins) - 1}, not {missing[0]}"
                 wins = [wins[w] for w in e.windows if w < len(wins)]
         self.wins = [(a, z, Rms(a, z)) for a, z, _ in wins if a < z]
-        self.needs = max([n for a, z, n in wins if a < z] or [0.0])
+        self.needs = max([n for _, _, n in wins] or [0.0])
 
     def add(self, t, cols) -> None:
         x = cols[self.truth]

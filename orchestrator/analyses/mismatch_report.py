@@ -3,7 +3,7 @@
 Every case of the campaign runs a paper scenario with the observers' and the controller's model
 parameters moved off the plant's (or an unmodelled sensor bias, or the filters started off the true
 value). Each run is labelled matched or mismatched from its parameters
-(:func:`~.scenario_facts.match_label`) and its scenario's claims are evaluated in the worker. The
+(:func:`~.scenario_facts.match_label`) and its scenario's expectations (``[expect]``, the paper's claims) are evaluated in the worker. The
 section lists, per case, the tracking and estimate errors and the claims not met, and then, per claim
 and mismatched parameter, the smallest mismatch at which the claim stops holding.
 """
@@ -32,7 +32,7 @@ def case_table(rows: list) -> list:
     lines = ["| case | scenario | model | initial estimate | tracking RMS [deg] | estimate RMS, last window | "
              "detection delay [s] | false alarms | claims not met |", "|---|---|---|---|---|---|---|---|---|"]
     for r in sorted(rows, key=lambda r: r["run"]):
-        claims = r.get("claims") or {}
+        claims = r.get("expectations") or {}
         failed = [f"{what} ({text})" for what, (text, met) in claims.items() if met is False]
         status = "" if r.get("status") == "completed" else f"run {r.get('status')}: {str(r.get('error', ''))[:120]}"
         lines.append(f"| {r['case']} | {r['scenario']} | {r.get('model', '-')} | {r.get('initial_estimate') or 'true value'} | "
@@ -42,7 +42,7 @@ def case_table(rows: list) -> list:
 
 
 def _met(r, what):
-    return (r.get("claims") or {}).get(what, [None, None])[1]
+    return (r.get("expectations") or {}).get(what, [None, None])[1]
 
 
 def where_claims_stop(rows: list) -> list:
@@ -55,7 +55,7 @@ def where_claims_stop(rows: list) -> list:
         singles = [r for r in mine if r.get("parameter") is not None and r.get("percent") is None]
         families = list(dict.fromkeys(r["parameter"] for r in mine if r.get("percent") is not None))
         lines += [f"**{stem}**", ""]
-        for what in dict.fromkeys(w for r in mine for w in (r.get("claims") or {})):
+        for what in dict.fromkeys(w for r in mine for w in (r.get("expectations") or {})):
             held = [_met(r, what) for r in base]
             breaks, holds = [], []
             for param in families:
@@ -87,7 +87,7 @@ def mismatch_section(out: Path, quick: bool, workers: int, progress: bool, log, 
 
     log(f"mismatch campaign: {campaign}")
     res = run_sweep(campaign, out / "mismatch", workers=workers, stop_time=QUICK_STOP if quick else None,
-                    progress=progress, claims=True, plot=False)
+                    progress=progress, plot=False)
     rows = res["rows"]
     failed = sum(r.get("status") != "completed" for r in rows)
     lines = [f"## Model mismatch (`campaigns/{Path(campaign).name}`)", "", res["campaign"].description.strip(), "",

@@ -1,12 +1,17 @@
 """``python -m orchestrator report OUT``: every paper scenario, its figure and metrics, the paper's claims beside ours.
 
 Runs every ``scenarios/*.toml`` (in parallel on a Dask LocalCluster, one process per run) through
-the fmpy master, plots each, evaluates the claims of :mod:`orchestrator.analyses.claims`, and writes
+the fmpy master, plots each, evaluates its claims -- the scenario's ``[expect]``
+(:mod:`orchestrator.analyses.expectations`, in the worker) and the few that a scenario cannot state
+(:mod:`orchestrator.analyses.claims`) -- and writes
 ``OUT/report.md`` with ``OUT/<scenario>/figure.png`` next to it (plus each run's ``results.csv``,
 ``summary.json``, ``metrics.json``). ``--campaign`` adds the standard fault-size campaign
 (``campaigns/fault_size.toml``) and its conclusions. ``--quick`` stops every run at
 ``QUICK_STOP`` s (the campaign at ``QUICK_CAMPAIGN_STOP``): it checks the whole pipeline in CI,
 and marks the claims that need a longer run "not evaluated".
+
+Exit code: 1 when an evaluated claim is not met (with ``--quick``: only when a run fails, since a quick
+report checks the pipeline, not the claims), else 0. ``--junit FILE``: every claim as a JUnit test case.
 """
 from __future__ import annotations
 
@@ -39,7 +44,8 @@ def _run_scenarios(paths, out: Path, quick: bool, workers: int, log) -> dict:
         futures = {}
         for p in paths:
             stop = min(load_scenario(p).stop_time, QUICK_STOP) if quick else load_scenario(p).stop_time
-            futures[client.submit(simulate, 0, str(p), [], stop, str(out / p.stem), True, True, pure=False)] = (p, stop)
+            futures[client.submit(simulate, 0, str(p), [], stop, str(out / p.stem), True, True, (), (True, []),
+                                  pure=False)] = (p, stop)
         log(f"report: {len(futures)} scenarios on {workers} Dask worker(s), "
             f"{sum(stop for _, stop in futures.values()):.0f} s simulated in all")
         for fut in as_completed(futures):
@@ -54,26 +60,36 @@ def _run_scenarios(paths, out: Path, quick: bool, workers: int, log) -> dict:
 
 
 def _evaluate(path: Path, run_dir: Path, row: dict, stop: float) -> tuple:
-    """(figure path or None, metrics dict, model label, [(claim, text, met or None)])."""
+    """(figure path or None, metrics dict, model label, [(claim, text, met or None)]): the scenario's
+    ``[expect]`` (evaluated in the worker, read from the run's ``summary.json``), then the claims of
+    :mod:`.claims` a scenario cannot state."""
     from ..engine.master import Master
     from ..engine.results_io import read_results, results_in
-    from .claims import claims_for, evaluate
+    from .claims import Claim, claims_for, evaluate
+    from .expectations import expectations_of
     from .plotting import plot_run
     from .scenario_facts import Run, initial_estimate_offsets, match_label, scenario_values
 
     stem = path.stem
-    values = scenario_values(Master(load_scenario(path, stop_time=stop)))
+    scenario = load_scenario(path, stop_time=stop)
+    values = scenario_values(Master(scenario))
     label = match_label(values)
     offsets = initial_estimate_offsets(values)
     if offsets:
         label += "; initial estimate " + ", ".join(offsets)
+    stated = [Claim(stem, e.name, e.paper or "(no quote)", e.bound.text, None, None) for e in expectations_of(scenario)]
     if row.get("status") != "completed":
-        return None, {}, label, [(c, f"run failed: {row.get('error')}", False) for c in claims_for(stem)]
+        return None, {}, label, [(c, f"run failed: {row.get('error')}", False) for c in stated + claims_for(stem)]
     figure = plot_run(run_dir)
     metrics = json.loads((run_dir / "metrics.json").read_text(encoding="utf-8"))
-    columns, data = read_results(results_in(run_dir))  # the claims need the recorded signals at full rate
-    run = Run(columns, data, metrics, values, stop)
-    return figure, metrics, label, [(c, *evaluate(c, run)) for c in claims_for(stem)]
+    records = {r["name"]: r for r in json.loads((run_dir / "summary.json").read_text(encoding="utf-8"))
+               .get("expectations", [])}
+    results = [(c, records[c.what]["text"], records[c.what]["met"]) for c in stated]
+    if claims_for(stem):
+        columns, data = read_results(results_in(run_dir))  # these claims need the recorded signals at full rate
+        run = Run(columns, data, metrics, values, stop)
+        results += [(c, *evaluate(c, run)) for c in claims_for(stem)]
+    return figure, metrics, label, results
 
 
 def _mark(met) -> str:
@@ -162,8 +178,9 @@ def terminal_table(summary: list) -> str:
 
 
 def build_report(out, quick: bool = False, campaign: bool = False, workers: int = 2, scenarios=None,
-                 progress: bool = True, mismatch: bool = False, log=None) -> Path:
-    """Run the scenarios (and the campaigns), write ``out/report.md``; return its path.
+                 progress: bool = True, mismatch: bool = False, log=None, junit=None) -> tuple:
+    """Run the scenarios (and the campaigns), write ``out/report.md`` (and ``junit``); return ``(its path, exit
+    code)``: 1 when an evaluated claim is not met (``quick``: when a run failed), else 0.
 
     ``log(line)`` (default ``print``) receives the progress lines (with ``progress``) and, at the end,
     the claims table, met or not."""
@@ -217,4 +234,27 @@ def build_report(out, quick: bool = False, campaign: bool = False, workers: int 
     path.write_text("\n".join(head) + "\n" + "\n".join(sections) + "\n".join(camp), encoding="utf-8")
     log(terminal_table(summary))
     log(f"claims met: {met} of {len(counted)} evaluated ({len(summary) - len(counted)} not evaluated)")
-    return path
+    if junit is not None:
+        from .junit import write_junit
+
+        log(f"junit: {write_junit(junit, junit_suites(summary, out, rows))}")
+    failed_runs = [stem for stem, row in rows.items() if row.get("status") != "completed"]
+    if quick:
+        log(f"quick: this checks the pipeline (every scenario runs, its figure, metrics and claims are written), "
+            f"not the claims; {len(failed_runs)} run(s) failed" + (f" ({', '.join(failed_runs)})" if failed_runs else ""))
+        return path, 1 if failed_runs else 0
+    return path, 1 if met < len(counted) else 0
+
+
+def junit_suites(summary: list, out: Path, rows: dict) -> list:
+    """One JUnit suite per scenario, one case per claim (``stem::claim``); a failure names the run folder."""
+    from .junit import Case, Suite
+
+    suites = {}
+    for stem, _, c, text, met in summary:
+        status = "passed" if met else ("skipped" if met is None else "failure")
+        wall = rows.get(stem, {}).get("wall_time", 0.0)
+        suite = suites.setdefault(stem, Suite(stem, [], wall if wall == wall else 0.0))
+        said = text if "(bound " in text else f"{text} (bound {c.bound})"
+        suite.cases.append(Case(f"{stem}::{c.what}", status, "" if met else f"{said}; run folder {out / stem}"))
+    return list(suites.values())

@@ -14,6 +14,9 @@ A campaign file::
     [fixed]                                      # like --set, for every run
     "scenario.P_step_times" = [10.0]
 
+    [expect]                                     # every run: bounds (orchestrator.analyses.expectations)
+    tracking = { metric = "tracking_rms", bound = "<= 0.5 deg" }
+
     [parameters]                                 # grid: a list of values each
     "fault.size" = [0.1, 0.2, 0.3, 0.4, 0.5]
     "controller.k_int_d" = [30.0, 50.0]
@@ -28,6 +31,10 @@ scenario-level knobs:
 * ``fault.unit``: which +SPEA spring j fails (1..q-1; MACCEPA: must be 1);
 * ``mismatch.percent``: the controller's ``mismatch_parameters`` are set to the
   plant's values times ``1 + percent / 100`` (model mismatch).
+
+A grid or random campaign checks its runs against its own ``[expect]`` (a sweep varies the scenario, so the
+scenario's ``[expect]`` is not applied); a campaign of cases checks each run against its scenario's and its
+case's (:mod:`.cases`).
 
 Without ``fault.*`` the scenario's own fault schedule is kept; with any of
 them, the run has exactly one fault (defaults: the scenario's first fault time
@@ -45,7 +52,7 @@ from ..errors import ScenarioError
 from ..system.scenario import read_toml
 
 TOP_KEYS = ("description", "scenario", "stop_time", "sampling", "runs", "seed", "table", "mismatch_parameters",
-            "fixed", "parameters", "cases")
+            "fixed", "parameters", "cases", "expect")
 KNOBS = ("fault.size", "fault.time", "fault.unit", "mismatch.percent")
 DEFAULT_FAULT_SIZE = 0.25
 
@@ -66,6 +73,8 @@ class Campaign:
     runs: list = field(default_factory=list)
     #: sampling = "cases": per run (scenario path, --set strings, --fmu strings), see :mod:`.cases`
     tasks: list = field(default_factory=list)
+    #: the campaign's ``[expect]`` table as written (every run of a grid or random campaign)
+    expect: dict = field(default_factory=dict)
 
 
 def toml_value(value) -> str:
@@ -153,6 +162,7 @@ def load_campaign(path, runs_override: int | None = None, stop_time: float | Non
     for name in (*fixed, *params):
         _check_name(path, name)
     c.fixed = dict(fixed)
+    c.expect = _expect(path, data)
     c.swept = tuple(params)
     if c.sampling == "grid":
         c.runs = _grid(path, params)
@@ -164,6 +174,15 @@ def load_campaign(path, runs_override: int | None = None, stop_time: float | Non
     if c.sampling == "grid" and runs_override is not None:
         c.runs = c.runs[:runs_override]
     return c
+
+
+def _expect(path: Path, data: dict) -> dict:
+    """The campaign's ``[expect]``, its syntax and units checked (the signals are checked in each run)."""
+    from ..analyses.expectations import parse_expectations
+
+    table = data.get("expect", {})
+    parse_expectations(table, f"{path}: [expect]")
+    return table
 
 
 def _stop_time(path: Path, value):
@@ -183,8 +202,9 @@ def _load_cases(path: Path, data: dict, runs_override, stop_time) -> Campaign:
     c.stop_time = _stop_time(path, stop_time if stop_time is not None else data.get("stop_time"))
     if c.table not in ("csv", "parquet"):
         raise ScenarioError(f"{path}: table = {c.table!r}; use \"csv\" or \"parquet\"")
-    c.runs = [row for row, _, _, _ in tasks]
-    c.tasks = [(scenario, sets, fmus) for _, scenario, sets, fmus in tasks]
+    c.runs = [row for row, *_ in tasks]
+    c.tasks = [(scenario, sets, fmus, expect) for _, scenario, sets, fmus, expect in tasks]
+    c.expect = _expect(path, data)
     c.swept = ("percent",)
     return c
 

@@ -21,6 +21,10 @@ observers' and the controller's model parameters moved off the plant's::
     label = "torque-sensor bias +0.2 N m"
     scenario = "../scenarios/maccepa_fig5.toml"
     set = { "plant.tau_meas_bias" = 0.2 }           # plain overrides, like --set
+    expect = { bias_torque = { max_abs = "controller.tau_i", bound = "<= 20 N.m" } }   # more [expect]
+
+Every run is checked against its scenario's ``[expect]`` and its case's ``expect`` (same names replace the
+scenario's; :mod:`orchestrator.analyses.expectations`).
 
 Each run's table row carries ``case`` (the label), ``scenario`` (the file's stem), ``parameter``
 and ``percent`` (for ``models`` cases).
@@ -31,7 +35,7 @@ from pathlib import Path
 
 from ..errors import ScenarioError
 
-CASE_KEYS = ("label", "scenario", "fmus", "models", "percent", "set")
+CASE_KEYS = ("label", "scenario", "fmus", "models", "percent", "set", "expect")
 
 
 def _toml(value) -> str:
@@ -52,7 +56,8 @@ def _plant_and_models(scenario: Path, fmus: list) -> tuple:
 
 
 def load_cases(path: Path, data: dict) -> list:
-    """``[(row, scenario path, --set strings, --fmu strings)]``, one per run, from the ``[[cases]]`` tables."""
+    """``[(row, scenario path, --set strings, --fmu strings, expect)]``, one per run, from the ``[[cases]]`` tables
+    (``expect``: ``(the case's expect table, where it is written)``)."""
     cases = data.get("cases")
     if not isinstance(cases, list) or not cases or not all(isinstance(c, dict) for c in cases):
         raise ScenarioError(f"{path}: sampling = \"cases\" needs [[cases]] tables, each with scenario = \"...\"")
@@ -76,11 +81,16 @@ def load_cases(path: Path, data: dict) -> list:
             raise ScenarioError(f"{where}: set is a table of \"component.parameter\" = value")
         fixed = [f"{k}={_toml(v)}" for k, v in sets.items()]
         row = {"scenario": scenario.stem}
+        expect = case.get("expect", {})
+        from ..analyses.expectations import parse_expectations
+
+        parse_expectations(expect, f"{where} expect")  # its syntax and units now; its signals in the run
+        expect = (expect, f"{where} expect")
         models = case.get("models")
         if models is None:
             label = case.get("label") or (", ".join(f"{k} = {v}" for k, v in sets.items()) or "as the scenario")
             out.append(({**row, "case": label, "parameter": ", ".join(sets) or None, "percent": None}, scenario,
-                        fixed, fmu_args))
+                        fixed, fmu_args, expect))
             continue
         percent = case.get("percent")
         if (not isinstance(models, list) or not models or not all(isinstance(m, str) for m in models)
@@ -103,5 +113,6 @@ def load_cases(path: Path, data: dict) -> list:
                       for c, params in components.items() if name in params]
             label = case.get("label") or f"{', '.join(models)} {float(p):+g} %"
             out.append(({**row, "case": label if len(percent) == 1 or not case.get("label") else f"{label} {p:+g} %",
-                         "parameter": ", ".join(models), "percent": float(p)}, scenario, fixed + sets_p, fmu_args))
+                         "parameter": ", ".join(models), "percent": float(p)}, scenario, fixed + sets_p, fmu_args,
+                        expect))
     return out

@@ -77,14 +77,16 @@ def metrics_row(metrics: dict) -> dict:
 
 
 def simulate(index: int, scenario_path: str, overrides: list, stop_time, run_dir: str, keep_results: bool,
-             record_all: bool = False, fmus=(), claims: bool = False, cache=None) -> dict:
+             record_all: bool = False, fmus=(), expect=None, cache=None) -> dict:
     """One campaign run (executed in a worker): co-simulate, write metrics.json, return the table row.
 
-    Records only what the metrics need unless ``record_all``; removes ``results.csv`` unless ``keep_results``.
-    ``fmus``: ``component=path.fmu`` swaps. ``claims``: also evaluate the claims of the scenario's stem
-    (:mod:`orchestrator.analyses.claims`) and label the run's model matched or mismatched (row keys
-    ``claims`` -- ``{claim: [text, met]}`` -- and ``model``); records everything for that.
-    ``cache``: the caller's :class:`~orchestrator.engine.fmu.FmuCache` to reuse across its runs, or None.
+    Records only what the metrics (and the expectations) need unless ``record_all``; removes ``results.csv``
+    unless ``keep_results``. ``fmus``: ``component=path.fmu`` swaps. ``expect``: None, or ``(own, tables)``: the
+    run is checked against its scenario's ``[expect]`` if ``own`` and each ``(table, where)`` of ``tables``
+    (:mod:`orchestrator.analyses.expectations`); the row gets ``expectations`` -- ``{name: [text, met]}`` --,
+    ``expectations_not_met``, and, with ``own``, ``model`` (matched or mismatched) and ``initial_estimate``;
+    the run's ``summary.json`` records each. ``cache``: the caller's
+    :class:`~orchestrator.engine.fmu.FmuCache` to reuse across its runs, or None.
     """
     from ..engine.master import Master
     from ..analyses.run_metrics import write_metrics
@@ -97,14 +99,15 @@ def simulate(index: int, scenario_path: str, overrides: list, stop_time, run_dir
     try:
         sc = load_scenario(scenario_path, overrides, stop_time, fmus=fmus)
         master = Master(sc, cache)
-        if not record_all and not claims:
-            sc.record = _record_list(master)
+        expectations = _expectations(sc, master, expect) if expect is not None else []
+        if not record_all:
+            sc.record = list(dict.fromkeys(_record_list(master) + [n for e in expectations for n in e.signals()]))
             master.recorded = recorded_outputs(sc, master.fmus)
         result = master.run(out, progress=False)
         metrics = json.loads(write_metrics(out).read_text(encoding="utf-8"))
         row.update(metrics_row(metrics), status="completed", time_reached=result.summary["time_reached"])
-        if claims:
-            row.update(_claims_row(master, out, metrics))
+        if expect is not None:
+            row.update(_expectations_row(master, out, expectations, expect[0]))
     except Exception as exc:  # a failed run is a row, not the end of the campaign
         row.update(error=f"{type(exc).__name__}: {exc}", time_reached=getattr(exc, "time", None))
     finally:
@@ -115,16 +118,30 @@ def simulate(index: int, scenario_path: str, overrides: list, stop_time, run_dir
     return row
 
 
-def _claims_row(master, out: Path, metrics: dict) -> dict:
-    from ..analyses.claims import claims_for, evaluate
-    from ..analyses.scenario_facts import Run, initial_estimate_offsets, match_label, scenario_values
-    from ..engine.results_io import read_results, results_in
+def _expectations(scenario, master, expect) -> list:
+    """The run's expectations: its scenario's ``[expect]`` (if ``expect[0]``), then each table of ``expect[1]``."""
+    from ..analyses.expectations import expectations_of, parse_expectations, signal_dimensions
 
-    columns, data = read_results(results_in(out, purpose="no claims"))
+    own, tables = expect
+    found = {e.name: e for e in expectations_of(scenario, master=master)} if own else {}
+    units = signal_dimensions(master)
+    for table, where in tables:
+        found.update({e.name: e for e in parse_expectations(table, where, units)})
+    return list(found.values())
+
+
+def _expectations_row(master, out: Path, expectations, own: bool) -> dict:
+    from ..analyses.expectations_eval import evaluate_run, record_outcomes
+    from ..analyses.scenario_facts import initial_estimate_offsets, match_label, scenario_values
+
     values = scenario_values(master)
-    run = Run(columns, data, metrics, values, master.scenario.stop_time)
-    return {"model": match_label(values), "initial_estimate": ", ".join(initial_estimate_offsets(values)),
-            "claims": {c.what: list(evaluate(c, run)) for c in claims_for(Path(master.scenario.path).stem)}}
+    outcomes = evaluate_run(expectations, out, values)
+    record_outcomes(out, outcomes)
+    row = {"expectations": {o.name: [o.text, o.met] for o in outcomes},
+           "expectations_not_met": sum(o.met is False for o in outcomes)}
+    if own:
+        row.update(model=match_label(values), initial_estimate=", ".join(initial_estimate_offsets(values)))
+    return row
 
 
 try:
@@ -176,22 +193,22 @@ def _client(scheduler, workers: int):
 
 def run_sweep(campaign_path, out_dir, scheduler=None, workers: int = 2, runs: int | None = None,
               stop_time: float | None = None, progress: bool = True, keep_results: bool = False,
-              plot: bool = True, claims: bool = False, log=None, native: bool = False, fmi: int = 2) -> dict:
+              plot: bool = True, log=None, native: bool = False, fmi: int = 2) -> dict:
     """Run a campaign; return ``{"table": path, "figure": path or None, "rows": [...], "wall_time": s}``.
 
     ``native``: every run with the native C twins of its system's FMUs (``--native``,
     :mod:`orchestrator.system.native`), after the campaign's own FMU swaps. ``fmi=3``: every run with the FMI 3.0
     builds of those FMUs (``--fmi 3``, :mod:`orchestrator.system.fmi_version`; a campaign's own swaps kept).
 
-    ``claims``: evaluate each run's scenario claims in its worker (rows ``claims`` and ``model``); always on
-    for a campaign of named cases (``sampling = "cases"``). ``log`` (default: standard error) gets the warning
-    of a stop time before the scheduled faults.
+    Each run is checked in its worker against the campaign's ``[expect]`` and, in a campaign of named cases
+    (``sampling = "cases"``), its scenario's ``[expect]`` and its case's ``expect`` (rows ``expectations``,
+    ``expectations_not_met``, ``model``). ``log`` (default: standard error) gets the warning of a stop time
+    before the scheduled faults.
     """
     from ..engine.master import Master
     from ..system.scenario import load_scenario
 
     campaign = load_campaign(campaign_path, runs, stop_time)
-    claims = claims or campaign.sampling == "cases"
     out = Path(out_dir)
     try:
         (out / "runs").mkdir(parents=True, exist_ok=True)
@@ -199,23 +216,26 @@ def run_sweep(campaign_path, out_dir, scheduler=None, workers: int = 2, runs: in
         raise OutputError(f"cannot create {out}: {exc.strerror or exc}; choose a writable folder with --out") from None
     origins = {"stop_time": f"{campaign.path}: stop_time (or sweep --stop-time)"}
     if campaign.tasks:  # sampling = "cases": each run its own scenario, overrides and FMUs
-        tasks = [(i, run, str(scenario), sets, fmus)
-                 for i, (run, (scenario, sets, fmus)) in enumerate(zip(campaign.runs, campaign.tasks))]
+        where = f"{campaign.path}: [expect]"
+        tasks = [(i, run, str(scenario), sets, fmus, (True, [(campaign.expect, where), case_expect]))
+                 for i, (run, (scenario, sets, fmus, case_expect)) in enumerate(zip(campaign.runs, campaign.tasks))]
     else:
         fixed_sets = [f"{k}={toml_value(v)}" for k, v in campaign.fixed.items() if k not in KNOBS]
         base = base_values(Master(load_scenario(campaign.scenario, fixed_sets, campaign.stop_time, origins=origins)))
-        tasks = [(i, run, str(campaign.scenario), run_overrides(campaign, run, base), [])
+        own = (False, [(campaign.expect, f"{campaign.path}: [expect]")]) if campaign.expect else None
+        tasks = [(i, run, str(campaign.scenario), run_overrides(campaign, run, base), [], own)
                  for i, run in enumerate(campaign.runs)]
     if native or fmi == 3:
         from ..system.fmi_version import fmi3_run_overrides
         from ..system.native import native_overrides
 
         twins = {}  # (scenario, its own swaps) -> those swaps and the native twins (FMI 3.0 builds) of the others
-        for _, _, scenario, _, fmus in tasks:
+        for _, _, scenario, _, fmus, _ in tasks:
             if (scenario, tuple(fmus)) not in twins:
                 twins[scenario, tuple(fmus)] = (fmi3_run_overrides(scenario, fmus, native) if fmi == 3 else
                                                 native_overrides(scenario, fmus, origin="sweep --native"))
-        tasks = [(i, run, scenario, sets, twins[scenario, tuple(fmus)]) for i, run, scenario, sets, fmus in tasks]
+        tasks = [(i, run, scenario, sets, twins[scenario, tuple(fmus)], expect)
+                 for i, run, scenario, sets, fmus, expect in tasks]
     if tasks:  # the first run's schedule (knobs such as fault.time applied) against the stop time
         from ..analyses.event_windows import warn_missed_events
 
@@ -227,8 +247,8 @@ def run_sweep(campaign_path, out_dir, scheduler=None, workers: int = 2, runs: in
     try:
         client.register_plugin(_FmuCachePlugin())
         futures = {client.submit(_simulate_in_worker, i, scenario, sets, campaign.stop_time, str(out / "runs" / f"run_{i:04d}"),
-                                 keep_results, False, fmus, claims, pure=False): (i, run)
-                   for i, run, scenario, sets, fmus in tasks}
+                                 keep_results, False, fmus, expect, pure=False): (i, run)
+                   for i, run, scenario, sets, fmus, expect in tasks}
         from distributed import as_completed
         from tqdm import tqdm
 

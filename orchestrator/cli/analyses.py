@@ -58,18 +58,26 @@ def sweep(args) -> int:
           + (f"; figure: {res['figure']}" if res["figure"] else ""))
     for r in failed[:5]:
         print(f"  run {r['run']} failed: {r['error']}", file=sys.stderr)
-    for r in rows:  # a campaign of named cases: each run's claims, met or not
-        if r.get("claims"):
-            missed = [what for what, (_, met) in r["claims"].items() if met is False]
-            print(f"  {r['case']} [{r.get('model', '').split(' (')[0]}]: "
-                  + (f"claims not met: {', '.join(missed)}" if missed else "every evaluated claim met"))
-    return 0
+    for r in rows:  # each run's expectations, met or not
+        if r.get("expectations"):
+            missed = [what for what, (_, met) in r["expectations"].items() if met is False]
+            print(f"  run {r['run']}" + (f" {r['case']}" if r.get("case") else "")
+                  + (f" [{r['model'].split(' (')[0]}]" if r.get("model") else "") + ": "
+                  + (f"not met: {', '.join(missed)}" if missed else "every evaluated expectation met"))
+    from ..campaigns.sweep_outcome import sweep_counts, sweep_junit
+
+    counts, code = sweep_counts(rows)
+    print(counts)
+    if args.junit is not None:
+        print(f"junit: {sweep_junit(args.junit, res, out)}")
+    return code
 
 
 def report(args) -> int:
     from ..analyses.report import build_report
 
-    path = build_report(args.out, quick=args.quick, campaign=args.campaign, workers=args.workers,
-                        scenarios=args.scenario or None, progress=not args.quiet, mismatch=args.mismatch)
+    path, code = build_report(args.out, quick=args.quick, campaign=args.campaign, workers=args.workers,
+                              scenarios=args.scenario or None, progress=not args.quiet, mismatch=args.mismatch,
+                              junit=args.junit)
     print(f"report: {path}")
-    return 0
+    return code

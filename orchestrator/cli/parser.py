@@ -117,17 +117,23 @@ def build_parser() -> argparse.ArgumentParser:
                    help="FMI version of the project's FMUs (default 2); 3: every run with the FMI 3.0 builds "
                         "(build/fmus3/, `python3 build_fmus.py --fmi 3`)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--junit", type=Path, metavar="FILE",
+                   help="write every run's expectations as a JUnit XML file (exit 1: one not met; 2: a run failed)")
     p.set_defaults(func=analyses.sweep)
 
     p = sub.add_parser("report", help="run the paper's scenarios and write a report against the paper's claims")
     p.add_argument("out", type=Path, help="report folder (OUT/report.md and its figures)")
-    p.add_argument("--quick", action="store_true", help="short stop times (CI): checks the pipeline, not the claims")
+    p.add_argument("--quick", action="store_true",
+                   help="short stop times (CI): checks the pipeline, not the claims (exit 1 only when a run fails)")
     p.add_argument("--campaign", action="store_true", help="also run the standard fault-size campaign")
     p.add_argument("--mismatch", action="store_true",
                    help="also run the model-mismatch campaign (campaigns/mismatch.toml) and its table")
     p.add_argument("--workers", type=int, default=2, help="Dask workers for the scenarios and the campaign")
     p.add_argument("--scenario", action="append", help="only this scenario file (repeatable)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--junit", type=Path, metavar="FILE",
+                   help="write every claim as a JUnit XML file (exit 1 when one is not met; with --quick, when a "
+                        "run fails)")
     p.set_defaults(func=analyses.report)
 
     p = sub.add_parser("plot", help="plot a run's results")
