@@ -133,3 +133,48 @@ def test_run_exits_1_naming_the_unmet_expectation_records_each_and_writes_junit(
     assert cases["fig5_expect::angle"].is_passed
     (failure,) = cases["fig5_expect::torque"].result
     assert "N.m max |x|" in failure.message and f"run folder {out}" in failure.message
+
+
+def test_fig5_with_a_weak_interaction_stiffness_exits_1_against_its_tracking_claim(root, built_fmus, tmp_path, capsys):
+    """``--set controller.k_int_d=1`` on the shipped Fig. 5, 10 s: 0.69 deg RMS from 5 s against its 0.5 deg claim
+    (50 N m/rad, as shipped: 0.32 deg); the claims that need the faults are not evaluated. The 100 s run, and the
+    report of a copy that carries the override: the long tier's test below."""
+    from orchestrator.cli import main
+
+    rc = main(["run", str(root / "scenarios" / "maccepa_fig5.toml"), "--set", "controller.k_int_d=1",
+               "--stop-time", "10", "--out", str(tmp_path), "--quiet"])
+    text = capsys.readouterr().out
+    assert rc == 1
+    line = next(x for x in text.splitlines() if x.startswith("NOT MET maccepa_fig5::tracking: "))
+    value = float(line.split(": ")[1].split(" deg")[0])
+    assert 0.5 < value < 1.0 and line.endswith("(bound <= 0.5 deg)")
+    assert "expectations: 0 met, 1 not met, 4 not evaluated (tracking)" in text
+
+
+@pytest.mark.long
+def test_fig5_with_a_weak_interaction_stiffness_breaks_its_claim_from_run_and_from_report(root, built_fmus, tmp_path,
+                                                                                         capsys):
+    """The issue's acceptance: 100 s of Fig. 5 with k_int,d = 1 N m/rad tracks to about 0.6 deg RMS (0.612 measured)
+    against the 0.5 deg claim: ``run`` exits 1, and so does ``report --scenario`` of a copy carrying the override,
+    whose JUnit file has that one failure; every other claim of Fig. 5 is met."""
+    from junitparser import JUnitXml
+
+    from orchestrator.cli import main
+
+    fig5 = root / "scenarios" / "maccepa_fig5.toml"
+    assert main(["run", str(fig5), "--set", "controller.k_int_d=1", "--out", str(tmp_path / "run"), "--quiet"]) == 1
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    marks = {e["name"]: e["met"] for e in summary["expectations"]}
+    assert marks == {"tracking": False, "pretension_estimate": True, "pretension_estimate_soft_spring": True,
+                     "detection_delay": True, "false_alarms": True}
+    tracking = summary["expectations"][0]["value"]
+    assert math.radians(0.55) < tracking < math.radians(0.7)
+    text = fig5.read_text().replace('"../systems/', f'"{root.as_posix()}/systems/').replace("k_int_d = 50.0", "k_int_d = 1.0")
+    copy = tmp_path / "fig5_k_int_1.toml"
+    copy.write_text(text)
+    capsys.readouterr()
+    junit = tmp_path / "report.xml"
+    assert main(["report", str(tmp_path / "report"), "--scenario", str(copy), "--quiet", "--junit", str(junit)]) == 1
+    assert "NOT MET fig5_k_int_1 [matched] tracking: 0.6" in capsys.readouterr().out
+    xml = JUnitXml.fromfile(str(junit))
+    assert (xml.tests, xml.failures, xml.skipped) == (5, 1, 0)

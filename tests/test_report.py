@@ -78,10 +78,22 @@ def test_quick_report_of_one_scenario_per_actuator(root, built_fmus, tmp_path, c
     tier's test below."""
     from orchestrator.cli import main
 
+    from junitparser import JUnitXml, Skipped
+
+    junit = tmp_path / "report.xml"
     assert main(["report", str(tmp_path), "--quick", "--quiet", "--scenario", str(root / "scenarios" / "maccepa_fig5.toml"),
-                 "--scenario", str(root / "scenarios" / "spea_fig8.toml")]) == 0
+                 "--scenario", str(root / "scenarios" / "spea_fig8.toml"), "--junit", str(junit)]) == 0
     text = (tmp_path / "report.md").read_text()
     printed = capsys.readouterr().out
+    assert "quick: this checks the pipeline" in printed and "not the claims; 0 run(s) failed" in printed
+    # JUnit: a suite per scenario, a case per claim ([expect] first, then the claims of claims.py); the claims a
+    # 10 s run cannot judge are skipped
+    suites = {s.name: {c.name: c for c in s} for s in JUnitXml.fromfile(str(junit))}
+    assert list(suites["maccepa_fig5"]) == [f"maccepa_fig5::{n}" for n in (
+        "tracking", "pretension_estimate", "pretension_estimate_soft_spring", "detection_delay", "false_alarms")]
+    assert list(suites["spea_fig8"])[-1] == "spea_fig8::unit 2 deflection"
+    (skip,) = suites["maccepa_fig5"]["maccepa_fig5::detection_delay"].result
+    assert isinstance(skip, Skipped) and "not evaluated: needs 68.5 s" in skip.message
     assert re.search(r"^(met    |NOT MET) maccepa_fig5 \[matched\] tracking: ", printed, flags=re.M)
     assert re.search(r"^n/a     spea_fig8 \[matched\] k-hat_1 approaching the true value: not evaluated", printed, flags=re.M)
     for stem in ("maccepa_fig5", "spea_fig8"):

@@ -164,3 +164,42 @@ def test_mismatch_cases_run_on_dask_and_report_where_claims_stop(tmp_path, root,
     with pytest.raises(ScenarioError, match="models: 'kk' is not a Real parameter of the plant"):
         path.write_text(f'sampling = "cases"\n[[cases]]\nscenario = "{fig5}"\nmodels = ["kk"]\npercent = [1.0]\n')
         load_campaign(path)
+
+
+def test_sweep_checks_each_case_against_its_expect_exits_with_the_counts_and_writes_junit(tmp_path, root, built_fmus,
+                                                                                         capsys):
+    """Three cases of 0.5 s: the scenario's own [expect] (|phi_o| <= 90 deg: met, the pendulum starts at rest),
+    a case adding a bound the controller's torque breaks (<= 1 mN m), and a case that cannot run (a parameter the
+    plant does not have). Exit 2 (a run failed) with the counts; 1 without the failed run."""
+    import json
+
+    import pandas as pd
+    from junitparser import JUnitXml
+
+    from orchestrator.campaigns.sweep_outcome import sweep_counts
+    from orchestrator.cli import main
+
+    text = (root / "scenarios" / "maccepa_fig5.toml").read_text().replace('"../systems/', f'"{root.as_posix()}/systems/')
+    scenario = tmp_path / "fig5_short.toml"
+    scenario.write_text(text[:text.index("[expect]")] + '[expect]\nangle = { max_abs = "plant.phi_o", bound = "<= 90 deg" }\n')
+    path = tmp_path / "cases.toml"
+    path.write_text(f'sampling = "cases"\nstop_time = 0.5\n'
+                    f'[[cases]]\nlabel = "as written"\nscenario = "{scenario.as_posix()}"\n'
+                    f'[[cases]]\nlabel = "torque bound"\nscenario = "{scenario.as_posix()}"\n'
+                    f'expect = {{ torque = {{ max_abs = "controller.tau_i", bound = "<= 0.001 N.m" }} }}\n'
+                    f'[[cases]]\nlabel = "broken"\nscenario = "{scenario.as_posix()}"\nset = {{ "plant.no_such" = 1.0 }}\n')
+    out, junit = tmp_path / "out", tmp_path / "sweep.xml"
+    assert main(["sweep", str(path), "--out", str(out), "--quiet", "--junit", str(junit)]) == 2
+    printed = capsys.readouterr().out
+    assert "runs: 2 completed, 1 failed; expectations: 2 met, 1 not met (1 run(s)), 0 not evaluated" in printed
+    assert "  run 1 torque bound [matched]: not met: torque" in printed
+    xml = JUnitXml.fromfile(str(junit))
+    # 3 "run" cases (one an error) + the scenario's angle in 2 runs + the case's torque = 6 cases
+    assert (xml.tests, xml.failures, xml.errors) == (6, 1, 1)
+    names = {s.name: [c.name for c in s] for s in xml}
+    assert names["run_0001 torque bound"] == ["fig5_short::run", "fig5_short::angle", "fig5_short::torque"]
+    summary = json.loads((out / "runs" / "run_0001" / "summary.json").read_text())
+    assert [(e["name"], e["met"]) for e in summary["expectations"]] == [("angle", True), ("torque", False)]
+    rows = pd.read_csv(out / "table.csv").to_dict("records")
+    done = [{**r, "expectations": json.loads(r["expectations"])} for r in rows if r["status"] == "completed"]
+    assert sweep_counts(done)[1] == 1  # without the failed run: 1, an expectation not met
