@@ -130,7 +130,7 @@ def test_run_exits_1_naming_the_unmet_expectation_records_each_and_writes_junit(
     assert xml.tests == 2 and xml.failures == 1 and xml.errors == 0
     cases = {c.name: c for c in suites[0]}
     assert set(cases) == {"fig5_expect::angle", "fig5_expect::torque"}
-    assert cases["fig5_expect::angle"].is_passed
+    assert not cases["fig5_expect::angle"].result  # passed: no failure, error or skipped
     (failure,) = cases["fig5_expect::torque"].result
     assert "N.m max |x|" in failure.message and f"run folder {out}" in failure.message
 
