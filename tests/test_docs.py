@@ -34,7 +34,7 @@ def test_readme_and_docs_reference_only_files_in_the_repository(root):
 
     generated = ("runs/", "OUT/", "metrics.md", "report.md")
     missing = []
-    for doc in [root / "README.md", *sorted((root / "docs").glob("*.md"))]:
+    for doc in [root / "README.md", *sorted((root / "docs").glob("*.md")), *sorted((root / "docs").glob("guides/*.md"))]:
         text = doc.read_text()
         paths = {p for p in re.findall(r"(?<![<>/\w])[A-Za-z0-9_.-]+/[A-Za-z0-9_./-]*\.(?:md|png)\b", text)}
         names = set(re.findall(r"\]\(([^)#]+)\)", text)) | paths | set(re.findall(r"\b[A-Z]+\.md\b", text))
