@@ -48,9 +48,8 @@ def test_the_guide_runs_as_written_with_the_project_installed_from_its_local_pat
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", "--system-site-packages", str(venv)], check=True)
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTEST_ADDOPTS")}
-    # offline: the dependencies are those of this interpreter; the wheel is built with its setuptools
-    env.update(PATH=f"{venv / 'bin'}{os.pathsep}{env['PATH']}", PIP_NO_INDEX="1", PIP_NO_BUILD_ISOLATION="0",
-               PIP_DISABLE_PIP_VERSION_CHECK="1")
+    # the dependencies are those of this interpreter (--system-site-packages): pip fetches only the build backend
+    env.update(PATH=f"{venv / 'bin'}{os.pathsep}{env['PATH']}", PIP_DISABLE_PIP_VERSION_CHECK="1")
     for command in _commands(text):
         expected = 1 if "# exits 1" in command else 0
         proc = subprocess.run(command, shell=True, cwd=repo, env=env, capture_output=True, text=True, timeout=900)
