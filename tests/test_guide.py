@@ -55,7 +55,8 @@ def test_the_guide_runs_as_written_with_the_project_installed_from_its_local_pat
         proc = subprocess.run(command, shell=True, cwd=repo, env=env, capture_output=True, text=True, timeout=900)
         assert proc.returncode == expected, f"{command}: exit {proc.returncode}\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
         if "--set scenario.ref_amplitude=40deg" in command:  # the failure the guide quotes
-            assert "NOT MET swing::swing_at_1s: 38.6 deg at 1.5 s (bound -25 .. 25 deg)" in proc.stdout
+            quoted = re.search(r"`(NOT MET swing::swing_at_1s: .*?)`", text).group(1)
+            assert quoted in proc.stdout and "NOT MET swing::tracking: " in proc.stdout
         if command.startswith("python3 -m pytest"):
             assert "5 passed" in proc.stdout, proc.stdout[-2000:]  # 4 expectations and the cosim test
     import junitparser
