@@ -152,29 +152,25 @@ def test_fig5_with_a_weak_interaction_stiffness_exits_1_against_its_tracking_cla
 
 
 @pytest.mark.long
-def test_fig5_with_a_weak_interaction_stiffness_breaks_its_claim_from_run_and_from_report(root, built_fmus, tmp_path,
-                                                                                         capsys):
-    """The issue's acceptance: 100 s of Fig. 5 with k_int,d = 1 N m/rad tracks to about 0.6 deg RMS (0.612 measured)
-    against the 0.5 deg claim: ``run`` exits 1, and so does ``report --scenario`` of a copy carrying the override,
-    whose JUnit file has that one failure; every other claim of Fig. 5 is met."""
+def test_fig5_with_a_weak_interaction_stiffness_breaks_its_claim_in_the_report(root, built_fmus, tmp_path, capsys):
+    """The issue's acceptance: 100 s of Fig. 5 with k_int,d = 1 N m/rad tracks to about 0.6 deg RMS (0.612 measured,
+    the same from ``run --set controller.k_int_d=1``) against the 0.5 deg claim: ``report --scenario`` of a copy
+    carrying the override exits 1, and its JUnit file has that one failure; every other claim of Fig. 5 is met."""
     from junitparser import JUnitXml
 
     from orchestrator.cli import main
 
     fig5 = root / "scenarios" / "maccepa_fig5.toml"
-    assert main(["run", str(fig5), "--set", "controller.k_int_d=1", "--out", str(tmp_path / "run"), "--quiet"]) == 1
-    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
-    marks = {e["name"]: e["met"] for e in summary["expectations"]}
-    assert marks == {"tracking": False, "pretension_estimate": True, "pretension_estimate_soft_spring": True,
-                     "detection_delay": True, "false_alarms": True}
-    tracking = summary["expectations"][0]["value"]
-    assert math.radians(0.55) < tracking < math.radians(0.7)
     text = fig5.read_text().replace('"../systems/', f'"{root.as_posix()}/systems/').replace("k_int_d = 50.0", "k_int_d = 1.0")
     copy = tmp_path / "fig5_k_int_1.toml"
     copy.write_text(text)
-    capsys.readouterr()
     junit = tmp_path / "report.xml"
     assert main(["report", str(tmp_path / "report"), "--scenario", str(copy), "--quiet", "--junit", str(junit)]) == 1
     assert "NOT MET fig5_k_int_1 [matched] tracking: 0.6" in capsys.readouterr().out
+    summary = json.loads((tmp_path / "report" / "fig5_k_int_1" / "summary.json").read_text())
+    assert {e["name"]: e["met"] for e in summary["expectations"]} == {
+        "tracking": False, "pretension_estimate": True, "pretension_estimate_soft_spring": True,
+        "detection_delay": True, "false_alarms": True}
+    assert math.radians(0.55) < summary["expectations"][0]["value"] < math.radians(0.7)
     xml = JUnitXml.fromfile(str(junit))
     assert (xml.tests, xml.failures, xml.skipped) == (5, 1, 0)
