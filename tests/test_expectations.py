@@ -174,3 +174,20 @@ def test_fig5_with_a_weak_interaction_stiffness_breaks_its_claim_in_the_report(r
     assert math.radians(0.55) < summary["expectations"][0]["value"] < math.radians(0.7)
     xml = JUnitXml.fromfile(str(junit))
     assert (xml.tests, xml.failures, xml.skipped) == (5, 1, 0)
+
+
+def test_run_that_cannot_start_writes_its_junit_error_and_exits_2(root, built_fmus, tmp_path, capsys):
+    """A parameter the plant does not have: exit 2, and the JUnit file holds one error case naming the reason."""
+    from junitparser import Error, JUnitXml
+
+    from orchestrator.cli import main
+
+    junit = tmp_path / "junit.xml"
+    rc = main(["run", str(root / "scenarios" / "maccepa_fig5.toml"), "--set", "plant.no_such=1", "--out",
+               str(tmp_path / "run"), "--quiet", "--junit", str(junit)])
+    assert rc == 2
+    xml = JUnitXml.fromfile(str(junit))
+    assert (xml.tests, xml.errors) == (1, 1)
+    (case,) = [c for s in xml for c in s]
+    (error,) = case.result
+    assert case.name == "maccepa_fig5::run" and isinstance(error, Error) and "no_such" in error.message

@@ -1,4 +1,4 @@
-"""Figures of merit computed from a run's results (tracking, estimation, settling).
+"""Figures of merit computed from a run's results (tracking, estimation, interaction).
 
 All functions take the ``(columns, data)`` pair of :func:`orchestrator.analyses.plotting.read_results`.
 Times in s, angles reported in degrees, relative errors as fractions.
@@ -42,22 +42,6 @@ def relative_estimate_rms(columns, data, start: float, end: float, truth: str, e
     m = _window(t, start, end)
     x = column(columns, data, truth)[m]
     return rms((column(columns, data, estimate)[m] - x) / x)
-
-
-def settling_time(columns, data, after: float, before: float, window: float = 2.0,
-                  tracking_deg: float = 0.5, estimate_rel: float = 0.03,
-                  truth: str = "scenario.P", estimate: str = "observer.P_hat", resolution: float = 0.1):
-    """First time ``s >= after`` from which a ``window``-long span has tracking RMS and estimate RMS within bounds.
-
-    Returns ``s - after`` [s], or None if no such span fits before ``before``.
-    """
-    s = after
-    while s + window <= before + 1e-9:
-        if (tracking_rms_deg(columns, data, s, s + window) <= tracking_deg
-                and relative_estimate_rms(columns, data, s, s + window, truth, estimate) <= estimate_rel):
-            return s - after
-        s += resolution
-    return None
 
 
 def interaction_deviation(columns, data, k_int_d: float, reference: str = "scenario.phi_o_d",
