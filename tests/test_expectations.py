@@ -42,6 +42,7 @@ def test_signal_checks_equal_their_closed_forms(tmp_path):
         "at": {"value": "a.x", "at": 0.2505, "bound": "> 0.999 rad"},
         "rms": {"rms": "a.x", "from": 0.0, "to": 1.0, "bound": "<= 0.7071068 rad"},
         "settles": {"settles": "a.y", "target": 0, "within": 0.05, "by": 3.0},
+        "rms_last": {"rms": "a.x", "last": 1.0, "bound": "<= 1 rad"},
     }, UNITS, stop=4.0)
     assert out["max"].value == pytest.approx(1.0, abs=1e-12) and out["max"].met  # sin at t = 0.25 s (a sample)
     assert out["min"].value == pytest.approx(-1.0, abs=1e-12) and out["min"].met
@@ -55,6 +56,8 @@ def test_signal_checks_equal_their_closed_forms(tmp_path):
     # exp(-t) from 3 s: the largest deviation from 0 is exp(-3) = 0.0498 < 0.05
     assert out["settles"].value == pytest.approx(math.exp(-3.0), abs=1e-12) and out["settles"].met
     assert "-57.3 deg" in out["min"].text and "bound >= -60 deg" in out["min"].text
+    # the last 1 s, [3, 4] s: 1001 samples, a whole period (sum of sin^2 = 500) and sin(8 pi) = 0
+    assert out["rms_last"].value == pytest.approx(math.sqrt(500 / 1001), abs=1e-12)
 
 
 def test_a_bound_missed_by_a_little_fails_and_a_late_one_is_not_evaluated(tmp_path):

@@ -203,3 +203,23 @@ def test_sweep_checks_each_case_against_its_expect_exits_with_the_counts_and_wri
     rows = pd.read_csv(out / "table.csv").to_dict("records")
     done = [{**r, "expectations": json.loads(r["expectations"])} for r in rows if r["status"] == "completed"]
     assert sweep_counts(done)[1] == 1  # without the failed run: 1, an expectation not met
+
+
+def test_a_grid_campaigns_own_expect_is_checked_in_each_run_and_the_scenarios_is_not(tmp_path, root, built_fmus):
+    """A grid run (in this process, as a worker runs it): the campaign's [expect] is evaluated and recorded, the
+    scenario's (Fig. 5's claims) is not, and the run records the expectation's signal besides the metrics'."""
+    import json
+
+    from orchestrator.campaigns.sweep import simulate
+
+    table = {"angle": {"max_abs": "plant.phi_o", "bound": "<= 90 deg"},
+             "torque": {"max_abs": "controller.tau_i", "bound": "<= 0.001 N.m"}}
+    row = simulate(0, str(root / "scenarios" / "maccepa_fig5.toml"), [], 0.3, str(tmp_path / "run"), True,
+                   expect=(False, [(table, "grid.toml: [expect]")]))
+    assert row["status"] == "completed", row["error"]
+    assert {k: met for k, (_, met) in row["expectations"].items()} == {"angle": True, "torque": False}
+    assert row["expectations_not_met"] == 1 and "model" not in row
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert [e["name"] for e in summary["expectations"]] == ["angle", "torque"]
+    header = (tmp_path / "run" / "results.csv").read_text().split("\n", 1)[0].split(",")
+    assert "plant.phi_o" in header and "controller.tau_i" in header and "plant.alpha" not in header

@@ -250,19 +250,17 @@ def _one(name: str, spec, where: str, units) -> Expectation:
         raise ScenarioError(f"{where}: missing bound = \"<= X unit\" (or \">= X\", \"A .. B unit\")")
     if dimension is None:  # the signal's unit is not known yet: taken from the bound as written
         dimension = _dimension_of(spec.get("bound") or spec.get("within"), where)
+    within = None
     if kind == "settles":
         within = parse_quantity(spec["within"], dimension, f"{where} within")
         bound = Bound(None, abs(within.si), False, False, within.unit, within.factor, f"within {within.text}")
     else:
         bound = parse_bound(spec["bound"], dimension, f"{where} bound")
     target = parse_quantity(spec["target"], dimension, f"{where} target") if "target" in spec else None
-    within = None
     if kind == "metric" and what == "convergence_time":
         if "within" not in spec:
             raise ScenarioError(f"{where}: metric = \"convergence_time\" needs within = \"3 %\" (relative error)")
         within = parse_quantity(spec["within"], "1", f"{where} within")
-    elif kind == "settles":
-        within = parse_quantity(spec["within"], dimension, f"{where} within")
     windows = spec.get("windows")
     if windows is not None and (not isinstance(windows, list) or not all(isinstance(w, int) and not isinstance(w, bool)
                                                                           and w >= 0 for w in windows)):
@@ -272,7 +270,7 @@ def _one(name: str, spec, where: str, units) -> Expectation:
     for key, value in (("estimate", spec.get("estimate")), ("paper", spec.get("paper"))):
         if value is not None and not isinstance(value, str):
             raise ScenarioError(f"{where}: {key} = {value!r}: give a string")
-    return Expectation(name, kind if kind != "metric" else "metric", what, bound, where,
+    return Expectation(name, kind, what, bound, where,
                        start=times.get("from"), end=times.get("to"), last=times.get("last"), at=times.get("at"),
                        target=target, by=times.get("by"), within=within, estimate=spec.get("estimate"),
                        windows=tuple(windows) if windows is not None else None,

@@ -67,7 +67,10 @@ class _Signal(_Check):
         self.names = (e.what,)
         a = reached - e.last if e.last is not None else (e.start if e.start is not None else -math.inf)
         self.a, self.z = a, e.end if e.end is not None else math.inf
-        self.needs = {"value": e.at, "settles": e.by}.get(e.kind) or (e.end if e.end is not None else max(a, 0.0))
+        if e.kind in ("value", "settles"):
+            self.needs = e.at if e.kind == "value" else e.by
+        else:  # a window's end; with last = S, a run at least S long
+            self.needs = e.end if e.end is not None else (start_time + e.last if e.last is not None else max(a, 0.0))
         self.v = None
         self.prev = None  # (t, x) of the last row: value-at-t interpolates across chunks
         self.rms = Rms(self.a, self.z)
@@ -374,8 +377,11 @@ def evaluate_run(expectations, run_dir, values=None) -> list:
                         c.add(t, cols)
     for name, c in checks.items():
         out[name] = c.result()
-    return [Outcome(e.name, out[e.name][2] if out[e.name][2] is None else bool(out[e.name][2]), out[e.name][0],
-                    out[e.name][1], e.bound.text, e.paper, e.label) for e in expectations]
+    outcomes = []
+    for e in expectations:
+        value, text, met = out[e.name]
+        outcomes.append(Outcome(e.name, None if met is None else bool(met), value, text, e.bound.text, e.paper, e.label))
+    return outcomes
 
 
 def record_outcomes(run_dir, outcomes) -> None:

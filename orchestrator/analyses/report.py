@@ -84,7 +84,8 @@ def _evaluate(path: Path, run_dir: Path, row: dict, stop: float) -> tuple:
     metrics = json.loads((run_dir / "metrics.json").read_text(encoding="utf-8"))
     records = {r["name"]: r for r in json.loads((run_dir / "summary.json").read_text(encoding="utf-8"))
                .get("expectations", [])}
-    results = [(c, records[c.what]["text"], records[c.what]["met"]) for c in stated]
+    # the table has a column for the bound: the measured text without it
+    results = [(c, records[c.what]["text"].rsplit(" (bound ", 1)[0], records[c.what]["met"]) for c in stated]
     if claims_for(stem):
         columns, data = read_results(results_in(run_dir))  # these claims need the recorded signals at full rate
         run = Run(columns, data, metrics, values, stop)
