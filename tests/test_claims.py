@@ -130,6 +130,9 @@ def test_recovery_is_asserted_within_the_claimed_five_seconds(tmp_path):
     o = _outcome(_recovering_run(10.0), "maccepa_fig6", "recovery_after_pushes", tmp_path / "slow")
     assert o.met is False, o.text
     assert o.value > 5.0
+    # a run that stops before the pushes (report --quick): not evaluated, with the time it needs
+    o = _outcome(_recovering_run(2.0, stop=10.0), "maccepa_fig6", "recovery_after_pushes", tmp_path / "short")
+    assert (o.met, o.text) == (None, "not evaluated: needs 35.5 s, the run stopped at 9.999 s")
 
 
 def test_claims_read_fault_push_and_window_times_from_the_scenario(tmp_path):

@@ -242,7 +242,7 @@ class _Recovery(_Check):
         events = facts.events() + [facts.stop_time]
         self.pushes = []
         for s, x in facts.pushes():
-            nxt = min(v for v in events if v > s)
+            nxt = min((v for v in events if v > s), default=x)  # a push after the run's end: no window
             n = max(0, int(math.floor((nxt - x) / RESOLUTION + 1e-9)))
             self.pushes.append(((s, x), nxt, np.zeros(n), np.zeros(n), np.zeros((len(self.pairs), n))))
         ends = [x for (_, x), *_ in self.pushes]
