@@ -20,11 +20,17 @@ H = 1e-3
 
 
 def _outcome(run, stem, name, folder):
-    """Expectation ``name`` of ``scenarios/<stem>.toml`` on ``run`` written as a run folder."""
+    """Expectation ``name`` of ``scenarios/<stem>.toml`` on ``run`` written as a run folder (an Arrow stream, as
+    ``--record-format arrow`` writes; quicker to write than a CSV)."""
+    import pyarrow as pa
+    import pyarrow.ipc as ipc
+
     folder.mkdir()
-    np.savetxt(folder / "results.csv", run.data, delimiter=",", header=",".join(run.columns), comments="")
+    table = pa.table({c: run.data[:, j] for j, c in enumerate(run.columns)})
+    with ipc.new_stream(str(folder / "results.arrows"), table.schema) as writer:
+        writer.write_table(table)
     (folder / "summary.json").write_text(json.dumps({"start_time": 0.0, "stop_time": run.stop_time, "step": H,
-                                                     "time_reached": run.end}))
+                                                     "time_reached": run.end, "results": "results.arrows"}))
     (folder / "metrics.json").write_text(json.dumps(run.metrics))
     (o,) = evaluate_run([stated(stem)[name]], folder, run.values)
     print(f"{stem}::{name}: {o.text}")
