@@ -208,8 +208,8 @@ def parse_time(value, where: str) -> float:
 def parse_expectations(table, where: str, units=None) -> list:
     """The :class:`Expectation` list of an ``[expect]`` table; ``where`` names it (``FILE: [expect]``).
 
-    ``units``: ``{signal: SI dimension}`` of the recorded signals, to check each signal's name and bound unit
-    before the run; None leaves that to :func:`check_signals`."""
+    ``units``: ``{signal: SI dimension}`` of the recorded signals (:func:`signal_dimensions`), to check each
+    signal's name and bound unit before the run; None checks the syntax only (a campaign file before its runs)."""
     if not isinstance(table, dict):
         raise ScenarioError(f"{where}: write [expect] as a table of name = {{ ... }} entries")
     return [_one(name, spec, f"{where} {name}", units) for name, spec in table.items()]

@@ -3,7 +3,8 @@
 Commands
 --------
 run SCENARIO --out DIR     co-simulate a scenario (.toml) or an SSP archive (.ssp), write DIR/results.csv,
-                           DIR/summary.json, DIR/metrics.json (--fmu COMPONENT=PATH swaps a component's FMU;
+                           DIR/summary.json, DIR/metrics.json, check the scenario's [expect] (exit 1 when one
+                           is not met; --junit FILE writes them as JUnit XML) (--fmu COMPONENT=PATH swaps a component's FMU;
                            --native the C twins, --fmi 3 the FMI 3.0 builds of build/fmus3;
                            a DIR with results is refused unless --overwrite)
 export-ssp SCENARIO --out FILE.ssp   write the scenario as a standard SSP archive (SSD, FMUs, parameter bindings, 1 ms step)
