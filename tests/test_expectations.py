@@ -194,3 +194,41 @@ def test_run_that_cannot_start_writes_its_junit_error_and_exits_2(root, built_fm
     (case,) = [c for s in xml for c in s]
     (error,) = case.result
     assert case.name == "maccepa_fig5::run" and isinstance(error, Error) and "no_such" in error.message
+
+
+def test_expectations_are_evaluated_in_bounded_memory_and_across_chunk_boundaries(tmp_path):
+    """The synthetic run of test_bounded_memory (Arrow stream, 12 columns) at 300,000 and 1,200,000 rows: the
+    peak traced memory of evaluating signal checks and a metric stays within 15 % (chunks, not the run), and a
+    value between the last row of one chunk and the first of the next is their mean."""
+    import tracemalloc
+
+    from test_bounded_memory import COLUMNS, _block, _write_arrow
+
+    from orchestrator.engine.results_io import CHUNK_ROWS
+
+    at = (CHUNK_ROWS - 0.5) * H  # between rows CHUNK_ROWS - 1 (chunk 0) and CHUNK_ROWS (chunk 1)
+    table = {"tau": {"max_abs": "controller.tau_i", "bound": "<= 10 N.m"},
+             "at": {"value": "plant.phi_o", "at": at, "bound": "-1 .. 1 rad"},
+             "rms": {"rms": "plant.phi_o", "from": 10.0, "bound": "<= 1 rad"},
+             "tracking": {"metric": "tracking_rms", "bound": "<= 5 deg"}}
+    units = {"controller.tau_i": "kg.m2.s-2", "plant.phi_o": "rad"}
+    peaks = {}
+    for n in (300_000, 1_200_000):
+        run = tmp_path / f"run_{n}"
+        run.mkdir()
+        _write_arrow(run / "results.arrows", n)
+        (run / "summary.json").write_text(json.dumps({"start_time": 0.0, "stop_time": (n - 1) * H, "step": H,
+                                                     "time_reached": (n - 1) * H, "results": "results.arrows"}))
+        (run / "metrics.json").write_text("{}")
+        tracemalloc.start()
+        try:
+            out = {o.name: o for o in evaluate_run(parse_expectations(table, "t.toml: [expect]", units), run)}
+            peaks[n] = tracemalloc.get_traced_memory()[1]
+        finally:
+            tracemalloc.stop()
+        assert all(o.met for o in out.values()), [o.text for o in out.values()]
+    print(f"peak traced: {peaks[300_000] / 2**20:.1f} MiB (300,000 rows), {peaks[1_200_000] / 2**20:.1f} MiB "
+          f"(1,200,000 rows, {1_200_000 * len(COLUMNS) * 8 / 2**20:.0f} MiB as float64)")
+    assert peaks[1_200_000] <= 1.15 * peaks[300_000]
+    rows = _block(CHUNK_ROWS - 1, 2)[:, COLUMNS.index("plant.phi_o")]
+    assert out["at"].value == pytest.approx(0.5 * (rows[0] + rows[1]), abs=1e-15)
