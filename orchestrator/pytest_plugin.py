@@ -104,8 +104,14 @@ class ScenarioFile(pytest.File):
         from .analyses.expectations import parse_expectations
         from .system.scenario import read_toml
 
-        data = read_toml(self.path, "scenario", "a .toml scenario")
-        for e in parse_expectations(data["expect"], f"{self.path}: [expect]"):
+        from sftc_core.errors import SftcError
+
+        try:
+            data = read_toml(self.path, "scenario", "a .toml scenario")
+            expectations = parse_expectations(data["expect"], f"{self.path}: [expect]")
+        except SftcError as exc:  # the message says what to fix; no traceback
+            raise self.CollectError(str(exc)) from None
+        for e in expectations:
             item = ExpectationItem.from_parent(self, name=e.name)
             item.add_marker(pytest.mark.xdist_group(self.path.stem))
             yield item

@@ -40,6 +40,12 @@ def test_plugin_collects_one_item_per_expectation_runs_each_scenario_once_and_re
                                  "2/4 tests collected (2 deselected)*"])
     idle = user_repo.runpytest_subprocess(*PLUGIN, "scenarios", "--collect-only", "-q")
     assert idle.ret == pytest.ExitCode.NO_TESTS_COLLECTED
+    # a bound that cannot be read is a collection error that says what to fix
+    (user_repo.path / "scenarios" / "fig_b.toml").write_text(
+        (user_repo.path / "scenarios" / "fig_b.toml").read_text().replace('"<= 90 deg"', '"90 deg"'))
+    broken = user_repo.runpytest_subprocess(*PLUGIN, "--sftc-scenarios", "scenarios", "--collect-only", "-q")
+    broken.stdout.fnmatch_lines(["*fig_b.toml: [[]expect[]] angle bound: bound = '90 deg': say how it compares*"])
+    assert broken.ret == pytest.ExitCode.INTERRUPTED
 
 
 def test_plugin_with_two_xdist_workers_keeps_a_scenarios_items_on_one(user_repo):
