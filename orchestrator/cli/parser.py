@@ -3,7 +3,8 @@
 Commands
 --------
 run SCENARIO --out DIR     co-simulate a scenario (.toml) or an SSP archive (.ssp), write DIR/results.csv,
-                           DIR/summary.json, DIR/metrics.json (--fmu COMPONENT=PATH swaps a component's FMU;
+                           DIR/summary.json, DIR/metrics.json, check the scenario's [expect] (exit 1 when one
+                           is not met; --junit FILE writes them as JUnit XML) (--fmu COMPONENT=PATH swaps a component's FMU;
                            --native the C twins, --fmi 3 the FMI 3.0 builds of build/fmus3;
                            a DIR with results is refused unless --overwrite)
 export-ssp SCENARIO --out FILE.ssp   write the scenario as a standard SSP archive (SSD, FMUs, parameter bindings, 1 ms step)
@@ -86,6 +87,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "time; 2 = half speed); achieved factor, lateness and overruns printed and in summary.json")
     p.add_argument("--realtime-policy", choices=("count", "stop"), default="count",
                    help="a step late for its deadline: count it and go on (default) or stop the run")
+    p.add_argument("--junit", type=Path, metavar="FILE",
+                   help="write the scenario's [expect] results as a JUnit XML file (exit 1 when one is not met)")
     p.set_defaults(func=running.run)
 
     p = sub.add_parser("export-ssp", help="write a scenario as a standard SSP archive")
@@ -115,17 +118,23 @@ def build_parser() -> argparse.ArgumentParser:
                    help="FMI version of the project's FMUs (default 2); 3: every run with the FMI 3.0 builds "
                         "(build/fmus3/, `python3 build_fmus.py --fmi 3`)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--junit", type=Path, metavar="FILE",
+                   help="write every run's expectations as a JUnit XML file (exit 1: one not met; 2: a run failed)")
     p.set_defaults(func=analyses.sweep)
 
     p = sub.add_parser("report", help="run the paper's scenarios and write a report against the paper's claims")
     p.add_argument("out", type=Path, help="report folder (OUT/report.md and its figures)")
-    p.add_argument("--quick", action="store_true", help="short stop times (CI): checks the pipeline, not the claims")
+    p.add_argument("--quick", action="store_true",
+                   help="short stop times (CI): checks the pipeline, not the claims (exit 1 only when a run fails)")
     p.add_argument("--campaign", action="store_true", help="also run the standard fault-size campaign")
     p.add_argument("--mismatch", action="store_true",
                    help="also run the model-mismatch campaign (campaigns/mismatch.toml) and its table")
     p.add_argument("--workers", type=int, default=2, help="Dask workers for the scenarios and the campaign")
     p.add_argument("--scenario", action="append", help="only this scenario file (repeatable)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--junit", type=Path, metavar="FILE",
+                   help="write every claim as a JUnit XML file (exit 1 when one is not met; with --quick, when a "
+                        "run fails)")
     p.set_defaults(func=analyses.report)
 
     p = sub.add_parser("plot", help="plot a run's results")
