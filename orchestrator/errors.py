@@ -65,8 +65,22 @@ class FmuStepError(SimulationError):
 
 
 class FmuTerminated(SimulationError):
-    """An FMI 3.0 FMU's ``fmi3DoStep`` set ``terminateSimulation`` (it asks to end the run) or returned early
-    although the master allows no early return."""
+    """An FMI 3.0 FMU's ``fmi3DoStep`` returned early although the master allows no early return (its
+    ``terminateSimulation`` ends the run normally: :class:`FmuEnded`)."""
+
+
+class FmuEnded(OrchestratorError):
+    """Not a failure: an FMU ended the simulation itself (FMI 2.0 ``fmi2Discard`` with ``fmi2Terminated`` true,
+    FMI 3.0 ``terminateSimulation``) in the step from ``time``; the master ends the run normally there.
+
+    ``message``: the FMU's last log message ('' if none); ``last_successful_time``: the FMU's
+    ``fmi2LastSuccessfulTime`` / ``lastSuccessfulTime`` (None when it gives none).
+    """
+
+    def __init__(self, component: str, time: float, message: str = "", last_successful_time: float | None = None):
+        super().__init__(f"component {component!r} ended the simulation in the step from t = {time:.6g} s")
+        self.component, self.time, self.message = component, time, message
+        self.last_successful_time = last_successful_time
 
 
 class DivergenceError(SimulationError):

@@ -1,17 +1,21 @@
 """The master's FMI 3.0 specifics: ``fmi3DoStep`` ending the run, and ``--fmi 3`` choosing the FMI 3.0 builds.
 
-An FMI 3.0 FMU that ends the run from ``fmi3DoStep``: terminateSimulation, and an early return not allowed.
+An FMI 3.0 FMU that ends the run from ``fmi3DoStep``: terminateSimulation (the FMU's own end), and an early
+return not allowed (an error).
 
 The master instantiates FMI 3.0 FMUs with ``eventModeUsed = false`` and
 ``earlyReturnAllowed = false`` (fmpy's defaults). The test-only C FMU
 ``rel_stop`` (tests/fixtures/stop_fmu3.c) drives the Python MACCEPA plant's
 interaction torque (a mixed FMI 2.0/3.0 system) and, in the step from
 ``stop_at`` = 5 ms, returns ``fmi3OK`` with ``terminateSimulation`` set
-(``request`` = 0) or with ``earlyReturn`` set (``request`` = 1). Either way the
-run stops at t = 5 ms with :class:`FmuTerminated` naming the component, the FMU
-file, the flag and the time, the FMU's own message, and results.csv holds the
-six rows t = 0 ... 5 ms completed before (the step from 5 ms did not complete for
-every component), through fmpy's loaded entry points and its public methods.
+(``request`` = 0) or with ``earlyReturn`` set (``request`` = 1).
+``terminateSimulation`` ends the run normally, as fmpy does: the step to 6 ms
+completes for every component, its row is kept (7 rows, t = 0 ... 6 ms), and
+the summary says "completed" and who ended it, with the FMU's message. An
+early return stops the run at t = 5 ms with :class:`FmuTerminated` naming the
+component, the FMU file, the flag and the time, the FMU's own message, and
+results.csv holds the six rows t = 0 ... 5 ms completed before. Both through
+fmpy's loaded entry points and its public methods.
 
 ``--fmi 3`` (orchestrator/system/fmi_version.py) swaps each component for its
 build in build/fmus3/ (after ``--native``), keeps an explicit ``--fmu`` swap and
@@ -20,6 +24,7 @@ names a missing build with the command that makes it.
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from orchestrator.engine.master import Master
@@ -42,33 +47,53 @@ def stop_system(built_fmus, stop_fmu3, tmp_path):
     return make
 
 
-MESSAGES = {
-    0: r"asked to end the simulation \(terminateSimulation = true\); the FMU reports: rel_stop: the end of the "
-       r"experiment at t = 0\.005 s; the run stops at t = 0\.005 s, its results up to then are kept; the FMU's log "
-       r"above says why",
-    1: r"returned early at lastSuccessfulTime = 0\.005 s \(earlyReturn = true\) although the master instantiated it "
-       r"with earlyReturnAllowed = false; the FMU reports: rel_stop: returning early at t = 0\.005 s; the run stops "
-       r"at t = 0\.005 s, its results up to then are kept; the FMU does not follow the FMI 3\.0 standard here",
-}
+EARLY_RETURN = (r"returned early at lastSuccessfulTime = 0\.005 s \(earlyReturn = true\) although the master "
+                r"instantiated it with earlyReturnAllowed = false; the FMU reports: rel_stop: returning early at "
+                r"t = 0\.005 s; the run stops at t = 0\.005 s, its results up to then are kept; the FMU does not "
+                r"follow the FMI 3\.0 standard here")
 
 
 @pytest.mark.parametrize("call_path", ["direct", "public"])
-@pytest.mark.parametrize("request_", [0, 1], ids=["terminateSimulation", "earlyReturn"])
-def test_an_fmi3_step_that_ends_the_run_stops_it_with_the_fmus_reason(stop_system, tmp_path, monkeypatch, request_,
-                                                                      call_path):
+def test_an_fmi3_step_that_returns_early_stops_the_run_with_the_fmus_reason(stop_system, tmp_path, monkeypatch,
+                                                                            call_path):
     from orchestrator.engine import fmpy_calls
 
     if call_path == "public":
         monkeypatch.setattr(fmpy_calls, "private_functions", lambda fmu, names=None: None)
-    master = Master(load_scenario(stop_system(request_)))
+    master = Master(load_scenario(stop_system(1)))
     assert master.fmus["fault"].fmi3 and not master.fmus["plant"].fmi3
     with pytest.raises(FmuTerminated, match=r"component 'fault' \(rel_stop\.fmu\): fmi3DoStep from t = 0\.005 s "
-                                            r"over 0\.001 s " + MESSAGES[request_]) as info:
+                                            r"over 0\.001 s " + EARLY_RETURN) as info:
         master.run(tmp_path / "out", progress=False)
     assert master.fmus["fault"].call_path == call_path
     assert (info.value.component, info.value.time) == ("fault", 0.005)
     _, summary = check_results_complete(tmp_path / "out", expected_rows=6)
     assert (summary["status"], summary["error_type"], summary["component"]) == ("failed", "FmuTerminated", "fault")
+
+
+@pytest.mark.parametrize("call_path", ["direct", "public"])
+def test_an_fmi3_step_that_sets_terminate_simulation_ends_the_run_normally_with_its_row(stop_system, tmp_path,
+                                                                                       monkeypatch, call_path):
+    """The step from 5 ms completes for every component; the rows t = 0 ... 6 ms, every output read at 6 ms among
+    them, equal bit for bit those of a plain run to 6 ms with the end moved away (stop_at = 1 s)."""
+    from orchestrator.engine import fmpy_calls
+
+    if call_path == "public":
+        monkeypatch.setattr(fmpy_calls, "private_functions", lambda fmu, names=None: None)
+    master = Master(load_scenario(stop_system(0)))
+    result = master.run(tmp_path / "out", progress=False)
+    assert master.fmus["fault"].call_path == call_path
+    df, summary = check_results_complete(tmp_path / "out", expected_rows=7)  # t = 0 ... 6 ms
+    assert (summary["status"], summary["steps"], summary["time_reached"]) == ("completed", 6, 0.006)
+    assert summary["end"] == "ended by fault at t = 0.006 s: rel_stop: the end of the experiment at t = 0.005 s"
+    assert summary["ended_by"] == {"component": "fault", "time": 0.006,
+                                   "message": "rel_stop: the end of the experiment at t = 0.005 s"}
+    plain = Master(load_scenario(stop_system(0), ["fault.stop_at=1.0"], stop_time=0.006)).run(tmp_path / "plain",
+                                                                                             progress=False)
+    assert plain.summary["status"] == "completed" and "end" not in plain.summary
+    assert list(df.columns) == list(pd.read_csv(plain.results).columns)
+    assert np.array_equal(df.to_numpy(), pd.read_csv(plain.results).to_numpy())
+    assert result.results == tmp_path / "out" / "results.csv"
 
 
 def test_run_native_fmi3_runs_every_component_as_its_fmi3_build_and_equals_the_fmi2_run(root, built_fmus,

@@ -42,16 +42,26 @@ def test_input_driven_twice(built_fmus, root, tmp_path):
 
 
 def test_unconnected_input(built_fmus, root, tmp_path):
+    """``unconnected_inputs = "error"`` (the project's own scenarios) refuses an input nothing drives; the default,
+    "start", lets it keep its start value (plant_maccepa declares tau_int start 0.0) with one start-up note."""
     text = (root / "systems" / "maccepa.ssd").read_text()
     line = next(l for l in text.splitlines() if 'endElement="plant" endConnector="tau_int"' in l)
     path = _scenario(tmp_path, root, "", text.replace(line + "\n", ""))
+    path.write_text(path.read_text().replace("[experiment]\n", '[experiment]\nunconnected_inputs = "error"\n'))
     with pytest.raises(WiringError, match=r"system\.ssd: input plant\.tau_int \(plant_maccepa\.fmu\) is not connected and "
-                                          r"the scenario scenario\.toml gives it no value; connect it in the \.ssd .* or "
-                                          r"set it in \[parameters\.plant\]"):
+                                          r"the scenario scenario\.toml gives it no value \(it says unconnected_inputs = "
+                                          r"\"error\"\); connect it in the \.ssd .* or set it in \[parameters\.plant\]"):
         Master(load_scenario(path))
     # the same input given a value in the scenario is accepted
     path = _scenario(tmp_path, root, "[parameters.plant]\ntau_int = 0.0\n", text.replace(line + "\n", ""))
     assert Master(load_scenario(path)).parameters["plant"]["tau_int"] == 0.0
+    # by default it keeps its start value, said once at start-up
+    path = _scenario(tmp_path, root, "", text.replace(line + "\n", ""))
+    master = Master(load_scenario(path))
+    assert "tau_int" not in master.parameters.get("plant", {})
+    assert ("note", "component 'plant' (plant_maccepa.fmu): unconnected inputs keep their start values: "
+                    "tau_int = 0") in master.notes  # the start value as the FMU declares it
+    assert all("unconnected" not in text for _, text in Master(load_scenario(root / "scenarios" / "maccepa_fig5.toml")).notes)
 
 
 def _swap_plant(tmp_path, root, fmu_path):

@@ -241,6 +241,15 @@ def _compute(columns, source) -> dict:
     return m
 
 
+def paper_system(master) -> bool:
+    """Does ``master``'s system have the signals the paper's metrics read (``scenario.phi_o_d`` and
+    ``plant.phi_o``, outputs of its FMUs)? Only then does ``run`` compute them: another tool's system gets no
+    "not computed" line."""
+    wanted = (("scenario", "phi_o_d"), ("plant", "phi_o"))
+    return all(c in master.fmus and getattr(master.fmus[c].variables.get(n), "causality", None) == "output"
+               for c, n in wanted)
+
+
 def write_metrics(out_dir) -> Path:
     """Compute the metrics of the run in ``out_dir`` and write ``out_dir/metrics.json``; return its path."""
     out_dir = Path(out_dir)

@@ -2,7 +2,8 @@
 
 Commands
 --------
-run SCENARIO --out DIR     co-simulate a scenario (.toml) or an SSP archive (.ssp), write DIR/results.csv,
+run SCENARIO --out DIR     co-simulate a scenario (.toml), an SSP archive (.ssp), a system (.ssd) or one FMU
+                           (.fmu) as it is (default DIR runs/<name>), write DIR/results.csv,
                            DIR/summary.json, DIR/metrics.json (--fmu COMPONENT=PATH swaps a component's FMU;
                            --native the C twins, --fmi 3 the FMI 3.0 builds of build/fmus3;
                            a DIR with results is refused unless --overwrite)
@@ -57,7 +58,8 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--step", type=float, help="communication step [s] (default: the scenario's, 1 ms)")
         p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), help="override the scenario's algorithm")
         p.add_argument("--set", action="append", metavar="COMPONENT.PARAM=VALUE", type=CommandLineSet,
-                       help="override a parameter, e.g. --set controller.d_c=1.5 or --set scenario.P_initial=3.5mm "
+                       help="override a parameter, e.g. --set controller.d_c=1.5 or --set scenario.P_initial=3.5mm; "
+                            "for one FMU the variable's whole name, --set k=2 "
                             "(a port with display units needs its unit: mm or m, deg or rad, ms or s)")
         p.add_argument("--fmu", action="append", metavar="COMPONENT=PATH",
                        help="replace a component's FMU (swap a part), e.g. --fmu plant=build/fmus/plant_maccepa_c.fmu")
@@ -67,10 +69,13 @@ def build_parser() -> argparse.ArgumentParser:
                        help="FMI version of the project's FMUs (default 2); 3: each component's FMI 3.0 build "
                             "(build/fmus3/, built by `python3 build_fmus.py --fmi 3`); --fmu swaps keep their FMU")
 
-    p = sub.add_parser("run", help="co-simulate a scenario")
-    p.add_argument("scenario", type=Path)
-    p.add_argument("--out", type=Path, required=True, help="results folder")
+    p = sub.add_parser("run", help="co-simulate a scenario, an SSP archive, a system structure or one FMU")
+    p.add_argument("scenario", type=Path, help="a scenario (.toml), an SSP archive (.ssp), a system structure "
+                                               "(.ssd) or one FMU (.fmu), the last two run as they are")
+    p.add_argument("--out", type=Path, help="results folder (default runs/<name of the file>)")
     scenario_options(p)
+    p.add_argument("--record", action="append", metavar="COMPONENT.PORT",
+                   help="record this output (repeatable; default every output); for one FMU the variable's name")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--plot", action="store_true", help="also write DIR/figure.png")
     p.add_argument("--record-every", type=int, metavar="N", help="write a row every N steps (default: the scenario's, 1)")

@@ -18,23 +18,38 @@ DEFAULT_SCENARIO = ROOT / "scenarios" / "maccepa_fig5.toml"
 
 
 def load(args):
-    """A scenario file (.toml) or an SSP archive (.ssp) with the command line's overrides."""
-    if Path(args.scenario).suffix.lower() == ".ssp":
-        from ..system.ssp_archive import load_ssp
-
+    """A scenario file (.toml), an SSP archive (.ssp), a system structure (.ssd) or one FMU (.fmu) with the command
+    line's overrides."""
+    suffix = Path(args.scenario).suffix.lower()
+    if suffix in (".ssp", ".ssd", ".fmu"):
+        what = {".ssp": "an SSP archive, which carries its own FMUs", ".ssd": "a system structure, run as it is",
+                ".fmu": "an FMU, run as it is"}[suffix]
         for flag, given in (("--native", getattr(args, "native", False)), ("--fmi 3", getattr(args, "fmi", 2) == 3)):
             if given:
-                raise ScenarioError(f"{flag}: {args.scenario} is an SSP archive, which carries its own FMUs; give "
-                                    "the scenario file (.toml) it was exported from, or swap parts with --fmu")
+                raise ScenarioError(f"{flag}: {args.scenario} is {what}; give the scenario file (.toml) it was "
+                                    "exported from, or swap parts with --fmu")
+    if suffix == ".fmu":
+        from ..system.single import load_fmu
 
-        scenario = load_ssp(args.scenario, args.set or (), getattr(args, "stop_time", None), args.step, args.algorithm)
+        if getattr(args, "fmu", None):
+            raise ScenarioError(f"--fmu {args.fmu[0]}: {args.scenario} is one FMU; run the other FMU instead")
+        return load_fmu(args.scenario, args.set or (), getattr(args, "stop_time", None), args.step, args.algorithm,
+                        getattr(args, "record", None) or ())
+    if suffix in (".ssp", ".ssd"):
+        if suffix == ".ssp":
+            from ..system.ssp_archive import load_ssp as load_system
+        else:
+            from ..system.single import load_ssd as load_system
+
+        scenario = load_system(args.scenario, args.set or (), getattr(args, "stop_time", None), args.step,
+                               args.algorithm)
         from ..system.scenario import parse_fmu_override
 
         for text in getattr(args, "fmu", None) or ():
             component, fmu = parse_fmu_override(text)
             scenario.fmus[component] = fmu
             scenario.fmu_origins[component] = f"--fmu {text}"
-        return scenario
+        return _recorded(scenario, args)
     from ..system.scenario import load_scenario
 
     scenario = load_scenario(args.scenario, args.set or (), getattr(args, "stop_time", None), args.step,
@@ -47,12 +62,26 @@ def load(args):
         from ..system.fmi_version import use_fmi3_fmus
 
         use_fmi3_fmus(scenario)
+    return _recorded(scenario, args)
+
+
+def _recorded(scenario, args):
+    """``--record component.port`` (repeatable): record those outputs only."""
+    if getattr(args, "record", None):
+        scenario.record = list(args.record)
     return scenario
+
+
+def default_out(args) -> None:
+    """``--out`` defaults to runs/<name of the scenario, system or FMU>, as for ``demo``."""
+    if getattr(args, "out", None) is None:
+        args.out = Path("runs") / Path(args.scenario).stem
 
 
 def run(args) -> int:
     from ..engine.run_folder import end_summary, refuse_earlier_results, start_summary
 
+    default_out(args)
     refuse_earlier_results(args.out, getattr(args, "overwrite", False))
     start_summary(args.out, args.scenario)
     try:
@@ -108,6 +137,8 @@ def _run(args) -> int:
     s = result.summary
     print(f"done: {s['time_reached'] - s['start_time']:g} s simulated in {s['wall_time']:.1f} s wall, "
           f"real-time factor {s['real_time_factor']:.3f}; results in {result.results}")
+    if "end" in s:  # an FMU ended the simulation itself (fmi2Terminated, terminateSimulation)
+        print(s["end"])
     if "realtime" in s:
         from ..engine.pacing import format_realtime
 
@@ -116,10 +147,11 @@ def _run(args) -> int:
         from ..engine.profiling import format_profile
 
         print(format_profile(s["profile"]))
-    from ..analyses.run_metrics import summary_line, write_metrics
+    from ..analyses.run_metrics import paper_system, summary_line, write_metrics
 
-    metrics_path = write_metrics(args.out)
-    print(f"metrics: {summary_line(metrics_path)}; {metrics_path}")
+    if paper_system(master):  # the paper's metrics, for the project's own systems only
+        metrics_path = write_metrics(args.out)
+        print(f"metrics: {summary_line(metrics_path)}; {metrics_path}")
     if args.plot:
         from ..analyses.plotting import plot_run
 

@@ -36,6 +36,13 @@ FUNCTION_NAMES = {
 }
 
 
+def to_float32(x) -> float:
+    """The Float32 nearest to ``x`` (as a Python float): what an FMU's Float32 variable holds after a set."""
+    import struct
+
+    return struct.unpack("f", struct.pack("f", float(x)))[0]
+
+
 class StepEndedEarly(Exception):
     """``fmi3DoStep`` returned (ok, warning or discard) with ``terminateSimulation`` or ``earlyReturn`` set.
 
@@ -50,9 +57,7 @@ class StepEndedEarly(Exception):
         self.early_return, self.last_successful_time = bool(early_return), float(last_successful_time)
 
     def describe(self) -> str:
-        """What the FMU reported, for a message: the flags and, when it returned early, where it stopped."""
-        if self.terminate:
-            return "asked to end the simulation (terminateSimulation = true)"
+        """What the FMU reported when it returned early, for a message: the flag and where it stopped."""
         return (f"returned early at lastSuccessfulTime = {self.last_successful_time:.6g} s (earlyReturn = true) "
                 "although the master instantiated it with earlyReturnAllowed = false")
 

@@ -16,7 +16,7 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-from ..errors import FmuError, FmuStepError, FmuTerminated
+from ..errors import FmuEnded, FmuError, FmuStepError, FmuTerminated
 from . import fmi3, fmpy_calls
 
 _STATUS = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal", 5: "pending"}
@@ -266,7 +266,8 @@ class FmuInstance:
         else:
             self.worst_status = max(self.worst_status, 3)  # not an FMI status: treat the instance as failed
         st = f" ({_STATUS.get(status, status)}{_MEANING.get(status, '')})" if status is not None else f" ({exc})"
-        raise cls(f"component {self.component!r} ({self.path.name}): {what} failed{when}{st}{self.last_log()}; "
+        said = self.last_log(min_status=0 if status == 2 else 1)  # a refused step's reason may be logged as info
+        raise cls(f"component {self.component!r} ({self.path.name}): {what} failed{when}{st}{said}; "
                   f"{_FIX.get(status, _FIX[None])}", time=time, component=self.component, signal=signal) from None
 
     # --- FMI calling sequence ------------------------------------------------------
@@ -295,20 +296,51 @@ class FmuInstance:
         except Exception as exc:
             self._fail("fmi2ExitInitializationMode (parameter check and initialisation)", exc, None, cls=FmuError)
 
+    def _call_suffix(self, v) -> str:
+        """fmpy's method suffix for the variable ``v`` (``getReal``, ``setFloat64``, ``getUInt8`` ...)."""
+        kind = "Integer" if v.type == "Enumeration" else v.type
+        return fmi3.CALL_NAMES.get(kind, kind) if self.fmi3 else kind
+
+    def converted(self, name: str, value):
+        """``value`` as the FMU stores the variable ``name``: the Python type of its elements (a Float32 rounded)."""
+        v = self.variables[name]
+        kind = "Integer" if v.type == "Enumeration" else v.type
+        convert = {"Real": float, "Integer": int, "Boolean": bool, "String": str}.get(kind)
+        convert = convert or fmi3.ELEMENT_TYPES.get(kind, str)
+        if kind == "Float32":
+            convert = fmi3.to_float32
+        return [convert(x) for x in value] if isinstance(value, list) else convert(value)
+
     def set_start_value(self, name: str, value) -> None:
         """Set the parameter (or unconnected input) ``name``; a list is an FMI 3.0 array's elements, set at once."""
         v = self.variables[name]
-        kind = "Integer" if v.type == "Enumeration" else v.type
-        setter = getattr(self.fmu, "set" + (fmi3.CALL_NAMES.get(kind, kind) if self.fmi3 else kind), None)
-        convert = {"Real": float, "Integer": int, "Boolean": bool, "String": str}.get(kind)
-        convert = convert or fmi3.ELEMENT_TYPES.get(kind, str)
-        values = [convert(x) for x in value] if isinstance(value, list) else [convert(value)]
+        setter = getattr(self.fmu, "set" + self._call_suffix(v), None)
+        values = self.converted(name, value)
+        values = values if isinstance(values, list) else [values]
         try:
             if setter is None:
                 raise FmuError(f"variable {name} is of type {v.type}, which the master does not set")
             setter([v.valueReference], values)
         except Exception as exc:
             self._fail(f"setting parameter {name} = {value!r}", exc, None, signal=name, cls=FmuError)
+
+    def get_start_value(self, name: str, like):
+        """The FMU's value of ``name`` (a list of as many elements as ``like`` has, for an array), or None when it
+        cannot be read (the master then does not compare it)."""
+        v = self.variables[name]
+        getter = getattr(self.fmu, "get" + self._call_suffix(v), None)
+        if getter is None:
+            return None
+        try:
+            read = getter([v.valueReference], len(like)) if isinstance(like, list) else getter([v.valueReference])
+        except Exception as exc:
+            status = getattr(exc, "status", None)
+            self.worst_status = max(self.worst_status, status if isinstance(status, int) else 0)
+            return None
+        read = [x.decode("utf-8", "replace") if isinstance(x, bytes) else x for x in read]
+        if v.type == "Boolean":
+            read = [bool(x) for x in read]
+        return list(read) if isinstance(like, list) else read[0]
 
     def configure(self, values: dict) -> None:
         """FMI 3.0 Configuration Mode: set the structural parameters ``values`` {name: value} (sizes of arrays)."""
@@ -358,22 +390,47 @@ class FmuInstance:
             if status:
                 self._status(fmi3.function_name("fmi2DoStep", self.fmi3), status)
         except fmi3.StepEndedEarly as stop:
+            if stop.terminate:
+                raise FmuEnded(self.component, time, self._last_message(), stop.last_successful_time) from None
             self._ended_early(stop, time, step)
         except Exception as exc:
+            if getattr(exc, "status", None) == 2 and not self.fmi3:
+                self._discarded(time)
             self._fail(f"fmi2DoStep from t = {time:.6g} s over {step:.6g} s", exc, time)
 
+    def _discarded(self, time: float) -> None:
+        """``fmi2DoStep`` returned ``fmi2Discard``: :class:`FmuEnded` if the FMU says ``fmi2Terminated`` (the
+        simulation's own end, as fmpy takes it), else nothing (the caller reports a refused step). An FMU whose
+        last message before it has error status failed (pythonfmu's binaries and ours set fmi2Terminated after
+        any refused step): that stays a refused step."""
+        from fmpy.fmi2 import fmi2LastSuccessfulTime, fmi2Terminated
+
+        if self.log and self.log[-1][0] >= 3:
+            return
+        try:
+            terminated = bool(self.fmu.getBooleanStatus(fmi2Terminated))
+        except Exception:  # an FMU without the status functions: a refused step
+            return
+        if not terminated:
+            return
+        try:
+            last = float(self.fmu.getRealStatus(fmi2LastSuccessfulTime))
+        except Exception:
+            last = None
+        raise FmuEnded(self.component, time, self._last_message(), last) from None
+
+    def _last_message(self) -> str:
+        """The FMU's last log message of any status ('' if none): why it ended the simulation."""
+        return self.log[-1][1].strip() if self.log else ""
+
     def _ended_early(self, stop, time: float, step: float) -> None:
-        """An FMI 3.0 ``fmi3DoStep`` with ``terminateSimulation`` or ``earlyReturn`` set: the run ends at ``time``.
-        The FMU's last messages of any status are quoted (the reason to stop is usually logged as information)."""
-        if stop.terminate:
-            fix = ("the FMU's log above says why; change the scenario so that it does not reach that condition, "
-                   "or end the run before it with --stop-time")
-        else:
-            fix = "the FMU does not follow the FMI 3.0 standard here (fmi3DoStep); report it to its author"
+        """An FMI 3.0 ``fmi3DoStep`` with ``earlyReturn`` set although not allowed: the run stops at ``time``.
+        The FMU's last messages of any status are quoted (the reason is usually logged as information)."""
         raise FmuTerminated(
             f"component {self.component!r} ({self.path.name}): fmi3DoStep from t = {time:.6g} s over {step:.6g} s "
             f"{stop.describe()}{self.last_log(min_status=0)}; the run stops at t = {time:.6g} s, its results up to then are "
-            f"kept; {fix}", time=time, component=self.component) from None
+            "kept; the FMU does not follow the FMI 3.0 standard here (fmi3DoStep); report it to its author",
+            time=time, component=self.component) from None
 
     def _status(self, function: str, status: int) -> None:
         """A call returned ``status`` > 0: a warning is counted (:attr:`messages`), a worse one raised."""

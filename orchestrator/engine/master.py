@@ -4,9 +4,11 @@
 connections, parameters, recorded signals) without instantiating anything;
 :meth:`Master.run` then
 
-1. instantiates every FMU and sets parameters (``_instantiate_all``);
-2. ``fmi2SetupExperiment``, ``fmi2EnterInitializationMode``, propagates
-   connected values, ``fmi2ExitInitializationMode`` (``_initialize``);
+1. instantiates every FMU, ``fmi2SetupExperiment``, sets parameters and start
+   values (``_instantiate_all``; the order of fmpy and libcosim);
+2. ``fmi2EnterInitializationMode``, the values settable only there, propagates
+   connected values, ``fmi2ExitInitializationMode``, reads back every exact
+   value it set (``_initialize``; :mod:`.start_values`);
 3. steps at ``t_k = t_0 + k h`` (integer counter), Gauss-Seidel or Jacobi
    (``_step_gauss_seidel``, ``_step_jacobi``; :mod:`orchestrator.engine.schedule`)
    with standard calls only (set inputs, get outputs, ``fmi2DoStep``), moving
@@ -21,7 +23,7 @@ import functools
 import math
 from pathlib import Path
 
-from ..errors import DivergenceError, ScenarioError, SimulationError
+from ..errors import DivergenceError, FmuEnded, ScenarioError, SimulationError
 from ..system.fit import check_replacements, suggest
 from ..system.ssd import read_system
 from ..system.units import column_units
@@ -34,6 +36,7 @@ from .messages import FmuMessages
 from .pacing import Pacer
 from .run_record import RunRecord, RunResult, results_folder
 from .schedule import feedthrough_outputs, gauss_seidel_order
+from .start_values import read_back, settable_before_init
 from .stepping import InputMean, step_general
 from .transfer import input_range, plan
 
@@ -60,11 +63,11 @@ class Master:
         check_replacements(self.system, self.fmus, {c: o for c, o in origins.items() if c in scenario.fmus})
         check_once_per_process(self.system, self.fmus)
         #: what the master accepts but says at start-up, ``(kind, text)``: "warning", "note" or "conversion"
-        self.notes = []
+        self.notes = list(getattr(scenario, "notes", ()))
         self.links = check_connections(self.system, self.fmus, self.notes)
         connected = {(l.dst, l.dst_var.name) for l in self.links}
         self.parameters = check_parameters(scenario, self.system, self.fmus, connected)
-        check_inputs_driven(scenario, self.system, self.fmus, connected)
+        check_inputs_driven(scenario, self.system, self.fmus, connected, self.notes)
         self.recorded = recorded_outputs(scenario, self.fmus)
         self.feedthrough = feedthrough_overrides(scenario, self.components, {
             c: feedthrough_outputs(self.fmus[c].md) for c in self.components}, self.notes)
@@ -72,6 +75,8 @@ class Master:
         self.rates = check_rates(scenario, self.components)
         #: the FMUs' warnings during a run, shown once per component and message (``show`` replaceable)
         self.messages = FmuMessages()
+        #: component -> {name: {"asked", "read"}}: the values an FMU changed after the master set them (:meth:`run`)
+        self.changed = {}
         #: the feedthrough components in order, the others, and the algebraic loops among the former (:mod:`.loops`)
         self.samplers, self.others, self.loops = gauss_seidel_order(self.components, self.links, self.feedthrough)
         for members in self.loops if scenario.algorithm != "jacobi" else ():
@@ -87,19 +92,29 @@ class Master:
 
     # ------------------------------------------------------------------------------
     def _instantiate_all(self) -> None:
-        """``fmi2Instantiate`` every FMU, then set its parameters (start values); an FMI 3.0 FMU's structural
-        parameters first, in Configuration Mode."""
+        """``fmi2Instantiate`` every FMU, then, in the order fmpy and libcosim use, ``fmi2SetupExperiment`` and its
+        parameters and start values (an FMI 3.0 FMU's structural parameters first, in Configuration Mode; it has no
+        setup call). Values that may only be set in initialization mode wait for it (:attr:`_in_initialization`)."""
+        sc = self.scenario
         for c in self.components:
             self.fmus[c].instantiate()
+        #: component -> {name: value} set after fmi2EnterInitializationMode (:func:`.start_values.settable_before_init`)
+        self._in_initialization = {}
         for c in self.components:
             inst = self.fmus[c]
             values = self.parameters.get(c, {})
             structural = {n: x for n, x in values.items() if inst.variables[n].causality == "structuralParameter"}
             if structural:  # FMI 3.0: the sizes of arrays first, in Configuration Mode
                 inst.configure(structural)
+            inst.setup(sc.start_time, sc.stop_time)
+            later = self._in_initialization[c] = {}
             for name, value in values.items():
-                if name not in structural:
+                if name in structural:
+                    continue
+                if settable_before_init(inst.variables[name]):
                     inst.set_start_value(name, value)
+                else:
+                    later[name] = value
 
     def _initialize(self, ports, buf) -> None:
         """``fmi2SetupExperiment``, initialization mode with connected values propagated once (an algebraic loop
@@ -107,9 +122,9 @@ class Master:
         sc = self.scenario
         solvers = loop_solvers(self, ports, self._initial_calls(ports))
         for c in self.components:
-            self.fmus[c].setup(sc.start_time, sc.stop_time)
-        for c in self.components:
             self.fmus[c].enter_initialization()
+            for name, value in self._in_initialization[c].items():
+                self.fmus[c].set_start_value(name, value)
         # propagate the connected values at t_0 in the Gauss-Seidel order, so every input starts consistent:
         # the outputs of the components without feedthrough (they depend on no input), then each feedthrough
         # component's inputs and outputs in topological order, then the others' inputs
@@ -125,6 +140,7 @@ class Master:
             self._set_inputs(ports[c], buf, t0)
         for c in self.components:
             self.fmus[c].exit_initialization()
+        self.changed = read_back(self.fmus, self.parameters, self.messages.show)
         for c in self.components:
             self._get_outputs(ports[c], buf, sc.start_time)
 
@@ -219,9 +235,12 @@ class Master:
                 self._instantiate_all()
                 self._initialize(ports, buf)
             run.start_stepping(progress, sc.n_steps, sc.path.stem)
-            self._step_all(calls, buf, run, solvers, pacer, means)
-            self._final_row(calls, buf, run, solvers, means)
-            run.completed(sc.n_steps, sc.step)
+            try:
+                self._step_all(calls, buf, run, solvers, pacer, means)
+                self._final_row(calls, buf, run, solvers, means)
+                run.completed(sc.n_steps, sc.step)
+            except FmuEnded as end:  # an FMU ended the simulation itself: a normal end, one step short of t_stop
+                self._ended(end, calls, buf, run, solvers, means)
         except SimulationError as exc:
             if guard.requested:  # Ctrl-C raised inside an FMU, which reported it as its own failure
                 raise run.interrupted() from None
@@ -267,30 +286,64 @@ class Master:
         if pacer is not None:
             run.summary["realtime"] = pacer.summary(run.t - sc.start_time)
         run.summary["fmu_warnings"] = self.messages.summary()
+        if self.changed:
+            run.summary["parameters_changed"] = self.changed
         if sc.algorithm != "jacobi" and solvers:
             run.summary["loop_iterations"] = iteration_summary(solvers.values())
 
-    def _final_row(self, calls, buf, run, solvers, means) -> None:
+    def _final_row(self, calls, buf, run, solvers, means, n: int | None = None, ended: str | None = None) -> None:
         """The row of ``t_stop = t_0 + n h`` (when it is on the recording grid): the outputs at ``t_stop``; under
         Gauss-Seidel the feedthrough components first get their inputs of ``t_stop`` (set, get: nothing steps;
-        a loop solved once more; a decimated component only if ``t_stop`` is one of its communication points)."""
+        a loop solved once more; a decimated component only if ``t_stop`` is one of its communication points).
+
+        ``n`` < ``n_steps``: the row where the component ``ended`` ended the simulation, always written; that
+        component's outputs are read, its inputs not set (FMI allows only gets after its end)."""
         sc = self.scenario
-        if sc.n_steps % sc.record_every:
+        n = sc.n_steps if n is None else n
+        if n % sc.record_every and ended is None:
             return
-        t = sc.start_time + sc.n_steps * sc.step
+        t = sc.start_time + n * sc.step
         if sc.algorithm != "jacobi":
             members = {c for solver in solvers.values() for c in solver.members}
             for c in self.samplers:
                 set_inputs, _, get_outputs = calls[c]
-                if c in solvers:
+                if c == ended:
+                    get_outputs(buf, t)
+                elif c in solvers:
                     solvers[c](buf, t)
-                elif c not in members and sc.n_steps % self.rates[c] == 0:
+                elif c not in members and n % self.rates[c] == 0:
                     if c in means:
                         means[c].add(buf)
                         set_inputs = means[c].set_inputs
                     set_inputs(buf, t)
                     get_outputs(buf, t)
         run.recorder.row((t, *run.record(buf)))
+
+    def _ended(self, end: FmuEnded, calls, buf, run, solvers, means) -> None:
+        """``end.component`` ended the simulation in the step ``k`` from ``t_k``: the components after it in
+        the step order still step to ``t_{k+1}``, the outputs there are read and their row kept; the run is
+        complete, its summary says who ended it, when and why (:class:`~orchestrator.errors.FmuEnded`)."""
+        sc = self.scenario
+        k, h = run.k, sc.step
+        t, left = sc.start_time + k * h, sc.n_steps - k
+        for c in self.components[self.components.index(end.component) + 1:]:
+            n = self.rates[c]
+            if k % n == 0:
+                try:
+                    calls[c][1](t, (n if n < left else left) * h)
+                except FmuEnded:  # it ends there too: the first one is reported
+                    pass
+        t_next = t + h
+        for c in self.others if sc.algorithm != "jacobi" else self.components:
+            calls[c][2](buf, t_next)
+        self._final_row(calls, buf, run, solvers, means, k + 1, end.component)
+        run.completed(k + 1, h)
+        ended = {"component": end.component, "time": t_next, "message": end.message}
+        if end.last_successful_time is not None and end.last_successful_time < t_next - 1e-9 * max(1.0, abs(t_next)):
+            ended["last_successful_time"] = end.last_successful_time
+        run.summary["ended_by"] = ended
+        run.summary["end"] = (f"ended by {end.component} at t = {t_next:.6g} s"
+                              + (f": {end.message}" if end.message else ""))
 
     def _step_calls(self, ports, timer) -> dict:
         """Per component its three per-step calls (set inputs, doStep, get outputs), resolved once."""

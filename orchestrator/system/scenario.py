@@ -43,7 +43,8 @@ from ..errors import ScenarioError
 ALGORITHMS = ("gauss-seidel", "jacobi")
 TOP_KEYS = ("description", "system", "experiment", "fmus", "parameters", "rates", "feedthrough")
 EXPERIMENT_KEYS = ("stop_time", "step", "algorithm", "seed", "record", "start_time", "record_every", "record_format",
-                   "loop_tolerance", "loop_max_iterations")
+                   "loop_tolerance", "loop_max_iterations", "unconnected_inputs")
+UNCONNECTED_INPUTS = ("start", "error")
 RECORD_FORMATS = ("csv", "arrow")
 RATE_INPUTS = ("sample", "mean")
 
@@ -92,6 +93,10 @@ class Scenario:
     loop_max_iterations: int = 50
     #: per replaced component, where its FMU was given (``--fmu plant=x.fmu`` or the file's ``[fmus]``)
     fmu_origins: dict = field(default_factory=dict)
+    #: an input nothing drives: "start" (it keeps its start value, listed at start-up) or "error"
+    unconnected_inputs: str = "start"
+    #: what the master says at start-up about how the scenario was made, ``(kind, text)`` (e.g. default times)
+    notes: list = field(default_factory=list)
 
     @property
     def n_steps(self) -> int:
@@ -181,6 +186,10 @@ def load_scenario(path, overrides=(), stop_time=None, step=None, algorithm=None,
     if not (sc.record == "all" or (isinstance(sc.record, list) and all(isinstance(r, str) for r in sc.record))):
         raise ScenarioError(f"{_where(path, 'experiment')}: record must be \"all\" or a list of \"component.port\" strings")
     set_recording(sc, exp.get("record_every", 1), exp.get("record_format", "csv"), _where(path, "experiment"))
+    sc.unconnected_inputs = exp.get("unconnected_inputs", sc.unconnected_inputs)
+    if sc.unconnected_inputs not in UNCONNECTED_INPUTS:
+        raise ScenarioError(f"{exp_where}: unconnected_inputs = {sc.unconnected_inputs!r}; use \"start\" (an input "
+                            "nothing drives keeps its start value) or \"error\" (refuse it)")
     _loop_settings(sc, exp, _where(path, "experiment"))
     sc.rates, sc.rate_inputs = _rates(path, data)
     sc.feedthrough = _component_table(path, data, "feedthrough", bool, "false (its outputs do not depend on its "
@@ -309,26 +318,40 @@ def parse_override(text: str):
     """Parse ``component.param=value`` (value in TOML syntax, ``number unit``, ``numberunit`` or
     ``[numbers] unit``) into ``(component, name, ParameterValue)``."""
     origin = f"--set {text}"
-    cli = isinstance(text, CommandLineSet)
     if "=" not in text or "." not in text.split("=", 1)[0]:
         raise ScenarioError(f"{origin}: write --set component.parameter=value, e.g. --set controller.d_c=1.5")
     key, raw = str(text).split("=", 1)
     component, name = key.strip().split(".", 1)
+    return component, name, parse_value(raw, origin, isinstance(text, CommandLineSet))
+
+
+def parse_variable_override(text: str):
+    """Parse ``name=value`` for a single FMU (the whole left side is the variable's name, dots and all) into
+    ``(name, ParameterValue)``."""
+    origin = f"--set {text}"
+    key, sep, raw = str(text).partition("=")
+    if not sep or not key.strip():
+        raise ScenarioError(f"{origin}: write --set variable=value, e.g. --set k=2.5")
+    return key.strip(), parse_value(raw, origin, isinstance(text, CommandLineSet))
+
+
+def parse_value(raw: str, origin: str, cli: bool) -> ParameterValue:
+    """The value text of a ``--set`` (TOML syntax, ``number unit``, ``numberunit`` or ``[numbers] unit``)."""
     m = _WITH_UNIT.match(raw)
     if m:
         try:
-            return component, name, ParameterValue(float(m.group(1)), m.group(2), origin, cli)
+            return ParameterValue(float(m.group(1)), m.group(2), origin, cli)
         except ValueError:
             pass
     m = _LIST_WITH_UNIT.match(raw)
     if m:
         try:
             value = tomllib.loads(f"v = {m.group(1)}")["v"]
-            return component, name, ParameterValue(value, m.group(2), origin, cli)
+            return ParameterValue(value, m.group(2), origin, cli)
         except tomllib.TOMLDecodeError:
             pass
     try:
         value = tomllib.loads(f"v = {raw}")["v"]
     except tomllib.TOMLDecodeError:
         value = raw  # a bare word: a string
-    return component, name, ParameterValue(value, "", origin, cli)
+    return ParameterValue(value, "", origin, cli)

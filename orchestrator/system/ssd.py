@@ -78,6 +78,10 @@ def _schema():
 def read_system(path, text: bytes | None = None, base_dir: Path | None = None) -> SystemStructure:
     """Parse and validate ``path`` (or ``text``, naming ``path`` in messages); sources resolve against ``base_dir``."""
     path = Path(path)
+    if text is None and path.suffix.lower() == ".fmu":  # `run model.fmu`: the FMU alone
+        from .single import one_fmu_system
+
+        return one_fmu_system(path)
     if text is None:
         if not path.is_file():
             raise SystemStructureError(f"{path}: system structure file not found; check 'system =' in the scenario")

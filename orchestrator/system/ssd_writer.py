@@ -47,7 +47,8 @@ def system_element(name: str, components: dict, model_descriptions: dict, connec
             if v.type == "Real" and v.unit:
                 typed.set("unit", v.unit)
                 used_units[v.unit] = next((u for u in md.unitDefinitions if u.name == v.unit), None)
-    conn_el = etree.SubElement(system, _SSD + "Connections")
+    connections = list(connections)
+    conn_el = etree.SubElement(system, _SSD + "Connections") if connections else None  # SSP: none, or at least one
     for a, ap, b, bp in connections:
         etree.SubElement(conn_el, _SSD + "Connection", startElement=a, startConnector=ap, endElement=b, endConnector=bp)
     if used_units:

@@ -104,21 +104,36 @@ def load_ssp(path, overrides=(), stop_time=None, step=None, algorithm=None) -> S
         root = etree.parse(str(ssd_path)).getroot()
     except etree.XMLSyntaxError as exc:
         raise ScenarioError(f"{path}: {SSD_NAME}: line {exc.lineno}: not well-formed XML: {exc.msg}") from None
-    sc = Scenario(path=path.resolve(), system=ssd_path, description=f"SSP archive {path.name}", algorithm="jacobi")
+    return scenario_of_ssd(root, ssd_path, path, f"SSP archive {path.name}", overrides, stop_time, step, algorithm)
+
+
+def scenario_of_ssd(root, ssd_path: Path, path: Path, description: str, overrides=(), stop_time=None, step=None,
+                    algorithm=None, default_times=None) -> Scenario:
+    """The scenario of the parsed ``.ssd`` ``root`` (file ``ssd_path``, given as ``path``): its DefaultExperiment,
+    step annotation and parameter bindings, then the command line's values. ``default_times`` (stop time, step):
+    where neither gives them, those, said in a note (:func:`.single.default_time_note`)."""
+    from .single import default_time_note
+
+    sc = Scenario(path=path.resolve(), system=ssd_path, description=description, algorithm="jacobi")
+    given = {"stop_time": stop_time is not None, "step": step is not None}
     exp = root.find("ssd:DefaultExperiment", NS)
     if exp is not None:
         sc.start_time = float(exp.get("startTime", 0.0))
         if exp.get("stopTime") is not None:
             sc.stop_time = float(exp.get("stopTime"))
+            given["stop_time"] = True
         for ann in exp.findall("ssd:Annotations/ssc:Annotation", NS):
             if ann.get("type") == OSP_TYPE:
                 fixed = ann.find("osp:Algorithm/osp:FixedStepAlgorithm", _NS)
                 if fixed is not None and fixed.get("baseStepSize"):
                     sc.step = float(fixed.get("baseStepSize"))
+                    given["step"] = True
             elif ann.get("type") == SFTC_TYPE:
                 ours = ann.find("sftc:Master", _NS)
                 if ours is not None and ours.get("algorithm") in ALGORITHMS:
                     sc.algorithm = ours.get("algorithm")
+    if default_times is not None:
+        default_time_note(sc, given, default_times, f"{path} has no DefaultExperiment stopTime or OSP baseStepSize")
     sc.parameters = parameter_bindings(ssd_path)
     for text in overrides:
         component, name, value = parse_override(text)

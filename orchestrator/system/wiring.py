@@ -208,21 +208,32 @@ def check_parameters(scenario, system, fmus: dict, connected_inputs: set) -> dic
     return out
 
 
-def check_inputs_driven(scenario, system, fmus: dict, connected_inputs: set) -> None:
-    """Every input of every component must be connected or given a value in the scenario.
-
-    FMI inputs carry start values, so an unconnected input would silently run
-    at its start value; a forgotten or misspelt connection is caught here instead.
-    """
+def check_inputs_driven(scenario, system, fmus: dict, connected_inputs: set, notes: list | None = None) -> None:
+    """The inputs nothing drives (no connection, no value in the scenario): with ``[experiment]
+    unconnected_inputs = "start"`` (the default) they keep their start values, as FMI intends, listed in
+    ``notes`` once per component; an input without a start value is refused by name. With ``"error"`` (the
+    project's own scenarios) any of them is refused: a forgotten or misspelt connection is caught here."""
+    refuse = getattr(scenario, "unconnected_inputs", "start") == "error"
     for component, fmu in fmus.items():
         given = scenario.parameters.get(component, {})
+        kept = []
         for v in fmu.md.modelVariables:
             if v.causality != "input" or (component, v.name) in connected_inputs or v.name in given:
                 continue
-            raise WiringError(
-                f"{system.path}: input {component}.{v.name} ({fmu.path.name}) is not connected and the scenario "
-                f"{scenario.path.name} gives it no value; connect it in the .ssd (<ssd:Connection ... "
-                f'endElement="{component}" endConnector="{v.name}"/>) or set it in [parameters.{component}]')
+            fix = (f"connect it in the .ssd (<ssd:Connection ... endElement=\"{component}\" "
+                   f"endConnector=\"{v.name}\"/>) or set it in [parameters.{component}]")
+            if refuse:
+                raise WiringError(
+                    f"{system.path}: input {component}.{v.name} ({fmu.path.name}) is not connected and the scenario "
+                    f"{scenario.path.name} gives it no value (it says unconnected_inputs = \"error\"); {fix}")
+            if v.start is None:
+                raise WiringError(
+                    f"{system.path}: input {component}.{v.name} ({fmu.path.name}) is not connected and has no start "
+                    f"value, so it has no value at all; {fix}")
+            kept.append(f"{v.name} = {v.start}")
+        if kept and notes is not None:
+            notes.append(("note", f"component {component!r} ({fmu.path.name}): unconnected inputs keep their start "
+                                  f"values: {', '.join(kept)}"))
 
 
 def recorded_outputs(scenario, fmus: dict) -> list:

@@ -1,0 +1,168 @@
+"""Other tools' FMUs, run as other tools run them (orchestrator/engine/start_values.py, orchestrator/system/single.py).
+
+The test-only C FMU ``rel_stair`` (tests/fixtures/stair_fmu.c, FMI 2.0) behaves as FMUs of other exporters do:
+
+* its ``fmi2SetupExperiment`` resets the parameter ``k`` to 1 (as the 20-sim crane of libcosim's demo.ssp
+  does), so a master that sets parameters before the setup call loses them; fmpy and libcosim call setup
+  first, and so does the master now;
+* its ``fmi2ExitInitializationMode`` clips ``k`` to ``k_max`` (a value the FMU changes, read back);
+* its input ``u`` has the start value 0.5 and nothing connected to it in a run of the FMU alone;
+* its output ``y = k (u + n)``, n the number of steps done, so that ``y(t_n) = k (0.5 + n)``;
+* the step that reaches ``end_time`` (9 s) completes and returns ``fmi2Discard`` with ``fmi2Terminated``
+  true (Modelica's Reference-FMU Stair ends the same way); ``end_mode = 1``: ``fmi2Discard`` alone.
+
+``python -m orchestrator run rel_stair.fmu`` takes its DefaultExperiment (10 s at 0.5 s) and must equal
+``fmpy.simulate_fmu`` (co-simulation, the same step, output interval = step) bit for bit, the t = 9 s row of
+its own end included. ``rel_stop`` (tests/fixtures/stop_fmu3.c) does the same in FMI 3.0 with
+``terminateSimulation``.
+"""
+import json
+
+import fmpy
+import numpy as np
+import pytest
+
+from conftest import _c_fixture, results_table
+from orchestrator.cli import main
+from orchestrator.engine.master import Master
+from orchestrator.errors import FmuStepError
+from orchestrator.system.single import load_fmu
+
+
+@pytest.fixture(scope="session")
+def stair_fmu(tmp_path_factory):
+    """The test-only C FMU ``rel_stair`` (tests/fixtures/stair_fmu.c), compiled once."""
+    return _c_fixture(tmp_path_factory, "rel_stair", "stair_fmu", fmi=2)
+
+
+def _fmpy(fmu, **kw):
+    """fmpy's co-simulation of ``fmu`` with the output interval equal to the step, as (names, 2-D array)."""
+    result = fmpy.simulate_fmu(str(fmu), fmi_type="CoSimulation", output_interval=kw["step_size"], **kw)
+    names = result.dtype.names
+    return names, np.column_stack([result[n].astype(float) for n in names])
+
+
+def _run(args, out):
+    assert main(["run", *map(str, args), "--quiet", "--out", str(out)]) == 0
+    return results_table(out / "results.csv"), json.loads((out / "summary.json").read_text())
+
+
+def test_run_fmu_equals_fmpy_with_a_parameter_the_fmu_resets_in_setup_and_its_own_end(stair_fmu, tmp_path, capsys):
+    """k = 3 set after fmi2SetupExperiment holds: y(t_n) = 3 (0.5 + n); the run ends rc 0 at t = 9 s (18 steps of
+    the DefaultExperiment's 0.5 s) with that row, like fmpy's run, bit for bit; no paper metrics for this FMU."""
+    (columns, values), summary = _run([stair_fmu, "--set", "k=3"], tmp_path / "out")
+    names, reference = _fmpy(stair_fmu, start_time=0.0, stop_time=10.0, step_size=0.5, start_values={"k": 3.0})
+    assert columns == ["time", "rel_stair.y"] and names == ("time", "y")
+    assert values.shape == (19, 2) and values[-1, 0] == 9.0
+    assert np.array_equal(values, reference)
+    assert np.array_equal(values[:, 1], 3.0 * (0.5 + np.arange(19)))
+    assert (summary["stop_time"], summary["step"], summary["status"], summary["steps"]) == (10.0, 0.5, "completed", 18)
+    assert summary["end"] == "ended by rel_stair at t = 9 s: rel_stair: the staircase ends at t = 9 s"
+    assert "parameters_changed" not in summary and "last_successful_time" not in summary["ended_by"]
+    out, err = capsys.readouterr()
+    assert "ended by rel_stair at t = 9 s: rel_stair: the staircase ends at t = 9 s" in out
+    assert "metrics:" not in out and "not computed" not in out + err
+    assert "note: component 'rel_stair' (rel_stair.fmu): unconnected inputs keep their start values: u = 0.5" in err
+
+
+def test_a_value_the_fmu_changes_in_initialization_is_read_back_with_one_warning(stair_fmu, tmp_path):
+    """k = 200 is clipped to k_max = 100 by the FMU: one warning naming both values, both in summary.json, and the
+    run goes on with the FMU's value (y(t_1) = 100 (0.5 + 1))."""
+    shown = []
+    master = Master(load_fmu(stair_fmu, ["k=200"], stop_time=1.0))
+    master.messages.show = shown.append
+    result = master.run(tmp_path / "out", progress=False)
+    changed = [line for line in shown if "changed k" in line]
+    assert changed == ["warning: component 'rel_stair' (rel_stair.fmu) changed k: the master set 200.0, the FMU "
+                       "reads back 100.0 after initialization; the run goes on with the FMU's value"]
+    assert result.summary["parameters_changed"] == {"rel_stair": {"k": {"asked": 200.0, "read": 100.0}}}
+    _, values = results_table(result.results)
+    assert values[1, 1] == 100.0 * 1.5
+
+
+def test_a_discard_without_terminated_is_a_refused_step(stair_fmu, tmp_path):
+    master = Master(load_fmu(stair_fmu, ["end_mode=1"]))
+    with pytest.raises(FmuStepError, match=r"component 'rel_stair' \(rel_stair\.fmu\): fmi2DoStep from t = 8\.5 s over "
+                                           r"0\.5 s failed at t = 8\.5 s \(discard: the FMU refused the step\); the FMU "
+                                           r"reports: rel_stair: step from t = 8\.5 s refused"):
+        master.run(tmp_path / "out", progress=False)
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert (summary["status"], summary["error_type"], summary["rows"]) == ("failed", "FmuStepError", 18)
+
+
+def test_run_fmi3_fmu_that_sets_terminate_simulation_equals_fmpy(stop_fmu3, tmp_path):
+    """rel_stop with stop_at = 8.5 s ends the step from 8.5 s with terminateSimulation: rows t = 0 ... 9 s, as fmpy
+    records them (y = 0 throughout: the check is the time grid and the end)."""
+    (columns, values), summary = _run([stop_fmu3, "--set", "stop_at=8.5", "--stop-time", "10", "--step", "0.5"],
+                                      tmp_path / "out")
+    names, reference = _fmpy(stop_fmu3, start_time=0.0, stop_time=10.0, step_size=0.5, start_values={"stop_at": 8.5})
+    assert columns == ["time", "rel_stop.y"] and names == ("time", "y")
+    assert values.shape == (19, 2) and np.array_equal(values, reference)
+    assert summary["end"] == "ended by rel_stop at t = 9 s: rel_stop: the end of the experiment at t = 8.5 s"
+
+
+def test_default_experiment_or_one_second_at_one_millisecond_said_once(stair_fmu, error_fmu):
+    """rel_stair declares DefaultExperiment stopTime 10 s, stepSize 0.5 s; rel_error none: 1 s at 1 ms, one note."""
+    sc = load_fmu(stair_fmu)
+    assert (sc.start_time, sc.stop_time, sc.step, sc.notes) == (0.0, 10.0, 0.5, [])
+    sc = load_fmu(error_fmu)
+    assert (sc.stop_time, sc.step) == (1.0, 1e-3)
+    assert sc.notes == [("note", "rel_error.fmu has no DefaultExperiment stopTime or stepSize: stop time 1 s and "
+                                 "step 1 ms (set --stop-time / --step)")]
+    sc = load_fmu(error_fmu, stop_time=2.0, step=0.01)
+    assert (sc.stop_time, sc.step, sc.notes) == (2.0, 0.01, [])
+
+
+def test_run_ssd_as_it_is_with_its_default_out_folder(stair_fmu, tmp_path, monkeypatch):
+    """Two stairs, a.y -> b.u, run as the .ssd (Jacobi, as for an .ssp; no DefaultExperiment: 1 s, here at
+    --step 0.1): b.y(t_k) = a.y(t_{k-1}) + k = (0.5 + k - 1) + k for k >= 1, b.y(0) = a.y(0) = 0.5; the results go to
+    runs/two_stairs."""
+    from orchestrator.system.ssd_writer import write_ssd
+
+    ssd = write_ssd(tmp_path / "two_stairs.ssd", "two_stairs", {"a": stair_fmu, "b": stair_fmu}, [("a", "y", "b", "u")])
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", str(ssd), "--step", "0.1", "--quiet"]) == 0
+    columns, values = results_table(tmp_path / "runs" / "two_stairs" / "results.csv")
+    assert columns == ["time", "a.y", "b.y"] and values.shape == (11, 3)
+    k = np.arange(11)
+    assert np.array_equal(values[:, 1], 0.5 + k)
+    assert np.array_equal(values[1:, 2], 2.0 * k[1:] - 0.5) and values[0, 2] == 0.5
+
+
+def test_an_unconnected_input_without_a_start_value_is_refused_by_name(stair_fmu, root, tmp_path):
+    """FMI gives every input a start value; one an FMU leaves without (here its u, removed from the parsed
+    description the run uses) has no value at all, and the master refuses it before anything is instantiated."""
+    from orchestrator.engine.fmu import FmuCache
+    from orchestrator.errors import WiringError
+
+    cache = FmuCache()
+    next(v for v in cache.model_description(stair_fmu, "rel_stair").modelVariables if v.name == "u").start = None
+    with pytest.raises(WiringError, match=r"rel_stair\.fmu: input rel_stair\.u \(rel_stair\.fmu\) is not connected and "
+                                          r"has no start value, so it has no value at all; connect it in the \.ssd "
+                                          r".* or set it in \[parameters\.rel_stair\]"):
+        Master(load_fmu(stair_fmu), cache=cache)
+    assert Master(load_fmu(stair_fmu, ["u=2.0"]), cache=cache).parameters["rel_stair"]["u"] == 2.0
+    cache.release()
+
+
+def test_unconnected_inputs_takes_start_or_error(root, tmp_path):
+    from orchestrator.errors import ScenarioError
+    from orchestrator.system.scenario import load_scenario
+
+    path = tmp_path / "s.toml"
+    path.write_text(f'system = "{root}/systems/maccepa.ssd"\n[experiment]\nunconnected_inputs = "zero"\n')
+    with pytest.raises(ScenarioError, match=r"s\.toml: \[experiment\]: unconnected_inputs = 'zero'; use \"start\" \(an "
+                                            r"input nothing drives keeps its start value\) or \"error\" \(refuse it\)"):
+        load_scenario(path)
+    assert all(load_scenario(p).unconnected_inputs == "error" for p in sorted((root / "scenarios").glob("*.toml")))
+
+
+def test_set_for_one_fmu_names_the_whole_variable(stair_fmu):
+    """For one FMU the whole left side of --set is the variable's name (Modelica names hold dots)."""
+    from orchestrator.errors import ScenarioError
+    from orchestrator.system.scenario import parse_variable_override
+
+    assert parse_variable_override("body.frame_a.r_0=[1, 2]")[0] == "body.frame_a.r_0"
+    assert load_fmu(stair_fmu, ["k=2.5"]).parameters["rel_stair"]["k"].value == 2.5
+    with pytest.raises(ScenarioError, match=r"--set k: write --set variable=value, e.g\. --set k=2\.5"):
+        load_fmu(stair_fmu, ["k"])
