@@ -52,10 +52,10 @@ def test_run_fmu_equals_fmpy_with_a_parameter_the_fmu_resets_in_setup_and_its_ow
     the DefaultExperiment's 0.5 s) with that row, like fmpy's run, bit for bit; no paper metrics for this FMU."""
     (columns, values), summary = _run([stair_fmu, "--set", "k=3"], tmp_path / "out")
     names, reference = _fmpy(stair_fmu, start_time=0.0, stop_time=10.0, step_size=0.5, start_values={"k": 3.0})
-    assert columns == ["time", "rel_stair.y"] and names == ("time", "y")
-    assert values.shape == (19, 2) and values[-1, 0] == 9.0
+    assert columns == ["time", "rel_stair.y", "rel_stair.y_alias"] and names == ("time", "y", "y_alias")
+    assert values.shape == (19, 3) and values[-1, 0] == 9.0
     assert np.array_equal(values, reference)
-    assert np.array_equal(values[:, 1], 3.0 * (0.5 + np.arange(19)))
+    assert np.array_equal(values[:, 1], 3.0 * (0.5 + np.arange(19))) and np.array_equal(values[:, 2], values[:, 1])
     assert (summary["stop_time"], summary["step"], summary["status"], summary["steps"]) == (10.0, 0.5, "completed", 18)
     assert summary["end"] == "ended by rel_stair at t = 9 s: rel_stair: the staircase ends at t = 9 s"
     assert "parameters_changed" not in summary and "last_successful_time" not in summary["ended_by"]
@@ -91,9 +91,10 @@ def test_a_discard_without_terminated_is_a_refused_step(stair_fmu, tmp_path):
 
 
 def test_run_fmi3_fmu_that_sets_terminate_simulation_equals_fmpy(stop_fmu3, tmp_path):
-    """rel_stop with stop_at = 8.5 s ends the step from 8.5 s with terminateSimulation: rows t = 0 ... 9 s, as fmpy
-    records them (y = 0 throughout: the check is the time grid and the end)."""
-    (columns, values), summary = _run([stop_fmu3, "--set", "stop_at=8.5", "--stop-time", "10", "--step", "0.5"],
+    """rel_stop with stop_at = 8.5 s (set by its FMI 3.0 <Alias> name t_end) ends the step from 8.5 s with
+    terminateSimulation: rows t = 0 ... 9 s, as fmpy records them (y = 0 throughout: the check is the time grid and
+    the end)."""
+    (columns, values), summary = _run([stop_fmu3, "--set", "t_end=8.5", "--stop-time", "10", "--step", "0.5"],
                                       tmp_path / "out")
     names, reference = _fmpy(stop_fmu3, start_time=0.0, stop_time=10.0, step_size=0.5, start_values={"stop_at": 8.5})
     assert columns == ["time", "rel_stop.y"] and names == ("time", "y")
@@ -123,10 +124,10 @@ def test_run_ssd_as_it_is_with_its_default_out_folder(stair_fmu, tmp_path, monke
     monkeypatch.chdir(tmp_path)
     assert main(["run", str(ssd), "--step", "0.1", "--quiet"]) == 0
     columns, values = results_table(tmp_path / "runs" / "two_stairs" / "results.csv")
-    assert columns == ["time", "a.y", "b.y"] and values.shape == (11, 3)
+    assert columns == ["time", "a.y", "a.y_alias", "b.y", "b.y_alias"] and values.shape == (11, 5)
     k = np.arange(11)
     assert np.array_equal(values[:, 1], 0.5 + k)
-    assert np.array_equal(values[1:, 2], 2.0 * k[1:] - 0.5) and values[0, 2] == 0.5
+    assert np.array_equal(values[1:, 3], 2.0 * k[1:] - 0.5) and values[0, 3] == 0.5
 
 
 def test_an_unconnected_input_without_a_start_value_is_refused_by_name(stair_fmu, root, tmp_path):
@@ -166,3 +167,40 @@ def test_set_for_one_fmu_names_the_whole_variable(stair_fmu):
     assert load_fmu(stair_fmu, ["k=2.5"]).parameters["rel_stair"]["k"].value == 2.5
     with pytest.raises(ScenarioError, match=r"--set k: write --set variable=value, e.g\. --set k=2\.5"):
         load_fmu(stair_fmu, ["k"])
+
+
+def test_aliases_are_read_once_and_two_set_to_different_values_are_refused(stair_fmu, tmp_path):
+    """y and y_alias share valueReference 3: one slot, one get (the batch holds vr 3 once), both columns equal; k and
+    its alias gain set alike are set once, set differently refused naming both."""
+    from orchestrator.engine.transfer import plan
+    from orchestrator.errors import WiringError
+
+    master = Master(load_fmu(stair_fmu, ["k=2", "gain=2"]))
+    assert master.parameters["rel_stair"] == {"k": 2.0}
+    ports, n_signals, columns, record_idx = plan(master.components, master.fmus, master.links, master.recorded)
+    assert n_signals == 1 and record_idx == [0, 0] and [b.vrs for b, _ in ports["rel_stair"].outputs] == [[3]]
+    with pytest.raises(WiringError, match=r"--set gain=3: rel_stair\.gain and rel_stair\.k are aliases in rel_stair\.fmu "
+                                          r"\(valueReference 1, one value\), set to 3\.0 and 2\.0; give only one of them"):
+        Master(load_fmu(stair_fmu, ["k=2", "gain=3"]))
+
+
+def test_a_clocked_fmu_is_refused_with_the_reason(stop_fmu3, tmp_path):
+    """rel_stop's model description with an input Clock added (the binary is never loaded)."""
+    import zipfile
+
+    from orchestrator.errors import FmuError
+
+    clocked = tmp_path / "rel_clocked.fmu"
+    with zipfile.ZipFile(stop_fmu3) as src, zipfile.ZipFile(clocked, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            if item.filename == "modelDescription.xml":
+                data = data.replace(b"  </ModelVariables>", b'    <Clock name="tick" valueReference="9" causality="input" '
+                                    b'variability="discrete" intervalVariability="constant" intervalDecimal="0.1"/>\n'
+                                    b"  </ModelVariables>")
+                assert b"tick" in data
+            dst.writestr(item, data)
+    with pytest.raises(FmuError, match=r"component 'rel_clocked': .*rel_clocked\.fmu declares the clock tick; the master "
+                                       r"runs co-simulation without event mode \(eventModeUsed = false\), so no clock "
+                                       r"would tick and the clocked partitions would never run"):
+        Master(load_fmu(clocked))

@@ -70,6 +70,24 @@ def check_step_flags(status: int, terminate: bool, early_return: bool, last_succ
     return status
 
 
+def refuse_clocks(md, path, component: str) -> None:
+    """:class:`~orchestrator.errors.FmuError` for an FMI 3.0 FMU that needs clocks or scheduled execution, with the
+    reason: the master runs co-simulation without event mode (``eventModeUsed = false``), so no clock would tick."""
+    from ..errors import FmuError
+
+    clocks = [v.name for v in md.modelVariables if v.type == "Clock"]
+    if md.coSimulation is None and getattr(md, "scheduledExecution", None) is not None:
+        raise FmuError(f"component {component!r}: {path} supports only FMI 3.0 Scheduled Execution, which the master "
+                       "does not run (it drives co-simulation FMUs with fmi3DoStep); use a co-simulation build of "
+                       "this model", component=component)
+    if clocks:
+        raise FmuError(f"component {component!r}: {path} declares the clock{'s' if len(clocks) > 1 else ''} "
+                       f"{', '.join(clocks)}; the master runs co-simulation without event mode (eventModeUsed = "
+                       "false), so no clock would tick and the clocked partitions would never run; use a build "
+                       "of this model without clocks, or a master with event mode (fmpy's simulate_fmu with "
+                       "use_event_mode=True)", component=component)
+
+
 def is_fmi3(md) -> bool:
     """Is ``md`` (fmpy's model description) that of an FMI 3.0 FMU?"""
     return str(md.fmiVersion).startswith("3.")

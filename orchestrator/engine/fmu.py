@@ -93,6 +93,8 @@ def _read_model_description(path: Path, component: str):
         md = read_model_description(str(path), validate=True)
     except Exception as exc:
         raise FmuError(f"component {component!r}: {path} has no valid modelDescription.xml: {exc}") from None
+    if fmi3.is_fmi3(md):
+        fmi3.refuse_clocks(md, path, component)
     if md.fmiVersion not in ("2.0", "3.0") or md.coSimulation is None:
         raise FmuError(f"component {component!r}: {path} is not an FMI 2.0 or 3.0 co-simulation FMU "
                        f"(fmiVersion {md.fmiVersion}, co-simulation {'yes' if md.coSimulation else 'no'})")
@@ -158,6 +160,9 @@ class FmuInstance:
         self.cache = cache
         self.md = model_description or load_model_description(self.path, component, cache)
         self.variables = {v.name: v for v in self.md.modelVariables}
+        for v in self.md.modelVariables:  # FMI 3.0 <Alias> names: wherever the variable's name is accepted
+            for alias in getattr(v, "aliases", None) or ():
+                self.variables.setdefault(alias.name, v)
         #: an FMI 3.0 FMU (run through fmpy's FMU3Slave)
         self.fmi3 = fmi3.is_fmi3(self.md)
         self._experiment = (0.0, None)  # FMI 3.0: start and stop time, passed on entering initialization mode

@@ -3,7 +3,8 @@
 Every output a connection reads or the run records gets a slot in one flat
 signal buffer (a Python list). Per component, :func:`plan` builds
 
-* output batches: one ``fmi2Get<Type>`` per type into consecutive slots;
+* output batches: one ``fmi2Get<Type>`` per type into consecutive slots (FMI 2.0
+  aliases, outputs sharing a valueReference, are read once into one slot);
 * input batches: one ``fmi2Set<Type>`` per type, its values gathered from the
   buffer by a precomputed getter; a connection whose two ends have different
   units of one quantity (checked and resolved in :mod:`orchestrator.system.wiring`)
@@ -96,7 +97,14 @@ def plan(components, fmus: dict, links, recorded) -> tuple:
         inst = fmus[c]
         port = Port(inst)
         for t in SIGNAL_TYPES:
-            names = needed[c][t]
+            names, by_vr = [], {}
+            for name in needed[c][t]:  # FMI 2.0 aliases (one valueReference): read once, one slot for all
+                vr = inst.variables[name].valueReference
+                if vr in by_vr:
+                    slot[(c, name)] = port.slots[name] = by_vr[vr]
+                else:
+                    by_vr[vr] = n + len(names)
+                    names.append(name)
             if names:
                 port.outputs.append((inst.batch(t, names), n))
                 for name in names:

@@ -197,6 +197,7 @@ def check_parameters(scenario, system, fmus: dict, connected_inputs: set) -> dic
                 raise WiringError(f"{pv.origin}: {component}.{name} is a connected input; its value comes from the "
                                   "connection, so remove it from the scenario")
             values[name] = convert_parameter(component, fmu, name, pv, scenario.path)
+        check_aliases(component, fmu, values, table)
         arrays.complete_structural_parameters(component, fmu, values, {n: pv.origin or f"{scenario.path}: [parameters.{component}] {n}"
                                                                       for n, pv in table.items()})
         out[component] = values
@@ -206,6 +207,24 @@ def check_parameters(scenario, system, fmus: dict, connected_inputs: set) -> dic
             if v is not None and v.causality == "parameter" and "seed" not in out.get(component, {}):
                 out.setdefault(component, {})["seed"] = int(scenario.seed)
     return out
+
+
+def check_aliases(component: str, fmu, values: dict, table: dict) -> None:
+    """FMI 2.0 aliases (variables of one type sharing a valueReference) are one value: two of them set to different
+    values is a :class:`WiringError` naming both; set to one value, the master sets it once."""
+    seen = {}
+    for name in list(values):
+        v = fmu.variables[name]
+        key = (v.type, v.valueReference)
+        if key not in seen:
+            seen[key] = name
+            continue
+        first = seen[key]
+        if values[first] != values[name]:
+            raise WiringError(f"{table[name].origin or component}: {component}.{name} and {component}.{first} are aliases in "
+                              f"{fmu.path.name} (valueReference {v.valueReference}, one value), set to "
+                              f"{values[name]!r} and {values[first]!r}; give only one of them")
+        del values[name]
 
 
 def check_inputs_driven(scenario, system, fmus: dict, connected_inputs: set, notes: list | None = None) -> None:
