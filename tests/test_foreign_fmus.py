@@ -6,8 +6,10 @@ The test-only C FMU ``rel_stair`` (tests/fixtures/stair_fmu.c, FMI 2.0) behaves 
   does), so a master that sets parameters before the setup call loses them; fmpy and libcosim call setup
   first, and so does the master now;
 * its ``fmi2ExitInitializationMode`` clips ``k`` to ``k_max`` (a value the FMU changes, read back);
-* its input ``u`` has the start value 0.5 and nothing connected to it in a run of the FMU alone;
-* its output ``y = k (u + n)``, n the number of steps done, so that ``y(t_n) = k (0.5 + n)``;
+* its inputs ``u`` (continuous Real, start 0.5) and ``m`` (discrete Integer, start 0) have nothing connected
+  to them in a run of the FMU alone;
+* its output ``y = k (u + n) + m``, n the number of steps done, so that ``y(t_n) = k (0.5 + n)`` at the start
+  values;
 * the step that reaches ``end_time`` (9 s) completes and returns ``fmi2Discard`` with ``fmi2Terminated``
   true (Modelica's Reference-FMU Stair ends the same way); ``end_mode = 1``: ``fmi2Discard`` alone.
 
@@ -62,7 +64,7 @@ def test_run_fmu_equals_fmpy_with_a_parameter_the_fmu_resets_in_setup_and_its_ow
     out, err = capsys.readouterr()
     assert "ended by rel_stair at t = 9 s: rel_stair: the staircase ends at t = 9 s" in out
     assert "metrics:" not in out and "not computed" not in out + err
-    assert "note: component 'rel_stair' (rel_stair.fmu): unconnected inputs keep their start values: u = 0.5" in err
+    assert "note: component 'rel_stair' (rel_stair.fmu): unconnected inputs keep their start values: u = 0.5, m = 0" in err
 
 
 def test_a_value_the_fmu_changes_in_initialization_is_read_back_with_one_warning(stair_fmu, tmp_path):
@@ -204,3 +206,113 @@ def test_a_clocked_fmu_is_refused_with_the_reason(stop_fmu3, tmp_path):
                                        r"runs co-simulation without event mode \(eventModeUsed = false\), so no clock "
                                        r"would tick and the clocked partitions would never run"):
         Master(load_fmu(clocked))
+
+
+INPUT_CSV = "time,u,m\n0,0,0\n2,4,0\n2,10,3\n5,16,3\n6,16,5\n"  # a ramp, an event at 2 s (u 4 -> 10, m 0 -> 3)
+
+
+def test_an_input_file_equals_fmpys_input_bit_for_bit_in_csv_arrow_and_parquet(stair_fmu, tmp_path, capsys):
+    """u is linear between samples (at 1 s: w0 = 0.5, u = 2), the second value of the repeated time 2 s holds from
+    2 s on, m (an Integer) holds the last sample at or before t; after the last sample (6 s) the last values hold,
+    with one warning. Run to 8 s at 0.5 s, the rows equal fmpy's with input= (read by fmpy.util.read_csv) bit for
+    bit, and the Arrow IPC and Parquet forms of the table give the same rows."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    from fmpy.util import read_csv
+
+    csv_path = tmp_path / "signals.csv"
+    csv_path.write_text(INPUT_CSV)
+    (columns, values), _ = _run([stair_fmu, "--input", csv_path, "--stop-time", "8"], tmp_path / "csv")
+    err = capsys.readouterr().err
+    assert err.count("ends at 6 s, before the stop time 8 s (the last values hold after)") == 1
+    assert "unconnected inputs" not in err
+    names, reference = _fmpy(stair_fmu, start_time=0.0, stop_time=8.0, step_size=0.5, input=read_csv(csv_path))
+    assert values.shape == (17, 3) and np.array_equal(values, reference)
+    # by hand: y(t_k) = u(t_{k-1}) + (k) + m(t_{k-1}) (Jacobi, as fmpy: the row after the step from t_{k-1})
+    u = {0.0: 0.0, 0.5: 1.0, 1.0: 2.0, 1.5: 3.0, 2.0: 10.0, 2.5: 11.0, 5.0: 16.0, 7.5: 16.0}
+    m = {0.0: 0, 1.5: 0, 2.0: 3, 5.5: 3, 6.0: 5, 7.5: 5}
+    assert values[0, 1] == 0.0 and values[1, 1] == u[0.0] + 1 + m[0.0] and values[5, 1] == u[2.0] + 5 + m[2.0]
+    assert values[4, 1] == u[1.5] + 4 + m[1.5] and values[16, 1] == u[7.5] + 16 + m[7.5]
+    table = pa.table({name: [float(x) for x in col] for name, col in
+                      zip(("time", "u", "m"), zip(*[map(float, line.split(",")) for line in INPUT_CSV.split()[1:]]))})
+    with pa.ipc.new_file(tmp_path / "signals.arrow", table.schema) as writer:
+        writer.write_table(table)
+    pq.write_table(table, tmp_path / "signals.parquet")
+    for name in ("signals.arrow", "signals.parquet"):
+        (_, other), _ = _run([stair_fmu, "--input", tmp_path / name, "--stop-time", "8"], tmp_path / f"out_{name}")
+        assert np.array_equal(other, values)
+
+
+def test_an_unknown_input_column_is_named_with_the_closest_variable(stair_fmu, tmp_path):
+    from orchestrator.errors import WiringError
+
+    path = tmp_path / "signals.csv"
+    path.write_text("time,uu\n0,1\n1,2\n")
+    sc = load_fmu(stair_fmu)
+    sc.input_file, sc.input_origin = path, f"--input {path}"
+    with pytest.raises(WiringError, match=r"--input .*signals\.csv: .*signals\.csv: column 'uu' names no input of the "
+                                          r"FMU rel_stair\.fmu; the closest input is 'u'"):
+        Master(sc)
+
+
+def test_a_system_connector_of_the_ssd_takes_a_column_of_the_input_file(stair_fmu, tmp_path):
+    """The .ssd's system input connector 'drive' feeds a.u and b.u; the scenario's [inputs] file sets it to 2 from
+    t = 0 on: a.y(t_k) = b.y(t_k) = 2 + k (Jacobi rows after each step)."""
+    from orchestrator.system.scenario import load_scenario
+    from orchestrator.system.ssd_writer import write_ssd
+
+    ssd = write_ssd(tmp_path / "pair.ssd", "pair", {"a": stair_fmu, "b": stair_fmu}, [])
+    text = ssd.read_text().replace("<ssd:Elements>", '<ssd:Connectors><ssd:Connector name="drive" kind="input">'
+                                   "<ssc:Real/></ssd:Connector></ssd:Connectors>\n    <ssd:Elements>", 1)
+    text = text.replace("</ssd:Elements>", '</ssd:Elements>\n    <ssd:Connections>'
+                        '<ssd:Connection startConnector="drive" endElement="a" endConnector="u"/>'
+                        '<ssd:Connection startConnector="drive" endElement="b" endConnector="u"/></ssd:Connections>', 1)
+    ssd.write_text(text)
+    (tmp_path / "signals.csv").write_text("time,drive\n0,2\n")
+    (tmp_path / "pair.toml").write_text('system = "pair.ssd"\n[experiment]\nstop_time = 2\nstep = 0.5\n'
+                                        'algorithm = "jacobi"\n[inputs]\nfile = "signals.csv"\n')
+    master = Master(load_scenario(tmp_path / "pair.toml"))
+    assert master.system.inputs == {"drive": [("a", "u"), ("b", "u")]}
+    _, values = results_table(master.run(tmp_path / "out", progress=False).results)
+    k = np.arange(5)
+    assert np.array_equal(values[1:, 1], 2.0 + k[1:]) and np.array_equal(values[1:, 3], 2.0 + k[1:])
+
+
+@pytest.mark.parametrize("text, message", [
+    ("u,time\n1,0\n", r"the first column is 'u'; an input file starts with a 'time' column \[s\]"),
+    ("time,u\n0,1\n2,2\n1,3\n", r"time goes back from 2\.0 s to 1\.0 s \(row 3\); sort the rows by time \(a repeated "
+                                r"time is an event\)"),
+    ("time,u\n0,1\n1,x\n", r"line 3: column 'u': 'x' is not a number"),
+    ("time,u\n0,1\n1\n", r"line 3: 1 values for 2 columns"),
+    ("time,u,u\n0,1,2\n", r"columns 'u' and 'u' both drive rel_stair\.u; keep one"),
+    ("time\n", r"an input file needs a header line and at least one row of values"),
+], ids=["no-time", "time-back", "not-a-number", "short-row", "twice", "no-rows"])
+def test_a_bad_input_file_is_refused_with_the_fix(stair_fmu, tmp_path, text, message):
+    from orchestrator.errors import OrchestratorError
+
+    path = tmp_path / "signals.csv"
+    path.write_text(text)
+    sc = load_fmu(stair_fmu)
+    sc.input_file, sc.input_origin = path, "--input signals.csv"
+    with pytest.raises(OrchestratorError, match=message):
+        Master(sc)
+
+
+def test_an_input_file_that_is_missing_or_drives_a_connected_input_is_refused(stair_fmu, tmp_path):
+    from orchestrator.errors import ScenarioError, WiringError
+    from orchestrator.system.scenario import load_scenario
+    from orchestrator.system.ssd_writer import write_ssd
+
+    write_ssd(tmp_path / "two.ssd", "two", {"a": stair_fmu, "b": stair_fmu}, [("a", "y", "b", "u")])
+    (tmp_path / "signals.csv").write_text("time,b.u\n0,1\n")
+    (tmp_path / "two.toml").write_text('system = "two.ssd"\n[inputs]\nfile = "signals.csv"\n')
+    with pytest.raises(WiringError, match=r"two\.toml: \[inputs\] file: .*signals\.csv: column 'b\.u' drives b\.u, which "
+                                          r"a connection drives already; remove the column or the connection"):
+        Master(load_scenario(tmp_path / "two.toml"))
+    (tmp_path / "two.toml").write_text('system = "two.ssd"\n[inputs]\nfile = "nothere.csv"\n')
+    with pytest.raises(ScenarioError, match=r"nothere\.csv: input file not found; give a CSV, Arrow IPC or Parquet "
+                                            r"file with a time column"):
+        Master(load_scenario(tmp_path / "two.toml"))
+    (tmp_path / "two.toml").write_text('system = "two.ssd"\n[inputs]\npath = "signals.csv"\n')
+    with pytest.raises(ScenarioError, match=r"two\.toml: \[inputs\] takes file = \"signals\.csv\""):
+        load_scenario(tmp_path / "two.toml")

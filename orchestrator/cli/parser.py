@@ -74,6 +74,9 @@ def build_parser() -> argparse.ArgumentParser:
                                                "(.ssd) or one FMU (.fmu), the last two run as they are")
     p.add_argument("--out", type=Path, help="results folder (default runs/<name of the file>)")
     scenario_options(p)
+    p.add_argument("--input", type=Path, metavar="FILE",
+                   help="input signals: a CSV (FMPy's format), Arrow IPC or Parquet table with a time column and a "
+                        "column per input (component.variable, a system connector, or for one FMU the variable)")
     p.add_argument("--record", action="append", metavar="COMPONENT.PORT",
                    help="record this output (repeatable; default every output); for one FMU the variable's name")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -33,8 +33,8 @@ def load(args):
 
         if getattr(args, "fmu", None):
             raise ScenarioError(f"--fmu {args.fmu[0]}: {args.scenario} is one FMU; run the other FMU instead")
-        return load_fmu(args.scenario, args.set or (), getattr(args, "stop_time", None), args.step, args.algorithm,
-                        getattr(args, "record", None) or ())
+        return _recorded(load_fmu(args.scenario, args.set or (), getattr(args, "stop_time", None), args.step,
+                                  args.algorithm, getattr(args, "record", None) or ()), args)
     if suffix in (".ssp", ".ssd"):
         if suffix == ".ssp":
             from ..system.ssp_archive import load_ssp as load_system
@@ -66,9 +66,11 @@ def load(args):
 
 
 def _recorded(scenario, args):
-    """``--record component.port`` (repeatable): record those outputs only."""
-    if getattr(args, "record", None):
+    """``--record component.port`` (repeatable): record those outputs only; ``--input FILE``: input signals."""
+    if getattr(args, "record", None) and Path(args.scenario).suffix.lower() != ".fmu":
         scenario.record = list(args.record)
+    if getattr(args, "input", None) is not None:
+        scenario.input_file, scenario.input_origin = Path(args.input).resolve(), f"--input {args.input}"
     return scenario
 
 

@@ -38,6 +38,8 @@ from .run_record import RunRecord, RunResult, results_folder
 from .schedule import feedthrough_outputs, gauss_seidel_order
 from .start_values import read_back, settable_before_init
 from .stepping import InputMean, step_general
+from .input_signals import InputSignals, input_types
+from ..system.input_file import load_inputs
 from .transfer import input_range, plan
 
 
@@ -67,6 +69,14 @@ class Master:
         self.links = check_connections(self.system, self.fmus, self.notes)
         connected = {(l.dst, l.dst_var.name) for l in self.links}
         self.parameters = check_parameters(scenario, self.system, self.fmus, connected)
+        #: the input file's checked table (:mod:`orchestrator.system.input_file`), or None; ``signals`` (:meth:`run`)
+        self.input_table, self.signals = None, None
+        if getattr(scenario, "input_file", None) is not None:
+            self.input_table = load_inputs(scenario.input_file, scenario.input_origin, self.system, self.fmus, connected,
+                                           Path(scenario.system).suffix.lower() == ".fmu", scenario.start_time,
+                                           scenario.stop_time, self.notes)
+            input_types(self.input_table, self.fmus)
+            connected = connected | {t for column in self.input_table.columns for t in column.targets}
         check_inputs_driven(scenario, self.system, self.fmus, connected, self.notes)
         self.recorded = recorded_outputs(scenario, self.fmus)
         self.feedthrough = feedthrough_overrides(scenario, self.components, {
@@ -125,6 +135,8 @@ class Master:
             self.fmus[c].enter_initialization()
             for name, value in self._in_initialization[c].items():
                 self.fmus[c].set_start_value(name, value)
+        if self.signals is not None:  # the input file's values at t_0, before any output is read
+            self.signals(sc.start_time)
         # propagate the connected values at t_0 in the Gauss-Seidel order, so every input starts consistent:
         # the outputs of the components without feedthrough (they depend on no input), then each feedthrough
         # component's inputs and outputs in topological order, then the others' inputs
@@ -219,6 +231,8 @@ class Master:
         for inst in self.fmus.values():
             inst.messages = self.messages
         ports, n_signals, columns, record_idx = plan(self.components, self.fmus, self.links, self.recorded)
+        #: ``signals(t)`` sets the input file's values at ``t`` (:mod:`.input_signals`), or None
+        self.signals = InputSignals(self.input_table, self.fmus).apply if self.input_table is not None else None
         buf = [0.0] * n_signals
         run = RunRecord(self, out_dir, columns, record_idx, flush_every, profile)  # summary.json "running"
         run.summary["notes"] = [f"{kind}: {text}" for kind, text in self.notes]
@@ -304,6 +318,8 @@ class Master:
             return
         t = sc.start_time + n * sc.step
         if sc.algorithm != "jacobi":
+            if self.signals is not None and ended is None:  # an ended FMU takes no set
+                self.signals(t)
             members = {c for solver in solvers.values() for c in solver.members}
             for c in self.samplers:
                 set_inputs, _, get_outputs = calls[c]
@@ -364,10 +380,12 @@ class Master:
         every = [calls[c] for c in self.components]
         row, record, every_n, bar = run.recorder.row, run.record, sc.record_every, run.bar
         h, t0, n_steps = sc.step, sc.start_time, sc.n_steps
-        k, t = 0, t0
+        k, t, signals = 0, t0, self.signals
         try:
             for k in range(n_steps):
                 t = t0 + k * h
+                if signals is not None:
+                    signals(t)
                 for set_inputs, _, get_outputs in samplers:
                     set_inputs(buf, t)
                     get_outputs(buf, t)
@@ -392,12 +410,14 @@ class Master:
         every = [calls[c] for c in self.components]
         row, record, every_n, bar = run.recorder.row, run.record, sc.record_every, run.bar
         h, t0, n_steps = sc.step, sc.start_time, sc.n_steps
-        k, t = 0, t0
+        k, t, signals = 0, t0, self.signals
         try:
             for k in range(n_steps):
                 t = t0 + k * h
                 if k % every_n == 0:
                     row((t, *record(buf)))
+                if signals is not None:
+                    signals(t)
                 for set_inputs, _, _ in every:
                     set_inputs(buf, t)
                 for _, do_step, _ in every:

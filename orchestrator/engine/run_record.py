@@ -113,7 +113,8 @@ class RunRecord:
         #: the results file's recorder, from :meth:`open_results` on (inside the run's ``try``)
         self.recorder = None
         #: the recorded values of a signal buffer, as a tuple
-        self.record = operator.itemgetter(*record_idx) if len(record_idx) > 1 else (lambda b: (b[record_idx[0]],))
+        self.record = (operator.itemgetter(*record_idx) if len(record_idx) > 1 else
+                       (lambda b: (b[record_idx[0]],)) if record_idx else (lambda b: ()))  # none: the time alone
         self.timer = StepProfile(master.components) if profile else None
         self.bar = None
         self.t0 = sc.start_time

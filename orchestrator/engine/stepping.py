@@ -73,11 +73,13 @@ def step_general(master, calls: dict, buf, run, rates: dict, pace=None, means=No
         others = [_stage(c, calls, rates, means) for c in master.components]
     every = [(rates[c], calls[c][1]) for c in master.components]
     row, record, every_n, bar = run.recorder.row, run.record, sc.record_every, run.bar
-    k, t = 0, t0
+    k, t, signals = 0, t0, getattr(master, "signals", None)
     try:
         for k in range(n_steps):
             t = t0 + k * h
             left = n_steps - k
+            if signals is not None:  # the input file's values at t (:mod:`.input_signals`)
+                signals(t)
             for n, add, set_inputs, _, get_outputs in samplers:
                 if add is not None:
                     add(buf)

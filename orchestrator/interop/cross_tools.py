@@ -146,15 +146,15 @@ class ToolClockMaster(Master):
         finally:
             run.k, run.t = k, t
 
-    def _final_row(self, calls, buf, run, solvers, means) -> None:
+    def _final_row(self, calls, buf, run, solvers, means, n=None, ended=None) -> None:
         sc = self.scenario
-        if self.outputs_after_set and sc.n_steps % sc.record_every == 0:
+        if self.outputs_after_set and n is None and sc.n_steps % sc.record_every == 0:
             t = self.clock(sc.n_steps)[0]
             for c in self.components:
                 calls[c][0](buf, t)
             for c in self.components:
                 calls[c][2](buf, t)
-        super()._final_row(calls, buf, run, solvers, means)
+        super()._final_row(calls, buf, run, solvers, means, n, ended)
 
 
 def libcosim_clock(scenario):

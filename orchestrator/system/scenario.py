@@ -41,7 +41,7 @@ from pathlib import Path
 from ..errors import ScenarioError
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
-TOP_KEYS = ("description", "system", "experiment", "fmus", "parameters", "rates", "feedthrough")
+TOP_KEYS = ("description", "system", "experiment", "fmus", "parameters", "rates", "feedthrough", "inputs")
 EXPERIMENT_KEYS = ("stop_time", "step", "algorithm", "seed", "record", "start_time", "record_every", "record_format",
                    "loop_tolerance", "loop_max_iterations", "unconnected_inputs")
 UNCONNECTED_INPUTS = ("start", "error")
@@ -97,6 +97,9 @@ class Scenario:
     unconnected_inputs: str = "start"
     #: what the master says at start-up about how the scenario was made, ``(kind, text)`` (e.g. default times)
     notes: list = field(default_factory=list)
+    #: input signals from a file (``[inputs] file``, ``--input``; :mod:`.input_file`), and where it was given
+    input_file: Path | None = None
+    input_origin: str = ""
 
     @property
     def n_steps(self) -> int:
@@ -203,6 +206,12 @@ def load_scenario(path, overrides=(), stop_time=None, step=None, algorithm=None,
         component, fmu = parse_fmu_override(text)
         sc.fmus[component] = fmu
         sc.fmu_origins[component] = f"--fmu {text}"
+    inputs = data.get("inputs", {})
+    if not isinstance(inputs, dict) or set(inputs) - {"file"} or not isinstance(inputs.get("file", ""), str):
+        raise ScenarioError(f"{path}: [inputs] takes file = \"signals.csv\" (a CSV, Arrow IPC or Parquet table with a "
+                            "time column, relative to the scenario file)")
+    if "file" in inputs:
+        sc.input_file, sc.input_origin = (path.parent / inputs["file"]).resolve(), f"{path}: [inputs] file"
     params = data.get("parameters", {})
     if not isinstance(params, dict) or not all(isinstance(v, dict) for v in params.values()):
         raise ScenarioError(f"{path}: parameters go in tables [parameters.<component>]")

@@ -1,7 +1,8 @@
 """One FMU, or an ``.ssd``, as it is: ``python -m orchestrator run model.fmu`` and ``run system.ssd``.
 
 * ``run model.fmu``: a system of one component, named after the file (``model``),
-  with nothing connected. ``--set name=value`` names the variable alone (the whole
+  with nothing connected, stepped as fmpy does (Jacobi: set the inputs at
+  ``t_k``, ``fmi2DoStep``, the outputs at ``t_k + h`` are the next row). ``--set name=value`` names the variable alone (the whole
   left side, dots and all: Modelica names hold dots); every output is recorded
   unless ``--record`` names some; inputs keep their start values.
 * ``run system.ssd``: the file's components, connections and parameter bindings,
@@ -55,7 +56,7 @@ def load_fmu(path, overrides=(), stop_time=None, step=None, algorithm=None, reco
     path = Path(path)
     name = component_name(path)
     md = load_model_description(path, name)
-    sc = Scenario(path=path.resolve(), system=path.resolve(), description=f"FMU {path.name}")
+    sc = Scenario(path=path.resolve(), system=path.resolve(), description=f"FMU {path.name}", algorithm="jacobi")
     exp = md.defaultExperiment
     start, stop, size = ((getattr(exp, a, None) if exp is not None else None) for a in ("startTime", "stopTime", "stepSize"))
     sc.start_time = float(start) if start is not None else 0.0

@@ -60,12 +60,15 @@ class Connection:
 
 @dataclass
 class SystemStructure:
-    """The parsed system: ``path``, ``name``, components by name, connections in file order."""
+    """The parsed system: ``path``, ``name``, components by name, connections in file order, and the system's own
+    input connectors: ``inputs`` {connector name: [(component, connector), ...]} (connections starting at the
+    system, driven from an input file: :mod:`.input_file`)."""
 
     path: Path
     name: str
     components: dict
     connections: list
+    inputs: dict = field(default_factory=dict)
 
 
 def _schema():
@@ -111,14 +114,17 @@ def read_system(path, text: bytes | None = None, base_dir: Path | None = None) -
             unit = typed.get("unit") if typed is not None else None
             comp.connectors[c.get("name")] = Connector(c.get("name"), c.get("kind"), ctype, unit, c.sourceline)
         components[name] = comp
-    connections = []
+    connections, inputs = [], {}
     for c in system.findall("ssd:Connections/ssd:Connection", NS):
         conn = Connection(c.get("startElement"), c.get("startConnector"), c.get("endElement"), c.get("endConnector"), c.sourceline)
+        boundary = conn.start_element is None and conn.end_element is not None  # a system input connector
         for element, connector in ((conn.start_element, conn.start_connector), (conn.end_element, conn.end_connector)):
+            if element is None and boundary:
+                continue
             if element is None:
                 raise SystemStructureError(
-                    f"{path}: line {conn.line}: connection {conn} connects to the system boundary; "
-                    "the master runs closed systems: connect component to component")
+                    f"{path}: line {conn.line}: connection {conn} ends at the system boundary (a system output); the "
+                    "master records the components' outputs: remove it and record the output itself (--record)")
             if element not in components:
                 raise SystemStructureError(
                     f"{path}: line {conn.line}: connection {conn} names component {element!r}, which the system "
@@ -127,5 +133,8 @@ def read_system(path, text: bytes | None = None, base_dir: Path | None = None) -
                 raise SystemStructureError(
                     f"{path}: line {conn.line}: connection {conn}: component {element!r} has no connector "
                     f"{connector!r} in the .ssd; declare it under <ssd:Connectors> or fix the name")
-        connections.append(conn)
-    return SystemStructure(path, system.get("name"), components, connections)
+        if boundary:
+            inputs.setdefault(conn.start_connector, []).append((conn.end_element, conn.end_connector))
+        else:
+            connections.append(conn)
+    return SystemStructure(path, system.get("name"), components, connections, inputs)
