@@ -316,3 +316,23 @@ def test_an_input_file_that_is_missing_or_drives_a_connected_input_is_refused(st
     (tmp_path / "two.toml").write_text('system = "two.ssd"\n[inputs]\npath = "signals.csv"\n')
     with pytest.raises(ScenarioError, match=r"two\.toml: \[inputs\] takes file = \"signals\.csv\""):
         load_scenario(tmp_path / "two.toml")
+
+
+def test_the_run_any_fmu_page_commands_run(root, built_fmus, tmp_path, monkeypatch):
+    """Every command of docs/run-any-fmu.md runs (exit 0) where the page says: a folder with build/ and systems/,
+    its CSV block as torque.csv; the input run's torque jumps from 0.5 to -0.5 N.m at 0.2 s (its event)."""
+    import shlex
+
+    text = (root / "docs" / "run-any-fmu.md").read_text()
+    commands = [line.strip() for line in text.splitlines() if line.startswith("    python3 -m orchestrator ")]
+    assert len(commands) == 3
+    (tmp_path / "torque.csv").write_text(text.split("```csv\n", 1)[1].split("```", 1)[0])
+    for name in ("build", "systems"):
+        (tmp_path / name).symlink_to(root / name)
+    monkeypatch.chdir(tmp_path)
+    for command in commands:
+        assert main([*shlex.split(command)[3:], "--quiet"]) == 0, command
+    columns, values = results_table(tmp_path / "runs" / "plant_torque" / "results.csv")
+    assert columns == ["time", "plant_maccepa.phi_o", "plant_maccepa.tau_i_meas"] and values.shape == (501, 3)
+    assert (tmp_path / "runs" / "plant_maccepa" / "summary.json").is_file()
+    assert (tmp_path / "runs" / "maccepa" / "summary.json").is_file()
