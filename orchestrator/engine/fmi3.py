@@ -6,10 +6,11 @@ and 32-bit integers), ``Boolean`` and ``String`` keep their names.
 :func:`scalar_view` renames the types in our parsed copy of the model
 description once, at reading, so that wiring, units, ranges, batching and
 recording treat 2.0 and 3.0 FMUs alike and connect them port to port. Other
-FMI 3.0 types (Float32, Int8 ... UInt64, Binary, Clock) and array variables
-keep their FMI 3.0 type names, which no connection accepts (a clear error
-names them); parameters of those number types, arrays among them, and
-structural parameters are set from a scenario (:mod:`orchestrator.system.arrays`).
+FMI 3.0 types (Float32, Int8 ... UInt64, Binary) keep their FMI 3.0 type names:
+they are exchanged and recorded through fmpy's public methods, a Float32 connects
+to a Float64 and integer types to each other (range-checked, :mod:`.transfer`).
+Arrays are set as parameters from a scenario (:mod:`orchestrator.system.arrays`),
+never connected; clocks are refused (:func:`refuse_clocks`).
 The independent variable (``time``) is not a port.
 
 The calls go through fmpy's public :class:`fmpy.fmi3.FMU3Slave`
@@ -21,8 +22,19 @@ from __future__ import annotations
 
 #: FMI 3.0 scalar types the master exchanges, by their FMI 2.0 names
 SCALAR_TYPES = {"Float64": "Real", "Int32": "Integer", "Boolean": "Boolean", "String": "String"}
-#: the master's type name -> fmpy's FMU3Slave method suffix (getFloat64, setInt32, ...)
-CALL_NAMES = {"Real": "Float64", "Integer": "Int32", "Enumeration": "Int32", "Boolean": "Boolean", "String": "String"}
+#: the master's type name -> fmpy's FMU3Slave method suffix (getFloat64, setInt32, ...; FMI 3.0 enumerations are
+#: Int64); the other FMI 3.0 types keep their names (getFloat32, getUInt64, getBinary)
+CALL_NAMES = {"Real": "Float64", "Integer": "Int32", "Enumeration": "Int64", "Boolean": "Boolean", "String": "String"}
+#: the range of each FMI integer type (the master's Integer is Int32)
+INTEGER_RANGES = {"Int8": (-2**7, 2**7 - 1), "UInt8": (0, 2**8 - 1), "Int16": (-2**15, 2**15 - 1),
+                  "UInt16": (0, 2**16 - 1), "Integer": (-2**31, 2**31 - 1), "Int32": (-2**31, 2**31 - 1),
+                  "UInt32": (0, 2**32 - 1), "Int64": (-2**63, 2**63 - 1), "UInt64": (0, 2**64 - 1),
+                  "Enumeration": (-2**63, 2**63 - 1)}
+#: the largest finite Float32
+FLOAT32_MAX = 3.4028234663852886e38
+#: SSP 1.0's connector type of each variable type (ssc:Real, ssc:Integer ...: SSP 1.0 knows no FMI 3.0 types)
+SSC_TYPES = {"Real": "Real", "Float32": "Real", **{t: "Integer" for t in INTEGER_RANGES if t != "Enumeration"},
+             "Boolean": "Boolean", "String": "String", "Enumeration": "Enumeration", "Binary": "Binary"}
 #: FMI 3.0 number types the master sets as parameters (arrays, structural parameters) -> the Python type
 ELEMENT_TYPES = {"Float64": float, "Float32": float, "Int8": int, "UInt8": int, "Int16": int, "UInt16": int,
                  "Int32": int, "UInt32": int, "Int64": int, "UInt64": int}

@@ -30,6 +30,8 @@ import functools
 
 from .fmi3 import check_step_flags
 
+#: the master's types these calls move (the others go through fmpy's public methods: FmuInstance._public_calls)
+CORE_TYPES = ("Real", "Integer", "Boolean")
 #: the per-step FMI functions the fast path needs
 NAMES = ("fmi2GetReal", "fmi2GetInteger", "fmi2GetBoolean", "fmi2SetReal", "fmi2SetInteger", "fmi2SetBoolean",
          "fmi2DoStep")
@@ -199,3 +201,21 @@ class PublicCalls:
             set_(vrs, values)
             return 0
         return call
+
+
+def public_calls(fmu, batch, suffix: str, decode: bool = False) -> tuple:
+    """``(get, set)`` of ``batch`` through fmpy's ``get<suffix>``/``set<suffix>``, each returning 0 (fmpy raises on
+    a worse status): the types the direct calls do not move (FMI 3.0's Float32 ... UInt64, Binary as bytes,
+    String; ``decode``: FMI 2.0's String, which fmpy gives and takes as UTF-8 bytes)."""
+    get, set_ = getattr(fmu, "get" + suffix), getattr(fmu, "set" + suffix)
+    vrs, values = list(batch.vrs), batch.values
+
+    def get_call() -> int:
+        read = get(vrs)
+        values[:] = [x.decode("utf-8", "replace") for x in read] if decode else read
+        return 0
+
+    def set_call() -> int:
+        set_(vrs, [x.encode("utf-8") for x in values] if decode else list(values))
+        return 0
+    return get_call, set_call

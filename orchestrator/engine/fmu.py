@@ -138,15 +138,21 @@ class Batch:
     __slots__ = ("vrs", "n", "vr_array", "values", "type", "get_call", "set_call")
 
     def __init__(self, type_: str, vrs) -> None:
+        import ctypes
+
         from fmpy.fmi2 import fmi2Boolean, fmi2Integer, fmi2Real, fmi2ValueReference
 
-        # FMI 3.0's Float64 and Int32 are these C types too; its Boolean (C bool) is passed by fmpy's methods
-        ctype = {"Real": fmi2Real, "Integer": fmi2Integer, "Boolean": fmi2Boolean}[type_]
+        # FMI 3.0's Float64 and Int32 are these C types too; its Boolean (C bool) is passed by fmpy's methods, and so
+        # are its other types (Float32, Int8 ... UInt64, Enumeration as Int64); String and Binary: a Python list
+        ctype = {"Real": fmi2Real, "Integer": fmi2Integer, "Boolean": fmi2Boolean, "Float32": ctypes.c_float,
+                 "Int8": ctypes.c_int8, "UInt8": ctypes.c_uint8, "Int16": ctypes.c_int16, "UInt16": ctypes.c_uint16,
+                 "UInt32": ctypes.c_uint32, "Int64": ctypes.c_int64, "UInt64": ctypes.c_uint64,
+                 "Enumeration": ctypes.c_int64}.get(type_)
         self.type = type_
         self.vrs = list(vrs)
         self.n = len(self.vrs)
         self.vr_array = (fmi2ValueReference * self.n)(*self.vrs)
-        self.values = (ctype * self.n)()
+        self.values = (ctype * self.n)() if ctype is not None else [None] * self.n
         # bound by FmuInstance once instantiated: the fmi2Get/fmi2Set call with every argument fixed
         self.get_call = self.set_call = None
 
@@ -247,8 +253,16 @@ class FmuInstance:
 
     def _bind(self, batch: Batch) -> None:
         if batch.n and self.fmu is not None:
-            batch.get_call = self._calls.getter(batch)
-            batch.set_call = self._calls.setter(batch)
+            if batch.type in fmpy_calls.CORE_TYPES:
+                batch.get_call = self._calls.getter(batch)
+                batch.set_call = self._calls.setter(batch)
+            else:  # the other types through fmpy's public methods, on either path
+                batch.get_call, batch.set_call = self._public_calls(batch)
+
+    def _public_calls(self, batch: Batch) -> tuple:
+        """``(get, set)`` of ``batch`` through fmpy's public methods (:func:`.fmpy_calls.public_calls`)."""
+        return fmpy_calls.public_calls(self.fmu, batch, self._type_suffix(batch.type),
+                                       decode=batch.type == "String" and not self.fmi3)
 
     def _extracted(self) -> Path:
         if self.cache is None:
@@ -301,10 +315,15 @@ class FmuInstance:
         except Exception as exc:
             self._fail("fmi2ExitInitializationMode (parameter check and initialisation)", exc, None, cls=FmuError)
 
+    def _type_suffix(self, type_: str) -> str:
+        """fmpy's method suffix for the master's type ``type_`` (``getReal``, ``setFloat64``, ``getUInt8`` ...)."""
+        if self.fmi3:
+            return fmi3.CALL_NAMES.get(type_, type_)
+        return "Integer" if type_ == "Enumeration" else type_
+
     def _call_suffix(self, v) -> str:
-        """fmpy's method suffix for the variable ``v`` (``getReal``, ``setFloat64``, ``getUInt8`` ...)."""
-        kind = "Integer" if v.type == "Enumeration" else v.type
-        return fmi3.CALL_NAMES.get(kind, kind) if self.fmi3 else kind
+        """fmpy's method suffix for the variable ``v``."""
+        return self._type_suffix(v.type)
 
     def converted(self, name: str, value):
         """``value`` as the FMU stores the variable ``name``: the Python type of its elements (a Float32 rounded)."""
@@ -314,6 +333,8 @@ class FmuInstance:
         convert = convert or fmi3.ELEMENT_TYPES.get(kind, str)
         if kind == "Float32":
             convert = fmi3.to_float32
+        elif kind == "Binary":
+            convert = bytes
         return [convert(x) for x in value] if isinstance(value, list) else convert(value)
 
     def set_start_value(self, name: str, value) -> None:
@@ -342,7 +363,8 @@ class FmuInstance:
             status = getattr(exc, "status", None)
             self.worst_status = max(self.worst_status, status if isinstance(status, int) else 0)
             return None
-        read = [x.decode("utf-8", "replace") if isinstance(x, bytes) else x for x in read]
+        if v.type == "String":
+            read = [x.decode("utf-8", "replace") if isinstance(x, bytes) else x for x in read]
         if v.type == "Boolean":
             read = [bool(x) for x in read]
         return list(read) if isinstance(like, list) else read[0]

@@ -8,7 +8,8 @@ formula, so that a run equals fmpy's with ``input=`` bit for bit:
   the samples ``t0 <= t < t1``, ``w0 = (t1 - t) / (t1 - t0)``, ``w1 = 1 - w0``,
   ``v = w0 v0 + w1 v1``; at a repeated time stamp (an event) the last value
   given for that time;
-* a discrete Real, an Integer or a Boolean: the last sample at or before ``t``
+* a continuous Float32 likewise, from its samples rounded to Float32 (the set rounds the result);
+* a discrete Real, an integer of any width, an Enumeration or a Boolean: the last sample at or before ``t``
   (the second of a repeated time stamp from that time on);
 * before the first sample the first value holds, after the last the last.
 
@@ -21,10 +22,11 @@ import bisect
 from math import isclose
 
 from ..system.input_file import InputTable
+from .fmi3 import INTEGER_RANGES, to_float32
 
 
 def _continuous(v) -> bool:
-    return v.type == "Real" and v.variability not in ("discrete", "tunable")
+    return v.type in ("Real", "Float32") and v.variability not in ("discrete", "tunable")
 
 
 def value_at(time: float, t: list, values: list, discrete: bool):
@@ -55,7 +57,9 @@ def value_at(time: float, t: list, values: list, discrete: bool):
 class InputSignals:
     """The file's columns as batches per component and type; ``apply(t)`` sets every one of them at ``t``."""
 
-    CAST = {"Real": float, "Integer": int, "Boolean": int}
+    #: the file's values as the FMU's type holds them (fmpy casts its table so; a Float32 to the nearest one)
+    CAST = {"Real": float, "Integer": int, "Boolean": int, "Float32": to_float32, "Enumeration": int,
+            **{t: int for t in INTEGER_RANGES}}
 
     def __init__(self, table: InputTable, fmus: dict) -> None:
         self.time = table.time
@@ -63,7 +67,7 @@ class InputSignals:
         for column in table.columns:
             for c, name in column.targets:
                 v = fmus[c].variables[name]
-                kind = "Integer" if v.type == "Enumeration" else v.type
+                kind = "Integer" if v.type == "Enumeration" and not fmus[c].fmi3 else v.type
                 cast = self.CAST[kind]
                 groups.setdefault((c, kind), []).append((name, [cast(x) for x in column.values], not _continuous(v)))
         #: (instance, batch, [(values, discrete)]) per component and type
@@ -86,6 +90,7 @@ def input_types(table: InputTable, fmus: dict) -> None:
     for column in table.columns:
         for c, name in column.targets:
             v = fmus[c].variables[name]
-            if ("Integer" if v.type == "Enumeration" else v.type) not in InputSignals.CAST:
+            if v.type not in InputSignals.CAST:
                 raise WiringError(f"{table.path}: column {column.name!r} drives {c}.{name}, of type {v.type}; the "
-                                  "master sets Real, Integer, Enumeration and Boolean inputs from a file")
+                                  "master sets numbers and Booleans from a file (String and Binary inputs take "
+                                  "their start value or --set)")

@@ -146,21 +146,40 @@ class _Recorder:
         os.close(fd)
 
 
+class CsvText(str):
+    """A String (or a Binary's hex) in a CSV row: its ``repr`` is the text, quoted as CSV quotes it where needed."""
+
+    def __repr__(self) -> str:
+        return '"' + self.replace('"', '""') + '"' if any(ch in self for ch in ',"\n\r') else str(self)
+
+
+def text_columns(types, record_format: str) -> dict:
+    """{column index (after time): converter} for the String and Binary columns of ``types`` (one per recorded
+    column): CSV gets :class:`CsvText` (a Binary as hex), Arrow the str and the bytes as they are."""
+    if record_format == "arrow":
+        return {}
+    return {j: (lambda x: CsvText(x.hex())) if t == "Binary" else CsvText
+            for j, t in enumerate(types) if t in ("String", "Binary")}
+
+
 class CsvRecorder(_Recorder):
-    """Write ``header`` once, then :meth:`row` per step as comma-separated ``repr`` values."""
+    """Write ``header`` once, then :meth:`row` per step as comma-separated ``repr`` values (UTF-8)."""
 
     def __init__(self, path: Path, header, flush_every: int = 1) -> None:
-        super().__init__(path, (",".join(header) + "\n").encode("ascii"), flush_every)
+        super().__init__(path, (",".join(header) + "\n").encode("utf-8"), flush_every)
 
     def row(self, values) -> None:
-        self._write((",".join(map(repr, values)) + "\n").encode("ascii"))
+        self._write((",".join(map(repr, values)) + "\n").encode("utf-8"))
 
 
 def arrow_schema(header, types=None, units=None):
     """The Arrow schema of the results: ``time`` float64, then each column by its FMI type, its unit in the metadata."""
     import pyarrow as pa
 
-    kinds = {"Real": pa.float64(), "Integer": pa.int32(), "Boolean": pa.bool_()}
+    kinds = {"Real": pa.float64(), "Integer": pa.int32(), "Boolean": pa.bool_(), "Float32": pa.float32(),
+             "Int8": pa.int8(), "UInt8": pa.uint8(), "Int16": pa.int16(), "UInt16": pa.uint16(), "UInt32": pa.uint32(),
+             "Int64": pa.int64(), "UInt64": pa.uint64(), "Enumeration": pa.int64(), "String": pa.string(),
+             "Binary": pa.binary()}
     types = types or ["Real"] * len(header)
     units = units or [""] * len(header)
     fields = [pa.field(name, kinds[t], nullable=False, metadata={"unit": u or ""})
@@ -179,6 +198,8 @@ class ArrowRecorder(_Recorder):
         self.schema = arrow_schema(header, types, units)
         self._casts = [None if f.type == pa.float64() else (np.int32 if f.type == pa.int32() else np.bool_)
                        for f in self.schema]
+        #: every column exact as a float64 (Real, Integer, Boolean): the fast path; else column by column
+        self._floats = all(f.type in (pa.float64(), pa.int32(), pa.bool_()) for f in self.schema)
         self.batch = max(1, int(batch))
         self._rows = []
         super().__init__(path, self.schema.serialize().to_pybytes(), 1)
@@ -195,10 +216,14 @@ class ArrowRecorder(_Recorder):
         if not rows:
             return
         np, pa = self._np, self._pa
-        table = np.array(rows, dtype=np.float64).T.copy()
         n = len(rows)
+        if self._floats:
+            table = np.array(rows, dtype=np.float64).T.copy()
+            arrays = [pa.array(col if cast is None else col.astype(cast)) for col, cast in zip(table, self._casts)]
+        else:  # FMI 3.0's other types: each column as its Arrow type (64-bit integers exact, text, bytes)
+            arrays = [pa.array([bool(x) for x in col] if f.type == pa.bool_() else list(col), type=f.type)
+                      for col, f in zip(zip(*rows), self.schema)]
         rows.clear()
-        arrays = [pa.array(col if cast is None else col.astype(cast)) for col, cast in zip(table, self._casts)]
         data = pa.record_batch(arrays, schema=self.schema).serialize().to_pybytes()
         self._write_all(data, n)
 

@@ -19,7 +19,7 @@ from pathlib import Path
 
 from ..errors import Interrupted, OutputError
 from .profiling import StepProfile
-from .recorder import RESULT_FILES, batch_rows, make_recorder
+from .recorder import RESULT_FILES, batch_rows, make_recorder, text_columns
 from .run_folder import results_folder, write_summary  # noqa: F401  (results_folder: the master's import)
 
 
@@ -115,6 +115,10 @@ class RunRecord:
         #: the recorded values of a signal buffer, as a tuple
         self.record = (operator.itemgetter(*record_idx) if len(record_idx) > 1 else
                        (lambda b: (b[record_idx[0]],)) if record_idx else (lambda b: ()))  # none: the time alone
+        texts = text_columns(types[1:], sc.record_format)
+        if texts:  # String and Binary columns (FMI 3.0 FMUs of other tools): converted for the file
+            plain = self.record
+            self.record = lambda b: tuple(texts[j](x) if j in texts else x for j, x in enumerate(plain(b)))
         self.timer = StepProfile(master.components) if profile else None
         self.bar = None
         self.t0 = sc.start_time

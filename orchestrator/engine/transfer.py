@@ -19,7 +19,12 @@ from __future__ import annotations
 import math
 import operator
 
-SIGNAL_TYPES = ("Real", "Integer", "Boolean")
+from .fmi3 import FLOAT32_MAX, INTEGER_RANGES
+
+#: the scalar types a run exchanges and records: FMI 2.0's (FMI 3.0's Float64 and Int32 as Real and Integer) and
+#: FMI 3.0's others
+SIGNAL_TYPES = ("Real", "Integer", "Boolean", "Float32", "Int8", "UInt8", "Int16", "UInt16", "UInt32", "Int64",
+                "UInt64", "Enumeration", "String", "Binary")
 
 
 class Port:
@@ -38,22 +43,28 @@ class Port:
 
 
 def input_range(link) -> tuple:
-    """``(lo, hi)`` the destination input of ``link`` declares (infinite where it declares none)."""
+    """``(lo, hi)`` the destination input of ``link`` declares (a Real; infinite where it declares none), within
+    the range its type holds (a Float32, an Int8 ... fed from a wider type)."""
     return _range(link.dst_var)
 
 
 def _range(v) -> tuple:
+    """The declared range of a Real (or Float32) ``v`` within the range of its type (a Real when it names none)."""
+    t = getattr(v, "type", "Real")
+    tlo, thi = (-FLOAT32_MAX, FLOAT32_MAX) if t == "Float32" else INTEGER_RANGES.get(t, (-math.inf, math.inf))
+    if t not in ("Real", "Float32"):
+        return tlo, thi
     lo = float(v.min) if getattr(v, "min", None) is not None else -math.inf
     hi = float(v.max) if getattr(v, "max", None) is not None else math.inf
-    return lo, hi
+    return max(lo, tlo), min(hi, thi)
 
 
 def _narrower_range(link):
-    """``(lo, hi)``, the destination input's declared range in the source's unit, if the source output's declared
-    range does not lie inside it (None: nothing to check)."""
-    if link.type != "Real":
+    """``(lo, hi)``, the destination input's range in the source's unit, if the source output's range does not
+    lie inside it (None: nothing to check)."""
+    if link.type in ("Boolean", "String", "Binary"):
         return None
-    lo, hi = _range(link.dst_var)
+    lo, hi = input_range(link)
     if not (math.isfinite(lo) or math.isfinite(hi)):
         return None
     scale, offset = link.scale, link.offset
@@ -110,7 +121,7 @@ def plan(components, fmus: dict, links, recorded) -> tuple:
                 for name in names:
                     slot[(c, name)] = port.slots[name] = n
                     v = inst.variables[name]
-                    if t == "Real":
+                    if t in ("Real", "Float32"):
                         lo = float(v.min) if v.min is not None else -math.inf
                         hi = float(v.max) if v.max is not None else math.inf
                         if math.isfinite(lo) or math.isfinite(hi):
@@ -119,8 +130,8 @@ def plan(components, fmus: dict, links, recorded) -> tuple:
                     n += 1
         ports[c] = port
     for c in components:
-        for t in SIGNAL_TYPES:
-            into = [l for l in links if l.dst == c and l.type == t]
+        for t in SIGNAL_TYPES:  # by the destination's type: a Float32 input may take a Real output, and so on
+            into = [l for l in links if l.dst == c and l.dst_var.type == t]
             if into:
                 batch = fmus[c].batch(t, [l.dst_var.name for l in into])
                 idx = [slot[(l.src, l.src_var.name)] for l in into]

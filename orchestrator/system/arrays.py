@@ -8,7 +8,8 @@ variable of ``causality="structuralParameter"``, set in Configuration Mode).
 * A scenario gives an array parameter as a TOML list of numbers, each element
   in the variable's unit (or the unit given with the value) and range; the
   master sets it with one ``fmi3Set<Type>`` of all its elements (FMI 3.0 serialises
-  arrays in row-major order; the master accepts one-dimensional arrays).
+  arrays in row-major order); an array of two or more fixed dimensions takes nested
+  lists of its shape, ``[[1.0, 0.0], [0.0, 1.0]]``, flattened row-major.
 * A structural parameter that sizes a given array takes the list's length; given
   in the scenario as well, it must equal that length. The master sets
   structural parameters between ``fmi3EnterConfigurationMode`` and
@@ -45,9 +46,8 @@ def _unit(v) -> str:
 
 def array_value(fmu, v, value, given_unit: str, where: str, port: str, from_command_line: bool) -> list:
     """The list ``value`` for the array parameter ``v`` of ``fmu``: its elements checked and in ``v``'s unit."""
-    if len(v.dimensions) != 1:
-        raise WiringError(f"{where}: {port} ({fmu.path.name}) is an array of {len(v.dimensions)} dimensions; the "
-                          "master sets one-dimensional array parameters (a list of numbers) only")
+    if len(v.dimensions) > 1:  # nested TOML lists, row-major as FMI 3.0 stores the elements
+        value = _row_major(fmu, v, value, where, port)
     kind = ELEMENT_TYPES.get(v.type)  # scalar_view renames no array: its type keeps the FMI 3.0 name
     if kind is None:
         raise WiringError(f"{where}: {port} ({fmu.path.name}) is an array of {v.type}; the master sets arrays of "
@@ -56,7 +56,7 @@ def array_value(fmu, v, value, given_unit: str, where: str, port: str, from_comm
     if not isinstance(value, list) or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in value):
         raise WiringError(f"{where}: {port} ({fmu.path.name}) is an FMI 3.0 array of {v.type}; give a list of "
                           f"numbers, e.g. {example}")
-    size = v.dimensions[0].start
+    size = v.dimensions[0].start if len(v.dimensions) == 1 else len(value)
     if size is not None and len(value) != int(size):
         raise WiringError(f"{where}: {port} ({fmu.path.name}) holds {int(size)} elements (Dimension start = "
                           f"{int(size)}); give a list of {int(size)} numbers, not {len(value)}")
@@ -77,6 +77,30 @@ def array_value(fmu, v, value, given_unit: str, where: str, port: str, from_comm
                 raise WiringError(f"{where}: element {i} of {port} is {x!r}; give finite numbers")
         check_range(x, getattr(v, "min", None), getattr(v, "max", None), where, f"{port}[{i}]", unit)
         out.append(x)
+    return out
+
+
+def _row_major(fmu, v, value, where: str, port: str) -> list:
+    """The elements of the nested lists ``value`` in row-major order, its shape checked against ``v``'s fixed
+    dimensions (an array sized by structural parameters takes one dimension only)."""
+    shape = [d.start for d in v.dimensions]
+    if any(n is None for n in shape):
+        raise WiringError(f"{where}: {port} ({fmu.path.name}) is an array of {len(shape)} dimensions sized by "
+                          "structural parameters; the master sets arrays of more than one dimension of fixed size only")
+    shape = [int(n) for n in shape]
+    example = "[" + ", ".join(["[" + ", ".join(["1.0"] * shape[-1]) + "]"] * shape[-2]) + "]" if len(shape) == 2 else ""
+    out = []
+
+    def walk(x, depth: int) -> None:
+        if depth == len(shape):
+            out.append(x)
+            return
+        if not isinstance(x, list) or len(x) != shape[depth]:
+            raise WiringError(f"{where}: {port} ({fmu.path.name}) is an array of shape {' x '.join(map(str, shape))}; "
+                              f"give nested lists of that shape (row-major){', e.g. ' + example if example else ''}")
+        for item in x:
+            walk(item, depth + 1)
+    walk(value, 0)
     return out
 
 

@@ -18,7 +18,10 @@ _SSC = "{%s}" % NS["ssc"]
 
 
 def _connector_type(variable) -> str:
-    return variable.type
+    """SSP 1.0's type of the variable (an FMI 3.0 Float32 is ssc:Real, its integer types ssc:Integer)."""
+    from ..engine.fmi3 import SSC_TYPES
+
+    return SSC_TYPES.get(variable.type, variable.type)
 
 
 def system_element(name: str, components: dict, model_descriptions: dict, connections, sources: dict):

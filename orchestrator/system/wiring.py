@@ -13,6 +13,8 @@ from ..errors import WiringError
 from . import arrays
 from .units import IncompatibleUnits, conversion, describe
 from .values import check_range, from_unit, list_parameters, list_value, refuse_bare_number
+from ..engine.fmi3 import INTEGER_RANGES, SSC_TYPES
+from ..engine.transfer import SIGNAL_TYPES
 
 
 def _suggest(name: str, candidates) -> str:
@@ -65,8 +67,13 @@ def check_connections(system, fmus: dict, notes: list | None = None) -> list:
             if conn.kind in ("input", "output") and v.causality != conn.kind:
                 raise WiringError(f"{where}: declared kind {conn.kind!r} but the FMU variable is {v.causality!r}; "
                                   "make the .ssd connector kind match the FMU")
-            if conn.type is not None and conn.type != v.type:
-                raise WiringError(f"{where}: declared type {conn.type} but the FMU variable is {v.type}; fix the .ssd")
+            if arrays.is_array(v):
+                raise WiringError(f"{where}: the FMU variable is an FMI 3.0 array of {v.type}; SSP 1.0 connectors "
+                                  "have no dimensions, so the master connects scalar ports only; remove the connector")
+            if conn.type is not None and conn.type not in (v.type, SSC_TYPES.get(v.type)):
+                raise WiringError(f"{where}: declared type {conn.type} but the FMU variable is {v.type}"
+                                  f"{' (ssc:' + SSC_TYPES[v.type] + ' in SSP 1.0)' if v.type in SSC_TYPES else ''}; "
+                                  "fix the .ssd")
             if conn.unit is not None and v.type == "Real":
                 connector_unit(where, conn.unit, v, fmus[comp.name], notes)
     for c in system.connections:
@@ -79,18 +86,27 @@ def check_connections(system, fmus: dict, notes: list | None = None) -> list:
         if b.causality != "input":
             raise WiringError(f"{where}: the end {c.end_element}.{c.end_connector} is {b.causality!r}, not an input; "
                               "a connection runs from an output to an input")
-        if a.type != b.type:
-            raise WiringError(f"{where}: type mismatch, {a.type} -> {b.type}; connect ports of the same type")
+        if a.type != b.type and not _compatible(a.type, b.type):
+            raise WiringError(f"{where}: type mismatch, {a.type} -> {b.type}; connect ports of the same type (a "
+                              "Float32 and a Float64, or two integer types, also connect)")
         scale, offset = connection_units(where, c, a, fmus[c.start_element], b, fmus[c.end_element], notes)
         key = (c.end_element, c.end_connector)
         if key in driven:
             raise WiringError(f"{where}: input {c.end_element}.{c.end_connector} is already driven by {driven[key]}; "
                               "an input takes exactly one connection")
         driven[key] = f"{c.start_element}.{c.start_connector}"
-        if a.type not in ("Real", "Integer", "Boolean"):
-            raise WiringError(f"{where}: {a.type} signals cannot be exchanged at every step; connect Real, Integer or Boolean ports")
+        if a.type not in SIGNAL_TYPES or arrays.is_array(a) or arrays.is_array(b):
+            raise WiringError(f"{where}: {a.type}{' array' if arrays.is_array(a) or arrays.is_array(b) else ''} signals "
+                              "cannot be exchanged at every step; connect scalar ports (not clocks or arrays)")
         links.append(Link(c.start_element, a, c.end_element, b, a.type, scale, offset))
     return links
+
+
+def _compatible(a: str, b: str) -> bool:
+    """May an output of type ``a`` drive an input of type ``b``: both floating (Float32 or Float64, both ssc:Real in
+    SSP 1.0; a Float64 rounded to the nearest Float32) or both integers (range-checked into a narrower type)?"""
+    floats, integers = ("Real", "Float32"), tuple(t for t in INTEGER_RANGES if t != "Enumeration")
+    return (a in floats and b in floats) or (a in integers and b in integers)
 
 
 def connector_unit(where: str, declared: str, v, fmu, notes: list) -> None:
@@ -159,6 +175,12 @@ def convert_parameter(component: str, fmu, name: str, pv, scenario_path) -> obje
         if not isinstance(value, str):
             raise WiringError(f"{origin}: {component}.{name} is a String parameter; give a string or a list of numbers")
         return value
+    if v.type == "Binary":  # hex, as FMI 3.0's start values
+        try:
+            return bytes.fromhex(value) if isinstance(value, str) else bytes.fromhex(str(value))
+        except ValueError:
+            raise WiringError(f"{origin}: {component}.{name} is Binary; give its bytes as hex, e.g. \"666f6f\", not "
+                              f"{value!r}") from None
     if v.type == "Boolean":
         if not isinstance(value, bool):
             raise WiringError(f"{origin}: {component}.{name} is Boolean; write true or false")
@@ -257,9 +279,9 @@ def check_inputs_driven(scenario, system, fmus: dict, connected_inputs: set, not
 
 def recorded_outputs(scenario, fmus: dict) -> list:
     """``[(component, variable), ...]`` to record: every Real/Integer/Boolean output by default."""
-    if scenario.record == "all":
+    if scenario.record == "all":  # every scalar output (arrays and clocks are not recorded)
         return [(c, v) for c, f in fmus.items() for v in f.md.modelVariables
-                if v.causality == "output" and v.type in ("Real", "Integer", "Boolean")]
+                if v.causality == "output" and v.type in SIGNAL_TYPES and not arrays.is_array(v)]
     result = []
     for item in scenario.record:
         if "." not in item:
