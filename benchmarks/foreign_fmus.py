@@ -1,6 +1,6 @@
 """Other tools' FMUs and SSP archives through ``orchestrator run``, each against fmpy (an .ssp also against libcosim).
 
-    python benchmarks/foreign_fmus.py PATH... [--out runs/foreign_fmus]
+    python benchmarks/foreign_fmus.py PATH... [--out runs/foreign_fmus] [--timeout 120] [--ssp-stop-time T]
 
 PATH is an FMU, an ``.ssp`` or a folder of them (searched recursively), e.g. the
 Reference-FMUs built from their public sources and libcosim's ``tests/data``.
@@ -10,7 +10,8 @@ Nothing of theirs is copied into the project: the script only runs them.
   1 ms; every output recorded) in a fresh process, then ``fmpy.simulate_fmu``
   (co-simulation, the same start, stop and step, output interval = step) in this one;
 * an ``.ssp``: ``orchestrator run X.ssp``, then libcosim (``libcosimpy``) and
-  ``fmpy.ssp`` through :mod:`orchestrator.interop.cross_tools` (Jacobi, as ours runs an archive).
+  ``fmpy.ssp`` through :mod:`orchestrator.interop.cross_tools` (Jacobi, as ours runs an archive),
+  and our master once more on libcosim's clock (its integer-nanosecond times and steps).
 
 The table gives per file its FMI version, our exit code, the largest absolute
 difference over the outputs both record (number columns, the rows both have) and a
@@ -43,13 +44,13 @@ def _files(paths) -> list:
     return out
 
 
-def _ours(path: Path, out: Path, timeout: float) -> tuple:
+def _ours(path: Path, out: Path, timeout: float, extra=()) -> tuple:
     """``(rc, summary or None, last stderr line)`` of ``orchestrator run path`` (rc None: ended after ``timeout`` s)."""
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     out.parent.mkdir(parents=True, exist_ok=True)
     try:
         proc = subprocess.run([sys.executable, "-m", "orchestrator", "run", str(path), "--out", str(out), "--quiet",
-                               "--overwrite"], capture_output=True, text=True, env=env, cwd=out.parent, timeout=timeout)
+                               "--overwrite", *extra], capture_output=True, text=True, env=env, cwd=out.parent, timeout=timeout)
     except subprocess.TimeoutExpired:
         return None, None, f"still running after {timeout:g} s, ended"
     lines = [line for line in proc.stderr.splitlines() if line.strip()]
@@ -120,13 +121,15 @@ def _fmi_version(path: Path) -> str:
         return "?"
 
 
-def run_one(path: Path, work: Path, timeout: float) -> list:
-    """The table rows of one file."""
+def run_one(path: Path, work: Path, timeout: float, ssp_stop_time: float | None = None) -> list:
+    """The table rows of one file (an .ssp run to ``ssp_stop_time`` if given)."""
     out = work / f"{path.parent.name}_{path.stem}"
-    rc, summary, last = _ours(path, out, timeout)
+    is_ssp = path.suffix.lower() == ".ssp"
+    extra = ("--stop-time", str(ssp_stop_time)) if is_ssp and ssp_stop_time else ()
+    rc, summary, last = _ours(path, out, timeout, extra)
     ended = (summary or {}).get("end", "")
-    if path.suffix.lower() == ".ssp":
-        return _rows_ssp(path, rc, summary, last)
+    if is_ssp:
+        return _rows_ssp(path, rc, summary, last, ssp_stop_time)
     version = _fmi_version(path)
     if rc != 0 or summary is None:
         return [_row(path, version, rc, None, f"ours: {last[:110]}")]
@@ -141,7 +144,7 @@ def run_one(path: Path, work: Path, timeout: float) -> list:
     return [_row(path, version, rc, diff, "; ".join(x for x in (ended, note) if x))]
 
 
-def _rows_ssp(path: Path, rc, summary, last: str) -> list:
+def _rows_ssp(path: Path, rc, summary, last: str, stop_time: float | None) -> list:
     from orchestrator.interop.cross_tools import run_fmpy_ssp, run_libcosim
 
     if rc != 0 or summary is None:
@@ -150,15 +153,34 @@ def _rows_ssp(path: Path, rc, summary, last: str) -> list:
     rows = []
     for tool, runner in (("libcosim", run_libcosim), ("fmpy.ssp", run_fmpy_ssp)):
         try:
-            columns, data = runner(path)
+            columns, data = runner(path, stop_time)
         except Exception as exc:
             rows.append(_row(path, f"SSP vs {tool}", rc, None, f"{tool} failed: {str(exc)[:90]}"))
             continue
         diff, note = _compare(ours, {c: data[:, j] for j, c in enumerate(columns)}, one_row_fewer=True)
+        if tool == "libcosim":
+            note = "; ".join(x for x in (note, _on_libcosims_clock(path, columns, data, stop_time)) if x)
         changed = sum(len(v) for v in summary.get("parameters_changed", {}).values())
         read_back = f"{changed} parameter(s) changed by the FMUs" if changed else "every parameter read back as set"
         rows.append(_row(path, f"SSP vs {tool}", rc, diff, "; ".join(x for x in (read_back, note) if x)))
     return rows
+
+
+def _on_libcosims_clock(path: Path, columns, data, stop_time: float | None) -> str:
+    """Our Jacobi master on libcosim's clock (integer nanoseconds, :class:`~orchestrator.interop.cross_tools.
+    ToolClockMaster`): the difference left is the engines' own, not their clocks'."""
+    import pandas as pd
+
+    from orchestrator.interop.cross_tools import ToolClockMaster, libcosim_clock
+    from orchestrator.system.ssp_archive import load_ssp
+
+    sc = load_ssp(path, stop_time=stop_time)
+    result = ToolClockMaster(sc, libcosim_clock(sc)).run(Path(tempfile.mkdtemp(prefix="clock_")), progress=False)
+    df = pd.read_csv(result.results)
+    n = data.shape[0]
+    diffs = [float(np.nanmax(np.abs(df[c].to_numpy()[:n] - data[:, j]))) for j, c in enumerate(columns)
+             if c in df and c != "time"]
+    return f"on libcosim's clock: {max(diffs):.3g}" if diffs else ""
 
 
 def main(argv=None) -> int:
@@ -166,13 +188,14 @@ def main(argv=None) -> int:
     parser.add_argument("paths", nargs="+", help="FMUs, .ssp archives or folders of them")
     parser.add_argument("--out", type=Path, help="where the runs go (default a temporary folder)")
     parser.add_argument("--timeout", type=float, default=120.0, help="seconds one of our runs may take (default 120)")
+    parser.add_argument("--ssp-stop-time", type=float, help="run every .ssp to this time [s] (default its own)")
     args = parser.parse_args(argv)
     sys.path.insert(0, str(ROOT))
     work = args.out.resolve() if args.out else Path(tempfile.mkdtemp(prefix="foreign_fmus_"))
     work.mkdir(parents=True, exist_ok=True)
     rows = [("file", "FMI", "rc", "max abs diff", "note")]
     for path in _files(args.paths):
-        rows += run_one(path.resolve(), work, args.timeout)
+        rows += run_one(path.resolve(), work, args.timeout, args.ssp_stop_time)
         print(" | ".join(rows[-1]), file=sys.stderr, flush=True)
     widths = [max(len(r[j]) for r in rows) for j in range(4)]
     load = os.getloadavg()

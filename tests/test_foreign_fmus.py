@@ -371,7 +371,7 @@ def test_fmi3_types_are_set_recorded_and_equal_fmpy(types_fmu3, tmp_path, record
         import pandas as pd
 
         df = pd.read_csv(out / "results.csv", dtype={"rel_types.bin_out": str, "rel_types.u64_out": str})
-        assert (out / "results.csv").read_text().splitlines()[1].endswith(',726162,"hello, world",2.0')
+        assert (out / "results.csv").read_text().splitlines()[1].endswith(',726162,"hello, world",2.0,0.0')
     else:
         import pyarrow as pa
 
@@ -381,7 +381,7 @@ def test_fmi3_types_are_set_recorded_and_equal_fmpy(types_fmu3, tmp_path, record
         assert table.column("rel_types.bin_out").to_pylist()[0] == b"rab"
         df = table.to_pandas()
     assert list(df.columns) == ["time", *(f"rel_types.{n}" for n in ("f32_out", "i8_out", "u64_out", "bin_out",
-                                                                        "str_out", "trace"))]
+                                                                        "str_out", "trace", "m_sum"))]
     reference = fmpy.simulate_fmu(str(types_fmu3), fmi_type="CoSimulation", stop_time=1.0, step_size=0.25,
                                   output_interval=0.25, start_values={"f32_in": 0.1, "i8_in": 5, "u64_in": 2**63})
     assert len(df) == len(reference) == 5
@@ -397,7 +397,8 @@ def test_fmi3_types_are_set_recorded_and_equal_fmpy(types_fmu3, tmp_path, record
 
 def test_a_2d_array_parameter_comes_from_nested_lists_row_major(types_fmu3, tmp_path):
     """A = [[2, 0.5], [3, 4]] is set row-major (2, 0.5, 3, 4): trace = 2 + 4 + 0.5 / 10 = 6.05 (A[0][1] = 0.5,
-    not A[1][0] = 3); a list of the wrong shape is refused with the shape."""
+    not A[1][0] = 3); a list of the wrong shape is refused with the shape; a dimension sized by a structural
+    parameter takes the nested list's length."""
     from orchestrator.errors import WiringError
 
     result = Master(load_fmu(types_fmu3, ["A=[[2.0, 0.5], [3.0, 4.0]]"])).run(tmp_path / "out", progress=False)
@@ -406,6 +407,13 @@ def test_a_2d_array_parameter_comes_from_nested_lists_row_major(types_fmu3, tmp_
                                           r"2 x 2; give nested lists of that shape \(row-major\), e\.g\. "
                                           r"\[\[1\.0, 1\.0\], \[1\.0, 1\.0\]\]"):
         Master(load_fmu(types_fmu3, ["A=[1.0, 2.0]"]))
+    # M is rows x 2, rows a structural parameter: three rows set rows = 3 (Configuration Mode), and
+    # m_sum = 1 (1 + 10 * 2) + 2 (3 + 10 * 4) + 3 (5 + 10 * 6) = 21 + 86 + 195 = 302
+    master = Master(load_fmu(types_fmu3, ["M=[[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]]"]))
+    assert master.parameters["rel_types"]["rows"] == 3
+    result = master.run(tmp_path / "out_m", progress=False)
+    assert set(pd_column(result.results, "rel_types.m_sum")) == {302.0}
+    assert "parameters_changed" not in result.summary  # M read back as set, all six elements
 
 
 def pd_column(path, name):

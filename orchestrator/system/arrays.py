@@ -77,30 +77,44 @@ def array_value(fmu, v, value, given_unit: str, where: str, port: str, from_comm
                 raise WiringError(f"{where}: element {i} of {port} is {x!r}; give finite numbers")
         check_range(x, getattr(v, "min", None), getattr(v, "max", None), where, f"{port}[{i}]", unit)
         out.append(x)
+    if isinstance(value, ArrayValue):  # its shape sizes the structural parameters (complete_structural_parameters)
+        out = ArrayValue(out)
+        out.shape = value.shape
     return out
 
 
+class ArrayValue(list):
+    """An array parameter's elements in row-major order, with the ``shape`` the scenario gave (nested lists)."""
+
+    shape: tuple = ()
+
+
 def _row_major(fmu, v, value, where: str, port: str) -> list:
-    """The elements of the nested lists ``value`` in row-major order, its shape checked against ``v``'s fixed
-    dimensions (an array sized by structural parameters takes one dimension only)."""
-    shape = [d.start for d in v.dimensions]
-    if any(n is None for n in shape):
-        raise WiringError(f"{where}: {port} ({fmu.path.name}) is an array of {len(shape)} dimensions sized by "
-                          "structural parameters; the master sets arrays of more than one dimension of fixed size only")
-    shape = [int(n) for n in shape]
-    example = "[" + ", ".join(["[" + ", ".join(["1.0"] * shape[-1]) + "]"] * shape[-2]) + "]" if len(shape) == 2 else ""
-    out = []
+    """The elements of the nested lists ``value`` in row-major order (an :class:`ArrayValue` with its shape),
+    checked to be regular and to fit ``v``'s fixed dimensions; a dimension sized by a structural parameter takes
+    the length given (:func:`complete_structural_parameters`)."""
+    fixed = [int(d.start) if d.start is not None and d.valueReference is None else None for d in v.dimensions]
+    shape, probe = [], value
+    for _ in fixed:
+        shape.append(len(probe) if isinstance(probe, list) else -1)
+        probe = probe[0] if isinstance(probe, list) and probe else None
+    shape = [f if f is not None else n for f, n in zip(fixed, shape)]
+    said = " x ".join(str(n) if f is not None else f"{n} (sized by a structural parameter)" for n, f in zip(shape, fixed))
+    example = "[" + ", ".join(["[" + ", ".join(["1.0"] * shape[-1]) + "]"] * shape[-2]) + "]" if (
+        len(shape) == 2 and min(shape) > 0) else ""
+    out = ArrayValue()
 
     def walk(x, depth: int) -> None:
         if depth == len(shape):
             out.append(x)
             return
         if not isinstance(x, list) or len(x) != shape[depth]:
-            raise WiringError(f"{where}: {port} ({fmu.path.name}) is an array of shape {' x '.join(map(str, shape))}; "
-                              f"give nested lists of that shape (row-major){', e.g. ' + example if example else ''}")
+            raise WiringError(f"{where}: {port} ({fmu.path.name}) is an array of shape {said}; give nested lists of "
+                              f"that shape (row-major){', e.g. ' + example if example else ''}")
         for item in x:
             walk(item, depth + 1)
     walk(value, 0)
+    out.shape = tuple(shape)
     return out
 
 
@@ -118,25 +132,35 @@ def complete_structural_parameters(component: str, fmu, values: dict, origins: d
     """Add to ``values`` each structural parameter that sizes an array given in it (the list's length); refuse
     one given too with another value. ``origins`` names where each value came from, for the messages."""
     by_vr = {v.valueReference: v for v in fmu.md.modelVariables}
+    chosen = {}
     for name, value in list(values.items()):
         v = fmu.variables[name]
-        if not is_array(v) or v.dimensions[0].valueReference is None:
+        if not is_array(v):
             continue
-        sizing = by_vr[v.dimensions[0].valueReference]
-        n = len(value)
-        where = origins.get(name, f"[parameters.{component}] {name}")
-        if sizing.name in values:
-            if values[sizing.name] != n:
-                raise WiringError(
-                    f"{where}: {component}.{name} holds {n} elements, but {component}.{sizing.name} = "
-                    f"{values[sizing.name]} sizes it ({fmu.path.name}: <Dimension valueReference="
-                    f"\"{sizing.valueReference}\"/>); give {values[sizing.name]} elements, set {sizing.name} = {n}, "
-                    f"or leave {sizing.name} out (it takes the list's length)")
-            continue
-        if sizing.causality != STRUCTURAL:
-            raise WiringError(f"{where}: {component}.{name} is sized by {sizing.name}, which {fmu.path.name} declares "
-                              f"{sizing.causality}, not structuralParameter; its size cannot be changed: give "
-                              f"{sizing.start} elements")
-        check_range(n, getattr(sizing, "min", None), getattr(sizing, "max", None), where,
-                    f"{component}.{sizing.name} (the length of {name})", "")
+        for dim, n in zip(v.dimensions, getattr(value, "shape", None) or (len(value),)):
+            if dim.valueReference is not None:
+                _size_by(component, fmu, name, by_vr[dim.valueReference], n, values, origins, chosen)
+
+
+def _size_by(component: str, fmu, name: str, sizing, n: int, values: dict, origins: dict, chosen: dict) -> None:
+    """The structural parameter ``sizing`` sizes a dimension of ``name`` given with ``n`` elements there; it is
+    set (Configuration Mode) only if that is not its start value (``chosen``: the sizes taken so far)."""
+    where = origins.get(name, f"[parameters.{component}] {name}")
+    size = values.get(sizing.name, chosen.get(sizing.name))
+    if size is not None:
+        if size != n:
+            raise WiringError(
+                f"{where}: {component}.{name} holds {n} elements, but {component}.{sizing.name} = "
+                f"{size} sizes it ({fmu.path.name}: <Dimension valueReference="
+                f"\"{sizing.valueReference}\"/>); give {size} elements, set {sizing.name} = {n}, "
+                f"or leave {sizing.name} out (it takes the list's length)")
+        return
+    if sizing.causality != STRUCTURAL:
+        raise WiringError(f"{where}: {component}.{name} is sized by {sizing.name}, which {fmu.path.name} declares "
+                          f"{sizing.causality}, not structuralParameter; its size cannot be changed: give "
+                          f"{sizing.start} elements")
+    check_range(n, getattr(sizing, "min", None), getattr(sizing, "max", None), where,
+                f"{component}.{sizing.name} (the length of {name})", "")
+    chosen[sizing.name] = n
+    if sizing.start is None or int(sizing.start) != n:
         values[sizing.name] = n
