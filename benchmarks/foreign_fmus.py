@@ -107,6 +107,19 @@ def _fmpy_fmu(path: Path, summary) -> dict:
     return {n: np.asarray(result[n]) for n in result.dtype.names}
 
 
+def _fmpy_on_failure(path: Path, summary) -> str:
+    """What fmpy does with the run ours refused: where its outputs stop being finite, or that it completes."""
+    if not summary or summary.get("status") != "failed":
+        return ""
+    try:
+        theirs = _fmpy_fmu(path, summary)
+    except Exception as exc:
+        return f"; fmpy fails too: {str(exc)[:60]}"
+    bad = [np.flatnonzero(~np.isfinite(a)) for n, v in theirs.items() if n != "time" and (a := _numeric(v)) is not None]
+    first = min((b[0] for b in bad if b.size), default=None)
+    return "; fmpy completes" if first is None else f"; fmpy: non-finite from t = {theirs['time'][first]:g} s"
+
+
 def _row(path: Path, version: str, rc, diff, note: str) -> tuple:
     name = f"{path.parent.parent.name}/{path.name}" if path.parent.name == "fmus" else f"{path.parent.name}/{path.name}"
     return name, version, "-" if rc is None else str(rc), "-" if diff is None else f"{diff:.3g}", note
@@ -132,7 +145,8 @@ def run_one(path: Path, work: Path, timeout: float, ssp_stop_time: float | None 
         return _rows_ssp(path, rc, summary, last, ssp_stop_time)
     version = _fmi_version(path)
     if rc != 0 or summary is None:
-        return [_row(path, version, rc, None, f"ours: {last[:110]}")]
+        said = (summary or {}).get("error") or last
+        return [_row(path, version, rc, None, f"ours: {said[:110]}{_fmpy_on_failure(path, summary)}")]
     if summary.get("status") != "completed":
         return [_row(path, version, rc, None, f"ours: {summary.get('status')}")]
     names, ours = _our_table(summary)

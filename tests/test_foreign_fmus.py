@@ -480,3 +480,27 @@ def test_fmi3_typed_inputs_from_a_file_equal_fmpys_input(types_fmu3, tmp_path):
     assert np.array_equal(df["rel_types.f32_out"].to_numpy(), reference["f32_out"].astype(float))
     assert list(df["rel_types.i8_out"]) == list(reference["i8_out"]) == [-1, -1, -1, 4, 4]
     assert [int(x) for x in df["rel_types.u64_out"]] == [int(x) for x in reference["u64_out"]]
+
+
+def test_a_string_input_from_a_file_is_refused_and_the_benchmark_prints_its_table(types_fmu3, stair_fmu, tmp_path,
+                                                                                  capsys):
+    """String and Binary inputs take their start value or --set, not a file column; benchmarks/foreign_fmus.py run
+    on the two test FMUs prints a row each with rc 0 and difference 0 against fmpy (rel_stair ended at 9 s)."""
+    from orchestrator.errors import WiringError
+
+    path = tmp_path / "s.csv"
+    path.write_text("time,str_in\n0,1\n")
+    sc = load_fmu(types_fmu3)
+    sc.input_file, sc.input_origin = path, "--input s.csv"
+    with pytest.raises(WiringError, match=r"s\.csv: column 'str_in' drives rel_types\.str_in, of type String; the master "
+                                          r"sets numbers and Booleans from a file \(String and Binary inputs take their "
+                                          r"start value or --set\)"):
+        Master(sc)
+    from benchmarks.foreign_fmus import main as table
+
+    assert table([str(stair_fmu), str(types_fmu3), "--out", str(tmp_path / "bench")]) == 0
+    lines = [line.split(" | ") for line in capsys.readouterr().out.splitlines() if " | " in line]
+    rows = {cells[0].strip().split("/")[-1]: [c.strip() for c in cells[1:]] for cells in lines[1:]}
+    assert rows["rel_stair.fmu"][:3] == ["2.0", "0", "0"]
+    assert rows["rel_stair.fmu"][3].startswith("ended by rel_stair at t = 9 s")
+    assert rows["rel_types.fmu"][:3] == ["3.0", "0", "0"]
