@@ -504,3 +504,9 @@ def test_a_string_input_from_a_file_is_refused_and_the_benchmark_prints_its_tabl
     assert rows["rel_stair.fmu"][:3] == ["2.0", "0", "0"]
     assert rows["rel_stair.fmu"][3].startswith("ended by rel_stair at t = 9 s")
     assert rows["rel_types.fmu"][:3] == ["3.0", "0", "0"]
+
+
+def test_native_fmi3_and_fmu_swaps_are_refused_for_one_fmu(stair_fmu, tmp_path, capsys):
+    for flags, said in ((["--native"], "--native"), (["--fmi", "3"], "--fmi 3"), (["--fmu", "x=y.fmu"], "--fmu x=y.fmu")):
+        assert main(["run", str(stair_fmu), *flags, "--quiet", "--out", str(tmp_path / said.replace(" ", "_"))]) == 2
+        assert f"{said}: {stair_fmu} is an FMU, run as it is; run the FMU you mean instead" in capsys.readouterr().err

@@ -24,15 +24,17 @@ def load(args):
     if suffix in (".ssp", ".ssd", ".fmu"):
         what = {".ssp": "an SSP archive, which carries its own FMUs", ".ssd": "a system structure, run as it is",
                 ".fmu": "an FMU, run as it is"}[suffix]
+        fix = ("run the FMU you mean instead" if suffix == ".fmu" else
+               "give the scenario file (.toml) it was exported from, or swap parts with --fmu")
         for flag, given in (("--native", getattr(args, "native", False)), ("--fmi 3", getattr(args, "fmi", 2) == 3)):
             if given:
-                raise ScenarioError(f"{flag}: {args.scenario} is {what}; give the scenario file (.toml) it was "
-                                    "exported from, or swap parts with --fmu")
+                raise ScenarioError(f"{flag}: {args.scenario} is {what}; {fix}")
     if suffix == ".fmu":
         from ..system.single import load_fmu
 
         if getattr(args, "fmu", None):
-            raise ScenarioError(f"--fmu {args.fmu[0]}: {args.scenario} is one FMU; run the other FMU instead")
+            raise ScenarioError(f"--fmu {args.fmu[0]}: {args.scenario} is an FMU, run as it is; run the FMU you mean "
+                                "instead")
         return _recorded(load_fmu(args.scenario, args.set or (), getattr(args, "stop_time", None), args.step,
                                   args.algorithm, getattr(args, "record", None) or ()), args)
     if suffix in (".ssp", ".ssd"):
