@@ -510,3 +510,22 @@ def test_native_fmi3_and_fmu_swaps_are_refused_for_one_fmu(stair_fmu, tmp_path, 
     for flags, said in ((["--native"], "--native"), (["--fmi", "3"], "--fmi 3"), (["--fmu", "x=y.fmu"], "--fmu x=y.fmu")):
         assert main(["run", str(stair_fmu), *flags, "--quiet", "--out", str(tmp_path / said.replace(" ", "_"))]) == 2
         assert f"{said}: {stair_fmu} is an FMU, run as it is; run the FMU you mean instead" in capsys.readouterr().err
+
+
+def test_which_values_wait_for_initialization_mode_is_fmpys_rule():
+    """settable_before_init is fmpy's settable_in_instantiated for every causality, variability and initial; a
+    value it refuses is set after fmi2EnterInitializationMode (fmpy's second apply_start_values)."""
+    from itertools import product
+    from types import SimpleNamespace
+
+    from fmpy.simulation import settable_in_instantiated
+
+    from orchestrator.engine.start_values import checked_after_init, settable_before_init
+
+    for causality, variability, initial in product(("parameter", "input", "output", "local", "calculatedParameter"),
+                                                   ("constant", "fixed", "tunable", "discrete", "continuous"),
+                                                   (None, "exact", "approx", "calculated")):
+        v = SimpleNamespace(causality=causality, variability=variability, initial=initial)
+        assert settable_before_init(v) == settable_in_instantiated(v), v
+    assert not checked_after_init(SimpleNamespace(causality="parameter", variability="fixed", initial="approx"))
+    assert checked_after_init(SimpleNamespace(causality="local", variability="continuous", initial="exact"))
