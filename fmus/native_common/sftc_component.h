@@ -17,10 +17,12 @@
  *  - with MODEL_FEEDTHROUGH (controllers, observers), fmi2Get* after an fmi2Set* of an
  *    input returns the outputs model_evaluate() computes from the inputs just
  *    set and the committed memory, which it does not change: repeated set/get
- *    at one time instant is idempotent. fmi2DoStep(t, h) evaluates if an input
- *    changed since, then model_commit() keeps what that evaluation implies (the
- *    memory) and the time advances to t + h; until the next set the outputs
- *    stay those of the committed evaluation (what a Jacobi master reads).
+ *    at one time instant is idempotent. fmi2DoStep(t, h) evaluates unless the
+ *    evaluation of the current inputs at t was made already (a get after the
+ *    last set), whether or not an input was set since the last step (an input
+ *    holds until set again), then model_commit() keeps what that evaluation
+ *    implies (the memory) and the time advances to t + h; until the next set the
+ *    outputs stay those of the committed evaluation (what a Jacobi master reads).
  *  - without (scenarios), model_commit() computes the outputs at t + h.
  *  - fmi2ExitInitializationMode checks the parameters (check_real_parameters,
  *    then model_derive), starts the memory (model_start) and evaluates, so the
@@ -68,6 +70,8 @@ typedef struct {
     char context[96];          /* what failed, the prefix of model messages: "initialisation failed" */
     double start_time, time;   /* [s]; time is the current communication point */
     int stale;                 /* an input or parameter was set since the outputs were computed */
+    int evaluated;             /* the pending memory is the evaluation of the current inputs at time (not in the
+                                  FMU state: an evaluation again gives the same, model_evaluate is idempotent) */
     double real[N_VR];
     fmi2Integer integer[N_VR]; /* Integer and Boolean variables */
     char *string[N_VR];
@@ -181,6 +185,7 @@ static void set_defaults(Instance *c) {
     }
     c->start_time = c->time = 0.0;
     c->stale = 1;
+    c->evaluated = 0;
     c->quiet = 0;
     snprintf(c->context, sizeof c->context, "initialisation failed");
 }
@@ -200,6 +205,7 @@ static fmi2Status initialise(Instance *c) {
     model_start(c);
     if (model_evaluate(c) != fmi2OK) return fmi2Error;
     c->stale = 0;
+    c->evaluated = 1;
     return fmi2OK;
 }
 
@@ -215,7 +221,7 @@ static fmi2Status refresh(Instance *c, const char *function) {
     } else if (c->mode == MODE_STEPPING && MODEL_FEEDTHROUGH) {
         snprintf(c->context, sizeof c->context, "%s at t = %.6g s failed", function, c->time);
         s = model_evaluate(c);
-        if (s == fmi2OK) c->stale = 0;
+        if (s == fmi2OK) c->stale = 0, c->evaluated = 1;
     }
     return s;
 }
@@ -252,10 +258,11 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
     }
     snprintf(p->context, sizeof p->context, "doStep at t = %.6g s failed", t);
     p->time = t;
-    if (p->stale && MODEL_FEEDTHROUGH && model_evaluate(p) != fmi2OK) return fmi2Error;
+    if (!p->evaluated && MODEL_FEEDTHROUGH && model_evaluate(p) != fmi2OK) return fmi2Error;
     p->time = t + h;
     if (model_commit(p, t, h) != fmi2OK) return fmi2Error;
     p->stale = 0;
+    p->evaluated = 0;   /* the next step evaluates its inputs at t + h, set again or held */
     return fmi2OK;
 }
 
@@ -332,7 +339,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
     for (i = 0; i < n; ++i) {
         if (settable(p, "fmi2SetReal", vr[i], SFTC_T_REAL, "a Real input or parameter") != fmi2OK) return fmi2Error;
         p->real[vr[i]] = value[i];
-        p->stale = 1;
+        p->stale = 1, p->evaluated = 0;
     }
     return fmi2OK;
 }
@@ -343,7 +350,7 @@ fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
     for (i = 0; i < n; ++i) {
         if (settable(p, "fmi2SetInteger", vr[i], SFTC_T_INTEGER, "an Integer input or parameter") != fmi2OK) return fmi2Error;
         p->integer[vr[i]] = value[i];
-        p->stale = 1;
+        p->stale = 1, p->evaluated = 0;
     }
     return fmi2OK;
 }
@@ -354,7 +361,7 @@ fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
     for (i = 0; i < n; ++i) {
         if (settable(p, "fmi2SetBoolean", vr[i], SFTC_T_BOOLEAN, "a Boolean input or parameter") != fmi2OK) return fmi2Error;
         p->integer[vr[i]] = value[i] ? 1 : 0;
-        p->stale = 1;
+        p->stale = 1, p->evaluated = 0;
     }
     return fmi2OK;
 }
@@ -371,7 +378,7 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
         }
         free(p->string[vr[i]]);
         p->string[vr[i]] = copy;
-        p->stale = 1;
+        p->stale = 1, p->evaluated = 0;
     }
     return fmi2OK;
 }
