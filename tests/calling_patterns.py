@@ -14,6 +14,8 @@ outputs as numbers. The patterns (issue 25):
 """
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from orchestrator.engine.fmu import FmuInstance
@@ -209,3 +211,76 @@ def worst(native, python) -> str:
     excess = np.abs(native - python) - (ATOL + RTOL * np.abs(python))
     k, i = np.unravel_index(np.nanargmax(excess), excess.shape)
     return f"row {k} (t = {k * H:.3f} s), output {i}: {native[k, i]!r} vs {python[k, i]!r}"
+
+
+# ---- the same patterns in the plain C host (tests/c_host/pattern_host.c) ---------------------------------
+def _bits(x: float) -> str:
+    import struct
+
+    return struct.pack(">d", float(x)).hex()
+
+
+def _unbits(text: str) -> float:
+    import struct
+
+    return struct.unpack(">d", bytes.fromhex(text))[0]
+
+
+def host_script(md, unzipped, pattern: str, table, saved_at: int = 0, resources=None) -> str:
+    """The script of ``pattern_host`` for the FMU of model description ``md`` extracted in ``unzipped``."""
+    from orchestrator.engine import fmi3
+
+    variables = md.modelVariables
+    outputs = [v for v in variables if v.causality == "output"]
+    by_type = {kind: [v.valueReference for v in outputs if v.type == kind] for kind in ("Real", "Integer", "Boolean")}
+    token = md.instantiationToken if fmi3.is_fmi3(md) else md.guid
+    folder = Path(unzipped) / "resources"
+    where = resources or (str(folder) + "/" if fmi3.is_fmi3(md) else folder.as_uri())
+    lines = [f"{pattern} {len(table)} {_bits(H)} {saved_at}", f"{token} {where}"]
+    lines.append(" ".join(map(str, [len(table[0]) if len(table) else 0,
+                                    *[v.valueReference for v in variables if v.causality == "input"]])))
+    for kind in ("Real", "Integer", "Boolean"):
+        lines.append(" ".join(map(str, [len(by_type[kind]), *by_type[kind]])))
+    lines += [" ".join(_bits(x) for x in row) for row in table]
+    return "\n".join(lines) + "\n"
+
+
+def host_rows(md, stdout: str) -> np.ndarray:
+    """The host's printed rows in the FMU's output order (the host prints Real, then Integer, then Boolean)."""
+    outputs = [v for v in md.modelVariables if v.causality == "output"]
+    order = [i for kind in ("Real", "Integer", "Boolean") for i, v in enumerate(outputs) if v.type == kind]
+    rows = np.array([[_unbits(x) for x in line.split()] for line in stdout.splitlines() if line.strip()])
+    out = np.empty_like(rows)
+    out[:, order] = rows
+    return out
+
+
+def in_c_host(command, fmu, pattern: str, table, workdir, saved_at: int = 0, library=None, env=None, resources=None):
+    """Run ``pattern`` on ``fmu`` in the C host ``command`` (a list: ``[exe]`` or ``["wine", exe]``), with the
+    binary ``library`` (default: this platform's in the FMU). Returns the rows as the Python pattern does."""
+    import subprocess
+    import zipfile
+
+    from fmpy import read_model_description
+
+    from orchestrator.engine import fmi3
+
+    md = fmi3.scalar_view(read_model_description(str(fmu)))
+    unzipped = Path(workdir) / Path(fmu).stem
+    with zipfile.ZipFile(fmu) as zf:
+        zf.extractall(unzipped)
+    if library is None:
+        from fmpy import platform, platform_tuple, sharedLibraryExtension
+
+        folder = platform_tuple if fmi3.is_fmi3(md) else platform
+        library = unzipped / "binaries" / folder / f"{md.coSimulation.modelIdentifier}{sharedLibraryExtension}"
+    table = np.asarray(table, dtype=float)
+    script = host_script(md, unzipped, pattern, table, saved_at, resources)
+    proc = subprocess.run([*command, str(library)], input=script, capture_output=True, text=True, cwd=workdir,
+                          env=env, timeout=900)
+    if proc.returncode != 0:
+        raise AssertionError(f"{' '.join(map(str, command))} {pattern} on {Path(fmu).name}: exit {proc.returncode}\n"
+                             f"{proc.stderr[-3000:]}")
+    rows = host_rows(md, proc.stdout)
+    n = len(table)
+    return (rows[:n], rows[n:]) if pattern in ("state", "two") else rows
