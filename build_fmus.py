@@ -5,6 +5,7 @@
     python build_fmus.py --only plant_maccepa controller_maccepa
     python build_fmus.py --q 4 --out build/fmus_q4   # +SPEA with 4 units
     python build_fmus.py --fmi 3         # every FMU as an FMI 3.0 FMU into build/fmus3/ (same file names)
+    python build_fmus.py --platforms all # the native FMUs with linux64 and win64 binaries (FMI 3.0: and aarch64)
 
 Each FMU is staged in a temporary folder that holds
 
@@ -198,10 +199,13 @@ def _install_python_host(name: str, path: Path) -> None:
         raise BuildError(f"{name}: {exc}") from None
 
 
-def build(out_dir: Path = DEFAULT_OUT, only=None, quiet: bool = False, q: int = 3, fmi: int = 2) -> list:
+def build(out_dir: Path = DEFAULT_OUT, only=None, quiet: bool = False, q: int = 3, fmi: int = 2,
+          platforms=()) -> list:
     """Build every FMU (or those named in ``only``) into ``out_dir``; ``q`` units for the +SPEA; return the paths.
 
     ``fmi=3`` builds them as FMI 3.0 FMUs (the Python ones with pythonfmu3), with the 2.0 ones' file names.
+    ``platforms``: the binaries/ folders of the native FMUs (:data:`build_native.PLATFORMS`, ``all``; default
+    this machine's).
     """
     from sftc_core.blocks.registry import fmu_specs
 
@@ -232,7 +236,7 @@ def build(out_dir: Path = DEFAULT_OUT, only=None, quiet: bool = False, q: int = 
             print(f"built {path}")
         paths.append(path)
     try:
-        paths += build_native(Path(out_dir), only, quiet, int(q), fmi)
+        paths += build_native(Path(out_dir), only, quiet, int(q), fmi, platforms)
     except NativeBuildError as exc:
         raise BuildError(str(exc)) from None
     return paths
@@ -246,10 +250,14 @@ def main(argv=None) -> int:
     parser.add_argument("--fmi", type=int, choices=(2, 3), default=2,
                         help=f"FMI version (default 2); 3: every FMU as an FMI 3.0 FMU, by default into "
                              f"{DEFAULT_OUT_FMI3.relative_to(ROOT)}")
+    parser.add_argument("--platforms", nargs="+", metavar="PLATFORM", default=(),
+                        help="binaries/ folders of the native FMUs: linux64 win64 (FMI 2.0); x86_64-linux "
+                             "aarch64-linux x86_64-windows (FMI 3.0); all (default: this machine's); cross-compiled "
+                             "with mingw-w64 / aarch64-linux-gnu-gcc where installed")
     args = parser.parse_args(argv)
     out = args.out or (DEFAULT_OUT_FMI3 if args.fmi == 3 else DEFAULT_OUT)
     try:
-        build(out, args.only, q=args.q, fmi=args.fmi)
+        build(out, args.only, q=args.q, fmi=args.fmi, platforms=args.platforms)
     except BuildError as exc:
         print(f"build_fmus.py: error: {exc}", file=sys.stderr)
         return 2

@@ -27,6 +27,14 @@ the native FMUs are skipped with a message.
 model's fmi2* ones, which are then internal), the model description written by
 ``fmi3_description.py`` from the FMI 2.0 one, the FMI 2.0 and 3.0 headers and a
 ``buildDescription.xml`` in ``sources/`` (recompile with ``-DSFTC_FMI3``).
+
+``build_fmus.py --platforms ...`` puts binaries for more platforms into each native FMU
+(:data:`PLATFORMS`: FMI 2.0 ``linux64`` and ``win64``; FMI 3.0 ``x86_64-linux``,
+``aarch64-linux`` and ``x86_64-windows``; ``all``: every one of the FMI version),
+cross-compiled with the same flags by Debian's mingw-w64 (``x86_64-w64-mingw32-gcc``)
+and aarch64 (``aarch64-linux-gnu-gcc``) compilers. A platform whose compiler is not
+installed is skipped with a message that says what to install. Without ``--platforms``
+an FMU carries the binary of the machine that builds it.
 """
 from __future__ import annotations
 
@@ -60,6 +68,19 @@ FMI3_HEADERS = ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
 FMI_VERSIONS = (2, 3)
 #: model-independent FMI 2.0 code shared by the native FMUs (packed into each FMU's sources/ with its own headers)
 COMMON = ROOT / "fmus" / "native_common"
+
+
+#: per FMI version, the binaries/ folders a native FMU can carry: folder -> (compiler, library extension, the
+#: Debian package of the compiler); None: the machine's own compiler (find_compiler)
+PLATFORMS = {
+    2: {"linux64": (None, ".so", None), "win64": ("x86_64-w64-mingw32-gcc", ".dll", "gcc-mingw-w64-x86-64")},
+    3: {"x86_64-linux": (None, ".so", None),
+        "aarch64-linux": ("aarch64-linux-gnu-gcc", ".so", "gcc-aarch64-linux-gnu libc6-dev-arm64-cross"),
+        "x86_64-windows": ("x86_64-w64-mingw32-gcc", ".dll", "gcc-mingw-w64-x86-64")},
+}
+#: the other standard's name of a platform (``--platforms win64`` in an FMI 3.0 build is x86_64-windows)
+PLATFORM_ALIASES = {"linux64": "x86_64-linux", "win64": "x86_64-windows",
+                    "x86_64-linux": "linux64", "x86_64-windows": "win64"}
 
 
 class NativeBuildError(Exception):
@@ -103,10 +124,43 @@ def _platform(fmi: int = 2):
     return (fmpy.platform_tuple if fmi == 3 else fmpy.platform), fmpy.sharedLibraryExtension
 
 
+def platforms_for(names, fmi: int = 2) -> list:
+    """The binaries/ folders of ``names`` (``--platforms``; ``all``: every one of :data:`PLATFORMS`), for FMI
+    ``fmi``, in :data:`PLATFORMS`' order; the machine's own platform when ``names`` is empty."""
+    known = PLATFORMS[fmi]
+    if not names:
+        return [_platform(fmi)[0]]
+    if "all" in names:
+        return list(known)
+    folders = []
+    for name in names:
+        folder = name if name in known else PLATFORM_ALIASES.get(name)
+        if folder not in known:
+            raise NativeBuildError(f"--platforms {name}: the FMI {fmi}.0 native FMUs are built for "
+                                   f"{', '.join(known)} (or all)")
+        folders.append(folder)
+    return [f for f in known if f in folders]
+
+
+def platform_compiler(folder: str, fmi: int = 2):
+    """``(compiler, extension)`` of the binaries/ folder ``folder``; compiler None if not installed (then
+    ``extension`` is the message that says what to install)."""
+    compiler, ext, package = PLATFORMS[fmi][folder]
+    if folder == _platform(fmi)[0]:
+        return find_compiler(), _platform(fmi)[1]
+    if compiler is None:
+        return None, f"no cross compiler for it is known here; build the FMUs on {folder}"
+    if shutil.which(compiler) is None:
+        return None, f"{compiler} is not installed (Debian: `apt-get install {package}`)"
+    return shutil.which(compiler), ext
+
+
 def compile_binary(name: str, source: Path, guid: str, out: Path, compiler: str, fmi: int = 2) -> None:
     """Compile ``source`` into the shared library ``out`` with ``MODEL_GUID`` defined (headers from its folder);
-    ``fmi=3``: with ``-DSFTC_FMI3``, the FMI 3.0 binary (``fmus/native_common/fmi3_plumbing.h``)."""
-    cmd = [compiler, "-shared", "-fPIC", "-O2", "-std=c99", "-Wall", "-Wextra", "-pedantic", "-ffp-contract=off", "-fvisibility=hidden",
+    ``fmi=3``: with ``-DSFTC_FMI3``, the FMI 3.0 binary (``fmus/native_common/fmi3_plumbing.h``). ``out`` ending
+    in ``.dll``: a Windows DLL (mingw-w64: no -fPIC, libgcc linked in)."""
+    pic = ["-static-libgcc"] if out.suffix == ".dll" else ["-fPIC"]
+    cmd = [compiler, "-shared", *pic, "-O2", "-std=c99", "-Wall", "-Wextra", "-pedantic", "-ffp-contract=off", "-fvisibility=hidden",
            *(["-DSFTC_FMI3"] if fmi == 3 else []), f"-DMODEL_GUID=\"{guid}\"", f"-I{source.parent}", f"-I{COMMON}", f"-I{fmi2_header_dir()}", str(source),
            "-o", str(out), "-lm"]
     try:
@@ -117,12 +171,14 @@ def compile_binary(name: str, source: Path, guid: str, out: Path, compiler: str,
         raise NativeBuildError(f"{name}: compiling {source} failed ({' '.join(cmd)}):\n{proc.stderr.strip()}")
 
 
-def build_one_native(name: str, out_dir: Path, compiler: str, fmi: int = 2) -> Path:
+def build_one_native(name: str, out_dir: Path, compiler, fmi: int = 2) -> Path:
     """Compile and pack ``fmus/<name>/`` into ``out_dir/<name>.fmu``, an FMI ``fmi`` (2 or 3) co-simulation FMU.
 
     The FMI 3.0 FMU has the same C source compiled with ``-DSFTC_FMI3``, the model description
     :func:`fmi3_description.fmi3_model_description` writes from the FMI 2.0 template, its own
     instantiation token (the hash covers the FMI 3.0 description) and ``sources/buildDescription.xml``.
+    ``compiler`` is the C compiler of this machine's platform, or ``{binaries/ folder: (compiler, extension)}``
+    for the platforms to build.
     """
     if fmi not in FMI_VERSIONS:
         raise NativeBuildError(f"{name}: FMI version {fmi!r} is not built; choose one of {FMI_VERSIONS}")
@@ -143,20 +199,24 @@ def build_one_native(name: str, out_dir: Path, compiler: str, fmi: int = 2) -> P
             raise NativeBuildError(str(exc)) from None
     own_headers = sorted(folder.glob("*.h")) + sorted(COMMON.glob("*.h"))
     guid = model_guid("\0".join([source, *(h.read_text(encoding="utf-8") for h in own_headers)]), template)
-    platform, ext = _platform(fmi)
+    targets = compiler if isinstance(compiler, dict) else {_platform(fmi)[0]: (compiler, _platform(fmi)[1])}
     headers = fmi2_header_dir()
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     target = out_dir / f"{name}.fmu"
     with tempfile.TemporaryDirectory(prefix=f"sftc_{name}_") as tmp:
-        binary = Path(tmp) / f"{name}{ext}"
-        compile_binary(name, source_file, guid, binary, compiler, fmi)
+        binaries = {}
+        for platform, (cc, ext) in targets.items():
+            binaries[platform] = Path(tmp) / platform / f"{name}{ext}"
+            binaries[platform].parent.mkdir()
+            compile_binary(name, source_file, guid, binaries[platform], cc, fmi)
         partial = Path(tmp) / f"{name}.fmu"
         with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
             zf.writestr("modelDescription.xml", template.replace("{GUID}", guid))
             if fmi == 3:
                 zf.writestr("sources/buildDescription.xml", build_description(name))
-            zf.write(binary, f"binaries/{platform}/{name}{ext}")
+            for platform, binary in binaries.items():
+                zf.write(binary, f"binaries/{platform}/{binary.name}")
             zf.writestr(f"sources/{name}.c", source)
             for h in own_headers:
                 zf.write(h, f"sources/{h.name}")
@@ -174,7 +234,7 @@ def build_description(name: str) -> str:
             f'\t<BuildConfiguration modelIdentifier="{name}">\n'
             '\t\t<SourceFileSet language="C99" compilerOptions="-O2 -ffp-contract=off">\n'
             f'\t\t\t<SourceFile name="{name}.c"/>\n'
-            '\t\t\t<PreprocessorDefinition name="SFTC_FMI3"/>\n'
+            '\t\t\t<PreprocessorDefinition name="SFTC_FMI3" value="1"/>\n'
             '\t\t\t<IncludeDirectory name="."/>\n'
             '\t\t</SourceFileSet>\n'
             '\t\t<Library name="m"/>\n'
@@ -215,9 +275,10 @@ def rebuild_from_sources(fmu: Path, out: Path, compiler: str | None = None) -> P
     return out
 
 
-def build_native(out_dir: Path, only=None, quiet: bool = False, q: int = 3, fmi: int = 2) -> list:
+def build_native(out_dir: Path, only=None, quiet: bool = False, q: int = 3, fmi: int = 2, platforms=()) -> list:
     """Build every native FMU (or those in ``only``) into ``out_dir`` as FMI ``fmi`` (2 or 3) FMUs; [] with a message
-    if there is no compiler.
+    if there is no compiler. ``platforms``: the binaries/ folders each carries (:func:`platforms_for`; a cross
+    compiler that is not installed: that platform skipped with a message).
 
     ``q`` is the +SPEA's unit count of the build: a native +SPEA plant written for another q is skipped
     with a message, or refused with :class:`NativeBuildError` if ``only`` names it.
@@ -235,15 +296,22 @@ def build_native(out_dir: Path, only=None, quiet: bool = False, q: int = 3, fmi:
             names.remove(name)
     if not names:
         return []
-    compiler = find_compiler()
-    if compiler is None:
+    targets = {}
+    for folder in platforms_for(platforms, fmi):
+        compiler, ext = platform_compiler(folder, fmi)
+        if compiler is not None:
+            targets[folder] = (compiler, ext)
+        elif folder != _platform(fmi)[0] and not quiet:
+            print(f"skipped the {folder} binaries: {ext}")
+    if not targets:
         if not quiet:
             print(f"skipped {', '.join(names)}: no C compiler found (set CC or install one, e.g. `apt-get install gcc`)")
         return []
     paths = []
     for name in names:
-        path = build_one_native(name, out_dir, compiler, fmi)
+        path = build_one_native(name, out_dir, targets, fmi)
         if not quiet:
-            print(f"built {path} (native, FMI {fmi}.0, {Path(compiler).name})")
+            built = ", ".join(f"{folder} ({Path(cc).name})" for folder, (cc, _) in targets.items())
+            print(f"built {path} (native, FMI {fmi}.0, {built})")
         paths.append(path)
     return paths

@@ -2,7 +2,8 @@
 and, compiled with -DPATTERN_FMI3, FMI 3.0), as a non-Python tool calls our FMUs: every FMU, Python and native,
 gives in it the same outputs bit for bit as through fmpy (the same binary fed the same bits), so the twins'
 agreement under each pattern carries over. The host gets and prints every output as the bits of a double.
-The native FMUs run here in the default suite, the Python FMUs in the long tier.
+The native FMUs run every pattern in the default suite; the Python FMUs (an interpreter started per run) run
+inputs set every step and inputs held, in the long tier.
 """
 import subprocess
 
@@ -62,6 +63,8 @@ def test_every_pattern_in_the_c_host_equals_fmpy(hosts, tmp_path, name, fmi):
     exes, fmus = hosts
     fmu = fmus[fmi][name]
     for pattern, table, fmpy_run in patterns(name.removesuffix("_c")):
+        if not name.endswith("_c") and pattern not in ("every", "held"):
+            continue  # a Python FMU starts an interpreter per run: the two patterns issue 25 is about
         got = in_c_host([exes[fmi]], fmu, pattern, table, tmp_path, saved_at=SHORT // 2, env=host_env())
         want = fmpy_run(fmu)
         if pattern == "every":  # the golden reference, by the twins' rule (exactly for the Python FMU, FMI 2.0)
