@@ -13,8 +13,9 @@ What the FMI standard promises a host, and so what each case checks:
 * a state saved between two steps and restored continues the same run, bit for bit;
 * two instances in one process do not share anything: each gives what it gives alone.
 Under every pattern the native twin agrees with the Python FMU (1e-9 relative, 1e-12 absolute floor).
-The inputs are the golden input tables' (tests/references/), 0.2 s here; tests/test_references.py checks the
-runs against the golden references, the full 2 s in the long tier.
+The inputs are the golden input tables' (tests/references/), 0.2 s in the default suite; the long tier runs
+every pattern over the whole 2 s. tests/test_references.py checks the runs
+against the golden references.
 """
 import numpy as np
 import pytest
@@ -26,6 +27,8 @@ from golden import inputs
 SHORT = 200  # communication points of the default suite's runs (0.2 s)
 CASES = [(python, fmi) for python in TWINS for fmi in (2, 3)]
 IDS = [f"{python}-fmi{fmi}" for python, fmi in CASES]
+#: the default suite's 0.2 s; the long tier's whole 2 s golden table
+LENGTHS = [pytest.param(SHORT, id="0.2s"), pytest.param(2000, id="2s", marks=pytest.mark.long)]
 
 
 @pytest.fixture(scope="module")
@@ -42,20 +45,21 @@ def held_value(python: str):
     return inputs(python, SHORT)[1][-1]
 
 
+@pytest.mark.parametrize("rows", LENGTHS)
 @pytest.mark.parametrize("python,fmi", CASES, ids=IDS)
-def test_inputs_set_once_hold_until_set_again(fmus, python, fmi):
-    """200 communication points with the inputs set once advance as 200 with the same inputs set before each
-    step, bit for bit, in the Python FMU and its native twin; and the twins agree (1e-9 relative, 1e-12
+def test_inputs_set_once_hold_until_set_again(fmus, python, fmi, rows):
+    """200 communication points (long tier 2000) with the inputs set once advance as many with the same inputs
+    set before each step, bit for bit, in the Python FMU and its native twin; and the twins agree (1e-9 relative, 1e-12
     absolute)."""
     values = held_value(python)
     lag = 1 if Host.feedthrough(fmus[fmi][python]) else 0
     runs = {}
     for name in (python, TWINS[python]):
-        once = held(fmus[fmi][name], values, SHORT)
-        again = every_step(fmus[fmi][name], np.tile(values, (SHORT, 1)))
+        once = held(fmus[fmi][name], values, rows)
+        again = every_step(fmus[fmi][name], np.tile(values, (rows, 1)))
         assert np.array_equal(once[0], again[0])  # the evaluation at t_0 of the values set
-        assert np.array_equal(once[lag:], again[:SHORT - lag]), \
-            f"{name} (FMI {fmi}.0) with its inputs held: {worst(once[lag:], again[:SHORT - lag])}"
+        assert np.array_equal(once[lag:], again[:rows - lag]), \
+            f"{name} (FMI {fmi}.0) with its inputs held: {worst(once[lag:], again[:rows - lag])}"
         runs[name] = once
     native, reference = runs[TWINS[python]], runs[python]
     assert agree(native, reference), worst(native, reference)
@@ -70,18 +74,19 @@ def _check_twins(python, fmi, native, reference, what: str) -> None:
     assert agree(native, reference), f"{TWINS[python]} vs {python} (FMI {fmi}.0), {what}: {worst(native, reference)}"
 
 
-def changing_table(python: str, every: int = 10):
-    """The input table's first 200 rows, each input held for ``every`` rows (it changes at k = 0, 10, 20 ...)."""
-    table = inputs(python, SHORT)[1]
+def changing_table(python: str, rows: int, every: int = 10):
+    """The input table's first ``rows`` rows, each input held for ``every`` rows (it changes at k = 0, 10, 20 ...)."""
+    table = inputs(python, rows)[1]
     return table[(np.arange(len(table)) // every) * every]
 
 
+@pytest.mark.parametrize("rows", LENGTHS)
 @pytest.mark.parametrize("python,fmi", CASES, ids=IDS)
-def test_inputs_set_only_when_they_change(fmus, python, fmi):
+def test_inputs_set_only_when_they_change(fmus, python, fmi, rows):
     """Inputs that change every 10 steps, set only then: at a point where they were set the outputs are those of
     setting every input every step; elsewhere (no set since the step) a sampler's are the step's committed
     evaluation, the re-set run's previous row; a plant's and a scenario's are the re-set run's rows. Twins agree."""
-    table = changing_table(python)
+    table = changing_table(python, rows)
     lag = Host.feedthrough(fmus[fmi][python])
     set_at = np.r_[True, np.any(table[1:] != table[:-1], axis=1)] if table.shape[1] else np.ones(len(table), bool)
     runs = {}
@@ -95,11 +100,12 @@ def test_inputs_set_only_when_they_change(fmus, python, fmi):
     _check_twins(python, fmi, runs[TWINS[python]], runs[python], "inputs set when they change")
 
 
+@pytest.mark.parametrize("rows", LENGTHS)
 @pytest.mark.parametrize("python,fmi", CASES, ids=IDS)
-def test_get_after_set_with_no_step_changes_nothing(fmus, python, fmi):
+def test_get_after_set_with_no_step_changes_nothing(fmus, python, fmi, rows):
     """Set, get, set other values, get, set the first values back, get, step: the first and last gets are equal
-    bit for bit and the run is the one that sets and gets once (the golden table's first 200 rows)."""
-    table = inputs(python, SHORT)[1]
+    bit for bit and the run is the one that sets and gets once (the golden table's first 200 rows; long: 2000)."""
+    table = inputs(python, rows)[1]
     runs = _twins(fmus, python, fmi, get_after_set, table)
     for name, (rows, first) in runs.items():
         assert np.array_equal(rows, first), f"{name} (FMI {fmi}.0): {worst(rows, first)}"
@@ -108,26 +114,28 @@ def test_get_after_set_with_no_step_changes_nothing(fmus, python, fmi):
     _check_twins(python, fmi, runs[TWINS[python]][0], runs[python][0], "get after set")
 
 
+@pytest.mark.parametrize("rows", LENGTHS)
 @pytest.mark.parametrize("python,fmi", CASES, ids=IDS)
-def test_a_state_restored_between_steps_continues_the_same_run(fmus, python, fmi):
-    """The state saved between the steps to and from t = 0.1 s: the run continued after a restore repeats the
-    first continuation bit for bit (rows 100-199), in both twins, and the twins agree."""
-    table = inputs(python, SHORT)[1]
-    runs = _twins(fmus, python, fmi, state_restored, table, SHORT // 2)
-    for name, (rows, again) in runs.items():
-        assert np.array_equal(again, rows[SHORT // 2:]), f"{name} (FMI {fmi}.0): {worst(again, rows[SHORT // 2:])}"
+def test_a_state_restored_between_steps_continues_the_same_run(fmus, python, fmi, rows):
+    """The state saved between the steps to and from the middle of the run (t = 0.1 s; long tier 1 s): the run
+    continued after a restore repeats the first continuation bit for bit, in both twins, and the twins agree."""
+    table = inputs(python, rows)[1]
+    runs = _twins(fmus, python, fmi, state_restored, table, rows // 2)
+    for name, (run, again) in runs.items():
+        assert np.array_equal(again, run[rows // 2:]), f"{name} (FMI {fmi}.0): {worst(again, run[rows // 2:])}"
     _check_twins(python, fmi, runs[TWINS[python]][0], runs[python][0], "state saved and restored")
 
 
+@pytest.mark.parametrize("rows", LENGTHS)
 @pytest.mark.parametrize("python,fmi", CASES, ids=IDS)
-def test_two_instances_in_one_process_are_independent(fmus, python, fmi):
+def test_two_instances_in_one_process_are_independent(fmus, python, fmi, rows):
     """Two instances of one FMU stepped in turn, one fed the table, one with its inputs held: each gives what it
     gives alone, bit for bit (no shared memory between instances), in both twins; the twins agree."""
-    table, values = inputs(python, SHORT)[1], held_value(python)
+    table, values = inputs(python, rows)[1], held_value(python)
     runs = _twins(fmus, python, fmi, two_instances, table, values)
     for name, (fed, kept) in runs.items():
         alone = every_step(fmus[fmi][name], table)
         assert np.array_equal(fed, alone), f"{name} (FMI {fmi}.0), fed: {worst(fed, alone)}"
-        alone = held(fmus[fmi][name], values, SHORT)
+        alone = held(fmus[fmi][name], values, rows)
         assert np.array_equal(kept, alone), f"{name} (FMI {fmi}.0), held: {worst(kept, alone)}"
     _check_twins(python, fmi, runs[TWINS[python]][0], runs[python][0], "two instances")
