@@ -207,3 +207,21 @@ def test_the_commands_of_docs_platforms_md_do_what_it_says(root):
                 assert sorted(folders(out / f"{name}.fmu")) == sorted(installed(fmi)), (command, name)
         else:
             assert proc.stdout.count(": unchanged") == len(TWINS), proc.stdout
+
+
+@pytest.mark.long
+def test_the_all_native_container_carries_the_windows_binaries_too(cross_fmus, root, tmp_path):
+    """The Fig. 5 loop of the four native FMUs (built for all FMI 2.0 platforms) exported as one container FMU:
+    it carries the platforms every nested FMU and fmpy's container binary have, linux64 and win64."""
+    from orchestrator.engine.master import Master
+    from orchestrator.interop.container import export_container
+    from orchestrator.system.scenario import load_scenario
+
+    if "win64" not in installed(2):
+        pytest.skip(f"no x86_64-w64-mingw32-gcc: {INSTALL}")
+    swaps = [f"{c}={cross_fmus[2][f'{c}_maccepa_c']}" for c in ("plant", "observer", "controller", "scenario")]
+    master = Master(load_scenario(root / "scenarios" / "maccepa_fig5.toml", stop_time=0.1, algorithm="jacobi",
+                                  fmus=swaps))
+    fmu = export_container(master, tmp_path / "loop.fmu")
+    with zipfile.ZipFile(fmu) as zf:
+        assert {n.split("/")[1] for n in zf.namelist() if n.startswith("binaries/")} == {"linux64", "win64"}
