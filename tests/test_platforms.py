@@ -10,12 +10,14 @@ them gives the golden references' results.
   binary's run through fmpy to the twins' rule (1e-9 relative, 1e-12 absolute), and the test prints how many
   differ at all and by how much (mingw's libm is not glibc's).
 * AArch64 (long tier): the aarch64-linux library taken from each FMI 3.0 FMU runs in pattern_host built by
-  Debian's aarch64 compiler, under qemu-user, and gives the x86-64 binary's outputs bit for bit (glibc on both).
+  Debian's aarch64 compiler, under qemu-user, and gives the x86-64 binary's outputs bit for bit (glibc on both);
+  so do the sources compiled for aarch64 with the flags of another tool's build, which do not forbid FMA.
 
 .ci/run installs mingw-w64, wine, the aarch64 compiler and qemu-user before the long tier; without them these
 tests skip and say what to install.
 """
 import os
+import re
 import shutil
 import subprocess
 import zipfile
@@ -191,7 +193,6 @@ def test_the_aarch64_library_under_qemu_gives_the_x86_64_outputs_bit_for_bit(cro
 def test_the_commands_of_docs_platforms_md_do_what_it_says(root):
     """Each command docs/platforms.md shows, run as shown from the repository: the builds put every native FMU's
     binaries for each installed platform into the folder named; the reference check finds nothing to change."""
-    import re
     import sys
 
     commands = re.findall(r"^    (python3 .+)$", (root / "docs" / "platforms.md").read_text(), re.M)
@@ -225,3 +226,36 @@ def test_the_all_native_container_carries_the_windows_binaries_too(cross_fmus, r
     fmu = export_container(master, tmp_path / "loop.fmu")
     with zipfile.ZipFile(fmu) as zf:
         assert {n.split("/")[1] for n in zf.namelist() if n.startswith("binaries/")} == {"linux64", "win64"}
+
+
+@pytest.mark.long
+@pytest.mark.parametrize("name", NATIVE)
+def test_the_sources_built_with_gnu_c_flags_for_aarch64_give_the_same_bits(built_fmus3, tmp_path_factory, tmp_path,
+                                                                             name):
+    """The FMI 3.0 sources/ compiled for aarch64 as CMake's Release build of fmpy compiles them (-O3, GNU C99, no
+    -ffp-contract=off: GCC would contract to FMA there) still give the x86-64 outputs bit for bit, because the
+    sources turn contraction off themselves (fmus/native_common/sftc_fp.h); the library has no FMA instruction."""
+    _tools("aarch64-linux-gnu-gcc", "qemu-aarch64")
+    if name not in built_fmus3:
+        pytest.skip(f"no C compiler: build_fmus.py skipped {name}")
+    exe = _host(tmp_path_factory, "aarch64-linux-gnu-gcc", 3, "pattern_host_aarch64", "-ldl")
+    fmu = built_fmus3[name]
+    sources = tmp_path / "sources"
+    with zipfile.ZipFile(fmu) as zf:
+        for member in zf.namelist():
+            if member.startswith("sources/"):
+                zf.extract(member, tmp_path)
+    library = tmp_path / f"{name}.so"
+    proc = subprocess.run(["aarch64-linux-gnu-gcc", "-shared", "-fPIC", "-O3", "-DNDEBUG", "-std=gnu99",
+                           "-DSFTC_FMI3=1", f"-I{sources}", str(sources / f"{name}.c"), "-o", str(library), "-lm"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    objdump = shutil.which("aarch64-linux-gnu-objdump")
+    if objdump:
+        code = subprocess.run([objdump, "-d", str(library)], capture_output=True, text=True).stdout
+        assert not re.search(r"\s(fmadd|fmsub|fnmadd|fnmsub|fmla|fmls)\s", code)
+    table = inputs(name)[1]
+    got = in_c_host(["qemu-aarch64", "-L", "/usr/aarch64-linux-gnu", exe], fmu, "every", table, tmp_path,
+                    library=library)
+    want = every_step(fmu, table)
+    assert got.view(np.int64).tolist() == want.view(np.int64).tolist(), f"{name}: {_difference(got, want)}"

@@ -52,6 +52,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "sftc_fp.h" /* no contraction to FMA, whatever the build's flags */
 #include "fmi2Functions.h"
 #include "spea_model.h"
 
