@@ -24,7 +24,8 @@ def test_a_folder_with_results_is_refused_without_overwrite(built_fmus, root, tm
     assert _run(root, out, "--stop-time", "0.1") == 2
     err = capsys.readouterr().err
     assert err.startswith(f"error: --out {out}: the folder holds the results of an earlier run (metrics.json, "
-                          "results.csv, summary.json); give a new folder, or add --overwrite to replace them")
+                          'results.csv, summary.json; its summary says "completed"); give a new folder, or add '
+                          "--overwrite to replace them")
     assert (out / "results.csv").read_bytes() == before  # untouched
 
 
@@ -42,8 +43,15 @@ def test_overwrite_removes_every_earlier_result_and_metrics_come_from_the_new_fi
     assert metrics["end_time"] <= 0.1 + 1e-12  # the 0.3 s CSV is gone, not read
 
 
-def test_a_summary_of_a_refused_run_does_not_block_the_folder(built_fmus, root, tmp_path):
+def test_a_summary_in_any_state_counts_as_results(built_fmus, root, tmp_path, capsys):
+    """A refused run leaves a "failed" summary with no row: a second run into the folder needs --overwrite too (before,
+    a summary of 0 rows did not count, and two runs started together into one folder both ran)."""
     out = tmp_path / "out"
     assert _run(root, out, "--stop-time", "-1") == 2  # refused: summary.json "failed", no row
     assert json.loads((out / "summary.json").read_text())["status"] == "failed"
-    assert _run(root, out, "--stop-time", "0.05") == 0
+    capsys.readouterr()
+    assert _run(root, out, "--stop-time", "0.05") == 2
+    assert capsys.readouterr().err.startswith(
+        f'error: --out {out}: the folder holds the results of an earlier run (summary.json; its summary says "failed"); '
+        "give a new folder, or add --overwrite to replace them (a second run into the same folder always needs it)")
+    assert _run(root, out, "--stop-time", "0.05", "--overwrite") == 0

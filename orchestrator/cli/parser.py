@@ -35,6 +35,13 @@ from . import analyses, interop, maintenance
 from . import run as running
 
 ROOT = Path(__file__).resolve().parents[2]
+#: the exit codes every command keeps (docs/errors.md has the same table)
+EXIT_CODES = """exit codes:
+  0         completed
+  1         completed, but a check found a problem (check-fmu)
+  2         an error: bad input, or a failure during the run (an FMU's crash included)
+  130       interrupted by SIGINT (Ctrl-C)
+  143, 129  interrupted by SIGTERM, SIGHUP"""
 
 
 def _positive(text: str) -> float:
@@ -48,7 +55,8 @@ def _positive(text: str) -> float:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python -m orchestrator", description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m orchestrator", description=__doc__.split("\n\n")[0],
+                                     epilog=EXIT_CODES, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True)
 
     def scenario_options(p, with_stop=True):
@@ -67,9 +75,10 @@ def build_parser() -> argparse.ArgumentParser:
                        help="FMI version of the project's FMUs (default 2); 3: each component's FMI 3.0 build "
                             "(build/fmus3/, built by `python3 build_fmus.py --fmi 3`); --fmu swaps keep their FMU")
 
-    p = sub.add_parser("run", help="co-simulate a scenario")
+    p = sub.add_parser("run", help="co-simulate a scenario", epilog=EXIT_CODES,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("scenario", type=Path)
-    p.add_argument("--out", type=Path, required=True, help="results folder")
+    p.add_argument("--out", required=True, help="results folder (one run at a time: a second one is refused)")
     scenario_options(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--plot", action="store_true", help="also write DIR/figure.png")
@@ -86,6 +95,13 @@ def build_parser() -> argparse.ArgumentParser:
                         "time; 2 = half speed); achieved factor, lateness and overruns printed and in summary.json")
     p.add_argument("--realtime-policy", choices=("count", "stop"), default="count",
                    help="a step late for its deadline: count it and go on (default) or stop the run")
+    p.add_argument("--call-timeout", type=float, metavar="SECONDS",
+                   help="end the run when one FMI call does not return within SECONDS (default: the scenario's "
+                        "[experiment] call_timeout, else off); the summary names the component, call and time")
+    p.add_argument("--no-supervisor", action="store_true",
+                   help="run the master in this process, without the supervisor that ends the summary when an FMU "
+                        "crashes, exits or hangs (docs/errors.md); --call-timeout is then not applied")
+    p.add_argument("--supervised-by", type=int, help=argparse.SUPPRESS)  # the supervisor's child (its PID)
     p.set_defaults(func=running.run)
 
     p = sub.add_parser("export-ssp", help="write a scenario as a standard SSP archive")
@@ -203,15 +219,29 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    """Run one command; its exit code: 0, 1 (a check that found a problem), 2 (an error), 130 (Ctrl-C)."""
+    """Run one command; its exit code (:data:`EXIT_CODES`): 0, 1 (a check that found a problem), 2 (an error),
+    130, 143, 129 (SIGINT, SIGTERM, SIGHUP).
+
+    ``run`` from the command line (``argv`` None: ``sys.argv``) runs under the supervisor
+    (:mod:`orchestrator.engine.supervisor`); called from Python with ``argv``, or with ``--no-supervisor``, it
+    runs in this process, as :meth:`Master.run <orchestrator.engine.master.Master.run>` does.
+    """
+    from ..early_interrupt import exit_code, handle_termination, reason
+
+    handle_termination()
     try:
         args = build_parser().parse_args(argv)
+        if args.command == "run" and argv is None and not args.no_supervisor and args.supervised_by is None:
+            from ..engine.supervisor import supervise
+
+            running.check_out(args)
+            return supervise(sys.argv[1:], args)
         return args.func(args)
     except SftcError as exc:
         results = getattr(exc, "results", None)
         print(f"error: {exc}", file=sys.stderr)
         if type(exc).__name__ == "Interrupted":  # one line; the message names the results
-            return 130
+            return exit_code()
         if results is not None:
             print(f"results up to the failure are in {results}", file=sys.stderr)
         return 2
@@ -219,5 +249,5 @@ def main(argv=None) -> int:
         from ..early_interrupt import end_summary
 
         end_summary(sys.argv[1:] if argv is None else argv)
-        print("error: interrupted (Ctrl-C)", file=sys.stderr)
-        return 130
+        print(f"error: {reason().replace(' by the user', '')}", file=sys.stderr)
+        return exit_code()

@@ -1,17 +1,22 @@
 """``run``, ``demo``, ``plot``, ``metrics`` and ``export``: co-simulate a scenario or an SSP archive and look at the results.
 
-``run`` refuses a folder that holds results unless ``--overwrite`` (which
-removes them first), and writes ``summary.json`` before it loads anything, so
-that whatever stops it -- a bad input, a failing FMU, Ctrl-C at any moment --
-the summary ends ``completed``, ``failed`` or ``interrupted``.
+``run`` locks its folder (one run at a time), refuses a folder that holds
+results unless ``--overwrite`` (which removes them first), and writes
+``summary.json`` before it loads anything, so that whatever stops it -- a bad
+input, a failing FMU, Ctrl-C, SIGTERM or SIGHUP at any moment -- the summary
+ends ``completed``, ``failed`` or ``interrupted``. From the command line the
+supervisor (:mod:`orchestrator.engine.supervisor`) does the first three and
+runs :func:`run` in its child (``--supervised-by``); an FMU that crashes or
+hangs there still ends the summary.
 """
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
-from ..errors import Interrupted, ScenarioError
+from ..errors import Interrupted, OutputError, ScenarioError
 
 ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_SCENARIO = ROOT / "scenarios" / "maccepa_fig5.toml"
@@ -50,20 +55,40 @@ def load(args):
     return scenario
 
 
-def run(args) -> int:
-    from ..engine.run_folder import end_summary, refuse_earlier_results, start_summary
+def check_out(args) -> None:
+    """``args.out`` as a :class:`~pathlib.Path`; an empty ``--out`` (an unset ``$OUT``) is an :class:`OutputError`."""
+    if not str(args.out).strip():
+        raise OutputError("--out '': the results folder is empty (an unset shell variable?); give a folder, "
+                          "e.g. --out runs/fig5")
+    args.out = Path(args.out)
 
-    refuse_earlier_results(args.out, getattr(args, "overwrite", False))
-    start_summary(args.out, args.scenario)
+
+def run(args) -> int:
+    from ..early_interrupt import reason
+    from ..engine.run_folder import end_summary, lock_folder, refuse_earlier_results, start_summary
+
+    check_out(args)
+    supervised = getattr(args, "supervised_by", None) is not None  # the supervisor locked, checked, started
+    lock = None if supervised else lock_folder(args.out)
     try:
-        return _run(args)
-    except KeyboardInterrupt:
-        summary = end_summary(args.out, "interrupted", "interrupted by the user (Ctrl-C)", "Interrupted")
-        raise Interrupted(interrupted_message(args.out, summary)) from None
-    except BaseException as exc:
-        status = "interrupted" if isinstance(exc, Interrupted) else "failed"
-        end_summary(args.out, status, str(exc), type(exc).__name__)
-        raise
+        if not supervised:
+            refuse_earlier_results(args.out, getattr(args, "overwrite", False))
+            start_summary(args.out, args.scenario)
+        if getattr(args, "no_supervisor", False):
+            print("note: --no-supervisor: the run is not supervised; if an FMU crashes or exits, the summary stays "
+                  "\"running\", and --call-timeout is not applied", file=sys.stderr)
+        try:
+            return _run(args)
+        except KeyboardInterrupt:
+            summary = end_summary(args.out, "interrupted", reason(), "Interrupted")
+            raise Interrupted(interrupted_message(args.out, summary)) from None
+        except BaseException as exc:
+            status = "interrupted" if isinstance(exc, Interrupted) else "failed"
+            end_summary(args.out, status, str(exc), type(exc).__name__)
+            raise
+    finally:
+        if lock is not None:
+            os.close(lock)
 
 
 def interrupted_message(out, summary) -> str:

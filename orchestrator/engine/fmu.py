@@ -17,7 +17,7 @@ import zipfile
 from pathlib import Path
 
 from ..errors import FmuError, FmuStepError, FmuTerminated
-from . import fmi3, fmpy_calls
+from . import breadcrumb, fmi3, fmpy_calls
 
 _STATUS = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal", 5: "pending"}
 _MEANING = {2: ": the FMU refused the step", 3: ": the FMU instance failed",
@@ -133,7 +133,7 @@ def _unload(fmu) -> None:
 class Batch:
     """Pre-resolved value references of one type and a reusable ctypes value array."""
 
-    __slots__ = ("vrs", "n", "vr_array", "values", "type", "get_call", "set_call")
+    __slots__ = ("vrs", "n", "vr_array", "values", "type", "get_call", "set_call", "get_code", "set_code")
 
     def __init__(self, type_: str, vrs) -> None:
         from fmpy.fmi2 import fmi2Boolean, fmi2Integer, fmi2Real, fmi2ValueReference
@@ -147,6 +147,8 @@ class Batch:
         self.values = (ctype * self.n)()
         # bound by FmuInstance once instantiated: the fmi2Get/fmi2Set call with every argument fixed
         self.get_call = self.set_call = None
+        #: the breadcrumb codes of those calls (:mod:`.breadcrumb`)
+        self.get_code = self.set_code = breadcrumb.OUTSIDE
 
 
 class FmuInstance:
@@ -173,6 +175,10 @@ class FmuInstance:
         self._batches = []
         self._calls = None
         self._do_step = None
+        #: where every FMI call leaves its breadcrumb (:mod:`.breadcrumb`): the view and this component's codes
+        self.breadcrumb = breadcrumb.current()
+        self._crumb = self.breadcrumb.view
+        self._step_code = self.breadcrumb.code(component, fmi3.function_name("fmi2DoStep", self.fmi3))
 
     # --- loading ----------------------------------------------------------------
     def instantiate(self) -> None:
@@ -203,6 +209,7 @@ class FmuInstance:
         callbacks.stepFinished = fmi2StepFinishedTYPE()
         self._callbacks = callbacks
         fmu = None
+        self._enter("fmi2Instantiate")
         if self.fmi3:
             try:
                 self.fmu = fmi3.instantiate(self.md, self.unzip_dir, self.component,
@@ -244,6 +251,12 @@ class FmuInstance:
         if batch.n and self.fmu is not None:
             batch.get_call = self._calls.getter(batch)
             batch.set_call = self._calls.setter(batch)
+            batch.get_code = self.breadcrumb.code(self.component, fmi3.function_name("fmi2Get" + batch.type, self.fmi3))
+            batch.set_code = self.breadcrumb.code(self.component, fmi3.function_name("fmi2Set" + batch.type, self.fmi3))
+
+    def _enter(self, call: str, time: float = float("nan")) -> None:
+        """The breadcrumb of a call outside the step loop (``call`` by its FMI 2.0 name; nan: before the start)."""
+        self.breadcrumb.enter(self.component, fmi3.function_name(call, self.fmi3), time)
 
     def _extracted(self) -> Path:
         if self.cache is None:
@@ -271,15 +284,17 @@ class FmuInstance:
 
     # --- FMI calling sequence ------------------------------------------------------
     def setup(self, start_time: float, stop_time: float) -> None:
+        self._experiment = (start_time, stop_time)
         if self.fmi3:  # FMI 3.0 has no setup call: the times go with fmi3EnterInitializationMode
-            self._experiment = (start_time, stop_time)
             return
+        self._enter("fmi2SetupExperiment", start_time)
         try:
             self.fmu.setupExperiment(startTime=start_time, stopTime=stop_time)
         except Exception as exc:
             self._fail("fmi2SetupExperiment", exc, start_time, cls=FmuError)
 
     def enter_initialization(self) -> None:
+        self._enter("fmi2EnterInitializationMode", self._experiment[0])
         try:
             if self.fmi3:
                 start, stop = self._experiment
@@ -290,6 +305,7 @@ class FmuInstance:
             self._fail("fmi2EnterInitializationMode", exc, None, cls=FmuError)
 
     def exit_initialization(self) -> None:
+        self._enter("fmi2ExitInitializationMode", self._experiment[0])
         try:
             self.fmu.exitInitializationMode()
         except Exception as exc:
@@ -303,6 +319,7 @@ class FmuInstance:
         convert = {"Real": float, "Integer": int, "Boolean": bool, "String": str}.get(kind)
         convert = convert or fmi3.ELEMENT_TYPES.get(kind, str)
         values = [convert(x) for x in value] if isinstance(value, list) else [convert(value)]
+        self._enter(f"fmi2Set{kind}")
         try:
             if setter is None:
                 raise FmuError(f"variable {name} is of type {v.type}, which the master does not set")
@@ -312,6 +329,7 @@ class FmuInstance:
 
     def configure(self, values: dict) -> None:
         """FMI 3.0 Configuration Mode: set the structural parameters ``values`` {name: value} (sizes of arrays)."""
+        self._enter("fmi3EnterConfigurationMode")
         try:
             self.fmu.enterConfigurationMode()
         except Exception as exc:
@@ -334,6 +352,9 @@ class FmuInstance:
     def get(self, batch: Batch, time: float):
         """Read the batch into ``batch.values`` (returned)."""
         if batch.n:
+            crumb = self._crumb
+            crumb[1] = time
+            crumb[0] = batch.get_code
             try:
                 status = batch.get_call()
                 if status:
@@ -345,6 +366,9 @@ class FmuInstance:
     def set(self, batch: Batch, time: float) -> None:
         """Write ``batch.values`` to the FMU."""
         if batch.n:
+            crumb = self._crumb
+            crumb[1] = time
+            crumb[0] = batch.set_code
             try:
                 status = batch.set_call()
                 if status:
@@ -353,6 +377,9 @@ class FmuInstance:
                 self._fail(f"fmi2Set{batch.type}", exc, time)
 
     def do_step(self, time: float, step: float) -> None:
+        crumb = self._crumb
+        crumb[1] = time
+        crumb[0] = self._step_code
         try:
             status = self._do_step(time, step, 1)
             if status:
@@ -396,11 +423,13 @@ class FmuInstance:
             batch.get_call = batch.set_call = None
         if fmu is not None:
             if self.worst_status < 3:
+                self._enter("fmi2Terminate", self._crumb[1])
                 try:
                     fmu.terminate()
                 except Exception:
                     pass
             if self.worst_status < 4:
+                self._enter("fmi2FreeInstance", self._crumb[1])
                 try:
                     fmu.freeInstance()
                 except Exception:
@@ -409,3 +438,4 @@ class FmuInstance:
             if self.cache is None or not self.cache.holds(self.unzip_dir):
                 shutil.rmtree(self.unzip_dir, ignore_errors=True)
             self.unzip_dir = None
+        self.breadcrumb.leave()

@@ -14,8 +14,14 @@ KeyboardInterrupt inside ``fmi2Instantiate`` made it return NULL, which the
 master then passed to ``fmi2Terminate``), and the final ``summary.json`` is
 always written. The interrupt takes effect when the deferred section ends.
 
+SIGTERM and SIGHUP are guarded the same way (a batch system's stop, a closed
+terminal): the guard records which signal came (:mod:`orchestrator.early_interrupt`),
+so the run ends "interrupted (SIGTERM)" with exit code 143 (129 for SIGHUP).
+
 The handler is installed only where Python's default one is active (main
-thread, SIGINT not ignored): a run started with SIGINT ignored stays immune.
+thread, SIGINT not ignored; SIGTERM and SIGHUP at their default action or
+the command line's :func:`~orchestrator.early_interrupt.on_signal`): a run
+started with a signal ignored stays immune to it.
 """
 from __future__ import annotations
 
@@ -23,16 +29,25 @@ import contextlib
 import signal
 import threading
 
+from ..early_interrupt import on_signal, record
+
+#: the signals a guard handles, and the handlers it replaces
+GUARDED = {signal.SIGINT: (signal.default_int_handler,), signal.SIGTERM: (signal.SIG_DFL, on_signal),
+           signal.SIGHUP: (signal.SIG_DFL, on_signal)}
+
 
 class InterruptGuard:
-    """``install()`` before the run, ``restore()`` after; ``requested`` is True once SIGINT arrived."""
+    """``install()`` before the run, ``restore()`` after; ``requested`` is True once SIGINT (SIGTERM, SIGHUP)
+    arrived."""
 
     def __init__(self) -> None:
         self.requested = False
-        self._previous = None
+        self._previous = {}
         self._deferring = 0
 
     def _handler(self, signum, frame) -> None:
+        if not self.requested:  # the first signal is the one the run ends with
+            record(signum)
         self.requested = True
         if not self._deferring:
             raise KeyboardInterrupt
@@ -40,13 +55,14 @@ class InterruptGuard:
     def install(self) -> None:
         if threading.current_thread() is not threading.main_thread():
             return
-        if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
-            self._previous = signal.signal(signal.SIGINT, self._handler)
+        for signum, replaced in GUARDED.items():
+            if signal.getsignal(signum) in replaced:
+                self._previous[signum] = signal.signal(signum, self._handler)
 
     def restore(self) -> None:
-        if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)
-            self._previous = None
+        for signum, previous in self._previous.items():
+            signal.signal(signum, previous)
+        self._previous = {}
 
     @contextlib.contextmanager
     def deferred(self, then_raise: bool = True):

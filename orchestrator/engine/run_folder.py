@@ -7,6 +7,13 @@ from the file this run wrote, never from an older run in another record
 format. The command line first refuses a folder that holds results unless
 ``--overwrite`` is given (:func:`refuse_earlier_results`).
 
+One run per folder: :func:`lock_folder` holds an ``flock`` on the folder
+itself for as long as the run's process lives (the supervisor's, under
+``run``); a second run into it is refused, naming the PID in the first one's
+``summary.json``. A folder with a ``summary.json`` in any state holds results
+(a run refused at its input leaves one too), so a second ``run`` into it
+needs ``--overwrite``.
+
 ``summary.json`` is written before anything is loaded (:func:`start_summary`,
 status ``running``) and, if the master never took it over -- a Ctrl-C or an
 error while the scenario, the FMUs' descriptions or the stability check load
@@ -14,6 +21,7 @@ error while the scenario, the FMUs' descriptions or the stability check load
 """
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import time as _time
@@ -36,14 +44,41 @@ def earlier_results(out_dir) -> list:
 def refuse_earlier_results(out_dir, overwrite: bool, flag: str = "--out") -> None:
     """:class:`OutputError` if ``out_dir`` holds results and not ``overwrite`` (the flag named in the message).
 
-    A summary alone of a run that recorded no row (refused input, Ctrl-C while loading) is not results.
+    A summary in any state is results, also one of a run that recorded no row (refused input, Ctrl-C while
+    loading): a second run into the same folder needs ``--overwrite``, and the message says so.
     """
     found = earlier_results(out_dir)
-    if set(found) <= {"summary.json", "summary.json.tmp"} and (read_summary(out_dir) or {}).get("rows", 0) == 0:
-        found = []
     if found and not overwrite:
-        raise OutputError(f"{flag} {out_dir}: the folder holds the results of an earlier run ({', '.join(found)}); "
-                          "give a new folder, or add --overwrite to replace them")
+        summary = read_summary(out_dir) or {}
+        said = f"; its summary says \"{summary['status']}\"" if isinstance(summary.get("status"), str) else ""
+        raise OutputError(f"{flag} {out_dir}: the folder holds the results of an earlier run ({', '.join(found)}"
+                          f"{said}); give a new folder, or add --overwrite to replace them (a second run into the "
+                          "same folder always needs it)")
+
+
+def lock_folder(out_dir, flag: str = "--out") -> int:
+    """Create ``out_dir`` and hold an exclusive ``flock`` on it until this process ends (the descriptor is
+    returned; closing it releases the lock), or :class:`OutputError` naming the PID of the run that holds it."""
+    out_dir = Path(out_dir)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        fd = os.open(out_dir, os.O_RDONLY)
+    except OSError as exc:
+        raise OutputError(f"cannot create the results folder {out_dir}: {exc.strerror or exc}; choose a writable "
+                          f"folder with {flag}") from None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        pid = None
+        for _ in range(20):  # the other run may not have written its first summary yet
+            pid = (read_summary(out_dir) or {}).get("pid")
+            if pid is not None:
+                break
+            _time.sleep(0.01)
+        raise OutputError(f"{flag} {out_dir}: another run (PID {pid if pid is not None else 'unknown'}) is writing "
+                          "into this folder; wait for it to end, or give another folder") from None
+    return fd
 
 
 def results_folder(out_dir) -> Path:
@@ -98,7 +133,8 @@ def start_summary(out_dir, scenario) -> Path:
     """``out_dir/summary.json`` saying ``running`` (nothing loaded yet); the folder is created and cleared."""
     out_dir = results_folder(out_dir)
     write_summary(out_dir / "summary.json", {"scenario": str(scenario), "status": "running", "phase": "loading",
-                                              "steps": 0, "rows": 0, "results": None, "started": _time.time()})
+                                              "steps": 0, "rows": 0, "results": None, "started": _time.time(),
+                                              "pid": os.getpid()})
     return out_dir / "summary.json"
 
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import hashlib
 import operator
+import os
 import platform
 import time as _time
 from dataclasses import dataclass
@@ -18,6 +19,7 @@ from importlib import metadata
 from pathlib import Path
 
 from ..errors import Interrupted, OutputError
+from . import breadcrumb
 from .profiling import StepProfile
 from .recorder import RESULT_FILES, batch_rows, make_recorder
 from .run_folder import results_folder, write_summary  # noqa: F401  (results_folder: the master's import)
@@ -99,6 +101,7 @@ class RunRecord:
         self.summary = {
             "scenario": str(sc.path), "system": str(master.system.path), "algorithm": sc.algorithm,
             "step": sc.step, "start_time": sc.start_time, "stop_time": sc.stop_time, "status": "running",
+            "pid": os.getpid(), "supervised": bool(os.environ.get(breadcrumb.ENV)),
             "time_reached": sc.start_time, "steps": 0, "results": str(self.results),
             "record_every": sc.record_every, "record_format": sc.record_format,
             "order": list(master.samplers) + list(master.others) if sc.algorithm == "gauss-seidel" else list(master.components),
@@ -151,9 +154,12 @@ class RunRecord:
 
     def interrupted(self) -> Interrupted:
         """Mark the summary interrupted; the :class:`Interrupted` error to raise (time ``t`` [s] reached)."""
+        from ..early_interrupt import reason, signal_name
+
         t = self.t
-        self.summary.update(status="interrupted", error="interrupted by the user (Ctrl-C)")
-        err = Interrupted(f"interrupted at t = {t:.6g} s; results up to then are in {self.results}", time=t)
+        self.summary.update(status="interrupted", error=reason())
+        by = "" if signal_name() == "Ctrl-C" else f" ({signal_name()})"
+        err = Interrupted(f"interrupted{by} at t = {t:.6g} s; results up to then are in {self.results}", time=t)
         err.results = self.results
         return err
 

@@ -43,7 +43,7 @@ from ..errors import ScenarioError
 ALGORITHMS = ("gauss-seidel", "jacobi")
 TOP_KEYS = ("description", "system", "experiment", "fmus", "parameters", "rates", "feedthrough")
 EXPERIMENT_KEYS = ("stop_time", "step", "algorithm", "seed", "record", "start_time", "record_every", "record_format",
-                   "loop_tolerance", "loop_max_iterations")
+                   "loop_tolerance", "loop_max_iterations", "call_timeout")  # call_timeout: read by the supervisor
 RECORD_FORMATS = ("csv", "arrow")
 RATE_INPUTS = ("sample", "mean")
 
