@@ -27,13 +27,11 @@ TRACKING_BOUND = 0.5        # deg
 
 
 def _run_scenarios(paths, out: Path, quick: bool, workers: int, log) -> dict:
-    from distributed import Client, LocalCluster, as_completed
+    from distributed import as_completed
 
-    from ..campaigns.sweep import simulate
+    from ..campaigns.sweep import close_cluster, local_cluster, simulate
 
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
-                           silence_logs=40)
-    client = Client(cluster)
+    client, cluster = local_cluster(workers)
     rows = {}
     try:
         futures = {}
@@ -48,8 +46,7 @@ def _run_scenarios(paths, out: Path, quick: bool, workers: int, log) -> dict:
             log(f"[{len(rows)}/{len(futures)}] {p.stem}: {row.get('status')} ({stop:g} s simulated in "
                 f"{row.get('wall_time', math.nan):.0f} s wall)" + (f": {row.get('error')}" if row.get("error") else ""))
     finally:
-        client.close()
-        cluster.close()
+        close_cluster(client, cluster)
     return rows
 
 

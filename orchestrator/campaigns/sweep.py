@@ -157,7 +157,7 @@ def _simulate_in_worker(*args) -> dict:
 
 def _client(scheduler, workers: int):
     try:
-        from distributed import Client, LocalCluster
+        from distributed import Client
     except ImportError:
         raise ScenarioError("the sweep needs Dask distributed: pip install 'dask[distributed]' "
                             "(or the project's extra: pip install -e '.[campaign]')") from None
@@ -169,9 +169,51 @@ def _client(scheduler, workers: int):
                                 "`dask scheduler` and give the address it prints (tcp://HOST:PORT)") from None
     if workers < 1:
         raise ScenarioError(f"--workers {workers}: give at least one worker")
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
-                           silence_logs=40)
-    return Client(cluster), cluster
+    return local_cluster(workers)
+
+
+def local_cluster(workers: int) -> tuple:
+    """``(client, cluster)`` of a new Dask LocalCluster of ``workers`` processes; interrupted while it starts (Ctrl-C,
+    SIGTERM), the worker processes already started are ended before the interrupt goes on."""
+    from distributed import Client, LocalCluster
+
+    try:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
+                               silence_logs=40)
+        return Client(cluster), cluster
+    except BaseException:
+        end_child_processes()
+        raise
+
+
+def close_cluster(client, cluster) -> None:
+    """Close ``client`` and ``cluster`` (None: a scheduler given by address). If closing fails -- an interrupt while
+    a worker was still starting makes distributed assert on its state -- the worker processes this process
+    started are ended instead, so none outlives the command."""
+    try:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    except Exception:
+        end_child_processes()
+
+
+def end_child_processes(timeout: float = 5.0) -> None:
+    """Terminate every process this one started (and theirs), killing those still there after ``timeout`` s."""
+    import psutil
+
+    children = psutil.Process().children(recursive=True)
+    for child in children:
+        try:
+            child.terminate()
+        except psutil.NoSuchProcess:
+            pass
+    _, alive = psutil.wait_procs(children, timeout=timeout)
+    for child in alive:
+        try:
+            child.kill()
+        except psutil.NoSuchProcess:
+            pass
 
 
 def run_sweep(campaign_path, out_dir, scheduler=None, workers: int = 2, runs: int | None = None,
@@ -245,9 +287,7 @@ def run_sweep(campaign_path, out_dir, scheduler=None, workers: int = 2, runs: in
             bar.update(1)
         bar.close()
     finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        close_cluster(client, cluster)
     wall = _time.perf_counter() - wall0
     rows.sort(key=lambda r: r["run"])
     table = write_table(rows, out, campaign.table)
