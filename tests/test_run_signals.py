@@ -91,7 +91,7 @@ def _two_runs_into_one_folder(root, tmp_path, i):
     procs = [start(root, tmp_path, [FIG5, "--out", out, "--stop-time", "0.2", *NO_FAULTS]) for _ in range(2)]
     outcomes = sorted((p.wait(timeout=300), p.communicate()[1]) for p in procs)
     (rc_ok, err_ok), (rc_refused, err_refused) = outcomes
-    assert (rc_ok, rc_refused) == (0, 2), outcomes
+    assert (rc_ok, rc_refused) == (0, 2), "\n".join(f"exit {rc}:\n{err}" for rc, err in outcomes)
     assert err_ok == ""
     line, = err_refused.strip().splitlines()
     pid = next(p.pid for p in procs if p.returncode == 0)

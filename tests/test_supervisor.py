@@ -23,6 +23,7 @@ import pandas as pd
 import pytest
 
 from conftest import _c_fixture, _fault_system
+from orchestrator.system.systems import MACCEPA_COMPONENTS
 
 ROWS = 51
 NO_TERMINATE = "the other components got no fmi2Terminate (their process was ended)"
@@ -36,8 +37,10 @@ def crash_fmu(tmp_path_factory):
 
 @pytest.fixture
 def crash_scenario(built_fmus, crash_fmu, tmp_path):
-    """A 0.2 s MACCEPA run whose interaction torque comes from ``rel_crash`` (component ``fault``)."""
-    _fault_system(built_fmus, crash_fmu, tmp_path)
+    """A 0.2 s MACCEPA run of the native twins whose interaction torque comes from ``rel_crash`` (component
+    ``fault``). Native, so that no component's own start-up (a Python FMU imports numpy and scipy in
+    fmi2Instantiate, seconds on a loaded machine) comes near the tests' call timeout of 0.5 s."""
+    _fault_system({name: built_fmus[f"{name}_c"] for name in MACCEPA_COMPONENTS.values()}, crash_fmu, tmp_path)
     path = tmp_path / "crash.toml"
     path.write_text('system = "fault.ssd"\n[experiment]\nstop_time = 0.2\n')
     return path

@@ -83,6 +83,10 @@ def run(args) -> int:
             summary = end_summary(args.out, "interrupted", reason(), "Interrupted")
             raise Interrupted(interrupted_message(args.out, summary)) from None
         except BaseException as exc:
+            if Path(args.scenario).suffix.lower() == ".ssp":
+                from ..system.ssp_archive import name_archive
+
+                name_archive(exc)  # the .ssp and its entry, not the temporary folder it was extracted to
             status = "interrupted" if isinstance(exc, Interrupted) else "failed"
             end_summary(args.out, status, str(exc), type(exc).__name__)
             raise
@@ -96,7 +100,10 @@ def interrupted_message(out, summary) -> str:
     if summary is not None and summary.get("status") == "completed":
         return (f"interrupted after the run completed; its results are in {summary.get('results')} "
                 f"(metrics.json or the figure may be missing: python -m orchestrator metrics {out})")
-    return f"interrupted before the first step; nothing was simulated (summary in {Path(out) / 'summary.json'})"
+    from ..early_interrupt import signal_name
+
+    by = "" if signal_name() == "Ctrl-C" else f" ({signal_name()})"
+    return f"interrupted{by} before the first step; nothing was simulated (summary in {Path(out) / 'summary.json'})"
 
 
 def _run(args) -> int:
@@ -116,6 +123,7 @@ def _run(args) -> int:
     for kind, text in master.notes:  # assumed and converted units, ignored connectors, overrides: once, here
         print(f"{kind}: {text}", file=sys.stderr)
     warn_if_unstable(master)
+    warn_if_too_large(master, args.out)
     from ..analyses.event_windows import warn_missed_events
 
     warn_missed_events(master, lambda line: print(f"warning: {line}", file=sys.stderr))
@@ -152,25 +160,70 @@ def _run(args) -> int:
     return 0
 
 
+#: bytes per recorded value: a CSV cell (``repr`` of a double and its comma, about 15 measured on Fig. 5: 20 kept
+#: for margin) and an Arrow value (8 bytes, a Boolean 1: 8 kept)
+BYTES_PER_VALUE = {"csv": 20, "arrow": 8}
+
+
+def _size(n: float) -> str:
+    for unit in ("bytes", "kB", "MB", "GB", "TB", "PB"):
+        if n < 1000 or unit == "PB":
+            return f"{n:.3g} {unit}"
+        n /= 1000
+    return ""
+
+
+def warn_if_too_large(master, out) -> None:
+    """A warning line when the run's estimated results file is larger than the free space in ``out``."""
+    import shutil
+
+    sc = master.scenario
+    rows = sc.n_steps // sc.record_every + 1
+    estimate = rows * (len(master.recorded) + 1) * BYTES_PER_VALUE.get(sc.record_format, 20)
+    try:
+        free = shutil.disk_usage(out).free
+    except OSError:
+        return
+    if estimate > free:
+        print(f"warning: --out {out}: this run's results are estimated at {_size(estimate)} ({rows:,} rows of "
+              f"{len(master.recorded) + 1} columns), more than the {_size(free)} free there; shorten the run "
+              "(--stop-time), record fewer outputs (record = [...]) or every N steps (--record-every), or free space",
+              file=sys.stderr)
+
+
 def warn_if_unstable(master) -> None:
+    """The sampled-data stability check's warning; parameters it cannot be computed for (a subnormal inertia, say)
+    are said in one warning line, and the run goes on (the FMUs check their own parameters)."""
+    import numpy as np
+
     from ..analyses.stability_check import check_scenario
 
-    report = check_scenario(master)
+    try:
+        with np.errstate(all="ignore"):
+            report = check_scenario(master)
+    except (np.linalg.LinAlgError, ArithmeticError, ValueError) as exc:
+        print(f"warning: {master.scenario.path}: the stability check cannot be computed for these parameters "
+              f"({exc}); check the values given (--set, [parameters])", file=sys.stderr)
+        return
     if report is not None and not report.stable:
         print(f"warning: {report.summary_line()}", file=sys.stderr)
 
 
 def plot(args) -> int:
     from ..analyses.plotting import plot_run
+    from ..engine.results_io import readable
 
-    print(plot_run(args.dir, args.output))
+    with readable(args.dir):
+        print(plot_run(args.dir, args.output))
     return 0
 
 
 def metrics(args) -> int:
     from ..analyses.run_metrics import summary_line, write_metrics
+    from ..engine.results_io import readable
 
-    path = write_metrics(args.dir)
+    with readable(args.dir):
+        path = write_metrics(args.dir)
     print(f"metrics: {summary_line(path)}; {path}")
     return 0
 

@@ -44,6 +44,8 @@ class Breadcrumb:
                 self._buffer = mmap.mmap(f.fileno(), SIZE)
         #: ``view[0] = code`` and ``view[1] = time``, the writes of every FMI call
         self.view = memoryview(self._buffer).cast("d")
+        #: the code and the time as 16 bytes (for comparing two looks)
+        self.raw = memoryview(self._buffer)[:16]
         self._names = []
         self._codes = {}
 

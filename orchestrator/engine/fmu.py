@@ -18,6 +18,7 @@ from pathlib import Path
 
 from ..errors import FmuError, FmuStepError, FmuTerminated
 from . import breadcrumb, fmi3, fmpy_calls
+from .extract import extract
 
 _STATUS = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal", 5: "pending"}
 _MEANING = {2: ": the FMU refused the step", 3: ": the FMU instance failed",
@@ -100,23 +101,14 @@ def _read_model_description(path: Path, component: str):
 
 
 def safe_extract(path: Path, component: str) -> Path:
-    """Extract an FMU to a new temporary folder, refusing entries that would land outside it."""
+    """Extract an FMU to a new temporary folder within the limits of :mod:`.extract` (nothing outside it, no
+    symlink, no zip bomb); on any error the folder is removed and :class:`FmuError` names the FMU and the entry."""
     target = Path(tempfile.mkdtemp(prefix=f"sftc_{component}_"))
-    root = target.resolve()
     try:
-        with zipfile.ZipFile(path) as zf:
-            for info in zf.infolist():
-                dest = (root / info.filename).resolve()
-                if dest != root and root not in dest.parents:
-                    raise FmuError(f"component {component!r}: {path} contains the entry {info.filename!r}, which "
-                                   "points outside the extraction folder; refusing to extract this FMU")
-            zf.extractall(root)
-    except FmuError:
+        extract(path, target, f"component {component!r}: {path}", FmuError)
+    except BaseException:
         shutil.rmtree(target, ignore_errors=True)
         raise
-    except zipfile.BadZipFile as exc:
-        shutil.rmtree(target, ignore_errors=True)
-        raise FmuError(f"component {component!r}: {path} is a corrupt ZIP archive: {exc}") from None
     return target
 
 

@@ -65,7 +65,7 @@ class Master:
         connected = {(l.dst, l.dst_var.name) for l in self.links}
         self.parameters = check_parameters(scenario, self.system, self.fmus, connected)
         check_inputs_driven(scenario, self.system, self.fmus, connected)
-        self.recorded = recorded_outputs(scenario, self.fmus)
+        self.recorded = recorded_outputs(scenario, self.fmus, self.notes)
         self.feedthrough = feedthrough_overrides(scenario, self.components, {
             c: feedthrough_outputs(self.fmus[c].md) for c in self.components}, self.notes)
         #: component -> N: communicates every N steps (``[rates]``)

@@ -13,7 +13,9 @@ replacement (``--record-format arrow``).
 """
 from __future__ import annotations
 
+import contextlib
 import json
+import struct
 from pathlib import Path
 
 from ..errors import OutputError
@@ -33,15 +35,7 @@ def results_in(run_dir, min_rows: int = 2, purpose: str = "no metrics") -> Path:
     """The results file the run in ``run_dir`` wrote; :class:`OutputError` (ending with ``purpose``) if it holds
     fewer than ``min_rows`` rows or the folder has none."""
     run_dir = Path(run_dir)
-    path = None
-    try:
-        named = json.loads((run_dir / "summary.json").read_text(encoding="utf-8")).get("results")
-    except (OSError, ValueError):
-        named = None
-    if named and Path(named).name in _FILES:
-        path = run_dir / Path(named).name  # the folder may have moved since the run: its own copy
-    else:
-        path = next((run_dir / f for f in _FILES if (run_dir / f).is_file()), None)
+    path = _results_file(run_dir)
     if path is None:
         if (run_dir / "results.bin").is_file():
             raise OutputError(f"{run_dir / 'results.bin'}: {_RETIRED}")
@@ -49,6 +43,31 @@ def results_in(run_dir, min_rows: int = 2, purpose: str = "no metrics") -> Path:
     if count_rows(path, stop_at=min_rows) < min_rows:
         raise OutputError(f"{path}: fewer than {'two' if min_rows == 2 else min_rows} rows; {purpose}")
     return path
+
+
+def _results_file(run_dir: Path) -> Path | None:
+    """The results file the summary names (in ``run_dir``), else the first of the folder's; None if none."""
+    try:
+        named = json.loads((run_dir / "summary.json").read_text(encoding="utf-8")).get("results")
+    except (OSError, ValueError, AttributeError):
+        named = None
+    if named and Path(named).name in _FILES:
+        return run_dir / Path(named).name  # the folder may have moved since the run: its own copy
+    return next((run_dir / f for f in _FILES if (run_dir / f).is_file()), None)
+
+
+@contextlib.contextmanager
+def readable(run_dir):
+    """Reading the results of ``run_dir`` inside the block: a file that is not what it says (random bytes, a text
+    cell, an Arrow stream cut short) raises one :class:`OutputError` naming it, not the reader's own error."""
+    try:
+        yield
+    except (ValueError, EOFError, KeyError, struct.error) as exc:  # UnicodeDecodeError, ArrowInvalid: ValueErrors
+        path = _results_file(Path(run_dir)) or run_dir
+        reason = " ".join(str(exc.args[0] if isinstance(exc, KeyError) and exc.args else exc).split())
+        reason = reason.encode("ascii", "backslashreplace").decode()[:200]  # a header of random bytes, printable
+        raise OutputError(f"{path}: not readable as a results file ({type(exc).__name__}: {reason}); it is damaged "
+                          "or not written by a run: run the scenario again into this folder with --overwrite") from None
 
 
 def _kind(path: Path) -> str:

@@ -116,13 +116,19 @@ class _Watch:
         self.signal_at = None
         self.killed = None  # why the supervisor killed the child: "timeout" or "signal"
         self.child = None
+        self._forwarded = False
 
     def _on_signal(self, signum, frame) -> None:
         if self.signal is None:
             self.signal, self.signal_at = signum, time.monotonic()
             record(signum)
-            if self.child is not None:
-                os.kill(self.child.pid, signum)
+        self._forward()
+
+    def _forward(self) -> None:
+        """Pass the signal on to the child, once (a second one would cut its own ending short)."""
+        if self.signal is not None and self.child is not None and not self._forwarded:
+            self._forwarded = True
+            os.kill(self.child.pid, self.signal)
 
     def run(self) -> int:
         crumb_path = self.work / "breadcrumb"
@@ -133,8 +139,7 @@ class _Watch:
         previous = {s: signal.signal(s, self._on_signal) for s in SIGNALS}
         try:
             self.child = subprocess.Popen(cmd, env=env, preexec_fn=_child_setup)
-            if self.signal is not None:  # it came while the child was being spawned
-                os.kill(self.child.pid, self.signal)
+            self._forward()  # a signal that came while the child was being spawned
             rc = self._wait(crumb)
         finally:
             for s, handler in previous.items():
@@ -142,7 +147,7 @@ class _Watch:
         return self._outcome(rc, crumb)
 
     def _wait(self, crumb) -> int:
-        view = crumb.view
+        view, raw = crumb.view, crumb.raw
         seen, since = None, time.monotonic()
         while True:
             try:
@@ -150,10 +155,10 @@ class _Watch:
             except subprocess.TimeoutExpired:
                 pass
             now = time.monotonic()
-            where = (view[0], view[1])
+            where = bytes(raw)  # code and time as bytes: a time of nan (before start) equals itself
             if where != seen:
                 seen, since = where, now
-            inside = where[0] != breadcrumb.OUTSIDE
+            inside = view[0] != breadcrumb.OUTSIDE
             if inside and self.timeout is not None and now - since > self.timeout:
                 self.killed = "timeout"
             elif self.signal is not None and (now - self.signal_at > LATE or (
@@ -168,6 +173,8 @@ class _Watch:
         if self.killed is None and summary.get("status") in FINAL_STATUSES:
             if rc >= 0:
                 return rc
+            if summary["status"] == "interrupted" and self.signal is not None:
+                return exit_code()  # it said so itself, then died of the signal (Python re-raises an uncaught SIGINT)
             print(f"error: the run ended {summary['status']}, then its process was killed by "
                   f"{_signal_name(-rc)} (the results and summary.json in {self.out} are complete)", file=sys.stderr)
             return 2

@@ -314,6 +314,10 @@ def parse_override(text: str):
         raise ScenarioError(f"{origin}: write --set component.parameter=value, e.g. --set controller.d_c=1.5")
     key, raw = str(text).split("=", 1)
     component, name = key.strip().split(".", 1)
+    number = re.match(rf"^\s*({_NUMBER})", raw)
+    if number and math.isinf(float(number.group(1))):
+        raise ScenarioError(f"{origin}: {number.group(1)} overflows a double (the largest is about 1.8e308); give a "
+                            "finite number")
     m = _WITH_UNIT.match(raw)
     if m:
         try:

@@ -98,6 +98,11 @@ def read_system(path, text: bytes | None = None, base_dir: Path | None = None) -
         source = el.get("source")
         if name in components:
             raise SystemStructureError(f"{path}: line {el.sourceline}: component {name!r} is defined twice; give each component a unique name")
+        bad = next((ch for ch in (",", '"', "\n", "\r") if ch in name), None)
+        if bad is not None:  # it heads the results' columns <component>.<port>, which CSV readers split on them
+            raise SystemStructureError(f"{path}: line {el.sourceline}: component name {name!r} contains {bad!r}, which "
+                                       "cannot be part of a results column (component.port); rename the component "
+                                       "(letters, digits, _ and - are safe)")
         if source.startswith("file:"):
             source = source[5:]
         comp = Component(name, (base_dir / source).resolve() if not os.path.isabs(source) else Path(source), {}, el.sourceline)

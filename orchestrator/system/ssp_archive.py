@@ -11,6 +11,8 @@ override them as for a scenario file.
 from __future__ import annotations
 
 import atexit
+import math
+import os
 import shutil
 import tempfile
 import zipfile
@@ -18,30 +20,57 @@ from pathlib import Path
 
 from lxml import etree
 
+from ..engine.extract import extract
 from ..errors import ScenarioError
 from .scenario import ALGORITHMS, ParameterValue, Scenario, parse_override
 from .ssd import NS
 from ..interop.ssp_export import OSP_NS, OSP_TYPE, SFTC_NS, SFTC_TYPE, SSD_NAME
 
 _NS = dict(NS, osp=OSP_NS, sftc=SFTC_NS)
+#: the temporary folder of every archive this process extracted -> the archive (for :func:`name_archive`)
+_EXTRACTED = {}
 
 
 def _extract(path: Path) -> Path:
     if not zipfile.is_zipfile(path):
         raise ScenarioError(f"{path}: not an SSP archive (not a ZIP file); export one with "
                             "`python -m orchestrator export-ssp SCENARIO --out FILE.ssp`")
-    target = Path(tempfile.mkdtemp(prefix="sftc_ssp_"))
-    atexit.register(shutil.rmtree, target, True)
-    root = target.resolve()
     with zipfile.ZipFile(path) as zf:
-        for info in zf.infolist():
-            dest = (root / info.filename).resolve()
-            if dest != root and root not in dest.parents:
-                raise ScenarioError(f"{path}: entry {info.filename!r} points outside the archive; refusing to extract it")
         if SSD_NAME not in zf.namelist():
             raise ScenarioError(f"{path}: no {SSD_NAME} at the root of the archive; an .ssp holds its system there")
-        zf.extractall(root)
-    return root
+    target = Path(tempfile.mkdtemp(prefix="sftc_ssp_"))
+    atexit.register(shutil.rmtree, target, True)
+    try:
+        extract(path, target, str(path), ScenarioError, "SSP archive")
+    except BaseException:
+        shutil.rmtree(target, ignore_errors=True)
+        raise
+    _EXTRACTED[str(target.resolve())] = path
+    return target.resolve()
+
+
+def name_archive(exc: BaseException) -> None:
+    """Reword ``exc``'s message so that a path inside an extracted archive names the ``.ssp`` and the entry
+    (``model.ssp: SystemStructure.ssd: line 4: ...``), not the temporary folder (in place; never raises)."""
+    if not _EXTRACTED or len(getattr(exc, "args", ())) != 1 or not isinstance(exc.args[0], str):
+        return
+    text = exc.args[0]
+    for root, archive in _EXTRACTED.items():
+        text = text.replace(root + os.sep, f"{archive}: ")
+    exc.args = (text,)
+
+
+def _seconds(where: str, name: str, raw: str, positive: bool = False) -> float:
+    """The time attribute ``name="raw"`` in seconds, or :class:`ScenarioError` naming ``where`` and the fix."""
+    try:
+        value = float(raw)
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value) or (positive and value <= 0):
+        need = "a time in seconds > 0" if positive else "a finite time in seconds"
+        raise ScenarioError(f"{where}: {name}={raw!r} is not {need}; fix the archive, or give "
+                            f"{'--step' if name == 'baseStepSize' else '--stop-time'} on the command line")
+    return value
 
 
 def _typed_value(element, origin: str):
@@ -73,11 +102,19 @@ def parameter_bindings(ssd_path: Path) -> dict:
         if binding is None:
             continue
         if binding.get("source"):
-            ssv = ssd_path.parent / binding.get("source")
+            root = ssd_path.parent.resolve()
+            ssv = (root / binding.get("source")).resolve()
+            where = f"{ssd_path}: line {binding.sourceline}: component {name!r} binds parameters from {binding.get('source')!r}"
+            if root not in ssv.parents:  # refused before anything is read
+                raise ScenarioError(f"{where}, which is outside the archive; an SSP archive's bindings name files "
+                                    "inside it (e.g. resources/plant.ssv)")
             if not ssv.is_file():
-                raise ScenarioError(f"{ssd_path}: line {binding.sourceline}: component {name!r} binds parameters from "
-                                    f"{binding.get('source')}, which is not in the archive")
-            pset = etree.parse(str(ssv)).getroot()
+                raise ScenarioError(f"{where}, which is not in the archive")
+            try:
+                pset = etree.parse(str(ssv)).getroot()
+            except etree.XMLSyntaxError as exc:
+                raise ScenarioError(f"{where}: {binding.get('source')}: line {exc.lineno}: not well-formed XML: "
+                                    f"{exc.msg}; fix or re-export the archive") from None
         else:
             pset = binding.find("ssd:ParameterValues/ssv:ParameterSet", NS)
         if pset is None:
@@ -107,14 +144,16 @@ def load_ssp(path, overrides=(), stop_time=None, step=None, algorithm=None) -> S
     sc = Scenario(path=path.resolve(), system=ssd_path, description=f"SSP archive {path.name}", algorithm="jacobi")
     exp = root.find("ssd:DefaultExperiment", NS)
     if exp is not None:
-        sc.start_time = float(exp.get("startTime", 0.0))
+        where = f"{path}: {SSD_NAME}: line {exp.sourceline}: ssd:DefaultExperiment"
+        sc.start_time = _seconds(where, "startTime", exp.get("startTime", "0"))
         if exp.get("stopTime") is not None:
-            sc.stop_time = float(exp.get("stopTime"))
+            sc.stop_time = _seconds(where, "stopTime", exp.get("stopTime"))
         for ann in exp.findall("ssd:Annotations/ssc:Annotation", NS):
             if ann.get("type") == OSP_TYPE:
                 fixed = ann.find("osp:Algorithm/osp:FixedStepAlgorithm", _NS)
                 if fixed is not None and fixed.get("baseStepSize"):
-                    sc.step = float(fixed.get("baseStepSize"))
+                    sc.step = _seconds(f"{path}: {SSD_NAME}: line {fixed.sourceline}: osp:FixedStepAlgorithm",
+                                       "baseStepSize", fixed.get("baseStepSize"), positive=True)
             elif ann.get("type") == SFTC_TYPE:
                 ours = ann.find("sftc:Master", _NS)
                 if ours is not None and ours.get("algorithm") in ALGORITHMS:
@@ -129,6 +168,9 @@ def load_ssp(path, overrides=(), stop_time=None, step=None, algorithm=None) -> S
         sc.step = float(step)
     if algorithm is not None:
         sc.algorithm = algorithm
+    if not sc.step > 0 or not math.isfinite(sc.stop_time):
+        raise ScenarioError(f"{path}: a step of {sc.step} s up to {sc.stop_time} s cannot be run; give --step > 0 "
+                            "and a finite --stop-time")
     ratio = (sc.stop_time - sc.start_time) / sc.step
     if sc.stop_time <= sc.start_time or abs(ratio - round(ratio)) > 1e-6 * max(1.0, ratio):
         raise ScenarioError(f"{path}: the run from {sc.start_time} s to {sc.stop_time} s is not a positive whole number "

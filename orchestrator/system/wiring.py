@@ -225,13 +225,20 @@ def check_inputs_driven(scenario, system, fmus: dict, connected_inputs: set) -> 
                 f'endElement="{component}" endConnector="{v.name}"/>) or set it in [parameters.{component}]')
 
 
-def recorded_outputs(scenario, fmus: dict) -> list:
-    """``[(component, variable), ...]`` to record: every Real/Integer/Boolean output by default."""
+def recorded_outputs(scenario, fmus: dict, notes: list | None = None) -> list:
+    """``[(component, variable), ...]`` to record: every Real/Integer/Boolean output by default. An empty list is
+    refused; an entry given twice is recorded once, with a warning in ``notes``."""
     if scenario.record == "all":
         return [(c, v) for c, f in fmus.items() for v in f.md.modelVariables
                 if v.causality == "output" and v.type in ("Real", "Integer", "Boolean")]
+    if not scenario.record:
+        raise WiringError(f"{scenario.path}: [experiment] record = []: nothing would be recorded; give the outputs "
+                          "to record, e.g. record = [\"plant.phi_o\"], or remove the key to record every output")
     result = []
-    for item in scenario.record:
+    for item in dict.fromkeys(scenario.record):
+        if scenario.record.count(item) > 1 and notes is not None:
+            notes.append(("warning", f"{scenario.path}: [experiment] record lists {item!r} "
+                                     f"{scenario.record.count(item)} times; it is recorded once"))
         if "." not in item:
             raise WiringError(f"{scenario.path}: [experiment] record entry {item!r}: write \"component.port\"")
         c, name = item.split(".", 1)
