@@ -165,3 +165,21 @@ def test_sweep_and_report_stop_their_workers_on_sigterm(built_fmus, root, tmp_pa
     assert stderr.strip().splitlines()[-1] == "error: interrupted (SIGTERM)", stderr
     _, alive = psutil.wait_procs(workers, timeout=10)
     assert alive == []
+
+
+@pytest.mark.parametrize("argv", [["--help"], ["run", "--help"]])
+def test_help_shows_the_exit_codes(root, capsys, argv):
+    """The table of docs/errors.md (codes 0, 1, 2, 130, 143 and 129) in the command line's help."""
+    import re
+
+    from orchestrator.cli import main
+    from orchestrator.cli.parser import EXIT_CODES
+
+    with pytest.raises(SystemExit) as exit_:
+        main(argv)
+    assert exit_.value.code == 0
+    assert EXIT_CODES in capsys.readouterr().out
+    table = (root / "docs" / "errors.md").read_text().split("## Exit codes", 1)[1].split("\n## ", 1)[0]
+    documented = re.findall(r"^\| ([\d, ]+) \|", table, flags=re.M)
+    assert documented == ["0", "1", "2", "130", "143, 129"]
+    assert [line.split()[0].rstrip(",") for line in EXIT_CODES.splitlines()[1:]] == ["0", "1", "2", "130", "143"]

@@ -4,7 +4,9 @@ Before, a native FMU that segfaulted or called ``exit(3)`` in ``fmi2DoStep`` end
 the run with rc -11 or 3, the summary "running" and no line naming the FMU; one
 that hung could only be killed. ``rel_crash`` (tests/fixtures/crash_fmu.c) does
 what ``REL_CRASH`` says, in the first ``fmi2DoStep`` at or after its
-``fail_time`` of 0.05 s or in ``fmi2Instantiate``. Every run is a real
+``fail_time`` of 0.05 s, in the first ``fmi2GetReal`` after its time reached it
+(the get after the step from 0.049 s: at t = 0.05 s, which the breadcrumb
+gives as that step's time + h) or in ``fmi2Instantiate``. Every run is a real
 ``python -m orchestrator run`` with its own ``TMPDIR``, which must be empty
 afterwards (the FMUs the child extracted are removed by the supervisor).
 
@@ -89,21 +91,24 @@ CRASHES = {  # REL_CRASH: what the line says happened, the summary's error type
     "segv:doStep": ("crashed (SIGSEGV) in fmi2DoStep at t = 0.05 s", "FmuCrashed"),
     "exit:doStep": ("exited with 3 in fmi2DoStep at t = 0.05 s", "FmuCrashed"),
     "abort:doStep": ("crashed (SIGABRT) in fmi2DoStep at t = 0.05 s", "FmuCrashed"),
+    "segv:getReal": ("crashed (SIGSEGV) in fmi2GetReal at t = 0.05 s", "FmuCrashed"),
     "segv:instantiate": ("crashed (SIGSEGV) in fmi2Instantiate before start", "FmuCrashed"),
     "exit:instantiate": ("exited with 3 in fmi2Instantiate before start", "FmuCrashed"),
     "abort:instantiate": ("crashed (SIGABRT) in fmi2Instantiate before start", "FmuCrashed"),
 }
-QUICK = ("segv:doStep", "exit:doStep", "abort:instantiate")
+QUICK = ("segv:doStep", "exit:doStep", "abort:instantiate", "segv:getReal")
 
 
 @pytest.mark.parametrize("crash", [c if c in QUICK else pytest.param(c, marks=pytest.mark.long) for c in CRASHES])
 def test_a_crash_inside_an_fmu_ends_the_summary_naming_component_call_and_time(crash_scenario, root, tmp_path, crash):
     out = tmp_path / "out"
     what, error_type = CRASHES[crash]
-    in_step = crash.endswith("doStep")
-    kept = f"the {ROWS} rows before are kept in {out / 'results.csv'}" if in_step else "no row was written"
+    in_step = not crash.endswith("instantiate")
+    # fmi2GetReal at t = 0.05 s is fault's output after its step from 0.049 s, before the row of 0.05 s: 50 rows
+    rows = ROWS - crash.endswith("getReal") if in_step else 0
+    kept = f"the {rows} rows before are kept in {out / 'results.csv'}" if in_step else "no row was written"
     summary = ended(start(root, tmp_path, [crash_scenario, "--out", out], crash), out, tmp_path, 2,
-                    f"fault {what}; {NO_TERMINATE}; {kept}", "failed", ROWS if in_step else 0)
+                    f"fault {what}; {NO_TERMINATE}; {kept}", "failed", rows)
     assert summary["error_type"] == error_type and summary["component"] == "fault"
     assert summary["failure_time"] == (0.05 if in_step else None)
 

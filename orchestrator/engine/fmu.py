@@ -344,9 +344,7 @@ class FmuInstance:
     def get(self, batch: Batch, time: float):
         """Read the batch into ``batch.values`` (returned)."""
         if batch.n:
-            crumb = self._crumb
-            crumb[1] = time
-            crumb[0] = batch.get_code
+            self._crumb[0] = batch.get_code  # its time: the last step's + h (:mod:`.breadcrumb`)
             try:
                 status = batch.get_call()
                 if status:
@@ -358,9 +356,7 @@ class FmuInstance:
     def set(self, batch: Batch, time: float) -> None:
         """Write ``batch.values`` to the FMU."""
         if batch.n:
-            crumb = self._crumb
-            crumb[1] = time
-            crumb[0] = batch.set_code
+            self._crumb[0] = batch.set_code
             try:
                 status = batch.set_call()
                 if status:
@@ -415,13 +411,13 @@ class FmuInstance:
             batch.get_call = batch.set_call = None
         if fmu is not None:
             if self.worst_status < 3:
-                self._enter("fmi2Terminate", self._crumb[1])
+                self._enter("fmi2Terminate", self._crumb[1] + self._crumb[3])
                 try:
                     fmu.terminate()
                 except Exception:
                     pass
             if self.worst_status < 4:
-                self._enter("fmi2FreeInstance", self._crumb[1])
+                self._enter("fmi2FreeInstance", self._crumb[1] + self._crumb[3])
                 try:
                     fmu.freeInstance()
                 except Exception:

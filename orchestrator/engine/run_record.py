@@ -139,6 +139,7 @@ class RunRecord:
             from tqdm import tqdm
 
             self.bar = tqdm(total=n_steps, unit="step", mininterval=0.5, desc=desc, leave=False)
+        breadcrumb.current().stepping(self.t0, self.summary["step"])
         self.loop0 = _time.perf_counter()
 
     def completed(self, n_steps: int, h: float) -> None:
