@@ -8,6 +8,7 @@ is a real ``python -m orchestrator run`` (under its supervisor) with its own
 TMPDIR, which must be empty afterwards.
 """
 import json
+import os
 import random
 import signal
 import subprocess
@@ -17,6 +18,7 @@ import time
 import pandas as pd
 import pytest
 
+from test_ctrl_c_anywhere import LAUNCHER
 from test_supervisor import _wait_for_rows, start
 
 FIG5 = "scenarios/maccepa_fig5.toml"
@@ -44,7 +46,7 @@ def _interrupted(proc, out, tmp_path, rc, name):
 @pytest.mark.parametrize("signum, rc, name", [(signal.SIGTERM, 143, "SIGTERM"), (signal.SIGHUP, 129, "SIGHUP")])
 def test_sigterm_and_sighup_mid_run_end_it_as_interrupted(built_fmus, root, tmp_path, signum, rc, name):
     out = tmp_path / "out"
-    proc = start(root, tmp_path, [FIG5, "--out", out, "--stop-time", "60", *NO_FAULTS])
+    proc = start(root, tmp_path, [FIG5, "--out", out, "--stop-time", "60", "--native", *NO_FAULTS])
     _wait_for_rows(proc, out / "results.csv", 200)
     proc.send_signal(signum)
     summary = _interrupted(proc, out, tmp_path, rc, name)
@@ -53,42 +55,57 @@ def test_sigterm_and_sighup_mid_run_end_it_as_interrupted(built_fmus, root, tmp_
 
 @pytest.mark.long
 def test_sigterm_at_20_random_moments(built_fmus, root, tmp_path):
-    """SIGTERM at 20 seeded moments over a 0.2 s run (imports, loading, instantiation, stepping, metrics): every
-    run ends 143 "interrupted (SIGTERM)" with its rows readable, or completed when the signal came after the
-    summary was final (then still 143 or 0); at least 15 land before the end."""
-    reference = start(root, tmp_path, [FIG5, "--out", tmp_path / "ref", "--stop-time", "0.2", *NO_FAULTS])
-    t0 = time.monotonic()
-    assert reference.wait(timeout=300) == 0
-    duration = time.monotonic() - t0
+    """SIGTERM at 20 seeded moments over a 0.2 s run, from the launcher's ``started`` (printed just before the project
+    is imported, as in tests/test_ctrl_c_anywhere.py) to 70 % of the faster of two reference runs (the supervisor's
+    and the child's imports, loading, instantiation, stepping; the last 30 % is the metrics after the completed
+    summary): a run ends 143 "interrupted (SIGTERM)" with its rows readable, or, when the signal came after its
+    summary was final, "completed" (exit 0 or 143); at least 15 land before that."""
+    def launch(name):
+        tmp = tmp_path / "tmp"
+        tmp.mkdir(exist_ok=True)
+        proc = subprocess.Popen([sys.executable, "-c", LAUNCHER, "run", FIG5, "--out", str(tmp_path / name),
+                                 "--stop-time", "0.2", "--quiet", *NO_FAULTS], cwd=root, stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True, env=dict(os.environ, TMPDIR=str(tmp)))
+        assert proc.stdout.readline() == "started\n"
+        return proc, time.monotonic()
+
+    def reference(name):
+        proc, t0 = launch(name)
+        assert proc.wait(300) == 0
+        return time.monotonic() - t0
+
+    duration = min(reference("ref1"), reference("ref2"))
     rng = random.Random(26)
-    interrupted = 0
+    outcomes = []
     for i in range(20):
         out = tmp_path / f"try_{i:02d}"
-        proc = start(root, tmp_path, [FIG5, "--out", out, "--stop-time", "0.2", *NO_FAULTS])
-        time.sleep(rng.uniform(0.05, 0.95) * duration)
+        moment = rng.uniform(0.0, 0.7) * duration
+        proc, t0 = launch(out.name)
+        time.sleep(max(0.0, t0 + moment - time.monotonic()))
         proc.send_signal(signal.SIGTERM)
         _, stderr = proc.communicate(timeout=120)
         summary = json.loads((out / "summary.json").read_text())
         assert summary["status"] in ("interrupted", "completed"), (i, summary, stderr)
+        outcomes.append((round(moment, 2), summary["status"], summary.get("rows")))
         if summary["status"] == "interrupted":
-            interrupted += 1
             assert proc.returncode == 143, stderr
             assert summary["error"].startswith("interrupted (SIGTERM)")
-            assert stderr.strip().splitlines()[-1].startswith("error: interrupted (SIGTERM)")
+            assert stderr.strip().splitlines()[-1].startswith("error: interrupted (SIGTERM)"), stderr
             if summary.get("rows"):
                 df = pd.read_csv(out / "results.csv")
                 assert len(df) == summary["rows"] and not df.isna().any().any()
         else:
             assert proc.returncode in (0, 143), stderr
         assert list((tmp_path / "tmp").iterdir()) == []
-    assert interrupted >= 15
+    print(f"reference run {duration:.2f} s; moments, outcomes and rows: {outcomes}")
+    assert sum(status == "interrupted" for _, status, _ in outcomes) >= 15, outcomes
 
 
 def _two_runs_into_one_folder(root, tmp_path, i):
-    """Two 0.2 s runs started together into one folder: one exit 0 with the whole run's 201 rows; the other exit 2
-    with one line refusing the folder (the other run holds it, or its results are there)."""
+    """Two 2 s runs of the native twins started together into one folder: one exit 0 with the whole run's 2001
+    rows; the other exit 2 with one line refusing the folder (the other run holds it, or its results are there)."""
     out = tmp_path / f"shared_{i:02d}"
-    procs = [start(root, tmp_path, [FIG5, "--out", out, "--stop-time", "0.2", *NO_FAULTS]) for _ in range(2)]
+    procs = [start(root, tmp_path, [FIG5, "--out", out, "--stop-time", "2", "--native", *NO_FAULTS]) for _ in range(2)]
     outcomes = sorted((p.wait(timeout=300), p.communicate()[1]) for p in procs)
     (rc_ok, err_ok), (rc_refused, err_refused) = outcomes
     assert (rc_ok, rc_refused) == (0, 2), "\n".join(f"exit {rc}:\n{err}" for rc, err in outcomes)
@@ -101,14 +118,14 @@ def _two_runs_into_one_folder(root, tmp_path, i):
                     'summary.json; its summary says "completed"); give a new folder, or add --overwrite to replace '
                     "them (a second run into the same folder always needs it)"), line
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["status"] == "completed" and summary["rows"] == 201
-    assert len(pd.read_csv(out / "results.csv")) == 201
+    assert summary["status"] == "completed" and summary["rows"] == 2001
+    assert len(pd.read_csv(out / "results.csv")) == 2001
     return line
 
 
 def test_two_runs_started_together_into_one_folder(built_fmus, root, tmp_path):
-    lines = [_two_runs_into_one_folder(root, tmp_path, i) for i in range(2)]
-    assert any("another run (PID" in line for line in lines)  # started together, the second one meets the lock
+    """Once here; 20 times in the long tier, where most refusals must be the lock's."""
+    _two_runs_into_one_folder(root, tmp_path, 0)
 
 
 @pytest.mark.long

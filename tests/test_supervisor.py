@@ -149,10 +149,10 @@ def test_a_signal_during_a_hung_call_ends_the_run_within_1_s(crash_scenario, roo
 
 
 def test_no_supervisor_says_so_and_a_normal_run_is_supervised(built_fmus, root, tmp_path):
-    """The same 0.05 s Fig. 5 run twice: supervised (the summary says so; stderr empty) and with --no-supervisor
-    (one note line, the summary says unsupervised); both results byte-identical (51 rows)."""
+    """The same 0.05 s Fig. 5 run of the native twins twice: supervised (the summary says so; stderr empty) and with
+    --no-supervisor (one note line, the summary says unsupervised); both results byte-identical (51 rows)."""
     fig5 = root / "scenarios" / "maccepa_fig5.toml"
-    quiet = ["--stop-time", "0.05", "--set", "scenario.P_step_times=[]", "--set", "scenario.P_step_values=[]"]
+    quiet = ["--stop-time", "0.05", "--native", "--set", "scenario.P_step_times=[]", "--set", "scenario.P_step_values=[]"]
     results = []
     for flags, supervised in (([], True), (["--no-supervisor"], False)):
         out = tmp_path / f"out_{supervised}"

@@ -25,6 +25,7 @@ check-fmu CONTRACT FMU     does FMU fit where our FMU CONTRACT sits (ports, caus
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -231,7 +232,8 @@ def main(argv=None) -> int:
     handle_termination()
     try:
         args = build_parser().parse_args(argv)
-        if args.command == "run" and argv is None and not args.no_supervisor and args.supervised_by is None:
+        if (args.command == "run" and argv is None and not args.no_supervisor and args.supervised_by is None
+                and os.name == "posix"):  # the supervisor's child set-up (process group, parent death) is POSIX
             from ..engine.supervisor import supervise
 
             running.check_out(args)

@@ -21,7 +21,6 @@ error while the scenario, the FMUs' descriptions or the stability check load
 """
 from __future__ import annotations
 
-import fcntl
 import json
 import os
 import time as _time
@@ -56,12 +55,19 @@ def refuse_earlier_results(out_dir, overwrite: bool, flag: str = "--out") -> Non
                           "same folder always needs it)")
 
 
-def lock_folder(out_dir, flag: str = "--out") -> int:
+def lock_folder(out_dir, flag: str = "--out") -> int | None:
     """Create ``out_dir`` and hold an exclusive ``flock`` on it until this process ends (the descriptor is
-    returned; closing it releases the lock), or :class:`OutputError` naming the PID of the run that holds it."""
+    returned; closing it releases the lock), or :class:`OutputError` naming the PID of the run that holds it.
+    Where there is no ``flock`` (Windows) the folder is only created, and None returned."""
     out_dir = Path(out_dir)
     try:
+        import fcntl
+    except ImportError:
+        fcntl = None
+    try:
         out_dir.mkdir(parents=True, exist_ok=True)
+        if fcntl is None:
+            return None
         fd = os.open(out_dir, os.O_RDONLY)
     except OSError as exc:
         raise OutputError(f"cannot create the results folder {out_dir}: {exc.strerror or exc}; choose a writable "

@@ -94,7 +94,8 @@ def supervise(argv, args) -> int:
         finally:
             shutil.rmtree(work, ignore_errors=True)  # every FMU the child extracted
     finally:
-        os.close(lock)
+        if lock is not None:
+            os.close(lock)
 
 
 def _child_setup() -> None:  # pragma: no cover - runs in the child between fork and exec
