@@ -9,7 +9,8 @@
    without them, interleaved; the FMI calls per step are counted in one run
    of each system (``FmuInstance`` get, set and doStep counted), so the cost
    per step is doSteps x ns + gets and sets x ns, set against the loop time
-   per step measured in 2, and per FMI call their mean.
+   per step measured in 2, and per FMI call their mean (each the fastest of
+   its repeats: the machine's load only ever adds).
 2. The supervisor: ``python -m orchestrator run`` of each system supervised
    and with ``--no-supervisor``, interleaved, ``--repeats`` times; the loop
    time per step from ``summary.json`` (the stepping alone) and the wall time
@@ -103,7 +104,7 @@ def crumb_ns(repeats: int) -> tuple:
         for _ in range(repeats * 3):
             for f in times:
                 times[f].append(timeit.timeit(f, number=n) / n * 1e9)
-    return tuple(statistics.median(times[f]) for f in (step, get, without))
+    return tuple(min(times[f]) for f in (step, get, without))  # the least disturbed of the repeats (timeit's advice)
 
 
 def cli_run(scenario: str, native: bool, supervised: bool, seconds: float, out: Path) -> tuple:
@@ -131,7 +132,7 @@ def main(argv=None) -> int:
              f"load average {os.getloadavg()[0]:.1f} at the start",
              f"breadcrumb per call: doStep {step_cost:.1f} ns (time and code), get or set {get_cost:.1f} ns (code) "
              f"on the shared mapping ({step_ns:.1f}, {get_ns:.1f} ns against the same function without them, "
-             f"{without_ns:.1f} ns; medians of {args.repeats * 3})",
+             f"{without_ns:.1f} ns; the fastest of {args.repeats * 3})",
              f"runs of {args.seconds:g} s at 1 ms, supervised and --no-supervisor interleaved, medians of {args.repeats}:",
              "| system | FMUs | doStep + get/set calls/step | breadcrumb ns/call | breadcrumb us/step (% of the step) | "
              "loop us/step supervised | unsupervised | ratio | wall s supervised | unsupervised |",

@@ -16,7 +16,7 @@ FIG5 = "scenarios/maccepa_fig5.toml"
 
 
 def _error(capsys, root, tmp_path, *args):
-    code = main(["run", str(root / FIG5), "--out", str(tmp_path / "out"), "--quiet", *args])
+    code = main(["run", str(root / FIG5), "--out", str(tmp_path / "out"), "--quiet", "--overwrite", *args])
     err = capsys.readouterr().err
     assert code == 2, err
     return err.strip().splitlines()[0]
