@@ -12,8 +12,9 @@ start) and mark it exact. Nothing is written after a call returns: the next
 call overwrites the crumb, and the master writes :data:`OUTSIDE` where it
 leaves the FMUs for a while (:meth:`Breadcrumb.leave`: after the last call).
 
-Under ``run``'s supervisor (:mod:`orchestrator.engine.supervisor`) the two
-doubles live in a file mapped by both processes (``SFTC_BREADCRUMB`` names it),
+Under ``run``'s supervisor (:mod:`orchestrator.engine.supervisor`) the
+doubles live in a file mapped by both processes (``SFTC_BREADCRUMB`` names it;
+in ``/dev/shm`` where there is one),
 so when the master's process dies inside an FMU -- a segfault, ``exit()``,
 ``abort()`` -- or hangs there, the supervisor reads where. Without a supervisor
 (``Master.run``, ``run --no-supervisor``) they go to a private buffer: the

@@ -132,7 +132,17 @@ class _Watch:
             os.kill(self.child.pid, self.signal)
 
     def run(self) -> int:
-        crumb_path = self.work / "breadcrumb"
+        shm = Path("/dev/shm")  # memory, never written back to a disk; else the supervisor's temporary folder
+        fd, name = tempfile.mkstemp(prefix="sftc_breadcrumb_", dir=shm if shm.is_dir() and os.access(shm, os.W_OK)
+                                    else self.work)
+        os.close(fd)
+        crumb_path = Path(name)
+        try:
+            return self._run(crumb_path)
+        finally:
+            crumb_path.unlink(missing_ok=True)
+
+    def _run(self, crumb_path: Path) -> int:
         breadcrumb.create(crumb_path)
         crumb = breadcrumb.Breadcrumb(str(crumb_path))
         env = dict(os.environ, TMPDIR=str(self.work), **{breadcrumb.ENV: str(crumb_path)})
@@ -151,10 +161,10 @@ class _Watch:
         view, raw = crumb.view, crumb.raw
         seen, since = None, time.monotonic()
         while True:
-            try:
-                return self.child.wait(timeout=POLL)
-            except subprocess.TimeoutExpired:
-                pass
+            rc = self.child.poll()
+            if rc is not None:
+                return rc
+            time.sleep(POLL)  # one wake-up per look (Popen.wait with a timeout wakes up every few ms)
             now = time.monotonic()
             where = bytes(raw)  # code and time as bytes: a time of nan (before start) equals itself
             if where != seen:
