@@ -17,7 +17,8 @@ import zipfile
 from pathlib import Path
 
 from ..errors import FmuEnded, FmuError, FmuStepError, FmuTerminated
-from . import fmi3, fmpy_calls
+from . import breadcrumb, fmi3, fmpy_calls
+from .extract import extract
 
 _STATUS = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal", 5: "pending"}
 _MEANING = {2: ": the FMU refused the step", 3: ": the FMU instance failed",
@@ -102,23 +103,14 @@ def _read_model_description(path: Path, component: str):
 
 
 def safe_extract(path: Path, component: str) -> Path:
-    """Extract an FMU to a new temporary folder, refusing entries that would land outside it."""
+    """Extract an FMU to a new temporary folder within the limits of :mod:`.extract` (nothing outside it, no
+    symlink, no zip bomb); on any error the folder is removed and :class:`FmuError` names the FMU and the entry."""
     target = Path(tempfile.mkdtemp(prefix=f"sftc_{component}_"))
-    root = target.resolve()
     try:
-        with zipfile.ZipFile(path) as zf:
-            for info in zf.infolist():
-                dest = (root / info.filename).resolve()
-                if dest != root and root not in dest.parents:
-                    raise FmuError(f"component {component!r}: {path} contains the entry {info.filename!r}, which "
-                                   "points outside the extraction folder; refusing to extract this FMU")
-            zf.extractall(root)
-    except FmuError:
+        extract(path, target, f"component {component!r}: {path}", FmuError)
+    except BaseException:
         shutil.rmtree(target, ignore_errors=True)
         raise
-    except zipfile.BadZipFile as exc:
-        shutil.rmtree(target, ignore_errors=True)
-        raise FmuError(f"component {component!r}: {path} is a corrupt ZIP archive: {exc}") from None
     return target
 
 
@@ -135,7 +127,7 @@ def _unload(fmu) -> None:
 class Batch:
     """Pre-resolved value references of one type and a reusable ctypes value array."""
 
-    __slots__ = ("vrs", "n", "vr_array", "values", "type", "get_call", "set_call")
+    __slots__ = ("vrs", "n", "vr_array", "values", "type", "get_call", "set_call", "get_code", "set_code")
 
     def __init__(self, type_: str, vrs) -> None:
         import ctypes
@@ -155,6 +147,8 @@ class Batch:
         self.values = (ctype * self.n)() if ctype is not None else [None] * self.n
         # bound by FmuInstance once instantiated: the fmi2Get/fmi2Set call with every argument fixed
         self.get_call = self.set_call = None
+        #: the breadcrumb codes of those calls (:mod:`.breadcrumb`)
+        self.get_code = self.set_code = breadcrumb.OUTSIDE
 
 
 class FmuInstance:
@@ -184,6 +178,10 @@ class FmuInstance:
         self._batches = []
         self._calls = None
         self._do_step = None
+        #: where every FMI call leaves its breadcrumb (:mod:`.breadcrumb`): the view and this component's codes
+        self.breadcrumb = breadcrumb.current()
+        self._crumb = self.breadcrumb.view
+        self._step_code = self.breadcrumb.code(component, fmi3.function_name("fmi2DoStep", self.fmi3))
 
     # --- loading ----------------------------------------------------------------
     def instantiate(self) -> None:
@@ -214,6 +212,7 @@ class FmuInstance:
         callbacks.stepFinished = fmi2StepFinishedTYPE()
         self._callbacks = callbacks
         fmu = None
+        self._enter("fmi2Instantiate")
         if self.fmi3:
             try:
                 self.fmu = fmi3.instantiate(self.md, self.unzip_dir, self.component,
@@ -258,11 +257,21 @@ class FmuInstance:
                 batch.set_call = self._calls.setter(batch)
             else:  # the other types through fmpy's public methods, on either path
                 batch.get_call, batch.set_call = self._public_calls(batch)
+            batch.get_code = self.breadcrumb.code(self.component, self._function_name("Get", batch.type))
+            batch.set_code = self.breadcrumb.code(self.component, self._function_name("Set", batch.type))
 
     def _public_calls(self, batch: Batch) -> tuple:
         """``(get, set)`` of ``batch`` through fmpy's public methods (:func:`.fmpy_calls.public_calls`)."""
         return fmpy_calls.public_calls(self.fmu, batch, self._type_suffix(batch.type),
                                        decode=batch.type == "String" and not self.fmi3)
+
+    def _function_name(self, verb: str, type_: str) -> str:
+        """The FMI function that gets or sets (``verb``) the master's type ``type_`` (fmi2GetReal, fmi3SetUInt8 ...)."""
+        return f"{'fmi3' if self.fmi3 else 'fmi2'}{verb}{self._type_suffix(type_)}"
+
+    def _enter(self, call: str, time: float = float("nan")) -> None:
+        """The breadcrumb of a call outside the step loop (``call`` by its FMI 2.0 name; nan: before the start)."""
+        self.breadcrumb.enter(self.component, fmi3.function_name(call, self.fmi3), time)
 
     def _extracted(self) -> Path:
         if self.cache is None:
@@ -291,15 +300,17 @@ class FmuInstance:
 
     # --- FMI calling sequence ------------------------------------------------------
     def setup(self, start_time: float, stop_time: float) -> None:
+        self._experiment = (start_time, stop_time)
         if self.fmi3:  # FMI 3.0 has no setup call: the times go with fmi3EnterInitializationMode
-            self._experiment = (start_time, stop_time)
             return
+        self._enter("fmi2SetupExperiment", start_time)
         try:
             self.fmu.setupExperiment(startTime=start_time, stopTime=stop_time)
         except Exception as exc:
             self._fail("fmi2SetupExperiment", exc, start_time, cls=FmuError)
 
     def enter_initialization(self) -> None:
+        self._enter("fmi2EnterInitializationMode", self._experiment[0])
         try:
             if self.fmi3:
                 start, stop = self._experiment
@@ -310,6 +321,7 @@ class FmuInstance:
             self._fail("fmi2EnterInitializationMode", exc, None, cls=FmuError)
 
     def exit_initialization(self) -> None:
+        self._enter("fmi2ExitInitializationMode", self._experiment[0])
         try:
             self.fmu.exitInitializationMode()
         except Exception as exc:
@@ -343,6 +355,7 @@ class FmuInstance:
         setter = getattr(self.fmu, "set" + self._call_suffix(v), None)
         values = self.converted(name, value)
         values = values if isinstance(values, list) else [values]
+        self.breadcrumb.enter(self.component, self._function_name("Set", v.type))
         try:
             if setter is None:
                 raise FmuError(f"variable {name} is of type {v.type}, which the master does not set")
@@ -371,6 +384,7 @@ class FmuInstance:
 
     def configure(self, values: dict) -> None:
         """FMI 3.0 Configuration Mode: set the structural parameters ``values`` {name: value} (sizes of arrays)."""
+        self._enter("fmi3EnterConfigurationMode")
         try:
             self.fmu.enterConfigurationMode()
         except Exception as exc:
@@ -393,6 +407,7 @@ class FmuInstance:
     def get(self, batch: Batch, time: float):
         """Read the batch into ``batch.values`` (returned)."""
         if batch.n:
+            self._crumb[0] = batch.get_code  # its time: the last step's + h (:mod:`.breadcrumb`)
             try:
                 status = batch.get_call()
                 if status:
@@ -404,6 +419,7 @@ class FmuInstance:
     def set(self, batch: Batch, time: float) -> None:
         """Write ``batch.values`` to the FMU."""
         if batch.n:
+            self._crumb[0] = batch.set_code
             try:
                 status = batch.set_call()
                 if status:
@@ -412,6 +428,9 @@ class FmuInstance:
                 self._fail(f"fmi2Set{batch.type}", exc, time)
 
     def do_step(self, time: float, step: float) -> None:
+        crumb = self._crumb
+        crumb[1] = time
+        crumb[0] = self._step_code
         try:
             status = self._do_step(time, step, 1)
             if status:
@@ -480,11 +499,13 @@ class FmuInstance:
             batch.get_call = batch.set_call = None
         if fmu is not None:
             if self.worst_status < 3:
+                self._enter("fmi2Terminate", self._crumb[1] + self._crumb[3])
                 try:
                     fmu.terminate()
                 except Exception:
                     pass
             if self.worst_status < 4:
+                self._enter("fmi2FreeInstance", self._crumb[1] + self._crumb[3])
                 try:
                     fmu.freeInstance()
                 except Exception:
@@ -493,3 +514,4 @@ class FmuInstance:
             if self.cache is None or not self.cache.holds(self.unzip_dir):
                 shutil.rmtree(self.unzip_dir, ignore_errors=True)
             self.unzip_dir = None
+        self.breadcrumb.leave()

@@ -43,7 +43,8 @@ from ..errors import ScenarioError
 ALGORITHMS = ("gauss-seidel", "jacobi")
 TOP_KEYS = ("description", "system", "experiment", "fmus", "parameters", "rates", "feedthrough", "expect", "inputs")
 EXPERIMENT_KEYS = ("stop_time", "step", "algorithm", "seed", "record", "start_time", "record_every", "record_format",
-                   "loop_tolerance", "loop_max_iterations", "unconnected_inputs")
+                   "loop_tolerance", "loop_max_iterations", "unconnected_inputs",
+                   "call_timeout")  # call_timeout: read by the supervisor
 UNCONNECTED_INPUTS = ("start", "error")
 RECORD_FORMATS = ("csv", "arrow")
 RATE_INPUTS = ("sample", "mean")
@@ -349,6 +350,10 @@ def parse_variable_override(text: str):
 
 def parse_value(raw: str, origin: str, cli: bool) -> ParameterValue:
     """The value text of a ``--set`` (TOML syntax, ``number unit``, ``numberunit`` or ``[numbers] unit``)."""
+    number = re.match(rf"^\s*({_NUMBER})", raw)
+    if number and math.isinf(float(number.group(1))):
+        raise ScenarioError(f"{origin}: {number.group(1)} overflows a double (the largest is about 1.8e308); give a "
+                            "finite number")
     m = _WITH_UNIT.match(raw)
     if m:
         try:
