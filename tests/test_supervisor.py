@@ -113,6 +113,23 @@ def test_a_crash_inside_an_fmu_ends_the_summary_naming_component_call_and_time(c
     assert summary["failure_time"] == (0.05 if in_step else None)
 
 
+def test_a_crash_with_junit_writes_one_error_case_naming_the_fmu(crash_scenario, root, tmp_path):
+    """``--junit`` on a run whose FMU segfaults: the supervisor writes the JUnit file the child could not, with
+    one testcase ``crash::run`` in error, its message the summary's line (component, call, time) and the folder."""
+    import junitparser
+
+    out, junit = tmp_path / "out", tmp_path / "junit.xml"
+    ended(start(root, tmp_path, [crash_scenario, "--out", out, "--junit", junit], "segv:doStep"), out, tmp_path, 2,
+          f"fault crashed (SIGSEGV) in fmi2DoStep at t = 0.05 s; {NO_TERMINATE}; the {ROWS} rows before are kept "
+          f"in {out / 'results.csv'}", "failed", ROWS)
+    xml = junitparser.JUnitXml.fromfile(str(junit))
+    assert (xml.tests, xml.failures, xml.errors) == (1, 0, 1)
+    (case,) = [c for suite in xml for c in suite]
+    assert case.name == "crash::run"
+    assert case.result[0].message == (f"the run failed: fault crashed (SIGSEGV) in fmi2DoStep at t = 0.05 s; "
+                                      f"{NO_TERMINATE}; run folder {out}")
+
+
 @pytest.mark.parametrize("where, at, rows", [("doStep", "fmi2DoStep within call_timeout = 0.5 s at t = 0.05 s", ROWS),
                                              pytest.param("instantiate", "fmi2Instantiate within call_timeout = 0.5 s "
                                                           "before start", 0, marks=pytest.mark.long)])

@@ -76,3 +76,14 @@ def write_junit(path, suites) -> Path:
     except OSError as exc:
         raise OutputError(f"--junit {path}: cannot write it: {exc.strerror or exc}; choose a writable path") from None
     return path
+
+
+def write_failed_run(path, scenario, message: str, run_dir) -> None:
+    """``--junit`` of a run that did not complete: one error case ``<scenario>::run`` with ``message`` and the run
+    folder (best effort: the run's own error is the one to report, so a file that cannot be written is left out)."""
+    stem = Path(scenario).stem
+    try:
+        write_junit(path, [Suite(stem, [Case(f"{stem}::run", "error", f"the run failed: {message}; run folder "
+                                                                     f"{run_dir}")])])
+    except Exception:
+        pass

@@ -119,23 +119,13 @@ def run(args) -> int:
             status = "interrupted" if isinstance(exc, Interrupted) else "failed"
             end_summary(args.out, status, str(exc), type(exc).__name__)
             if getattr(args, "junit", None) is not None:
-                _junit_of_failed_run(args, exc)
+                from ..analyses.junit import write_failed_run
+
+                write_failed_run(args.junit, args.scenario, str(exc), args.out)
             raise
     finally:
         if lock is not None:
             os.close(lock)
-
-
-def _junit_of_failed_run(args, exc) -> None:
-    """``--junit``: one error case ``scenario::run`` saying why the run did not complete (best effort)."""
-    from ..analyses.junit import Case, Suite, write_junit
-
-    stem = Path(args.scenario).stem
-    try:
-        write_junit(args.junit, [Suite(stem, [Case(f"{stem}::run", "error", f"the run failed: {exc}; run folder "
-                                                                            f"{args.out}")])])
-    except Exception:  # the run's own error is the one to report
-        pass
 
 
 def interrupted_message(out, summary) -> str:

@@ -90,7 +90,7 @@ def supervise(argv, args) -> int:
         timeout = call_timeout(args)
         work = Path(tempfile.mkdtemp(prefix="sftc_run_"))
         try:
-            return _Watch(argv, out, work, timeout).run()
+            return _Watch(argv, out, work, timeout, getattr(args, "junit", None), args.scenario).run()
         finally:
             shutil.rmtree(work, ignore_errors=True)  # every FMU the child extracted
     finally:
@@ -111,8 +111,9 @@ def _child_setup() -> None:  # pragma: no cover - runs in the child between fork
 class _Watch:
     """The child of one supervised run and what the supervisor saw of it."""
 
-    def __init__(self, argv, out: Path, work: Path, timeout: float | None) -> None:
+    def __init__(self, argv, out: Path, work: Path, timeout: float | None, junit=None, scenario=None) -> None:
         self.argv, self.out, self.work, self.timeout = list(argv), out, work, timeout
+        self.junit, self.scenario = junit, scenario  # ``--junit FILE``: the error case of a run that did not end
         self.signal = None  # the first of SIGINT, SIGTERM, SIGHUP the supervisor got, and when
         self.signal_at = None
         self.killed = None  # why the supervisor killed the child: "timeout" or "signal"
@@ -218,6 +219,10 @@ class _Watch:
             summary.update(time_reached=t, steps=round((t - summary.get("start_time", 0.0)) / summary["step"]))
         summary.pop("phase", None)
         write_summary(self.out / "summary.json", summary)
+        if self.junit is not None:
+            from ..analyses.junit import write_failed_run
+
+            write_failed_run(self.junit, self.scenario, what, self.out)
         print(f"error: {what}{kept}", file=sys.stderr)
         return code
 
