@@ -226,7 +226,7 @@ def test_an_input_the_scenario_sets_is_an_input_of_the_container(built_fmus, roo
     text = (root / "scenarios" / "maccepa_fig5.toml").read_text()
     scenario = tmp_path / "fig5_input.toml"
     scenario.write_text(text.replace('system = "../systems/maccepa.ssd"', f'system = "{ssd.as_posix()}"')
-                        + "phi_o_d = 0.5\n")  # the file ends in [parameters.controller]
+                        .replace("[parameters.controller]\n", "[parameters.controller]\nphi_o_d = 0.5\n", 1))
     master = Master(load_scenario(scenario, stop_time=0.2, algorithm="gauss-seidel"))
     fmu = export_container(master, tmp_path / "loop.fmu")
     assert validate_fmu(str(fmu)) == []
