@@ -37,7 +37,8 @@ process that loads a component's 2.0 and 3.0 FMUs imports two modules), and
 pythonfmu3's own binary stays.
 
 The native FMUs (``fmus/*_c/``, one C source per FMU for both FMI versions)
-are compiled by :mod:`build_native` when a C compiler is present.
+are compiled by :mod:`build_native` when a C compiler is present, and with them
+the master's stepping core (``build/core/``, :mod:`orchestrator.engine.core_build`).
 
 The script's ``import sftc_core`` / ``import sftc_fmu`` lines are rewritten to
 the bundled names; the packages use relative imports internally.
@@ -235,7 +236,23 @@ def build(out_dir: Path = DEFAULT_OUT, only=None, quiet: bool = False, q: int = 
         paths += build_native(Path(out_dir), only, quiet, int(q), fmi)
     except NativeBuildError as exc:
         raise BuildError(str(exc)) from None
+    _build_stepping_core(quiet)
     return paths
+
+
+def _build_stepping_core(quiet: bool) -> None:
+    """The master's compiled stepping core (orchestrator/engine/core_build.py), with the native FMUs' compiler;
+    without one the master runs its Python loop, so this only says so."""
+    from orchestrator.engine.core_build import CoreUnavailable, build_core
+
+    try:
+        path = build_core()
+    except (CoreUnavailable, OSError) as exc:
+        if not quiet:
+            print(f"note: the stepping core was not built ({exc}); runs use the master's Python loop")
+        return
+    if not quiet:
+        print(f"built {path} (the master's stepping core)")
 
 
 def main(argv=None) -> int:

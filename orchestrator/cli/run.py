@@ -101,7 +101,8 @@ def _run(args) -> int:
     realtime = getattr(args, "realtime", None)
     try:
         result = master.run(args.out, progress=not args.quiet, profile=getattr(args, "profile", False),
-                            realtime=realtime, realtime_policy=getattr(args, "realtime_policy", "count"))
+                            realtime=realtime, realtime_policy=getattr(args, "realtime_policy", "count"),
+                            engine=getattr(args, "engine", "auto"))
     finally:
         for line in master.messages.repeated_lines():
             print(line, file=sys.stderr)

@@ -70,6 +70,17 @@ def bind(fmu, fmi3: bool = False):
     return DirectCalls(fmu, addresses) if addresses is not None else PublicCalls(fmu)
 
 
+def core_functions(fmu, fmi3: bool = False):
+    """For the stepping core (:mod:`.core`): ``(instance address, {FMI name: address})`` of the per-step functions
+    (:data:`NAMES` or :data:`NAMES3`) from fmpy's loaded entry points, on the same conditions as the fast path;
+    None where only the public path can call the FMU (the core then hands the run to the Python loop)."""
+    addresses = private_functions(fmu, NAMES3 if fmi3 else NAMES)
+    component = getattr(fmu, "component", None)
+    if addresses is None or not component:
+        return None
+    return component, addresses
+
+
 def raise_for_status(function: str, status: int) -> None:
     """Raise fmpy's FMICallException for a status above warning, as fmpy's own wrapper does."""
     if status > 1:

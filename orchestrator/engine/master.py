@@ -188,15 +188,22 @@ class Master:
 
     # ------------------------------------------------------------------------------
     def run(self, out_dir, progress: bool = True, flush_every: int = 1, profile: bool = False,
-            realtime: float | None = None, realtime_policy: str = "count") -> RunResult:
+            realtime: float | None = None, realtime_policy: str = "count", engine: str = "auto") -> RunResult:
         """Run the scenario, writing ``out_dir/results.csv`` (or ``.arrows``) and ``out_dir/summary.json``.
 
         ``profile=True`` times every component's doStep and get/set and the
         master's own work (:mod:`orchestrator.engine.profiling`); the split is in
         ``summary["profile"]``. Off, it costs nothing. ``realtime=FACTOR`` paces
         the steps to FACTOR times the wall clock (:mod:`.pacing`;
-        ``summary["realtime"]``), ``realtime_policy`` "count" or "stop".
+        ``summary["realtime"]``), ``realtime_policy`` "count" or "stop". ``engine``: "auto" (the compiled
+        stepping core, :mod:`.core`, where it can run the run, else the Python loop with one line saying why)
+        or "python" (the Python loop, the core's reference); ``summary["engine"]`` says which ran.
         """
+        from .core import ENGINES
+
+        if engine not in ENGINES:
+            raise ScenarioError(f"engine {engine!r}: the master's stepping loops are {', '.join(map(repr, ENGINES))} "
+                                "(\"auto\": the compiled core where it can run the run, else the Python loop)")
         out_dir = results_folder(out_dir)
         sc = self.scenario
         pacer = Pacer(realtime, sc.step, sc.n_steps, realtime_policy, sc.start_time) if realtime else None
@@ -218,8 +225,14 @@ class Master:
                 run.open_results()
                 self._instantiate_all()
                 self._initialize(ports, buf)
+            core = self._core(engine, ports, record_idx, solvers, means, pacer, profile, run)
             run.start_stepping(progress, sc.n_steps, sc.path.stem)
-            self._step_all(calls, buf, run, solvers, pacer, means)
+            if core is not None:
+                if pacer is not None:
+                    pacer.start()
+                core.run(buf, run, pacer)
+            else:
+                self._step_all(calls, buf, run, solvers, pacer, means)
             self._final_row(calls, buf, run, solvers, means)
             run.completed(sc.n_steps, sc.step)
         except SimulationError as exc:
@@ -244,6 +257,25 @@ class Master:
         if guard.requested:  # Ctrl-C while the completed run was closing: its summary says "completed"
             raise KeyboardInterrupt
         return RunResult(out_dir, run.results, run.summary)
+
+    def _core(self, engine, ports, record_idx, solvers, means, pacer, profile, run):
+        """The stepping core for this run (:mod:`.core`), or None: the Python loop runs it (``engine="python"``, or
+        the core hands it back: the reason is said in one line and kept in ``summary["engine_hand_back"]``)."""
+        from .core import HandBack, prepare
+
+        run.summary["engine"] = "python"
+        if engine == "python":
+            return None
+        general = pacer is not None or any(n > 1 for n in self.rates.values())
+        try:
+            core = prepare(self, ports, record_idx, solvers, means, general, profile)
+        except HandBack as why:
+            run.summary["engine_hand_back"] = str(why)
+            if self.messages.show is not None:
+                self.messages.show(f"note: the Python loop runs {self.scenario.path.name}, not the stepping core: {why}")
+            return None
+        run.summary["engine"] = "core"
+        return core
 
     def _initial_calls(self, ports) -> dict:
         """Per component (set inputs, None, get outputs unchecked): the calls of initialisation mode."""

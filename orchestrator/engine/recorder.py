@@ -155,6 +155,18 @@ class CsvRecorder(_Recorder):
     def row(self, values) -> None:
         self._write((",".join(map(repr, values)) + "\n").encode("ascii"))
 
+    def room(self) -> int:
+        """Rows the stepping core may gather before this recorder writes (:mod:`.core`)."""
+        return self.flush_every - len(self._pending)
+
+    def add_block(self, block, int_columns) -> None:
+        """The stepping core's rows (a 2-D float64 array), each as :meth:`row` writes it (``int_columns``: the
+        Integer and Boolean columns, written as integers)."""
+        for values in block.tolist():
+            for j in int_columns:
+                values[j] = int(values[j])
+            self.row(values)
+
 
 def arrow_schema(header, types=None, units=None):
     """The Arrow schema of the results: ``time`` float64, then each column by its FMI type, its unit in the metadata."""
@@ -189,15 +201,31 @@ class ArrowRecorder(_Recorder):
         if len(rows) >= self.batch:
             self.flush()
 
+    def room(self) -> int:
+        """Rows the stepping core may gather before this recorder writes a batch (:mod:`.core`)."""
+        return self.batch - len(self._rows)
+
+    def add_block(self, block, int_columns=()) -> None:
+        """The stepping core's rows (a 2-D float64 array): the batches :meth:`row` would write."""
+        if not self._rows and len(block) == self.batch:
+            self._write_batch(block.T.copy(), len(block))
+            return
+        self._rows.extend(block.tolist())
+        if len(self._rows) >= self.batch:
+            self.flush()
+
     def flush(self) -> None:
         """Write the gathered rows as one record batch (one ``os.write``)."""
         rows = self._rows
         if not rows:
             return
-        np, pa = self._np, self._pa
-        table = np.array(rows, dtype=np.float64).T.copy()
+        table = self._np.array(rows, dtype=self._np.float64).T.copy()
         n = len(rows)
         rows.clear()
+        self._write_batch(table, n)
+
+    def _write_batch(self, table, n: int) -> None:
+        pa = self._pa
         arrays = [pa.array(col if cast is None else col.astype(cast)) for col, cast in zip(table, self._casts)]
         data = pa.record_batch(arrays, schema=self.schema).serialize().to_pybytes()
         self._write_all(data, n)
