@@ -12,9 +12,9 @@ mean inputs and a decimated scenario), a paced run, a mixed FMI 2.0/3.0 system
 (plant and observer FMI 3.0, with the observer's Boolean output) and a
 unit-converting one (a plant in degrees).
 
-Also: ``--engine python``; the one line of a hand-back (``--profile``; fmpy's
-public API path); an FMU's error status under the core raises the Python loop's
-message; Ctrl-C under the core ends the run within 100 ms.
+Also: ``--profile`` under the core; ``--engine python``; the one line of a
+hand-back (fmpy's public API path); an FMU's error status under the core raises
+the Python loop's message; Ctrl-C under the core ends the run within 100 ms.
 """
 import os
 import signal
@@ -132,24 +132,31 @@ def test_a_mixed_fmi2_fmi3_system_under_the_core_equals_the_python_loop(native, 
     _twice(_scenario(root, "maccepa_fig5", 0.5, fmus=fmus), tmp_path)
 
 
+def test_a_profiled_run_under_the_core_equals_the_python_loop_and_times_every_component(native, root, tmp_path):
+    """``--profile`` under the core: the same results; each component's doStep and get/set timed (above zero:
+    every call was made), and they and the master's line add up to the wall time per step."""
+    summary = _twice(_scenario(root, "maccepa_fig5", 0.2, native=True), tmp_path, profile=True)
+    profile = summary["profile"]
+    assert set(profile["components"]) == {"plant", "observer", "controller", "scenario"}
+    assert all(p["do_step_us"] > 0 and p["get_set_us"] > 0 for p in profile["components"].values())
+    timed = sum(p["do_step_us"] + p["get_set_us"] for p in profile["components"].values())
+    assert timed + profile["master_us"] == pytest.approx(profile["wall_us_per_step"], rel=1e-9)
+
+
 def test_engine_python_runs_the_python_loop_and_a_hand_back_says_why_in_one_line(native, root, tmp_path,
                                                                                   monkeypatch):
+    """fmpy's loaded entry points not usable (another fmpy, an FMI call logger): the public API path, which only
+    the Python loop calls; the run says so in one line and in its summary."""
     make = _scenario(root, "maccepa_fig5", 0.01, native=True)
     assert make().run(tmp_path / "python", progress=False, engine="python").summary["engine"] == "python"
     lines = []
-    master = make()
-    master.messages.show = lines.append
-    summary = master.run(tmp_path / "profile", progress=False, profile=True).summary
-    assert summary["engine"] == "python" and summary["engine_hand_back"] == "--profile times every FMI call from Python"
-    assert lines == ["note: the Python loop runs maccepa_fig5.toml, not the stepping core: --profile times every "
-                     "FMI call from Python"]
     monkeypatch.setattr(fmpy_calls, "private_functions", lambda fmu, names=fmpy_calls.NAMES: None)
     master = make()
     master.messages.show = lines.append
     summary = master.run(tmp_path / "public", progress=False).summary
-    assert summary["engine"] == "python"
-    assert summary["engine_hand_back"] == ("component 'plant' (plant_maccepa_c.fmu) runs on fmpy's public API path, "
-                                           "which the core cannot call")
+    why = "component 'plant' (plant_maccepa_c.fmu) runs on fmpy's public API path, which the core cannot call"
+    assert summary["engine"] == "python" and summary["engine_hand_back"] == why
+    assert lines == [f"note: the Python loop runs maccepa_fig5.toml, not the stepping core: {why}"]
 
 
 def test_an_fmu_error_under_the_core_raises_the_python_loops_message(error_fmu, built_fmus, tmp_path):
@@ -215,3 +222,20 @@ def test_an_unknown_engine(native, root, tmp_path):
                                             r"Python loop\)"):
         master.run(tmp_path / "out", progress=False, engine="fast")
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.long
+def test_the_core_benchmark_runs_and_checks_the_c_loop_against_the_core(native, root, tmp_path):
+    """``benchmarks/bench_core.py`` (docs/stepping_core.md) for 0.2 s: every ratio line present, and the C loop's
+    end state equal to the core's last row (the benchmark raises otherwise)."""
+    import subprocess
+    import sys
+
+    out = tmp_path / "core.txt"
+    proc = subprocess.run([sys.executable, str(root / "benchmarks" / "bench_core.py"), "--seconds", "0.2",
+                           "--repeats", "1", "--out", str(out)], cwd=root, capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    text = out.read_text()
+    for line in ("core / C loop (Gauss-Seidel)", "core / Ecos (Jacobi)", "core / libcosim (Jacobi)",
+                 "core / in-process loop", "start-up to the first step", "equal the core's last row bit for bit"):
+        assert text.count(line) == 2, line  # Fig. 5 and Fig. 8

@@ -86,9 +86,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "time; 2 = half speed); achieved factor, lateness and overruns printed and in summary.json")
     p.add_argument("--realtime-policy", choices=("count", "stop"), default="count",
                    help="a step late for its deadline: count it and go on (default) or stop the run")
-    p.add_argument("--engine", choices=("auto", "python"), default="auto",
-                   help="the stepping loop: auto (default; the compiled core where it can, else the Python loop, "
-                        "saying why) or python (the Python loop, the core's reference); docs/stepping_core.md")
+    p.add_argument("--engine", choices=("auto", "python"), default=None,
+                   help="the stepping loop: auto (default, or $SFTC_ENGINE; the compiled core where it can, else the "
+                        "Python loop, saying why) or python (the Python loop, the core's reference); "
+                        "docs/stepping_core.md")
     p.set_defaults(func=running.run)
 
     p = sub.add_parser("export-ssp", help="write a scenario as a standard SSP archive")

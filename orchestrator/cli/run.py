@@ -102,7 +102,7 @@ def _run(args) -> int:
     try:
         result = master.run(args.out, progress=not args.quiet, profile=getattr(args, "profile", False),
                             realtime=realtime, realtime_policy=getattr(args, "realtime_policy", "count"),
-                            engine=getattr(args, "engine", "auto"))
+                            engine=getattr(args, "engine", None))
     finally:
         for line in master.messages.repeated_lines():
             print(line, file=sys.stderr)

@@ -16,9 +16,10 @@ An error code from the core becomes the Python loop's exception, raised by the
 same code with the same message.
 
 What the core does not do, it hands back to the Python loop before the first
-step, with one line saying why (:class:`HandBack`): ``--profile`` (it times
-every call from Python), a component on fmpy's public API path, an exchanged
-type other than Real, Integer and Boolean, no compiled core.
+step, with one line saying why (:class:`HandBack`): a component on fmpy's
+public API path, an exchanged type other than Real, Integer and Boolean, no
+compiled core. ``--profile`` runs in the core too: it times the same per-step
+calls as the Python loop's wrappers (:mod:`.profiling`), with the C clock.
 """
 from __future__ import annotations
 
@@ -29,14 +30,13 @@ import numpy as np
 from . import fmi3, fmpy_calls
 from .core_build import CoreUnavailable, load
 from .loops import sampler_stages
-from .transfer import SIGNAL_TYPES
 
 ENGINES = ("auto", "python")
 OP_SET, OP_GET_T, OP_GET_NEXT, OP_STEP, OP_ROW, OP_ADD, OP_LOOP = range(1, 8)
 E_STATUS, E_STEP_STATUS, E_NONFINITE, E_RANGE, E_INPUT_RANGE, E_STEP_ENDED, E_LOOP, E_INTERRUPT = range(1, 9)
 #: the longest block of steps between two returns to Python [s of wall time]
 MAX_WALL = 0.1
-_TYPES = {"Real": 0, "Integer": 1, "Boolean": 2}
+_TYPES = {"Real": 0, "Integer": 1, "Boolean": 2}  # the types the core moves (FMI 3.0: Float64, Int32, Boolean)
 _P = ctypes.c_void_p
 _I32 = ctypes.c_int32
 
@@ -48,12 +48,12 @@ class HandBack(Exception):
 class _Batch(ctypes.Structure):
     _fields_ = [("fmi3", _I32), ("type", _I32), ("n", _I32), ("first", _I32), ("fn", _P), ("instance", _P),
                 ("vrs", _P), ("values", _P), ("flags", _P), ("src", _P), ("conv", _P), ("scale", _P),
-                ("offset", _P), ("sums", _P)]
+                ("offset", _P), ("sums", _P), ("crumb", ctypes.c_double)]
 
 
 class _Comp(ctypes.Structure):
     _fields_ = [("fmi3", _I32), ("rate", _I32), ("mean", _I32), ("count", _I32), ("step_fn", _P), ("instance", _P),
-                ("in_first", _I32), ("n_in", _I32), ("out_first", _I32), ("n_out", _I32), ("rng_first", _I32),
+                ("step_crumb", ctypes.c_double), ("in_first", _I32), ("n_in", _I32), ("out_first", _I32), ("n_out", _I32), ("rng_first", _I32),
                 ("n_rng", _I32), ("irng_first", _I32), ("n_irng", _I32)]
 
 
@@ -68,7 +68,7 @@ class _State(ctypes.Structure):
                 ("rng_hi", _P), ("loops", _P), ("loop_members", _P), ("loop_slots", _P), ("given", _P),
                 ("previous", _P), ("buf", _P), ("rec_idx", _P), ("n_rec", _I32), ("record_every", _I32),
                 ("rows", _P), ("t0", ctypes.c_double), ("h", ctypes.c_double), ("max_wall", ctypes.c_double),
-                ("n_steps", ctypes.c_int64), ("check_signals", _P), ("k", ctypes.c_int64), ("max_rows", _I32),
+                ("n_steps", ctypes.c_int64), ("check_signals", _P), ("crumb", _P), ("timing", _I32), ("times", _P), ("k", ctypes.c_int64), ("max_rows", _I32),
                 ("one_step", _I32), ("ticks", _I32), ("n_rows", _I32), ("n_warnings", _I32),
                 ("warn_batch", _I32 * 64), ("err", _I32), ("err_comp", _I32), ("err_batch", _I32),
                 ("err_status", _I32), ("err_index", _I32), ("err_terminate", _I32), ("err_early", _I32),
@@ -84,17 +84,23 @@ def _address(obj) -> int:
     return ctypes.addressof(obj)
 
 
-def _links_into(master, c: str, type_: str) -> list:
-    """The connections into ``c`` of ``type_`` in the order :func:`.transfer.plan` batched them."""
-    return [l for l in master.links if l.dst == c and l.type == type_]
+def _links_into(master, c: str, batch) -> list | None:
+    """The connections into ``c`` that :func:`.transfer.plan` gathered into the input ``batch``, in its order (by
+    the destination's type, or the connection's), or None if neither gives the batch's value references."""
+    into = [l for l in master.links if l.dst == c]
+    for links in ([l for l in into if l.dst_var.type == batch.type], [l for l in into if l.type == batch.type]):
+        if [l.dst_var.valueReference for l in links] == list(batch.vrs):
+            return links
+    return None
 
 
-def prepare(master, ports, record_idx, solvers: dict, means: dict, general: bool, profile: bool):
-    """The :class:`Core` of this run, or :class:`HandBack` saying why the Python loop runs it."""
-    if profile:
-        raise HandBack("--profile times every FMI call from Python")
+def prepare(master, ports, record_idx, solvers: dict, means: dict, general: bool, timer=None):
+    """The :class:`Core` of this run, or :class:`HandBack` saying why the Python loop runs it. ``timer``: the
+    run's :class:`~.profiling.StepProfile` (``--profile``), which the core fills as the Python loop's wrappers do."""
+    if getattr(master, "signals", None) is not None:
+        raise HandBack("the input file's signals are interpolated in Python at every step")
     function = _loaded_core()
-    return Core(function, master, ports, record_idx, solvers, means if general else {})
+    return Core(function, master, ports, record_idx, solvers, means if general else {}, timer)
 
 
 def _loaded_core():
@@ -107,8 +113,10 @@ def _loaded_core():
 class Core:
     """One run's plan in the core's structures, and the loop of blocks that runs it."""
 
-    def __init__(self, function, master, ports, record_idx, solvers, means) -> None:
+    def __init__(self, function, master, ports, record_idx, solvers, means, timer=None) -> None:
         self._function = function
+        self.timer = timer
+        self.times = (ctypes.c_double * (3 * len(master.components)))()
         self.master = master
         self._ports = ports
         sc = master.scenario
@@ -130,12 +138,16 @@ class Core:
             by_role = dict(zip(("Get Real", "Get Integer", "Get Boolean", "Set Real", "Set Integer", "Set Boolean",
                                 "Step"), (addresses[n] for n in names)))
             row = _Comp(fmi3=int(inst.fmi3), rate=master.rates[c], mean=int(c in means), count=0,
-                        step_fn=by_role["Step"], instance=instance)
+                        step_fn=by_role["Step"], instance=instance, step_crumb=getattr(inst, "_step_code", 0.0))
             row.in_first = len(batches)
             for batch, _ in port.inputs:
-                links = _links_into(master, c, batch.type)
-                if batch.type not in SIGNAL_TYPES or [l.dst_var.valueReference for l in links] != list(batch.vrs):
-                    raise HandBack(f"component {c!r}: its input batch of {batch.type} is not one the core knows")
+                links = _links_into(master, c, batch)
+                if batch.type not in _TYPES:
+                    raise HandBack(f"component {c!r} has inputs of FMI type {batch.type}, which the core does not "
+                                   "exchange")
+                if links is None:
+                    raise HandBack(f"component {c!r}: its {batch.type} inputs are batched in a way the core does not "
+                                   "know")
                 src = _array(_I32, [ports[l.src].slots[l.src_var.name] for l in links])
                 conv = [int((l.scale, l.offset) != (1.0, 0.0)) for l in links]
                 scale = _array(ctypes.c_double, [float(l.scale) for l in links])
@@ -143,6 +155,7 @@ class Core:
                 conv_arr = _array(ctypes.c_uint8, conv)
                 sums = _array(ctypes.c_double, [0.0] * batch.n) if c in means and batch.type == "Real" else None
                 b = self._batch(inst, batch, addresses, by_role["Set " + batch.type], instance, 0)
+                b.crumb = getattr(batch, "set_code", 0.0)
                 b.src, b.conv = _address(src), _address(conv_arr) if any(conv) else None
                 b.scale, b.offset = _address(scale), _address(offset)
                 b.sums = _address(sums) if sums is not None else None
@@ -152,10 +165,11 @@ class Core:
             row.n_in = len(batches) - row.in_first
             row.out_first = len(batches)
             for batch, first in port.outputs:
-                if batch.type not in SIGNAL_TYPES:
-                    raise HandBack(f"component {c!r}: an output of FMI type {batch.type}, which the core does not "
+                if batch.type not in _TYPES:
+                    raise HandBack(f"component {c!r} has outputs of FMI type {batch.type}, which the core does not "
                                    "exchange")
                 b = self._batch(inst, batch, addresses, by_role["Get " + batch.type], instance, first)
+                b.crumb = getattr(batch, "get_code", 0.0)
                 batches.append(b)
                 self.batches.append((c, batch, "Get", None))
                 for j in range(batch.n):
@@ -206,8 +220,17 @@ class Core:
                             n_rec=len(record_idx), record_every=sc.record_every, rows=self.rows.ctypes.data,
                             t0=sc.start_time, h=sc.step, max_wall=MAX_WALL, n_steps=sc.n_steps,
                             check_signals=ctypes.cast(ctypes.pythonapi.PyErr_CheckSignals, _P).value,
+                            timing=int(timer is not None), times=_address(self.times), crumb=self._crumb(master),
                             **{k: _address(v) for k, v in arrays.items()})
         self.int_columns = [1 + j for j, (_, v) in enumerate(master.recorded) if v.type != "Real"]
+
+    def _crumb(self, master):
+        """The address of the breadcrumb's doubles the FMI calls write (:mod:`.breadcrumb`), or None without one."""
+        crumb = getattr(next(iter(master.fmus.values())), "breadcrumb", None)
+        if crumb is None:
+            return None
+        self._crumb_buffer = ctypes.c_double.from_buffer(crumb.view)
+        return _address(self._crumb_buffer)
 
     def _batch(self, inst, batch, addresses, fn, instance, first):
         flags = (ctypes.c_bool * batch.n)() if inst.fmi3 and batch.type == "Boolean" else None
@@ -319,6 +342,9 @@ class Core:
                         s[:] = csums[:batch.n]
         for solver, loop in zip(self.solvers, self.loops):
             solver.steps, solver.passes, solver.most = loop.steps, loop.passes, loop.most
+        if self.timer is not None:  # [set inputs, doStep, get outputs] seconds, as StepProfile keeps them
+            for j, c in enumerate(self.master.components):
+                self.timer.seconds[c][:] = self.times[3 * j:3 * j + 3]
 
     def _raise(self, code, buf, run) -> None:
         """The Python loop's exception for the core's error ``code``, raised by the same code (the Python loop's

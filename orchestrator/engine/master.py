@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import functools
 import math
+import os
 from pathlib import Path
 
 from ..errors import DivergenceError, ScenarioError, SimulationError
@@ -188,7 +189,7 @@ class Master:
 
     # ------------------------------------------------------------------------------
     def run(self, out_dir, progress: bool = True, flush_every: int = 1, profile: bool = False,
-            realtime: float | None = None, realtime_policy: str = "count", engine: str = "auto") -> RunResult:
+            realtime: float | None = None, realtime_policy: str = "count", engine: str | None = None) -> RunResult:
         """Run the scenario, writing ``out_dir/results.csv`` (or ``.arrows``) and ``out_dir/summary.json``.
 
         ``profile=True`` times every component's doStep and get/set and the
@@ -197,10 +198,12 @@ class Master:
         the steps to FACTOR times the wall clock (:mod:`.pacing`;
         ``summary["realtime"]``), ``realtime_policy`` "count" or "stop". ``engine``: "auto" (the compiled
         stepping core, :mod:`.core`, where it can run the run, else the Python loop with one line saying why)
-        or "python" (the Python loop, the core's reference); ``summary["engine"]`` says which ran.
+        or "python" (the Python loop, the core's reference); None: ``$SFTC_ENGINE`` if set (so a campaign's
+        workers inherit it), else "auto". ``summary["engine"]`` says which ran.
         """
         from .core import ENGINES
 
+        engine = engine if engine is not None else os.environ.get("SFTC_ENGINE", "auto")
         if engine not in ENGINES:
             raise ScenarioError(f"engine {engine!r}: the master's stepping loops are {', '.join(map(repr, ENGINES))} "
                                 "(\"auto\": the compiled core where it can run the run, else the Python loop)")
@@ -225,7 +228,7 @@ class Master:
                 run.open_results()
                 self._instantiate_all()
                 self._initialize(ports, buf)
-            core = self._core(engine, ports, record_idx, solvers, means, pacer, profile, run)
+            core = self._core(engine, ports, record_idx, solvers, means, pacer, run)
             run.start_stepping(progress, sc.n_steps, sc.path.stem)
             if core is not None:
                 if pacer is not None:
@@ -258,7 +261,7 @@ class Master:
             raise KeyboardInterrupt
         return RunResult(out_dir, run.results, run.summary)
 
-    def _core(self, engine, ports, record_idx, solvers, means, pacer, profile, run):
+    def _core(self, engine, ports, record_idx, solvers, means, pacer, run):
         """The stepping core for this run (:mod:`.core`), or None: the Python loop runs it (``engine="python"``, or
         the core hands it back: the reason is said in one line and kept in ``summary["engine_hand_back"]``)."""
         from .core import HandBack, prepare
@@ -268,7 +271,7 @@ class Master:
             return None
         general = pacer is not None or any(n > 1 for n in self.rates.values())
         try:
-            core = prepare(self, ports, record_idx, solvers, means, general, profile)
+            core = prepare(self, ports, record_idx, solvers, means, general, run.timer)
         except HandBack as why:
             run.summary["engine_hand_back"] = str(why)
             if self.messages.show is not None:

@@ -46,11 +46,13 @@ typedef struct {
     const uint8_t *conv;           /* per element: 1 if scale * x + offset applies (NULL: none) */
     const double *scale, *offset;
     double *sums;                  /* an input batch of a component with mean inputs (Real): running sums */
+    double crumb;                  /* its breadcrumb code (orchestrator/engine/breadcrumb.py), written before the call */
 } Batch;
 
 typedef struct {
     int32_t fmi3, rate, mean, count;     /* count: base steps accumulated into the means */
     void *step_fn, *instance;
+    double step_crumb;                   /* the breadcrumb code of its doStep */
     int32_t in_first, n_in, out_first, n_out;   /* batch index ranges */
     int32_t rng_first, n_rng, irng_first, n_irng;  /* output and input range index ranges */
 } Comp;
@@ -77,6 +79,9 @@ typedef struct {
     double t0, h, max_wall;
     int64_t n_steps;
     void *check_signals;
+    double *crumb;                 /* the breadcrumb's doubles [code, time] (NULL: none) */
+    int32_t timing;                /* --profile: wall time of every set inputs, doStep, get outputs into times */
+    double *times;                 /* 3 per component: set inputs, doStep, get outputs [s] */
     /* per block, in */
     int64_t k;                     /* the next step; out: the step reached */
     int32_t max_rows, one_step, ticks;
@@ -87,7 +92,10 @@ typedef struct {
     double err_time, err_step, err_value, err_last_time;
 } State;
 
-static int call_batch(Batch *b, int set) {
+static double wall(void);
+
+static int call_batch(State *s, Batch *b, int set) {
+    if (s->crumb) s->crumb[0] = b->crumb;  /* a get or set: its time is the last step's + h (breadcrumb.py) */
     if (!b->fmi3)
         return ((get2_t)b->fn)(b->instance, b->vrs, (size_t)b->n, b->values);
     if (b->type != T_BOOLEAN)
@@ -144,7 +152,7 @@ static int set_inputs(State *s, int c, double t) {
         } else {
             for (int j = 0; j < b->n; j++) store(b, j, gathered(b, buf, j));
         }
-        if (b->n && status_of(s, bi, call_batch(b, 1), t)) return -1;
+        if (b->n && status_of(s, bi, call_batch(s, b, 1), t)) return -1;
     }
     if (cp->mean) cp->count = 0;
     return 0;
@@ -157,7 +165,7 @@ static int get_outputs(State *s, int c, double t) {
     for (int bi = cp->out_first; bi < cp->out_first + cp->n_out; bi++) {
         Batch *b = &s->batches[bi];
         if (!b->n) continue;
-        if (status_of(s, bi, call_batch(b, 0), t)) return -1;
+        if (status_of(s, bi, call_batch(s, b, 0), t)) return -1;
         if (b->type == T_REAL) {
             const double *v = (const double *)b->values;
             int bad = 0;
@@ -181,6 +189,7 @@ static int get_outputs(State *s, int c, double t) {
 static int do_step(State *s, int c, double t, double h) {
     Comp *cp = &s->comps[c];
     int status;
+    if (s->crumb) { s->crumb[1] = t; s->crumb[0] = cp->step_crumb; }
     if (!cp->fmi3) {
         status = ((step2_t)cp->step_fn)(cp->instance, t, h, 1);
     } else {
@@ -235,6 +244,17 @@ static int n_inputs(State *s, int c) {
     return m;
 }
 
+typedef int (*port_call)(State *, int, double);
+
+/* ``call(s, c, t)``, its wall time added to times[3 c + which] when timing (as StepProfile.wrap does) */
+static int timed(State *s, port_call call, int c, int which, double t) {
+    if (!s->timing) return call(s, c, t);
+    const double t0 = wall();
+    int rc = call(s, c, t);
+    s->times[3 * c + which] += wall() - t0;
+    return rc;
+}
+
 /* LoopSolver.__call__: fixed-point passes until no loop output changes by more than tol * (1 + |x|) */
 static int solve_loop(State *s, int l, double t) {
     Loop *lp = &s->loops[l];
@@ -249,7 +269,7 @@ static int solve_loop(State *s, int l, double t) {
             int skip = same_inputs(s, c, given, pass == 1);
             given += n_inputs(s, c);
             if (skip) continue;
-            if (set_inputs(s, c, t) || get_outputs(s, c, t)) return -1;
+            if (timed(s, set_inputs, c, 0, t) || timed(s, get_outputs, c, 2, t)) return -1;
         }
         if (pass == 1) {
             for (int i = 0; i < lp->n_slots; i++) previous[i] = buf[slots[i]];
@@ -291,10 +311,18 @@ int sftc_run_block(State *s) {
             const int64_t n = code == OP_ROW || code == OP_LOOP ? 1 : s->comps[a].rate;
             int rc = 0;
             switch (code) {
-            case OP_SET: if (k % n == 0) rc = set_inputs(s, a, t); break;
-            case OP_GET_T: if (k % n == 0) rc = get_outputs(s, a, t); break;
-            case OP_GET_NEXT: if ((k + 1) % n == 0 || left == 1) rc = get_outputs(s, a, t_next); break;
-            case OP_STEP: if (k % n == 0) rc = do_step(s, a, t, (double)(n < left ? n : left) * h); break;
+            case OP_SET:  /* a component with mean inputs: InputMean.set_inputs, which the profile does not time */
+                if (k % n == 0) rc = s->comps[a].mean ? set_inputs(s, a, t) : timed(s, set_inputs, a, 0, t);
+                break;
+            case OP_GET_T: if (k % n == 0) rc = timed(s, get_outputs, a, 2, t); break;
+            case OP_GET_NEXT: if ((k + 1) % n == 0 || left == 1) rc = timed(s, get_outputs, a, 2, t_next); break;
+            case OP_STEP:
+                if (k % n == 0) {
+                    const double t1 = s->timing ? wall() : 0.0;
+                    rc = do_step(s, a, t, (double)(n < left ? n : left) * h);
+                    if (s->timing) s->times[3 * a + 1] += wall() - t1;
+                }
+                break;
             case OP_ADD: add_means(s, a); break;
             case OP_LOOP: rc = solve_loop(s, a, t); break;
             case OP_ROW:
