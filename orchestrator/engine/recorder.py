@@ -225,8 +225,16 @@ class ArrowRecorder(_Recorder):
         self._write_batch(table, n)
 
     def _write_batch(self, table, n: int) -> None:
-        pa = self._pa
-        arrays = [pa.array(col if cast is None else col.astype(cast)) for col, cast in zip(table, self._casts)]
+        """``table``: one float64 row per column. Each column becomes an Arrow array from its buffer (a Boolean
+        column bit-packed, Arrow's layout), not through ``pa.array``, whose first call imports pandas (a second)."""
+        np, pa = self._np, self._pa
+        arrays = []
+        for col, cast, field in zip(table, self._casts, self.schema):
+            if cast is np.bool_:
+                data = np.packbits(col != 0.0, bitorder="little")
+            else:
+                data = np.ascontiguousarray(col if cast is None else col.astype(cast))
+            arrays.append(pa.Array.from_buffers(field.type, n, [None, pa.py_buffer(data)]))
         data = pa.record_batch(arrays, schema=self.schema).serialize().to_pybytes()
         self._write_all(data, n)
 
