@@ -15,9 +15,9 @@ others' stepping call), results.arrows for our master:
 * Python FMUs: the core, the Python loop, the in-process loop of the same
   blocks without FMI (:mod:`orchestrator.engine.inprocess`). Ratios: core /
   in-process, core / Python loop, and the master's share of a core step: the
-  step minus the FMUs' own time per step (doStep, get and set: the profile of
-  a Python-loop run, ``--profile``, whose timers are around the same calls),
-  over the step;
+  profile's "master" line of a core run with ``--profile`` (what is not inside
+  a component's set inputs, doStep or get outputs, timed by the core) over the
+  step;
 * start-up to the first step (the summary's ``wall_time - loop_time``: extraction,
   instantiation, initialisation and, for the core, its plan) for both loops.
 
@@ -150,26 +150,29 @@ def _median(xs):
 
 def python_table(title, scenario, seconds, repeats) -> list:
     steps = int(round(seconds / H))
+    shares = []
 
-    def ours(engine):
+    def ours(engine, profile=False):
         def run():
-            return master_summary(scenario, seconds, engine, False)["loop_time"]
+            s = master_summary(scenario, seconds, engine, False, profile=profile)
+            if profile:
+                shares.append((s["profile"]["master_us"], s["profile"]["wall_us_per_step"]))
+            return s["loop_time"]
         return run
     med = alternate({"core": ours("auto"), "Python loop": ours("python"),
-                     "in-process loop (no FMI)": lambda: _inprocess_wall(scenario, seconds)}, repeats)
-    profile = master_summary(scenario, seconds, "python", False, profile=True)["profile"]
-    fmus_us = sum(p["do_step_us"] + p["get_set_us"] for p in profile["components"].values())
+                     "in-process loop (no FMI)": lambda: _inprocess_wall(scenario, seconds),
+                     "core --profile": ours("auto", profile=True)}, repeats)
     us = {name: _us(wall, steps) for name, (wall, _) in med.items()}
     core = us["core"]
+    master_us, wall_us = (_median([m for m, _ in shares]), _median([w for _, w in shares]))
     lines = [f"### {title}, Python FMUs, {seconds:g} s at 1 ms (medians of {repeats})", "",
              "| loop | us/step |", "|---|---|"]
     lines += [f"| {name} | {us[name]:.1f} |" for name in med]
     lines += ["", f"- core / in-process loop: **{_ratio(core, us['in-process loop (no FMI)'])}** (target <= 1.25)",
-              f"- core / Python loop: {_ratio(core, us['Python loop'])}"]
-    lines.append(f"- the FMUs' time per step (doStep + get/set of the Python loop's profile, which also holds that "
-                 f"loop's own value copies and checks, so an upper bound): {fmus_us:.1f} us; the master's share of a "
-                 f"core step, at least: **{(core - fmus_us) / core * 100:.1f} %** (target <= 5 %)")
-    lines.append("")
+              f"- core / Python loop: {_ratio(core, us['Python loop'])}",
+              f"- the profile's master line under the core (everything but the components' set inputs, doStep, "
+              f"get outputs, timed in C): {master_us:.1f} of {wall_us:.1f} us per step, **{master_us / wall_us * 100:.1f} %** "
+              "(target <= 5 %)", ""]
     return lines
 
 

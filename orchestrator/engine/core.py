@@ -316,14 +316,19 @@ class Core:
                 inst._status(fmi3.function_name(f"fmi2{direction}{batch.type}", inst.fmi3), 1)
         state.n_warnings = 0
 
-    def _load_mean(self, c, mean) -> None:
-        self.comps[self.master.components.index(c)].count = mean.count
+    def _mean_sums(self, c, mean):
+        """``(Python sums, core sums, n)`` of each Real input batch of ``c`` (an :class:`~.stepping.InputMean`)."""
         sums = iter(mean.sums)
-        for (comp, batch, direction, csums) in self.batches:
+        for comp, batch, direction, csums in self.batches:
             if comp == c and direction == "Set":
                 s = next(sums)
                 if csums is not None and s is not None:
-                    csums[:batch.n] = s
+                    yield s, csums, batch.n
+
+    def _load_mean(self, c, mean) -> None:
+        self.comps[self.master.components.index(c)].count = mean.count
+        for s, csums, n in self._mean_sums(c, mean):
+            csums[:n] = s
 
     def _sync(self, buf) -> None:
         """The core's values into the Python loop's buffer, input means and loop counters (the final row, the
@@ -334,12 +339,8 @@ class Core:
             buf[i] = x if types.get(i, "Real") == "Real" else int(x)
         for c, mean in self.means.items():
             mean.count = self.comps[self.master.components.index(c)].count
-            sums = iter(mean.sums)
-            for (comp, batch, direction, csums) in self.batches:
-                if comp == c and direction == "Set":
-                    s = next(sums)
-                    if csums is not None and s is not None:
-                        s[:] = csums[:batch.n]
+            for s, csums, n in self._mean_sums(c, mean):
+                s[:] = csums[:n]
         for solver, loop in zip(self.solvers, self.loops):
             solver.steps, solver.passes, solver.most = loop.steps, loop.passes, loop.most
         if self.timer is not None:  # [set inputs, doStep, get outputs] seconds, as StepProfile keeps them

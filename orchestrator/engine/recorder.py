@@ -193,6 +193,15 @@ class ArrowRecorder(_Recorder):
                        for f in self.schema]
         self.batch = max(1, int(batch))
         self._rows = []
+        #: the IPC metadata of a full batch, once checked (:meth:`_write_batch`)
+        self._metadata = None
+        #: ``(first, end, cast)``: the columns in runs of float64 ones (cast None) and single others
+        self._runs = []
+        for j, cast in enumerate(self._casts):
+            if cast is None and self._runs and self._runs[-1][2] is None and self._runs[-1][1] == j:
+                self._runs[-1] = (self._runs[-1][0], j + 1, None)
+            else:
+                self._runs.append((j, j + 1, cast))
         super().__init__(path, self.schema.serialize().to_pybytes(), 1)
 
     def row(self, values) -> None:
@@ -225,8 +234,14 @@ class ArrowRecorder(_Recorder):
         self._write_batch(table, n)
 
     def _write_batch(self, table, n: int) -> None:
-        """``table``: one float64 row per column. Each column becomes an Arrow array from its buffer (a Boolean
-        column bit-packed, Arrow's layout), not through ``pa.array``, whose first call imports pandas (a second)."""
+        """``table``: one float64 row per column. A full batch after the first is written as the first one's IPC
+        metadata (the same for every batch of ``batch`` rows) and its columns' bytes (:meth:`_body`), checked once
+        to be the bytes pyarrow writes; other batches through pyarrow, each column from its buffer (``pa.array``'s
+        first call imports pandas, a second)."""
+        body = self._body(table)
+        if n == self.batch and self._metadata is not None:
+            self._write_all(self._metadata + body, n)
+            return
         np, pa = self._np, self._pa
         arrays = []
         for col, cast, field in zip(table, self._casts, self.schema):
@@ -236,7 +251,23 @@ class ArrowRecorder(_Recorder):
                 data = np.ascontiguousarray(col if cast is None else col.astype(cast))
             arrays.append(pa.Array.from_buffers(field.type, n, [None, pa.py_buffer(data)]))
         data = pa.record_batch(arrays, schema=self.schema).serialize().to_pybytes()
+        if n == self.batch and self._metadata is None and data.endswith(body):
+            self._metadata = data[:len(data) - len(body)]
         self._write_all(data, n)
+
+    def _body(self, table) -> bytes:
+        """The IPC body of ``table``'s columns: each column's values (Boolean bit-packed), padded to 8 bytes."""
+        np = self._np
+        parts = []
+        for first, end, cast in self._runs:  # consecutive float64 columns: one slice of the table's bytes
+            if cast is None:
+                data = table[first:end].tobytes()
+            elif cast is np.bool_:
+                data = np.packbits(table[first] != 0.0, bitorder="little").tobytes()
+            else:
+                data = table[first].astype(cast).tobytes()
+            parts.append(data + bytes(-len(data) % 8))
+        return b"".join(parts)
 
     def _trailer(self) -> bytes:
         return _ARROW_EOS
