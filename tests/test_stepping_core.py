@@ -29,7 +29,7 @@ from orchestrator.errors import FmuStepError, Interrupted, ScenarioError
 from orchestrator.system.native import use_native_fmus
 from orchestrator.system.scenario import load_scenario, set_recording
 
-SAME = ("status", "steps", "rows", "time_reached", "loop_iterations", "fmu_warnings", "error")
+SAME = ("status", "steps", "rows", "time_reached", "loop_iterations", "fmu_warnings", "error", "ended_by", "end")
 
 
 def _twice(make, tmp_path, **run):
@@ -141,6 +141,19 @@ def test_a_profiled_run_under_the_core_equals_the_python_loop_and_times_every_co
     assert all(p["do_step_us"] > 0 and p["get_set_us"] > 0 for p in profile["components"].values())
     timed = sum(p["do_step_us"] + p["get_set_us"] for p in profile["components"].values())
     assert timed + profile["master_us"] == pytest.approx(profile["wall_us_per_step"], rel=1e-9)
+
+
+def test_an_fmu_ending_the_run_under_the_core_equals_the_python_loop(built_fmus, stop_fmu3, tmp_path):
+    """``rel_stop`` (FMI 3.0) sets terminateSimulation in its step from 5 ms: the core stops there, the Python
+    loop's code steps the components after it and writes the row of 6 ms; the same file and ``ended_by``."""
+    from conftest import _fault_system
+
+    _fault_system(built_fmus, stop_fmu3, tmp_path)
+    path = tmp_path / "stop.toml"
+    path.write_text('system = "fault.ssd"\n[experiment]\nstop_time = 0.02\n[parameters.fault]\nrequest = 0\n')
+    summary = _twice(lambda: Master(load_scenario(path)), tmp_path / "runs")
+    assert summary["status"] == "completed" and summary["ended_by"]["component"] == "fault"
+    assert summary["steps"] == 6 and summary["rows"] == 7
 
 
 def test_engine_python_runs_the_python_loop_and_a_hand_back_says_why_in_one_line(native, root, tmp_path,

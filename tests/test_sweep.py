@@ -152,7 +152,7 @@ def test_mismatch_cases_run_on_dask_and_report_where_claims_stop(tmp_path, root,
                     f'[[cases]]\nscenario = "{fig5}"\nmodels = ["k"]\npercent = [-10.0, 10.0]\n')
     c = load_campaign(path)
     assert [r["case"] for r in c.runs] == ["matched", "k -10 %", "k +10 %"]
-    (_, sets, _), = [t for r, t in zip(c.runs, c.tasks) if r["case"] == "k +10 %"]
+    (_, sets, _, _), = [t for r, t in zip(c.runs, c.tasks) if r["case"] == "k +10 %"]
     assert sorted(sets) == ["controller.k=130130.00000000001", "observer.k=130130.00000000001"]  # 118300 x 1.1
     lines = mismatch_section(tmp_path / "out", False, 2, False, lambda line: None, campaign=path)
     text = "\n".join(lines)
@@ -164,3 +164,62 @@ def test_mismatch_cases_run_on_dask_and_report_where_claims_stop(tmp_path, root,
     with pytest.raises(ScenarioError, match="models: 'kk' is not a Real parameter of the plant"):
         path.write_text(f'sampling = "cases"\n[[cases]]\nscenario = "{fig5}"\nmodels = ["kk"]\npercent = [1.0]\n')
         load_campaign(path)
+
+
+def test_sweep_checks_each_case_against_its_expect_exits_with_the_counts_and_writes_junit(tmp_path, root, built_fmus,
+                                                                                         capsys):
+    """Three cases of 0.5 s: the scenario's own [expect] (|phi_o| <= 90 deg: met, the pendulum starts at rest),
+    a case adding a bound the controller's torque breaks (<= 1 mN m), and a case that cannot run (a parameter the
+    plant does not have). Exit 2 (a run failed) with the counts; 1 without the failed run."""
+    import json
+
+    import pandas as pd
+    from junitparser import JUnitXml
+
+    from orchestrator.campaigns.sweep_outcome import sweep_counts
+    from orchestrator.cli import main
+
+    text = (root / "scenarios" / "maccepa_fig5.toml").read_text().replace('"../systems/', f'"{root.as_posix()}/systems/')
+    scenario = tmp_path / "fig5_short.toml"
+    scenario.write_text(text[:text.index("[expect]")] + '[expect]\nangle = { max_abs = "plant.phi_o", bound = "<= 90 deg" }\n')
+    path = tmp_path / "cases.toml"
+    path.write_text(f'sampling = "cases"\nstop_time = 0.5\n'
+                    f'[[cases]]\nlabel = "as written"\nscenario = "{scenario.as_posix()}"\n'
+                    f'[[cases]]\nlabel = "torque bound"\nscenario = "{scenario.as_posix()}"\n'
+                    f'expect = {{ torque = {{ max_abs = "controller.tau_i", bound = "<= 0.001 N.m" }} }}\n'
+                    f'[[cases]]\nlabel = "broken"\nscenario = "{scenario.as_posix()}"\nset = {{ "plant.no_such" = 1.0 }}\n')
+    out, junit = tmp_path / "out", tmp_path / "sweep.xml"
+    assert main(["sweep", str(path), "--out", str(out), "--quiet", "--junit", str(junit)]) == 2
+    printed = capsys.readouterr().out
+    assert "runs: 2 completed, 1 failed; expectations: 2 met, 1 not met (1 run(s)), 0 not evaluated" in printed
+    assert "  run 1 torque bound [matched]: not met: torque" in printed
+    xml = JUnitXml.fromfile(str(junit))
+    # 3 "run" cases (one an error) + the scenario's angle in 2 runs + the case's torque = 6 cases
+    assert (xml.tests, xml.failures, xml.errors) == (6, 1, 1)
+    names = {s.name: [c.name for c in s] for s in xml}
+    assert names["run_0001 torque bound"] == ["fig5_short::run", "fig5_short::angle", "fig5_short::torque"]
+    summary = json.loads((out / "runs" / "run_0001" / "summary.json").read_text())
+    assert [(e["name"], e["met"]) for e in summary["expectations"]] == [("angle", True), ("torque", False)]
+    rows = pd.read_csv(out / "table.csv").to_dict("records")
+    done = [{**r, "expectations": json.loads(r["expectations"])} for r in rows if r["status"] == "completed"]
+    assert sweep_counts(done)[1] == 1  # without the failed run: 1, an expectation not met
+
+
+def test_a_grid_campaigns_own_expect_is_checked_in_each_run_and_the_scenarios_is_not(tmp_path, root, built_fmus):
+    """A grid run (in this process, as a worker runs it): the campaign's [expect] is evaluated and recorded, the
+    scenario's (Fig. 5's claims) is not, and the run records the expectation's signal besides the metrics'."""
+    import json
+
+    from orchestrator.campaigns.sweep import simulate
+
+    table = {"angle": {"max_abs": "plant.phi_o", "bound": "<= 90 deg"},
+             "torque": {"max_abs": "controller.tau_i", "bound": "<= 0.001 N.m"}}
+    row = simulate(0, str(root / "scenarios" / "maccepa_fig5.toml"), [], 0.3, str(tmp_path / "run"), True,
+                   expect=(False, [(table, "grid.toml: [expect]")]))
+    assert row["status"] == "completed", row["error"]
+    assert {k: met for k, (_, met) in row["expectations"].items()} == {"angle": True, "torque": False}
+    assert row["expectations_not_met"] == 1 and "model" not in row
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert [e["name"] for e in summary["expectations"]] == ["angle", "torque"]
+    header = (tmp_path / "run" / "results.csv").read_text().split("\n", 1)[0].split(",")
+    assert "plant.phi_o" in header and "controller.tau_i" in header and "plant.alpha" not in header

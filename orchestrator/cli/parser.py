@@ -2,8 +2,10 @@
 
 Commands
 --------
-run SCENARIO --out DIR     co-simulate a scenario (.toml) or an SSP archive (.ssp), write DIR/results.csv,
-                           DIR/summary.json, DIR/metrics.json (--fmu COMPONENT=PATH swaps a component's FMU;
+run SCENARIO --out DIR     co-simulate a scenario (.toml), an SSP archive (.ssp), a system (.ssd) or one FMU
+                           (.fmu) as it is (default DIR runs/<name>), write DIR/results.csv,
+                           DIR/summary.json, DIR/metrics.json, check the scenario's [expect] (exit 1 when one
+                           is not met; --junit FILE writes them as JUnit XML) (--fmu COMPONENT=PATH swaps a component's FMU;
                            --native the C twins, --fmi 3 the FMI 3.0 builds of build/fmus3;
                            a DIR with results is refused unless --overwrite)
 export-ssp SCENARIO --out FILE.ssp   write the scenario as a standard SSP archive (SSD, FMUs, parameter bindings, 1 ms step)
@@ -57,7 +59,8 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--step", type=float, help="communication step [s] (default: the scenario's, 1 ms)")
         p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), help="override the scenario's algorithm")
         p.add_argument("--set", action="append", metavar="COMPONENT.PARAM=VALUE", type=CommandLineSet,
-                       help="override a parameter, e.g. --set controller.d_c=1.5 or --set scenario.P_initial=3.5mm "
+                       help="override a parameter, e.g. --set controller.d_c=1.5 or --set scenario.P_initial=3.5mm; "
+                            "for one FMU the variable's whole name, --set k=2 "
                             "(a port with display units needs its unit: mm or m, deg or rad, ms or s)")
         p.add_argument("--fmu", action="append", metavar="COMPONENT=PATH",
                        help="replace a component's FMU (swap a part), e.g. --fmu plant=build/fmus/plant_maccepa_c.fmu")
@@ -67,10 +70,16 @@ def build_parser() -> argparse.ArgumentParser:
                        help="FMI version of the project's FMUs (default 2); 3: each component's FMI 3.0 build "
                             "(build/fmus3/, built by `python3 build_fmus.py --fmi 3`); --fmu swaps keep their FMU")
 
-    p = sub.add_parser("run", help="co-simulate a scenario")
-    p.add_argument("scenario", type=Path)
-    p.add_argument("--out", type=Path, required=True, help="results folder")
+    p = sub.add_parser("run", help="co-simulate a scenario, an SSP archive, a system structure or one FMU")
+    p.add_argument("scenario", type=Path, help="a scenario (.toml), an SSP archive (.ssp), a system structure "
+                                               "(.ssd) or one FMU (.fmu), the last two run as they are")
+    p.add_argument("--out", type=Path, help="results folder (default runs/<name of the file>)")
     scenario_options(p)
+    p.add_argument("--input", type=Path, metavar="FILE",
+                   help="input signals: a CSV (FMPy's format), Arrow IPC or Parquet table with a time column and a "
+                        "column per input (component.variable, a system connector, or for one FMU the variable)")
+    p.add_argument("--record", action="append", metavar="COMPONENT.PORT",
+                   help="record this output (repeatable; default every output); for one FMU the variable's name")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--plot", action="store_true", help="also write DIR/figure.png")
     p.add_argument("--record-every", type=int, metavar="N", help="write a row every N steps (default: the scenario's, 1)")
@@ -90,6 +99,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the stepping loop: auto (default, or $SFTC_ENGINE; the compiled core where it can, else the "
                         "Python loop, saying why) or python (the Python loop, the core's reference); "
                         "docs/stepping_core.md")
+    p.add_argument("--junit", type=Path, metavar="FILE",
+                   help="write the scenario's [expect] results as a JUnit XML file (exit 1 when one is not met)")
     p.set_defaults(func=running.run)
 
     p = sub.add_parser("export-ssp", help="write a scenario as a standard SSP archive")
@@ -119,17 +130,23 @@ def build_parser() -> argparse.ArgumentParser:
                    help="FMI version of the project's FMUs (default 2); 3: every run with the FMI 3.0 builds "
                         "(build/fmus3/, `python3 build_fmus.py --fmi 3`)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--junit", type=Path, metavar="FILE",
+                   help="write every run's expectations as a JUnit XML file (exit 1: one not met; 2: a run failed)")
     p.set_defaults(func=analyses.sweep)
 
     p = sub.add_parser("report", help="run the paper's scenarios and write a report against the paper's claims")
     p.add_argument("out", type=Path, help="report folder (OUT/report.md and its figures)")
-    p.add_argument("--quick", action="store_true", help="short stop times (CI): checks the pipeline, not the claims")
+    p.add_argument("--quick", action="store_true",
+                   help="short stop times (CI): checks the pipeline, not the claims (exit 1 only when a run fails)")
     p.add_argument("--campaign", action="store_true", help="also run the standard fault-size campaign")
     p.add_argument("--mismatch", action="store_true",
                    help="also run the model-mismatch campaign (campaigns/mismatch.toml) and its table")
     p.add_argument("--workers", type=int, default=2, help="Dask workers for the scenarios and the campaign")
     p.add_argument("--scenario", action="append", help="only this scenario file (repeatable)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--junit", type=Path, metavar="FILE",
+                   help="write every claim as a JUnit XML file (exit 1 when one is not met; with --quick, when a "
+                        "run fails)")
     p.set_defaults(func=analyses.report)
 
     p = sub.add_parser("plot", help="plot a run's results")

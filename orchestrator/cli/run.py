@@ -18,23 +18,40 @@ DEFAULT_SCENARIO = ROOT / "scenarios" / "maccepa_fig5.toml"
 
 
 def load(args):
-    """A scenario file (.toml) or an SSP archive (.ssp) with the command line's overrides."""
-    if Path(args.scenario).suffix.lower() == ".ssp":
-        from ..system.ssp_archive import load_ssp
-
+    """A scenario file (.toml), an SSP archive (.ssp), a system structure (.ssd) or one FMU (.fmu) with the command
+    line's overrides."""
+    suffix = Path(args.scenario).suffix.lower()
+    if suffix in (".ssp", ".ssd", ".fmu"):
+        what = {".ssp": "an SSP archive, which carries its own FMUs", ".ssd": "a system structure, run as it is",
+                ".fmu": "an FMU, run as it is"}[suffix]
+        fix = ("run the FMU you mean instead" if suffix == ".fmu" else
+               "give the scenario file (.toml) it was exported from, or swap parts with --fmu")
         for flag, given in (("--native", getattr(args, "native", False)), ("--fmi 3", getattr(args, "fmi", 2) == 3)):
             if given:
-                raise ScenarioError(f"{flag}: {args.scenario} is an SSP archive, which carries its own FMUs; give "
-                                    "the scenario file (.toml) it was exported from, or swap parts with --fmu")
+                raise ScenarioError(f"{flag}: {args.scenario} is {what}; {fix}")
+    if suffix == ".fmu":
+        from ..system.single import load_fmu
 
-        scenario = load_ssp(args.scenario, args.set or (), getattr(args, "stop_time", None), args.step, args.algorithm)
+        if getattr(args, "fmu", None):
+            raise ScenarioError(f"--fmu {args.fmu[0]}: {args.scenario} is an FMU, run as it is; run the FMU you mean "
+                                "instead")
+        return _recorded(load_fmu(args.scenario, args.set or (), getattr(args, "stop_time", None), args.step,
+                                  args.algorithm, getattr(args, "record", None) or ()), args)
+    if suffix in (".ssp", ".ssd"):
+        if suffix == ".ssp":
+            from ..system.ssp_archive import load_ssp as load_system
+        else:
+            from ..system.single import load_ssd as load_system
+
+        scenario = load_system(args.scenario, args.set or (), getattr(args, "stop_time", None), args.step,
+                               args.algorithm)
         from ..system.scenario import parse_fmu_override
 
         for text in getattr(args, "fmu", None) or ():
             component, fmu = parse_fmu_override(text)
             scenario.fmus[component] = fmu
             scenario.fmu_origins[component] = f"--fmu {text}"
-        return scenario
+        return _recorded(scenario, args)
     from ..system.scenario import load_scenario
 
     scenario = load_scenario(args.scenario, args.set or (), getattr(args, "stop_time", None), args.step,
@@ -47,12 +64,28 @@ def load(args):
         from ..system.fmi_version import use_fmi3_fmus
 
         use_fmi3_fmus(scenario)
+    return _recorded(scenario, args)
+
+
+def _recorded(scenario, args):
+    """``--record component.port`` (repeatable): record those outputs only; ``--input FILE``: input signals."""
+    if getattr(args, "record", None) and Path(args.scenario).suffix.lower() != ".fmu":
+        scenario.record = list(args.record)
+    if getattr(args, "input", None) is not None:
+        scenario.input_file, scenario.input_origin = Path(args.input).resolve(), f"--input {args.input}"
     return scenario
+
+
+def default_out(args) -> None:
+    """``--out`` defaults to runs/<name of the scenario, system or FMU>, as for ``demo``."""
+    if getattr(args, "out", None) is None:
+        args.out = Path("runs") / Path(args.scenario).stem
 
 
 def run(args) -> int:
     from ..engine.run_folder import end_summary, refuse_earlier_results, start_summary
 
+    default_out(args)
     refuse_earlier_results(args.out, getattr(args, "overwrite", False))
     start_summary(args.out, args.scenario)
     try:
@@ -63,7 +96,21 @@ def run(args) -> int:
     except BaseException as exc:
         status = "interrupted" if isinstance(exc, Interrupted) else "failed"
         end_summary(args.out, status, str(exc), type(exc).__name__)
+        if getattr(args, "junit", None) is not None and not isinstance(exc, KeyboardInterrupt):
+            _junit_of_failed_run(args, exc)
         raise
+
+
+def _junit_of_failed_run(args, exc) -> None:
+    """``--junit``: one error case ``scenario::run`` saying why the run did not complete (best effort)."""
+    from ..analyses.junit import Case, Suite, write_junit
+
+    stem = Path(args.scenario).stem
+    try:
+        write_junit(args.junit, [Suite(stem, [Case(f"{stem}::run", "error", f"the run failed: {exc}; run folder "
+                                                                            f"{args.out}")])])
+    except Exception:  # the run's own error is the one to report
+        pass
 
 
 def interrupted_message(out, summary) -> str:
@@ -86,6 +133,7 @@ def _run(args) -> int:
         set_recording(scenario, args.record_every if args.record_every is not None else scenario.record_every,
                       args.record_format or scenario.record_format, "/".join(flags))
     master = Master(scenario)
+    expectations = scenario_expectations(scenario, master)
     for component, path in scenario.fmus.items():
         print(f"component {component!r} uses {path}")
     for kind, text in master.notes:  # assumed and converted units, ignored connectors, overrides: once, here
@@ -109,6 +157,8 @@ def _run(args) -> int:
     s = result.summary
     print(f"done: {s['time_reached'] - s['start_time']:g} s simulated in {s['wall_time']:.1f} s wall, "
           f"real-time factor {s['real_time_factor']:.3f}; results in {result.results}")
+    if "end" in s:  # an FMU ended the simulation itself (fmi2Terminated, terminateSimulation)
+        print(s["end"])
     if "realtime" in s:
         from ..engine.pacing import format_realtime
 
@@ -117,15 +167,47 @@ def _run(args) -> int:
         from ..engine.profiling import format_profile
 
         print(format_profile(s["profile"]))
-    from ..analyses.run_metrics import summary_line, write_metrics
+    from ..analyses.run_metrics import paper_system, summary_line, write_metrics
 
-    metrics_path = write_metrics(args.out)
-    print(f"metrics: {summary_line(metrics_path)}; {metrics_path}")
+    if paper_system(master):  # the paper's metrics, for the project's own systems only
+        metrics_path = write_metrics(args.out)
+        print(f"metrics: {summary_line(metrics_path)}; {metrics_path}")
     if args.plot:
         from ..analyses.plotting import plot_run
 
         print(f"figure: {plot_run(args.out)}")
-    return 0
+    return check_expectations(expectations, master, args.out, scenario.path.stem, getattr(args, "junit", None),
+                              s["wall_time"])
+
+
+def scenario_expectations(scenario, master) -> list:
+    """The scenario's ``[expect]``, checked against what ``master`` records (an SSP archive has none)."""
+    from ..analyses.expectations import expectations_of
+
+    return expectations_of(scenario, master=master) if getattr(scenario, "expect", None) else []
+
+
+def check_expectations(expectations, master, out, name: str, junit=None, wall: float = 0.0) -> int:
+    """Evaluate the expectations on the run in ``out``, print one line each, record them in ``summary.json``,
+    write ``junit``; 1 if one is not met, else 0."""
+    if not expectations and junit is None:
+        return 0
+    from ..analyses.expectations_eval import evaluate_run, record_outcomes
+    from ..analyses.scenario_facts import scenario_values
+
+    outcomes = evaluate_run(expectations, out, scenario_values(master))
+    record_outcomes(out, outcomes)
+    for o in outcomes:
+        print(o.line(name))
+    missed = [o.name for o in outcomes if o.met is False]
+    if outcomes:
+        print(f"expectations: {sum(o.met is True for o in outcomes)} met, {len(missed)} not met, "
+              f"{sum(o.met is None for o in outcomes)} not evaluated" + (f" ({', '.join(missed)})" if missed else ""))
+    if junit is not None:
+        from ..analyses.junit import Suite, cases_of, write_junit
+
+        print(f"junit: {write_junit(junit, [Suite(name, cases_of(name, outcomes, out), wall)])}")
+    return 1 if missed else 0
 
 
 def warn_if_unstable(master) -> None:

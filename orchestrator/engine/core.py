@@ -361,16 +361,10 @@ class Core:
                 inst._status(fmi3.function_name(f"fmi2{direction}{batch.type}", inst.fmi3), s.err_status)
             except Exception as exc:
                 inst._fail(f"fmi2{direction}{batch.type}", exc, t)
-        elif code == E_STEP_ENDED:
-            inst = m.fmus[m.components[s.err_comp]]
-            inst._ended_early(fmi3.StepEndedEarly(s.err_status, s.err_terminate, s.err_early, s.err_last_time),
-                              t, s.err_step)
-        elif code == E_STEP_STATUS:
-            inst = m.fmus[m.components[s.err_comp]]
-            try:
-                inst._status(fmi3.function_name("fmi2DoStep", inst.fmi3), s.err_status)
-            except Exception as exc:
-                inst._fail(f"fmi2DoStep from t = {t:.6g} s over {s.err_step:.6g} s", exc, t)
+        elif code in (E_STEP_ENDED, E_STEP_STATUS):  # the doStep's status as FmuInstance.do_step reports it
+            outcome = (fmi3.StepEndedEarly(s.err_status, s.err_terminate, s.err_early, s.err_last_time)
+                       if code == E_STEP_ENDED else s.err_status)
+            m.fmus[m.components[s.err_comp]].do_step(t, s.err_step, outcome)
         elif code == E_NONFINITE:
             c, batch, _, _ = self.batches[s.err_batch]
             m._report_nonfinite(self._ports[c], batch, batch.values[:], t)

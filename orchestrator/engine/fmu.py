@@ -16,7 +16,7 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-from ..errors import FmuError, FmuStepError, FmuTerminated
+from ..errors import FmuEnded, FmuError, FmuStepError, FmuTerminated
 from . import fmi3, fmpy_calls
 
 _STATUS = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal", 5: "pending"}
@@ -93,6 +93,8 @@ def _read_model_description(path: Path, component: str):
         md = read_model_description(str(path), validate=True)
     except Exception as exc:
         raise FmuError(f"component {component!r}: {path} has no valid modelDescription.xml: {exc}") from None
+    if fmi3.is_fmi3(md):
+        fmi3.refuse_clocks(md, path, component)
     if md.fmiVersion not in ("2.0", "3.0") or md.coSimulation is None:
         raise FmuError(f"component {component!r}: {path} is not an FMI 2.0 or 3.0 co-simulation FMU "
                        f"(fmiVersion {md.fmiVersion}, co-simulation {'yes' if md.coSimulation else 'no'})")
@@ -136,15 +138,21 @@ class Batch:
     __slots__ = ("vrs", "n", "vr_array", "values", "type", "get_call", "set_call")
 
     def __init__(self, type_: str, vrs) -> None:
+        import ctypes
+
         from fmpy.fmi2 import fmi2Boolean, fmi2Integer, fmi2Real, fmi2ValueReference
 
-        # FMI 3.0's Float64 and Int32 are these C types too; its Boolean (C bool) is passed by fmpy's methods
-        ctype = {"Real": fmi2Real, "Integer": fmi2Integer, "Boolean": fmi2Boolean}[type_]
+        # FMI 3.0's Float64 and Int32 are these C types too; its Boolean (C bool) is passed by fmpy's methods, and so
+        # are its other types (Float32, Int8 ... UInt64, Enumeration as Int64); String and Binary: a Python list
+        ctype = {"Real": fmi2Real, "Integer": fmi2Integer, "Boolean": fmi2Boolean, "Float32": ctypes.c_float,
+                 "Int8": ctypes.c_int8, "UInt8": ctypes.c_uint8, "Int16": ctypes.c_int16, "UInt16": ctypes.c_uint16,
+                 "UInt32": ctypes.c_uint32, "Int64": ctypes.c_int64, "UInt64": ctypes.c_uint64,
+                 "Enumeration": ctypes.c_int64}.get(type_)
         self.type = type_
         self.vrs = list(vrs)
         self.n = len(self.vrs)
         self.vr_array = (fmi2ValueReference * self.n)(*self.vrs)
-        self.values = (ctype * self.n)()
+        self.values = (ctype * self.n)() if ctype is not None else [None] * self.n
         # bound by FmuInstance once instantiated: the fmi2Get/fmi2Set call with every argument fixed
         self.get_call = self.set_call = None
 
@@ -158,6 +166,9 @@ class FmuInstance:
         self.cache = cache
         self.md = model_description or load_model_description(self.path, component, cache)
         self.variables = {v.name: v for v in self.md.modelVariables}
+        for v in self.md.modelVariables:  # FMI 3.0 <Alias> names: wherever the variable's name is accepted
+            for alias in getattr(v, "aliases", None) or ():
+                self.variables.setdefault(alias.name, v)
         #: an FMI 3.0 FMU (run through fmpy's FMU3Slave)
         self.fmi3 = fmi3.is_fmi3(self.md)
         self._experiment = (0.0, None)  # FMI 3.0: start and stop time, passed on entering initialization mode
@@ -242,8 +253,16 @@ class FmuInstance:
 
     def _bind(self, batch: Batch) -> None:
         if batch.n and self.fmu is not None:
-            batch.get_call = self._calls.getter(batch)
-            batch.set_call = self._calls.setter(batch)
+            if batch.type in fmpy_calls.CORE_TYPES:
+                batch.get_call = self._calls.getter(batch)
+                batch.set_call = self._calls.setter(batch)
+            else:  # the other types through fmpy's public methods, on either path
+                batch.get_call, batch.set_call = self._public_calls(batch)
+
+    def _public_calls(self, batch: Batch) -> tuple:
+        """``(get, set)`` of ``batch`` through fmpy's public methods (:func:`.fmpy_calls.public_calls`)."""
+        return fmpy_calls.public_calls(self.fmu, batch, self._type_suffix(batch.type),
+                                       decode=batch.type == "String" and not self.fmi3)
 
     def _extracted(self) -> Path:
         if self.cache is None:
@@ -266,7 +285,8 @@ class FmuInstance:
         else:
             self.worst_status = max(self.worst_status, 3)  # not an FMI status: treat the instance as failed
         st = f" ({_STATUS.get(status, status)}{_MEANING.get(status, '')})" if status is not None else f" ({exc})"
-        raise cls(f"component {self.component!r} ({self.path.name}): {what} failed{when}{st}{self.last_log()}; "
+        said = self.last_log(min_status=0 if status == 2 else 1)  # a refused step's reason may be logged as info
+        raise cls(f"component {self.component!r} ({self.path.name}): {what} failed{when}{st}{said}; "
                   f"{_FIX.get(status, _FIX[None])}", time=time, component=self.component, signal=signal) from None
 
     # --- FMI calling sequence ------------------------------------------------------
@@ -295,20 +315,59 @@ class FmuInstance:
         except Exception as exc:
             self._fail("fmi2ExitInitializationMode (parameter check and initialisation)", exc, None, cls=FmuError)
 
+    def _type_suffix(self, type_: str) -> str:
+        """fmpy's method suffix for the master's type ``type_`` (``getReal``, ``setFloat64``, ``getUInt8`` ...)."""
+        if self.fmi3:
+            return fmi3.CALL_NAMES.get(type_, type_)
+        return "Integer" if type_ == "Enumeration" else type_
+
+    def _call_suffix(self, v) -> str:
+        """fmpy's method suffix for the variable ``v``."""
+        return self._type_suffix(v.type)
+
+    def converted(self, name: str, value):
+        """``value`` as the FMU stores the variable ``name``: the Python type of its elements (a Float32 rounded)."""
+        v = self.variables[name]
+        kind = "Integer" if v.type == "Enumeration" else v.type
+        convert = {"Real": float, "Integer": int, "Boolean": bool, "String": str}.get(kind)
+        convert = convert or fmi3.ELEMENT_TYPES.get(kind, str)
+        if kind == "Float32":
+            convert = fmi3.to_float32
+        elif kind == "Binary":
+            convert = bytes
+        return [convert(x) for x in value] if isinstance(value, list) else convert(value)
+
     def set_start_value(self, name: str, value) -> None:
         """Set the parameter (or unconnected input) ``name``; a list is an FMI 3.0 array's elements, set at once."""
         v = self.variables[name]
-        kind = "Integer" if v.type == "Enumeration" else v.type
-        setter = getattr(self.fmu, "set" + (fmi3.CALL_NAMES.get(kind, kind) if self.fmi3 else kind), None)
-        convert = {"Real": float, "Integer": int, "Boolean": bool, "String": str}.get(kind)
-        convert = convert or fmi3.ELEMENT_TYPES.get(kind, str)
-        values = [convert(x) for x in value] if isinstance(value, list) else [convert(value)]
+        setter = getattr(self.fmu, "set" + self._call_suffix(v), None)
+        values = self.converted(name, value)
+        values = values if isinstance(values, list) else [values]
         try:
             if setter is None:
                 raise FmuError(f"variable {name} is of type {v.type}, which the master does not set")
             setter([v.valueReference], values)
         except Exception as exc:
             self._fail(f"setting parameter {name} = {value!r}", exc, None, signal=name, cls=FmuError)
+
+    def get_start_value(self, name: str, like):
+        """The FMU's value of ``name`` (a list of as many elements as ``like`` has, for an array), or None when it
+        cannot be read (the master then does not compare it)."""
+        v = self.variables[name]
+        getter = getattr(self.fmu, "get" + self._call_suffix(v), None)
+        if getter is None:
+            return None
+        try:
+            read = getter([v.valueReference], len(like)) if isinstance(like, list) else getter([v.valueReference])
+        except Exception as exc:
+            status = getattr(exc, "status", None)
+            self.worst_status = max(self.worst_status, status if isinstance(status, int) else 0)
+            return None
+        if v.type == "String":
+            read = [x.decode("utf-8", "replace") if isinstance(x, bytes) else x for x in read]
+        if v.type == "Boolean":
+            read = [bool(x) for x in read]
+        return list(read) if isinstance(like, list) else read[0]
 
     def configure(self, values: dict) -> None:
         """FMI 3.0 Configuration Mode: set the structural parameters ``values`` {name: value} (sizes of arrays)."""
@@ -352,28 +411,60 @@ class FmuInstance:
             except Exception as exc:
                 self._fail(f"fmi2Set{batch.type}", exc, time)
 
-    def do_step(self, time: float, step: float) -> None:
+    def do_step(self, time: float, step: float, outcome=None) -> None:
+        """``fmi2DoStep(time, step)``; ``outcome``: instead, the status (or :class:`~.fmi3.StepEndedEarly`) of the
+        call the stepping core made (:mod:`.core`), reported as this call reports its own."""
         try:
-            status = self._do_step(time, step, 1)
+            if outcome is None:
+                status = self._do_step(time, step, 1)
+            elif isinstance(outcome, fmi3.StepEndedEarly):
+                raise outcome
+            else:
+                status = outcome
             if status:
                 self._status(fmi3.function_name("fmi2DoStep", self.fmi3), status)
         except fmi3.StepEndedEarly as stop:
+            if stop.terminate:
+                raise FmuEnded(self.component, time, self._last_message(), stop.last_successful_time) from None
             self._ended_early(stop, time, step)
         except Exception as exc:
+            if getattr(exc, "status", None) == 2 and not self.fmi3:
+                self._discarded(time)
             self._fail(f"fmi2DoStep from t = {time:.6g} s over {step:.6g} s", exc, time)
 
+    def _discarded(self, time: float) -> None:
+        """``fmi2DoStep`` returned ``fmi2Discard``: :class:`FmuEnded` if the FMU says ``fmi2Terminated`` (the
+        simulation's own end, as fmpy takes it), else nothing (the caller reports a refused step). An FMU whose
+        last message before it has error status failed (pythonfmu's binaries and ours set fmi2Terminated after
+        any refused step): that stays a refused step."""
+        from fmpy.fmi2 import fmi2LastSuccessfulTime, fmi2Terminated
+
+        if self.log and self.log[-1][0] >= 3:
+            return
+        try:
+            terminated = bool(self.fmu.getBooleanStatus(fmi2Terminated))
+        except Exception:  # an FMU without the status functions: a refused step
+            return
+        if not terminated:
+            return
+        try:
+            last = float(self.fmu.getRealStatus(fmi2LastSuccessfulTime))
+        except Exception:
+            last = None
+        raise FmuEnded(self.component, time, self._last_message(), last) from None
+
+    def _last_message(self) -> str:
+        """The FMU's last log message of any status ('' if none): why it ended the simulation."""
+        return self.log[-1][1].strip() if self.log else ""
+
     def _ended_early(self, stop, time: float, step: float) -> None:
-        """An FMI 3.0 ``fmi3DoStep`` with ``terminateSimulation`` or ``earlyReturn`` set: the run ends at ``time``.
-        The FMU's last messages of any status are quoted (the reason to stop is usually logged as information)."""
-        if stop.terminate:
-            fix = ("the FMU's log above says why; change the scenario so that it does not reach that condition, "
-                   "or end the run before it with --stop-time")
-        else:
-            fix = "the FMU does not follow the FMI 3.0 standard here (fmi3DoStep); report it to its author"
+        """An FMI 3.0 ``fmi3DoStep`` with ``earlyReturn`` set although not allowed: the run stops at ``time``.
+        The FMU's last messages of any status are quoted (the reason is usually logged as information)."""
         raise FmuTerminated(
             f"component {self.component!r} ({self.path.name}): fmi3DoStep from t = {time:.6g} s over {step:.6g} s "
             f"{stop.describe()}{self.last_log(min_status=0)}; the run stops at t = {time:.6g} s, its results up to then are "
-            f"kept; {fix}", time=time, component=self.component) from None
+            "kept; the FMU does not follow the FMI 3.0 standard here (fmi3DoStep); report it to its author",
+            time=time, component=self.component) from None
 
     def _status(self, function: str, status: int) -> None:
         """A call returned ``status`` > 0: a warning is counted (:attr:`messages`), a worse one raised."""

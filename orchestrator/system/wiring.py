@@ -13,6 +13,8 @@ from ..errors import WiringError
 from . import arrays
 from .units import IncompatibleUnits, conversion, describe
 from .values import check_range, from_unit, list_parameters, list_value, refuse_bare_number
+from ..engine.fmi3 import INTEGER_RANGES, SSC_TYPES
+from ..engine.transfer import SIGNAL_TYPES
 
 
 def _suggest(name: str, candidates) -> str:
@@ -65,8 +67,13 @@ def check_connections(system, fmus: dict, notes: list | None = None) -> list:
             if conn.kind in ("input", "output") and v.causality != conn.kind:
                 raise WiringError(f"{where}: declared kind {conn.kind!r} but the FMU variable is {v.causality!r}; "
                                   "make the .ssd connector kind match the FMU")
-            if conn.type is not None and conn.type != v.type:
-                raise WiringError(f"{where}: declared type {conn.type} but the FMU variable is {v.type}; fix the .ssd")
+            if arrays.is_array(v):
+                raise WiringError(f"{where}: the FMU variable is an FMI 3.0 array of {v.type}; SSP 1.0 connectors "
+                                  "have no dimensions, so the master connects scalar ports only; remove the connector")
+            if conn.type is not None and conn.type not in (v.type, SSC_TYPES.get(v.type)):
+                raise WiringError(f"{where}: declared type {conn.type} but the FMU variable is {v.type}"
+                                  f"{' (ssc:' + SSC_TYPES[v.type] + ' in SSP 1.0)' if v.type in SSC_TYPES else ''}; "
+                                  "fix the .ssd")
             if conn.unit is not None and v.type == "Real":
                 connector_unit(where, conn.unit, v, fmus[comp.name], notes)
     for c in system.connections:
@@ -79,18 +86,27 @@ def check_connections(system, fmus: dict, notes: list | None = None) -> list:
         if b.causality != "input":
             raise WiringError(f"{where}: the end {c.end_element}.{c.end_connector} is {b.causality!r}, not an input; "
                               "a connection runs from an output to an input")
-        if a.type != b.type:
-            raise WiringError(f"{where}: type mismatch, {a.type} -> {b.type}; connect ports of the same type")
+        if a.type != b.type and not _compatible(a.type, b.type):
+            raise WiringError(f"{where}: type mismatch, {a.type} -> {b.type}; connect ports of the same type (a "
+                              "Float32 and a Float64, or two integer types, also connect)")
         scale, offset = connection_units(where, c, a, fmus[c.start_element], b, fmus[c.end_element], notes)
         key = (c.end_element, c.end_connector)
         if key in driven:
             raise WiringError(f"{where}: input {c.end_element}.{c.end_connector} is already driven by {driven[key]}; "
                               "an input takes exactly one connection")
         driven[key] = f"{c.start_element}.{c.start_connector}"
-        if a.type not in ("Real", "Integer", "Boolean"):
-            raise WiringError(f"{where}: {a.type} signals cannot be exchanged at every step; connect Real, Integer or Boolean ports")
+        if a.type not in SIGNAL_TYPES or arrays.is_array(a) or arrays.is_array(b):
+            raise WiringError(f"{where}: {a.type}{' array' if arrays.is_array(a) or arrays.is_array(b) else ''} signals "
+                              "cannot be exchanged at every step; connect scalar ports (not clocks or arrays)")
         links.append(Link(c.start_element, a, c.end_element, b, a.type, scale, offset))
     return links
+
+
+def _compatible(a: str, b: str) -> bool:
+    """May an output of type ``a`` drive an input of type ``b``: both floating (Float32 or Float64, both ssc:Real in
+    SSP 1.0; a Float64 rounded to the nearest Float32) or both integers (range-checked into a narrower type)?"""
+    floats, integers = ("Real", "Float32"), tuple(t for t in INTEGER_RANGES if t != "Enumeration")
+    return (a in floats and b in floats) or (a in integers and b in integers)
 
 
 def connector_unit(where: str, declared: str, v, fmu, notes: list) -> None:
@@ -159,6 +175,12 @@ def convert_parameter(component: str, fmu, name: str, pv, scenario_path) -> obje
         if not isinstance(value, str):
             raise WiringError(f"{origin}: {component}.{name} is a String parameter; give a string or a list of numbers")
         return value
+    if v.type == "Binary":  # hex, as FMI 3.0's start values
+        try:
+            return bytes.fromhex(value) if isinstance(value, str) else bytes.fromhex(str(value))
+        except ValueError:
+            raise WiringError(f"{origin}: {component}.{name} is Binary; give its bytes as hex, e.g. \"666f6f\", not "
+                              f"{value!r}") from None
     if v.type == "Boolean":
         if not isinstance(value, bool):
             raise WiringError(f"{origin}: {component}.{name} is Boolean; write true or false")
@@ -197,6 +219,7 @@ def check_parameters(scenario, system, fmus: dict, connected_inputs: set) -> dic
                 raise WiringError(f"{pv.origin}: {component}.{name} is a connected input; its value comes from the "
                                   "connection, so remove it from the scenario")
             values[name] = convert_parameter(component, fmu, name, pv, scenario.path)
+        check_aliases(component, fmu, values, table)
         arrays.complete_structural_parameters(component, fmu, values, {n: pv.origin or f"{scenario.path}: [parameters.{component}] {n}"
                                                                       for n, pv in table.items()})
         out[component] = values
@@ -208,28 +231,57 @@ def check_parameters(scenario, system, fmus: dict, connected_inputs: set) -> dic
     return out
 
 
-def check_inputs_driven(scenario, system, fmus: dict, connected_inputs: set) -> None:
-    """Every input of every component must be connected or given a value in the scenario.
+def check_aliases(component: str, fmu, values: dict, table: dict) -> None:
+    """FMI 2.0 aliases (variables of one type sharing a valueReference) are one value: two of them set to different
+    values is a :class:`WiringError` naming both; set to one value, the master sets it once."""
+    seen = {}
+    for name in list(values):
+        v = fmu.variables[name]
+        key = (v.type, v.valueReference)
+        if key not in seen:
+            seen[key] = name
+            continue
+        first = seen[key]
+        if values[first] != values[name]:
+            raise WiringError(f"{table[name].origin or component}: {component}.{name} and {component}.{first} are aliases in "
+                              f"{fmu.path.name} (valueReference {v.valueReference}, one value), set to "
+                              f"{values[name]!r} and {values[first]!r}; give only one of them")
+        del values[name]
 
-    FMI inputs carry start values, so an unconnected input would silently run
-    at its start value; a forgotten or misspelt connection is caught here instead.
-    """
+
+def check_inputs_driven(scenario, system, fmus: dict, connected_inputs: set, notes: list | None = None) -> None:
+    """The inputs nothing drives (no connection, no value in the scenario): with ``[experiment]
+    unconnected_inputs = "start"`` (the default) they keep their start values, as FMI intends, listed in
+    ``notes`` once per component; an input without a start value is refused by name. With ``"error"`` (the
+    project's own scenarios) any of them is refused: a forgotten or misspelt connection is caught here."""
+    refuse = getattr(scenario, "unconnected_inputs", "start") == "error"
     for component, fmu in fmus.items():
         given = scenario.parameters.get(component, {})
+        kept = []
         for v in fmu.md.modelVariables:
             if v.causality != "input" or (component, v.name) in connected_inputs or v.name in given:
                 continue
-            raise WiringError(
-                f"{system.path}: input {component}.{v.name} ({fmu.path.name}) is not connected and the scenario "
-                f"{scenario.path.name} gives it no value; connect it in the .ssd (<ssd:Connection ... "
-                f'endElement="{component}" endConnector="{v.name}"/>) or set it in [parameters.{component}]')
+            fix = (f"connect it in the .ssd (<ssd:Connection ... endElement=\"{component}\" "
+                   f"endConnector=\"{v.name}\"/>) or set it in [parameters.{component}]")
+            if refuse:
+                raise WiringError(
+                    f"{system.path}: input {component}.{v.name} ({fmu.path.name}) is not connected and the scenario "
+                    f"{scenario.path.name} gives it no value (it says unconnected_inputs = \"error\"); {fix}")
+            if v.start is None:
+                raise WiringError(
+                    f"{system.path}: input {component}.{v.name} ({fmu.path.name}) is not connected and has no start "
+                    f"value, so it has no value at all; {fix}")
+            kept.append(f"{v.name} = {v.start}")
+        if kept and notes is not None:
+            notes.append(("note", f"component {component!r} ({fmu.path.name}): unconnected inputs keep their start "
+                                  f"values: {', '.join(kept)}"))
 
 
 def recorded_outputs(scenario, fmus: dict) -> list:
     """``[(component, variable), ...]`` to record: every Real/Integer/Boolean output by default."""
-    if scenario.record == "all":
+    if scenario.record == "all":  # every scalar output (arrays and clocks are not recorded)
         return [(c, v) for c, f in fmus.items() for v in f.md.modelVariables
-                if v.causality == "output" and v.type in ("Real", "Integer", "Boolean")]
+                if v.causality == "output" and v.type in SIGNAL_TYPES and not arrays.is_array(v)]
     result = []
     for item in scenario.record:
         if "." not in item:
