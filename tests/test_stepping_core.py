@@ -252,3 +252,21 @@ def test_the_core_benchmark_runs_and_checks_the_c_loop_against_the_core(native, 
     for line in ("core / C loop (Gauss-Seidel)", "core / Ecos (Jacobi)", "core / libcosim (Jacobi)",
                  "core / in-process loop", "start-up to the first step", "equal the core's last row bit for bit"):
         assert text.count(line) == 2, line  # Fig. 5 and Fig. 8
+
+
+def test_an_input_file_hands_the_run_back_with_its_line(tmp_path_factory, tmp_path, capsys):
+    """``run X.fmu --input FILE``: the file's signals are interpolated in Python at every step, so the Python loop
+    runs it, said once on stderr and in summary.json (``rel_stair``: tests/fixtures/stair_fmu.c)."""
+    import json
+
+    from conftest import _c_fixture
+    from orchestrator.cli.parser import main
+
+    stair = _c_fixture(tmp_path_factory, "rel_stair", "stair_fmu", fmi=2)
+    csv = tmp_path / "signals.csv"
+    csv.write_text("time,u,m\n0,0,0\n2,4,0\n2,10,3\n5,16,3\n6,16,5\n")
+    assert main(["run", str(stair), "--input", str(csv), "--stop-time", "8", "--quiet", "--out", str(tmp_path / "o")]) == 0
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    why = "the input file's signals are interpolated in Python at every step"
+    assert summary["engine"] == "python" and summary["engine_hand_back"] == why
+    assert capsys.readouterr().err.count(f"not the stepping core: {why}") == 1
