@@ -162,6 +162,10 @@ def test_engine_python_runs_the_python_loop_and_a_hand_back_says_why_in_one_line
     the Python loop calls; the run says so in one line and in its summary."""
     make = _scenario(root, "maccepa_fig5", 0.01, native=True)
     assert make().run(tmp_path / "python", progress=False, engine="python").summary["engine"] == "python"
+    monkeypatch.setenv("SFTC_ENGINE", "python")  # what a campaign's workers inherit
+    summary = make().run(tmp_path / "env", progress=False).summary
+    assert summary["engine"] == "python" and "engine_hand_back" not in summary
+    monkeypatch.delenv("SFTC_ENGINE")
     lines = []
     monkeypatch.setattr(fmpy_calls, "private_functions", lambda fmu, names=fmpy_calls.NAMES: None)
     master = make()
