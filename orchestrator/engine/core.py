@@ -68,7 +68,7 @@ class _State(ctypes.Structure):
                 ("rng_hi", _P), ("loops", _P), ("loop_members", _P), ("loop_slots", _P), ("given", _P),
                 ("previous", _P), ("buf", _P), ("rec_idx", _P), ("n_rec", _I32), ("record_every", _I32),
                 ("rows", _P), ("t0", ctypes.c_double), ("h", ctypes.c_double), ("max_wall", ctypes.c_double),
-                ("n_steps", ctypes.c_int64), ("check_signals", _P), ("crumb", _P), ("timing", _I32), ("times", _P), ("k", ctypes.c_int64), ("max_rows", _I32),
+                ("n_steps", ctypes.c_int64), ("check_signals", _P), ("crumb", _P), ("timing", _I32), ("times", _P), ("k", ctypes.c_int64), ("resume_op", _I32), ("max_rows", _I32),
                 ("one_step", _I32), ("ticks", _I32), ("n_rows", _I32), ("n_warnings", _I32),
                 ("warn_batch", _I32 * 64), ("err", _I32), ("err_comp", _I32), ("err_batch", _I32),
                 ("err_status", _I32), ("err_index", _I32), ("err_terminate", _I32), ("err_early", _I32),
@@ -269,7 +269,8 @@ class Core:
             self._load_mean(c, mean)
         recorder, bar = run.recorder, run.bar
         self._row_step = None
-        state.k, state.one_step, state.ticks = 0, int(pacer is not None), int(bar is not None)
+        state.k, state.resume_op = 0, 0
+        state.one_step, state.ticks = int(pacer is not None), int(bar is not None)
         try:
             while state.k < sc.n_steps:
                 state.max_rows = min(recorder.room(), len(self.rows))
@@ -278,6 +279,8 @@ class Core:
                 self._warnings()
                 if code:
                     self._raise(code, buf, run)
+                if state.resume_op:  # the block ended at a full row block, in the middle of step k
+                    continue
                 k = state.k - 1
                 if pacer is not None:
                     pacer(k)

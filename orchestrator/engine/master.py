@@ -79,7 +79,7 @@ class Master:
             input_types(self.input_table, self.fmus)
             connected = connected | {t for column in self.input_table.columns for t in column.targets}
         check_inputs_driven(scenario, self.system, self.fmus, connected, self.notes)
-        self.recorded = recorded_outputs(scenario, self.fmus)
+        self.recorded = recorded_outputs(scenario, self.fmus, self.notes)
         self.feedthrough = feedthrough_overrides(scenario, self.components, {
             c: feedthrough_outputs(self.fmus[c].md) for c in self.components}, self.notes)
         #: component -> N: communicates every N steps (``[rates]``)

@@ -8,7 +8,9 @@
  * failing call leaves them where the Python error messages read them. Called through ctypes.PyDLL, with the
  * interpreter lock held (Python FMUs and fmpy's logger callbacks take it anyway).
  *
- * sftc_run_block runs steps k0 .. until one of: the steps are done, the row block is full, a progress tick
+ * sftc_run_block runs steps k0 .. until one of: the steps are done, the row block is full (it returns right
+ * after that row, mid-step, and the next call goes on from there: the row is written before the step's other
+ * calls, as the Python loop writes it), a progress tick
  * (every 1000 steps), one step when asked (pacing), a warning status (Python reports it), max_wall seconds of
  * wall time, Ctrl-C (PyErr_CheckSignals, whose address Python passes: its handler has raised
  * KeyboardInterrupt, which ctypes re-raises on return). It returns 0 (block done) or an error code with the
@@ -84,6 +86,7 @@ typedef struct {
     double *times;                 /* 3 per component: set inputs, doStep, get outputs [s] */
     /* per block, in */
     int64_t k;                     /* the next step; out: the step reached */
+    int32_t resume_op;             /* in and out: step k goes on from this operation (0: from its start) */
     int32_t max_rows, one_step, ticks;
     /* per block, out */
     int32_t n_rows, n_warnings;
@@ -301,12 +304,13 @@ static double wall(void) {
 int sftc_run_block(State *s) {
     const double start = wall(), t0 = s->t0, h = s->h;
     const int64_t n_steps = s->n_steps;
-    s->n_rows = 0; s->n_warnings = 0; s->err = E_NONE;
-    for (int64_t k = s->k; k < n_steps; k++) {
+    int first_op = s->resume_op;
+    s->n_rows = 0; s->n_warnings = 0; s->err = E_NONE; s->resume_op = 0;
+    for (int64_t k = s->k; k < n_steps; k++, first_op = 0) {
         const double t = t0 + (double)k * h, t_next = t + h;
         const int64_t left = n_steps - k;
         s->k = k;
-        for (int o = 0; o < s->n_ops; o++) {
+        for (int o = first_op; o < s->n_ops; o++) {
             const int code = s->ops[2 * o], a = s->ops[2 * o + 1];
             const int64_t n = code == OP_ROW || code == OP_LOOP ? 1 : s->comps[a].rate;
             int rc = 0;
@@ -330,14 +334,17 @@ int sftc_run_block(State *s) {
                     double *row = s->rows + (size_t)s->n_rows * (size_t)(1 + s->n_rec);
                     row[0] = t;
                     for (int i = 0; i < s->n_rec; i++) row[1 + i] = s->buf[s->rec_idx[i]];
-                    s->n_rows++;
+                    if (++s->n_rows >= s->max_rows) {  /* the recorder writes now, as the Python loop's row() */
+                        s->resume_op = o + 1;
+                        return 0;
+                    }
                 }
                 break;
             }
             if (rc) return s->err;
         }
         s->k = k + 1;
-        if (s->n_rows >= s->max_rows || s->one_step || s->n_warnings || (s->ticks && k % 1000 == 999))
+        if (s->one_step || s->n_warnings || (s->ticks && k % 1000 == 999))
             break;
         if (s->check_signals && ((signals_t)s->check_signals)() != 0) {
             s->err = E_INTERRUPT;
