@@ -427,12 +427,21 @@ class FmuInstance:
             except Exception as exc:
                 self._fail(f"fmi2Set{batch.type}", exc, time)
 
-    def do_step(self, time: float, step: float) -> None:
-        crumb = self._crumb
-        crumb[1] = time
-        crumb[0] = self._step_code
+    def do_step(self, time: float, step: float, outcome=None) -> None:
+        """``fmi2DoStep(time, step)``; ``outcome``: instead, the status (or :class:`~.fmi3.StepEndedEarly`) of the
+        call the stepping core made (:mod:`.core`, which wrote its breadcrumb), reported as this call reports its
+        own."""
+        if outcome is None:
+            crumb = self._crumb
+            crumb[1] = time
+            crumb[0] = self._step_code
         try:
-            status = self._do_step(time, step, 1)
+            if outcome is None:
+                status = self._do_step(time, step, 1)
+            elif isinstance(outcome, fmi3.StepEndedEarly):
+                raise outcome
+            else:
+                status = outcome
             if status:
                 self._status(fmi3.function_name("fmi2DoStep", self.fmi3), status)
         except fmi3.StepEndedEarly as stop:

@@ -171,6 +171,18 @@ class CsvRecorder(_Recorder):
     def row(self, values) -> None:
         self._write((",".join(map(repr, values)) + "\n").encode("utf-8"))
 
+    def room(self) -> int:
+        """Rows the stepping core may gather before this recorder writes (:mod:`.core`)."""
+        return self.flush_every - len(self._pending)
+
+    def add_block(self, block, int_columns) -> None:
+        """The stepping core's rows (a 2-D float64 array), each as :meth:`row` writes it (``int_columns``: the
+        Integer and Boolean columns, written as integers)."""
+        for values in block.tolist():
+            for j in int_columns:
+                values[j] = int(values[j])
+            self.row(values)
+
 
 def arrow_schema(header, types=None, units=None):
     """The Arrow schema of the results: ``time`` float64, then each column by its FMI type, its unit in the metadata."""
@@ -202,12 +214,34 @@ class ArrowRecorder(_Recorder):
         self._floats = all(f.type in (pa.float64(), pa.int32(), pa.bool_()) for f in self.schema)
         self.batch = max(1, int(batch))
         self._rows = []
+        #: the IPC metadata of a full batch, once checked (:meth:`_write_batch`)
+        self._metadata = None
+        #: ``(first, end, cast)``: the columns in runs of float64 ones (cast None) and single others
+        self._runs = []
+        for j, cast in enumerate(self._casts):
+            if cast is None and self._runs and self._runs[-1][2] is None and self._runs[-1][1] == j:
+                self._runs[-1] = (self._runs[-1][0], j + 1, None)
+            else:
+                self._runs.append((j, j + 1, cast))
         super().__init__(path, self.schema.serialize().to_pybytes(), 1)
 
     def row(self, values) -> None:
         rows = self._rows
         rows.append(values)
         if len(rows) >= self.batch:
+            self.flush()
+
+    def room(self) -> int:
+        """Rows the stepping core may gather before this recorder writes a batch (:mod:`.core`)."""
+        return self.batch - len(self._rows)
+
+    def add_block(self, block, int_columns=()) -> None:
+        """The stepping core's rows (a 2-D float64 array): the batches :meth:`row` would write."""
+        if not self._rows and len(block) == self.batch:
+            self._write_batch(block.T.copy(), len(block))
+            return
+        self._rows.extend(block.tolist())
+        if len(self._rows) >= self.batch:
             self.flush()
 
     def flush(self) -> None:
@@ -219,13 +253,50 @@ class ArrowRecorder(_Recorder):
         n = len(rows)
         if self._floats:
             table = np.array(rows, dtype=np.float64).T.copy()
-            arrays = [pa.array(col if cast is None else col.astype(cast)) for col, cast in zip(table, self._casts)]
-        else:  # FMI 3.0's other types: each column as its Arrow type (64-bit integers exact, text, bytes)
-            arrays = [pa.array([bool(x) for x in col] if f.type == pa.bool_() else list(col), type=f.type)
-                      for col, f in zip(zip(*rows), self.schema)]
+            rows.clear()
+            self._write_batch(table, n)
+            return
+        # FMI 3.0's other types: each column as its Arrow type (64-bit integers exact, text, bytes)
+        arrays = [pa.array([bool(x) for x in col] if f.type == pa.bool_() else list(col), type=f.type)
+                  for col, f in zip(zip(*rows), self.schema)]
         rows.clear()
+        self._write_all(pa.record_batch(arrays, schema=self.schema).serialize().to_pybytes(), n)
+
+    def _write_batch(self, table, n: int) -> None:
+        """``table``: one float64 row per column (every column Real, Integer or Boolean). A full batch after the
+        first is written as the first one's IPC metadata (the same for every batch of ``batch`` rows) and its
+        columns' bytes (:meth:`_body`), checked once to be the bytes pyarrow writes; other batches through pyarrow,
+        each column from its buffer (``pa.array``'s first call imports pandas, a second)."""
+        body = self._body(table)
+        if n == self.batch and self._metadata is not None:
+            self._write_all(self._metadata + body, n)
+            return
+        np, pa = self._np, self._pa
+        arrays = []
+        for col, cast, field in zip(table, self._casts, self.schema):
+            if cast is np.bool_:
+                data = np.packbits(col != 0.0, bitorder="little")
+            else:
+                data = np.ascontiguousarray(col if cast is None else col.astype(cast))
+            arrays.append(pa.Array.from_buffers(field.type, n, [None, pa.py_buffer(data)]))
         data = pa.record_batch(arrays, schema=self.schema).serialize().to_pybytes()
+        if n == self.batch and self._metadata is None and data.endswith(body):
+            self._metadata = data[:len(data) - len(body)]
         self._write_all(data, n)
+
+    def _body(self, table) -> bytes:
+        """The IPC body of ``table``'s columns: each column's values (Boolean bit-packed), padded to 8 bytes."""
+        np = self._np
+        parts = []
+        for first, end, cast in self._runs:  # consecutive float64 columns: one slice of the table's bytes
+            if cast is None:
+                data = table[first:end].tobytes()
+            elif cast is np.bool_:
+                data = np.packbits(table[first] != 0.0, bitorder="little").tobytes()
+            else:
+                data = table[first].astype(cast).tobytes()
+            parts.append(data + bytes(-len(data) % 8))
+        return b"".join(parts)
 
     def _trailer(self) -> bytes:
         return _ARROW_EOS
