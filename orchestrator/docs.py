@@ -1,10 +1,11 @@
-"""Generated documentation: the port tables of every FMU, from the blocks' declarations.
+"""Generated documentation: the port tables of every FMU, from the blocks' declarations, and the CLI reference.
 
-``python -m orchestrator docs`` rewrites the part of README.md and of
-docs/contract.md between the ``<!-- ports:begin -->`` and ``<!-- ports:end -->``
-markers (and, in docs/contract.md, the connection lists between
-``<!-- connections:begin -->`` and ``<!-- connections:end -->``); tests check
-that both match the code.
+``python -m orchestrator docs`` rewrites the part of docs/reference/contract.md
+between the ``<!-- ports:begin -->`` and ``<!-- ports:end -->`` markers (and its
+connection lists between ``<!-- connections:begin -->`` and
+``<!-- connections:end -->``), and docs/reference/cli.md (every command's
+``--help``, from the argparse parser, between ``<!-- cli:begin -->`` and
+``<!-- cli:end -->``); tests check that both match the code.
 """
 from __future__ import annotations
 
@@ -16,6 +17,10 @@ BEGIN = "<!-- ports:begin -->"
 END = "<!-- ports:end -->"
 CONNECTIONS_BEGIN = "<!-- connections:begin -->"
 CONNECTIONS_END = "<!-- connections:end -->"
+CLI_BEGIN = "<!-- cli:begin -->"
+CLI_END = "<!-- cli:end -->"
+#: the width the CLI reference's ``--help`` texts are wrapped at (argparse reads it from $COLUMNS)
+HELP_COLUMNS = 100
 
 
 def _fmt(x) -> str:
@@ -68,6 +73,32 @@ def connection_tables() -> str:
     return "\n".join(parts)
 
 
+def command_helps() -> dict[str, str]:
+    """Every command's ``--help`` text, as ``python -m orchestrator [COMMAND] --help`` prints it at
+    :data:`HELP_COLUMNS` columns; the key ``""`` is the top-level help."""
+    import os
+    from unittest import mock
+
+    from .cli.parser import build_parser
+
+    with mock.patch.dict(os.environ, {"COLUMNS": str(HELP_COLUMNS)}):
+        parser = build_parser()
+        helps = {"": parser.format_help()}
+        for name, command in parser.commands.choices.items():
+            helps[name] = command.format_help()
+    return helps
+
+
+def cli_reference() -> str:
+    """Markdown: the top-level ``--help``, then one section per command with its ``--help`` in a code block."""
+    helps = command_helps()
+    parts = ["```text", helps[""].rstrip(), "```", ""]
+    for name, text in helps.items():
+        if name:
+            parts += [f"## `{name}`", "", "```text", text.rstrip(), "```", ""]
+    return "\n".join(parts)
+
+
 def _replace(text: str, begin: str, end: str, body: str) -> str:
     head, rest = text.split(begin, 1)
     _, tail = rest.split(end, 1)
@@ -77,7 +108,11 @@ def _replace(text: str, begin: str, end: str, body: str) -> str:
 def update_generated(path: Path) -> bool:
     """Rewrite the generated sections of ``path`` (those whose markers it has); return True if it changed."""
     text = path.read_text(encoding="utf-8")
-    new = _replace(text, BEGIN, END, port_tables())
+    new = text
+    if BEGIN in new:
+        new = _replace(new, BEGIN, END, port_tables())
+    if CLI_BEGIN in new:
+        new = _replace(new, CLI_BEGIN, CLI_END, cli_reference())
     if CONNECTIONS_BEGIN in new:
         new = _replace(new, CONNECTIONS_BEGIN, CONNECTIONS_END, connection_tables())
     if new != text:

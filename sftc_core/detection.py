@@ -44,7 +44,7 @@ import math
 
 from .errors import require_finite, require_nonnegative, require_positive
 
-# Tuning (h, delta, clip), chosen on the paper's scenarios (docs/detection.md has the measurements).
+# Tuning (h, delta, clip), chosen on the paper's scenarios (docs/theory/detection.md has the measurements).
 # The UKF's z is white N(0, 1) in fault-free runs (Fig. 5: std 0.99, lag-1 autocorrelation -0.01).
 # A fault met near zero deflection (Fig. 5's second fault moved to 10 s) is absorbed by the UKF over
 # about 40 samples of z close to -1: that is only ~20 in log-likelihood, so the threshold trades false

@@ -15,7 +15,7 @@ def test_ci_runs_the_readme_test_command(root):
 
 
 def test_contract_tables_are_current(root):
-    text = (root / "docs" / "contract.md").read_text()
+    text = (root / "docs" / "reference" / "contract.md").read_text()
     assert text.split(BEGIN, 1)[1].split(END, 1)[0].strip() == port_tables().strip(), "run `python -m orchestrator docs`"
     generated = text.split(CONNECTIONS_BEGIN, 1)[1].split(CONNECTIONS_END, 1)[0]
     assert generated.strip() == connection_tables().strip(), "run `python -m orchestrator docs`"
@@ -28,13 +28,13 @@ def test_ci_runs_the_long_tier_after_the_default_suite(root):
 
 
 def test_readme_and_docs_reference_only_files_in_the_repository(root):
-    """Every link, and every ``dir/file.md`` / ``dir/file.png`` path named in README.md and docs/*.md, exists in
+    """Every link, and every ``dir/file.md`` / ``dir/file.png`` path named in README.md and docs/**/*.md, exists in
     the repository (relative to it or to the document); outputs of commands (runs/..., OUT/...) are exempt."""
     import re
 
-    generated = ("runs/", "OUT/", "metrics.md", "report.md")
+    generated = ("runs/", "OUT/", "DIR/", "metrics.md", "report.md")
     missing = []
-    for doc in [root / "README.md", *sorted((root / "docs").glob("*.md"))]:
+    for doc in [root / "README.md", *sorted((root / "docs").rglob("*.md"))]:
         text = doc.read_text()
         paths = {p for p in re.findall(r"(?<![<>/\w])[A-Za-z0-9_.-]+/[A-Za-z0-9_./-]*\.(?:md|png)\b", text)}
         names = set(re.findall(r"\]\(([^)#]+)\)", text)) | paths | set(re.findall(r"\b[A-Z]+\.md\b", text))
@@ -44,3 +44,49 @@ def test_readme_and_docs_reference_only_files_in_the_repository(root):
             if not ((root / name).exists() or (doc.parent / name).exists()):
                 missing.append(f"{doc.relative_to(root)}: {name}")
     assert not missing, missing
+
+
+def test_cli_reference_is_what_help_prints(root, monkeypatch, capsys):
+    """docs/reference/cli.md holds, for the top level and each of the 16 commands, exactly the text
+    ``python -m orchestrator [COMMAND] --help`` prints at 100 columns: the page is generated
+    (``python -m orchestrator docs``) and each block is compared with the command's real ``--help`` output."""
+    import re
+
+    import pytest
+
+    from orchestrator.cli.parser import build_parser, main
+    from orchestrator.docs import CLI_BEGIN, CLI_END, HELP_COLUMNS, cli_reference
+
+    page = (root / "docs" / "reference" / "cli.md").read_text()
+    generated = page.split(CLI_BEGIN, 1)[1].split(CLI_END, 1)[0]
+    assert generated.strip() == cli_reference().strip(), "run `python -m orchestrator docs`"
+    blocks = re.findall(r"^```text\n(.*?)\n```$", generated, flags=re.S | re.M)
+    names = list(build_parser().commands.choices)
+    assert len(names) >= 16 and len(blocks) == len(names) + 1
+    monkeypatch.setenv("COLUMNS", str(HELP_COLUMNS))
+    for argv, block in zip([["--help"]] + [[name, "--help"] for name in names], blocks):
+        with pytest.raises(SystemExit) as exit_info:
+            main(argv)
+        assert exit_info.value.code == 0
+        assert capsys.readouterr().out.rstrip() == block, f"`python -m orchestrator {' '.join(argv)}` drifted"
+
+
+def test_docs_site_builds_with_warnings_as_errors(root, tmp_path):
+    """``mkdocs build --strict`` of mkdocs.yml exits 0: no broken link or anchor, and no page of docs/ left
+    out of the navigation (``validation.nav.omitted_files: warn``, a warning, so an error under --strict)."""
+    import importlib.util
+    import os
+    import subprocess
+    import sys
+
+    from capabilities import require
+
+    config = (root / "mkdocs.yml").read_text()
+    assert "omitted_files: warn" in config and "not_found: warn" in config
+    if importlib.util.find_spec("mkdocs") is None or importlib.util.find_spec("material") is None:
+        require("docs", "mkdocs or mkdocs-material is not installed")
+    env = dict(os.environ, NO_MKDOCS_2_WARNING="1")
+    done = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "-d", str(tmp_path / "site")],
+                          cwd=root, env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert (tmp_path / "site" / "reference" / "cli" / "index.html").is_file()

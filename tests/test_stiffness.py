@@ -4,7 +4,7 @@ Held to: the actuator's part of tau_int / phi~_o within 2 % of k_int,d at +-2 N 
 of 20, 50, 100 N m/rad that Eq. (12) allows, before and after a fault, with the observer in the loop.
 +-2 N m: at +-4 N m and k_int,d = 100 the MACCEPA's spring stiffens across the extra deflection, and
 the tangent k_s the adaptation uses (Eq. 44) differs from the secant by up to 3.5 % (measured,
-docs/interaction.md) -- a property of the nonlinear spring, not of the law.
+docs/theory/interaction.md) -- a property of the nonlinear spring, not of the law.
 """
 import pytest
 

@@ -1,4 +1,4 @@
-"""``build``, ``write-ssd`` and ``docs``: build the FMUs, regenerate the ``.ssd`` files and the port tables."""
+"""``build``, ``write-ssd`` and ``docs``: build the FMUs, regenerate the ``.ssd`` files and the generated docs pages."""
 from __future__ import annotations
 
 import sys
@@ -44,7 +44,7 @@ def write_ssd(args) -> int:
 def docs(args) -> int:
     from ..docs import update_generated
 
-    for path in (ROOT / "README.md", ROOT / "docs" / "contract.md"):
+    for path in (ROOT / "docs" / "reference" / "contract.md", ROOT / "docs" / "reference" / "cli.md"):
         changed = update_generated(path)
         print(f"{path.relative_to(ROOT)} generated tables " + ("updated" if changed else "already current"))
     return 0

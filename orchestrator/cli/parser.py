@@ -19,7 +19,7 @@ stability SCENARIO         sampled-data eigenvalue check of the MACCEPA or +SPEA
 lever [--out DIR]          Figs. 11-12: both inertia-shaping variants, unmodelled friction on/off, figures + RMS table
 stiffness --actuator A     measure the static interaction stiffness tau_int / phi~_o before and after a fault
 write-ssd [--q Q --out DIR] regenerate systems/*.ssd from the built FMUs (the +SPEA with q units, into DIR)
-docs                       regenerate the FMU port tables of README and docs/contract.md from the code
+docs                       regenerate the generated docs pages (port tables, CLI reference) from the code
 check-fmu CONTRACT FMU     does FMU fit where our FMU CONTRACT sits (ports, causality, types, units)?
 """
 from __future__ import annotations
@@ -50,6 +50,7 @@ def _positive(text: str) -> float:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m orchestrator", description=__doc__.split("\n\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
+    parser.commands = sub  # its .choices: every command's parser (the CLI reference, orchestrator/docs.py)
 
     def scenario_options(p, with_stop=True):
         if with_stop:
@@ -192,10 +193,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, help="folder for maccepa.ssd and spea.ssd (default the repository's systems/)")
     p.set_defaults(func=maintenance.write_ssd)
 
-    p = sub.add_parser("docs", help="regenerate README's FMU port tables")
+    p = sub.add_parser("docs", help="regenerate the port tables (docs/reference/contract.md) and the CLI reference (docs/reference/cli.md)")
     p.set_defaults(func=maintenance.docs)
 
-    p = sub.add_parser("check-fmu", help="check an FMU against the interface contract of one of ours (docs/contract.md)")
+    p = sub.add_parser("check-fmu", help="check an FMU against the interface contract of one of ours (docs/reference/contract.md)")
     p.add_argument("contract", help="the FMU it replaces, e.g. plant_maccepa")
     p.add_argument("fmu", type=Path, help="the replacement FMU")
     p.set_defaults(func=interop.check_fmu)

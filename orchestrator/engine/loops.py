@@ -15,7 +15,7 @@ FMU whose outputs in fact follow only its ``fmi2DoStep`` (a plant exported witho
 ``dependencies``) converges in exactly two, on the same values as without the
 loop. One that declares feedthrough but also computes its outputs only in
 ``fmi2DoStep`` converges at once on values one step old, and no iteration can
-tell (docs/contract.md).
+tell (docs/reference/contract.md).
 """
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """Interface contracts: does an FMU fit where one of ours sits (``python -m orchestrator check-fmu``)?
 
 The contract of each of the project's FMUs is its block's port declaration
-(:mod:`sftc_core.blocks`, documented in ``docs/contract.md``). A replacement
+(:mod:`sftc_core.blocks`, documented in ``docs/reference/contract.md``). A replacement
 FMU must provide every input and output of the contract with the same
 causality and type, in a unit of the same quantity (another unit is converted on
 the connection, an undeclared one is assumed; both are notes); it may add ports (inputs need a start value, which
@@ -68,7 +68,7 @@ def _contract_block(name: str):
     for spec in fmu_specs():
         if spec.name == name:
             return spec.make_block()
-    raise FmuError(f"no contract {name!r}; contracts are {', '.join(contract_names())} (see docs/contract.md)")
+    raise FmuError(f"no contract {name!r}; contracts are {', '.join(contract_names())} (see docs/reference/contract.md)")
 
 
 def _same_number(a, b) -> bool:

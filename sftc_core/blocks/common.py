@@ -55,7 +55,7 @@ def maccepa_params_from(block) -> MaccepaParams:
     return MaccepaParams(geometry_from(block), block.J_i, friction_from(block), load_from(block))
 
 
-#: What ``J_i_d = 0`` means, in both controllers' port descriptions and docs/contract.md
+#: What ``J_i_d = 0`` means, in both controllers' port descriptions and docs/reference/contract.md
 NO_SHAPING = "0 means J_i,d = J_i (no inertia shaping)"
 
 

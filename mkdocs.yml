@@ -1,0 +1,40 @@
+# The documentation site: `python3 -m pip install -e ".[docs]" && python3 -m mkdocs build --strict`
+# (.ci/run builds it; tests/test_docs.py checks it builds with warnings as errors). Pages live in docs/;
+# docs/reference/cli.md and the port tables of docs/reference/contract.md are generated (`python3 -m orchestrator docs`).
+site_name: sftc-cosim
+site_description: FMI co-simulation of stiffness-fault-tolerant control of elastic actuators (MACCEPA, +SPEA)
+docs_dir: docs
+site_dir: build/site
+theme:
+  name: material
+  features:
+    - navigation.sections
+    - navigation.indexes
+    - content.code.copy
+markdown_extensions:
+  - tables
+  - toc:
+      permalink: true
+  - admonition
+validation:
+  nav:
+    omitted_files: warn
+    not_found: warn
+  links:
+    not_found: warn
+    anchors: warn
+nav:
+  - Home: index.md
+  - Guides:
+      - Export SSP and one FMU: guides/export-ssp-and-fmu.md
+  - Reference:
+      - Command line: reference/cli.md
+      - Component contract: reference/contract.md
+      - Errors: reference/errors.md
+  - Theory:
+      - Fault detection, campaigns, report: theory/detection.md
+      - Filters: theory/filters.md
+      - Interaction stiffness and passivity: theory/interaction.md
+      - Lever (Figs. 11-12): theory/lever.md
+  - Performance: performance.md
+  - Testing and capabilities: testing.md
