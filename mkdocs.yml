@@ -36,5 +36,6 @@ nav:
       - Filters: theory/filters.md
       - Interaction stiffness and passivity: theory/interaction.md
       - Lever (Figs. 11-12): theory/lever.md
+  - Results against the paper: results-vs-paper.md
   - Performance: performance.md
   - Testing and capabilities: testing.md

@@ -19,6 +19,10 @@ CONNECTIONS_BEGIN = "<!-- connections:begin -->"
 CONNECTIONS_END = "<!-- connections:end -->"
 CLI_BEGIN = "<!-- cli:begin -->"
 CLI_END = "<!-- cli:end -->"
+CLAIMS_BEGIN = "<!-- claims:begin -->"
+CLAIMS_END = "<!-- claims:end -->"
+#: the page that shows the claims table of the last full ``report`` run (``report OUT --docs`` rewrites it)
+CLAIMS_PAGE = Path(__file__).resolve().parents[1] / "docs" / "results-vs-paper.md"
 #: the width the CLI reference's ``--help`` texts are wrapped at (argparse reads it from $COLUMNS)
 HELP_COLUMNS = 100
 
@@ -97,6 +101,23 @@ def cli_reference() -> str:
         if name:
             parts += [f"## `{name}`", "", "```text", text.rstrip(), "```", ""]
     return "\n".join(parts)
+
+
+def claims_section(report_md: str) -> str:
+    """Markdown: from a report.md, its first paragraph (date, commit, machine, mode, wall time), its count of
+    claims met and the claims table, as the report wrote them."""
+    paragraphs = report_md.split("\n\n")
+    when, count = paragraphs[1].strip(), paragraphs[2].strip()
+    table = next(p for p in paragraphs if p.startswith("| experiment |")).split("\n\n")[0].strip()
+    return f"From `report`, {when}\n\n{count}\n\n{table}\n"
+
+
+def write_claims(report_path: Path, page: Path = CLAIMS_PAGE) -> Path:
+    """Put :func:`claims_section` of ``report_path`` between the claims markers of ``page``; return ``page``."""
+    text = page.read_text(encoding="utf-8")
+    page.write_text(_replace(text, CLAIMS_BEGIN, CLAIMS_END, claims_section(report_path.read_text(encoding="utf-8"))),
+                    encoding="utf-8")
+    return page
 
 
 def _replace(text: str, begin: str, end: str, body: str) -> str:

@@ -83,6 +83,30 @@ def test_quick_report_of_one_scenario_per_actuator(root, built_fmus, tmp_path, c
     rows = [line for line in text.splitlines() if line.startswith("| maccepa_fig5 | matched | tracking")]
     assert len(rows) == 1 and ("**met**" in rows[0] or "**not met**" in rows[0])
     assert "| maccepa_fig5 | matched | fault detection delay |" in text and "not evaluated: needs 68.5 s" in text
+    # the header names the commit; `report --docs` copies header, count and table into the docs page unchanged
+    import subprocess
+
+    from orchestrator.docs import CLAIMS_BEGIN, CLAIMS_END, CLAIMS_PAGE, write_claims
+
+    head = subprocess.run(["git", "-C", str(root), "rev-parse", "--short", "HEAD"], capture_output=True, text=True)
+    if head.returncode == 0:
+        assert f"UTC, commit {head.stdout.strip()}" in text
+    page = tmp_path / "results-vs-paper.md"
+    page.write_text(CLAIMS_PAGE.read_text())
+    section = write_claims(tmp_path / "report.md", page).read_text().split(CLAIMS_BEGIN, 1)[1].split(CLAIMS_END, 1)[0]
+    table = next(part for part in text.split("\n\n") if part.startswith("| experiment | model |"))
+    assert table.count("\n") > 10 and table in section and text.split("\n\n")[1] in section
+
+
+def test_report_docs_refuses_a_quick_run(tmp_path, capsys):
+    """``report --docs`` writes the claims of a full run into the docs: with --quick it is refused before any run
+    (exit 2, one line naming the page and the fix) and nothing is written."""
+    from orchestrator.cli import main
+
+    assert main(["report", str(tmp_path / "r"), "--quick", "--docs", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "report --docs writes the claims of a full run" in err and "drop --quick" in err
+    assert not (tmp_path / "r").exists()
 
 
 @pytest.mark.long

@@ -13,7 +13,9 @@ from __future__ import annotations
 import datetime as _dt
 import json
 import math
+import os
 import platform
+import subprocess
 import time as _time
 from pathlib import Path
 
@@ -145,6 +147,20 @@ def _campaign_section(out: Path, quick: bool, workers: int, progress: bool) -> l
     return lines + [""]
 
 
+def _commit() -> str:
+    """The repository's commit (short), ``+ changes`` when the work tree differs from it; ``unknown`` without git."""
+    try:
+        head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True,
+                              text=True, timeout=30)
+        dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, timeout=30)
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    if head.returncode != 0:
+        return "unknown"
+    return head.stdout.strip() + (" + changes" if dirty.stdout.strip() else "")
+
+
 def claims_table(summary: list) -> list:
     """Markdown rows ``| experiment | model | claim | paper | our bound | measured | |``."""
     head = ["| experiment | model | claim | paper | our bound | measured | |", "|---|---|---|---|---|---|---|"]
@@ -177,7 +193,7 @@ def build_report(out, quick: bool = False, campaign: bool = False, workers: int 
     paths = [Path(p).resolve() for p in scenarios] if scenarios else sorted((ROOT / "scenarios").glob("*.toml"))
     if not paths:
         raise OutputError(f"no scenarios found in {ROOT / 'scenarios'}")
-    wall0 = _time.perf_counter()
+    wall0, commit = _time.perf_counter(), _commit()  # the code that runs, before the work tree can change
     rows = _run_scenarios(paths, out, quick, workers, say)
     sections, summary = [], []
     for p in paths:
@@ -206,7 +222,8 @@ def build_report(out, quick: bool = False, campaign: bool = False, workers: int 
     met = sum(1 for r in counted if r[4])
     extras = " and ".join(x for x, on in (("the fault-size campaign", campaign), ("the model-mismatch campaign", mismatch)) if on)
     head = ["# sftc-cosim report against the paper", "",
-            f"{_dt.datetime.now(_dt.timezone.utc):%Y-%m-%d %H:%M} UTC, {platform.machine()}, Python "
+            f"{_dt.datetime.now(_dt.timezone.utc):%Y-%m-%d %H:%M} UTC, commit {commit}, {platform.machine()} "
+            f"({os.cpu_count()} CPUs), Python "
             f"{platform.python_version()}; mode: {'quick (' + format(QUICK_STOP, 'g') + ' s per scenario: pipeline check, most claims not evaluated)' if quick else 'full'}; "
             f"{len(paths)} scenarios{' and ' + extras if extras else ''} in {wall:.0f} s wall.", "",
             f"Claims met: {met} of {len(counted)} evaluated ({len(summary) - len(counted)} not evaluated). "

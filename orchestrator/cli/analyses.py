@@ -4,6 +4,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from ..errors import OutputError
+
 
 def stability(args) -> int:
     from ..engine.master import Master
@@ -69,7 +71,14 @@ def sweep(args) -> int:
 def report(args) -> int:
     from ..analyses.report import build_report
 
+    if getattr(args, "docs", False) and (args.quick or args.scenario):
+        raise OutputError("report --docs writes the claims of a full run of every scenario into "
+                          "docs/results-vs-paper.md; drop --quick and --scenario (or drop --docs)")
     path = build_report(args.out, quick=args.quick, campaign=args.campaign, workers=args.workers,
                         scenarios=args.scenario or None, progress=not args.quiet, mismatch=args.mismatch)
     print(f"report: {path}")
+    if getattr(args, "docs", False):
+        from ..docs import write_claims
+
+        print(f"claims table written into {write_claims(path)}")
     return 0

@@ -126,6 +126,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also run the model-mismatch campaign (campaigns/mismatch.toml) and its table")
     p.add_argument("--workers", type=int, default=2, help="Dask workers for the scenarios and the campaign")
     p.add_argument("--scenario", action="append", help="only this scenario file (repeatable)")
+    p.add_argument("--docs", action="store_true",
+                   help="also write the claims table, with date, commit and machine, into docs/results-vs-paper.md")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=analyses.report)
 
