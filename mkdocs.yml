@@ -25,17 +25,33 @@ validation:
     anchors: warn
 nav:
   - Home: index.md
+  - Getting started: getting-started.md
   - Guides:
+      - Swap in your own FMU: guides/swap-an-fmu.md
+      - Use our FMUs in your tool: guides/use-our-fmus.md
       - Export SSP and one FMU: guides/export-ssp-and-fmu.md
+      - Deploy the controller in C: guides/deploy-in-c.md
+      - Campaigns on Dask: guides/dask.md
+      - FMI 3.0: guides/fmi3.md
   - Reference:
       - Command line: reference/cli.md
+      - Scenario files: reference/scenario-format.md
+      - Campaign files: reference/campaign-format.md
+      - Results: reference/results.md
       - Component contract: reference/contract.md
+      - Native FMUs: reference/native-fmus.md
       - Errors: reference/errors.md
+      - Reliability: reference/reliability.md
   - Theory:
-      - Fault detection, campaigns, report: theory/detection.md
+      - How the master steps: theory/master.md
+      - The 1 ms configuration: theory/one-ms-configuration.md
+      - The +SPEA: theory/spea.md
+      - Choices the paper leaves open: theory/choices.md
+      - Fault detection and the report: theory/detection.md
       - Filters: theory/filters.md
       - Interaction stiffness and passivity: theory/interaction.md
       - Lever (Figs. 11-12): theory/lever.md
   - Results against the paper: results-vs-paper.md
   - Performance: performance.md
-  - Testing and capabilities: testing.md
+  - Tests: testing.md
+  - Architecture: architecture.md

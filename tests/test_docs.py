@@ -1,11 +1,21 @@
-"""README's generated parts match the code, and its two quick-start commands are what CI runs."""
+"""The docs' generated parts match the code, the site builds strict, README stays short, and its two quick-start
+commands are what CI runs."""
 from orchestrator.docs import BEGIN, CONNECTIONS_BEGIN, CONNECTIONS_END, END, connection_tables, port_tables
 
 
-def test_readme_port_tables_are_current(root):
-    text = (root / "README.md").read_text()
-    generated = text.split(BEGIN, 1)[1].split(END, 1)[0]
-    assert generated.strip() == port_tables().strip(), "run `python -m orchestrator docs`"
+def test_readme_is_short_and_holds_no_port_tables(root):
+    """README.md: at most 300 lines, none over 200 characters outside tables and code (indented or fenced), and
+    no copy of the port tables (their one copy is the generated docs/reference/contract.md)."""
+    lines = (root / "README.md").read_text().splitlines()
+    assert len(lines) <= 300
+    fence, long_lines = False, []
+    for number, line in enumerate(lines, 1):
+        if line.startswith("```"):
+            fence = not fence
+        if not fence and not line.startswith(("|", "    ")) and len(line) > 200:
+            long_lines.append(number)
+    assert not long_lines, f"README.md lines over 200 characters: {long_lines}"
+    assert BEGIN not in "\n".join(lines) and "| `alpha` |" not in "\n".join(lines)
 
 
 def test_ci_runs_the_readme_test_command(root):
