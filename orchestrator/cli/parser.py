@@ -2,7 +2,7 @@
 
 Commands
 --------
-run SCENARIO --out DIR     co-simulate a scenario (.toml) or an SSP archive (.ssp), write DIR/results.csv,
+run SCENARIO [--out DIR]   co-simulate a scenario (.toml) or an SSP archive (.ssp), write DIR/results.csv,
                            DIR/summary.json, DIR/metrics.json (--fmu COMPONENT=PATH swaps a component's FMU;
                            --native the C twins, --fmi 3 the FMI 3.0 builds of build/fmus3;
                            a DIR with results is refused unless --overwrite)
@@ -67,10 +67,13 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--fmi", type=int, choices=(2, 3), default=2,
                        help="FMI version of the project's FMUs (default 2); 3: each component's FMI 3.0 build "
                             "(build/fmus3/, built by `python3 build_fmus.py --fmi 3`); --fmu swaps keep their FMU")
+        p.add_argument("--strict-parameters", action="store_true",
+                       help="a --fmu swap that does not declare a parameter the scenario sets is an error (default: "
+                            "those parameters are left out, with one note listing them)")
 
     p = sub.add_parser("run", help="co-simulate a scenario")
     p.add_argument("scenario", type=Path)
-    p.add_argument("--out", type=Path, required=True, help="results folder")
+    p.add_argument("--out", type=Path, help="results folder (default runs/<scenario's file name>)")
     scenario_options(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--plot", action="store_true", help="also write DIR/figure.png")
@@ -78,6 +81,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--record-format", metavar="{csv,arrow}",
                    help="results.csv (default) or results.arrows (an Apache Arrow stream, faster, read by pandas, "
                         "polars, DuckDB); `plot`, `metrics`, `report` and `sweep` read both")
+    p.add_argument("--csv-units", action="store_true",
+                   help="results.csv with a second header row of units (pandas: read_csv(..., header=[0, 1])); "
+                        "the default is one header row, as FMPy writes")
     p.add_argument("--overwrite", action="store_true",
                    help="replace the results of an earlier run in --out (without it such a folder is refused)")
     p.add_argument("--profile", action="store_true",

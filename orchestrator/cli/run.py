@@ -17,6 +17,13 @@ ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_SCENARIO = ROOT / "scenarios" / "maccepa_fig5.toml"
 
 
+def _options(scenario, args):
+    """The command line's ``--strict-parameters`` and ``--csv-units`` on ``scenario``; return it."""
+    scenario.strict_parameters = getattr(args, "strict_parameters", False)
+    scenario.csv_units = getattr(args, "csv_units", False)
+    return scenario
+
+
 def load(args):
     """A scenario file (.toml) or an SSP archive (.ssp) with the command line's overrides."""
     if Path(args.scenario).suffix.lower() == ".ssp":
@@ -34,11 +41,12 @@ def load(args):
             component, fmu = parse_fmu_override(text)
             scenario.fmus[component] = fmu
             scenario.fmu_origins[component] = f"--fmu {text}"
-        return scenario
+        return _options(scenario, args)
     from ..system.scenario import load_scenario
 
     scenario = load_scenario(args.scenario, args.set or (), getattr(args, "stop_time", None), args.step,
                              args.algorithm, getattr(args, "fmu", None) or ())
+    _options(scenario, args)
     if getattr(args, "native", False):
         from ..system.native import use_native_fmus
 
@@ -53,6 +61,9 @@ def load(args):
 def run(args) -> int:
     from ..engine.run_folder import end_summary, refuse_earlier_results, start_summary
 
+    if args.out is None:  # like sweep and demo: a folder named after the scenario
+        args.out = Path("runs") / Path(args.scenario).stem
+        print(f"results into {args.out} (--out DIR for another folder)")
     refuse_earlier_results(args.out, getattr(args, "overwrite", False))
     start_summary(args.out, args.scenario)
     try:

@@ -63,7 +63,7 @@ class Master:
         self.notes = []
         self.links = check_connections(self.system, self.fmus, self.notes)
         connected = {(l.dst, l.dst_var.name) for l in self.links}
-        self.parameters = check_parameters(scenario, self.system, self.fmus, connected)
+        self.parameters = check_parameters(scenario, self.system, self.fmus, connected, self.notes)
         check_inputs_driven(scenario, self.system, self.fmus, connected)
         self.recorded = recorded_outputs(scenario, self.fmus)
         self.feedthrough = feedthrough_overrides(scenario, self.components, {

@@ -1,7 +1,7 @@
 """Streaming results: rows written as the run goes, as CSV (default) or as an Apache Arrow IPC stream.
 
 ``results.csv`` columns: ``time`` [s], then ``<component>.<port>`` in the
-port's unit. Row ``k`` holds, at ``t_k = k h``, the plant and scenario
+port's unit (with ``csv_units``, a second header row names each column's unit). Row ``k`` holds, at ``t_k = k h``, the plant and scenario
 outputs at ``t_k`` and the observer and controller outputs they produced from
 them, i.e. the values applied over ``[t_k, t_k + h)``. ``summary.json``
 records status, time reached and error.
@@ -147,10 +147,14 @@ class _Recorder:
 
 
 class CsvRecorder(_Recorder):
-    """Write ``header`` once, then :meth:`row` per step as comma-separated ``repr`` values."""
+    """Write ``header`` once (and ``units``, if given, as a second header row: ``1`` for none), then :meth:`row`
+    per step as comma-separated ``repr`` values."""
 
-    def __init__(self, path: Path, header, flush_every: int = 1) -> None:
-        super().__init__(path, (",".join(header) + "\n").encode("ascii"), flush_every)
+    def __init__(self, path: Path, header, flush_every: int = 1, units=None) -> None:
+        head = (",".join(header) + "\n").encode("ascii")
+        if units is not None:
+            head += (",".join(u or "1" for u in units) + "\n").encode("utf-8")
+        super().__init__(path, head, flush_every)
 
     def row(self, values) -> None:
         self._write((",".join(map(repr, values)) + "\n").encode("ascii"))
@@ -212,9 +216,10 @@ def batch_rows(step: float, record_every: int = 1, span: float = ARROW_BATCH_SPA
 
 
 def make_recorder(out_dir: Path, record_format: str, header, flush_every: int = 1, types=None, units=None,
-                  batch: int = 100):
-    """The recorder for ``record_format`` ("csv" or "arrow") writing ``out_dir/results.{csv,arrows}``."""
+                  batch: int = 100, csv_units: bool = False):
+    """The recorder for ``record_format`` ("csv" or "arrow") writing ``out_dir/results.{csv,arrows}``; a CSV
+    carries a second header row of ``units`` with ``csv_units``."""
     path = Path(out_dir) / RESULT_FILES[record_format]
     if record_format == "arrow":
         return ArrowRecorder(path, header, types, units, batch)
-    return CsvRecorder(path, header, flush_every)
+    return CsvRecorder(path, header, flush_every, units if csv_units else None)

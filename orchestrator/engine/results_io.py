@@ -75,11 +75,23 @@ def columns_of(path) -> list:
         return f.readline().decode("ascii").strip().split(",")
 
 
+def _is_units_row(line: bytes) -> bool:
+    """Whether the CSV's second line is a row of units (``--csv-units``: ``s,rad,...``), not the first data row."""
+    first = line.split(b",", 1)[0].strip()
+    try:
+        float(first)
+    except ValueError:
+        return bool(first) and line.endswith(b"\n")
+    return False
+
+
 def _csv_blocks(path: Path):
-    """The CSV's header columns, then blocks of complete lines (bytes)."""
+    """The CSV's header columns, then blocks of complete lines (bytes); a second header row of units is skipped."""
     with open(path, "rb") as f:
         yield f.readline().decode("ascii").strip().split(",")
-        rest = b""
+        rest = f.readline()
+        if _is_units_row(rest):
+            rest = b""
         while True:
             block = f.read(CSV_BLOCK)
             if not block:

@@ -70,7 +70,9 @@ def provenance(master) -> dict:
     parameters, overrides = {}, []
     for component, table in sc.parameters.items():
         for name, pv in table.items():
-            value = master.parameters.get(component, {}).get(name, pv.value)
+            if name not in master.parameters.get(component, {}):
+                continue  # left out: a --fmu swap that does not declare it (summary["notes"] says so)
+            value = master.parameters[component][name]
             parameters.setdefault(component, {})[name] = {"value": _json_value(value), "origin": pv.origin}
             if pv.origin.startswith("--set "):
                 overrides.append(pv.origin[len("--set "):])
@@ -109,7 +111,7 @@ class RunRecord:
         types = ["Real"] + [v.type for _, v in recorded]
         units = ["s"] + [_unit(v) for _, v in recorded]
         self._recorder_args = (out_dir, sc.record_format, columns, flush_every, types, units,
-                               batch_rows(sc.step, sc.record_every))
+                               batch_rows(sc.step, sc.record_every), getattr(sc, "csv_units", False))
         #: the results file's recorder, from :meth:`open_results` on (inside the run's ``try``)
         self.recorder = None
         #: the recorded values of a signal buffer, as a tuple

@@ -3,7 +3,7 @@
 A scenario is a TOML file::
 
     description = "Fig. 5: oscillation with two pretension faults"
-    system = "../systems/maccepa.ssd"          # relative to this file
+    system = "../systems/maccepa.ssd"          # relative to this file; or a shipped system's name: "maccepa"
 
     [experiment]
     stop_time = 100.0      # s
@@ -46,6 +46,8 @@ EXPERIMENT_KEYS = ("stop_time", "step", "algorithm", "seed", "record", "start_ti
                    "loop_tolerance", "loop_max_iterations")
 RECORD_FORMATS = ("csv", "arrow")
 RATE_INPUTS = ("sample", "mean")
+#: the shipped systems, which ``system = "<name>"`` names
+SHIPPED_SYSTEMS = Path(__file__).resolve().parents[2] / "systems"
 
 
 @dataclass(frozen=True)
@@ -79,6 +81,10 @@ class Scenario:
     record: object = "all"
     record_every: int = 1
     record_format: str = "csv"
+    #: results.csv with a second header row of units (``--csv-units``)
+    csv_units: bool = False
+    #: a ``--fmu`` swap's undeclared scenario parameters are an error instead of a note (``--strict-parameters``)
+    strict_parameters: bool = False
     fmus: dict = field(default_factory=dict)
     parameters: dict = field(default_factory=dict)
     #: component -> N: communicates every N steps (``[rates]``); absent: every step
@@ -159,8 +165,9 @@ def load_scenario(path, overrides=(), stop_time=None, step=None, algorithm=None,
     if unknown:
         raise ScenarioError(f"{path}: unknown top-level key(s) {', '.join(unknown)}; allowed: {', '.join(TOP_KEYS)}")
     if "system" not in data or not isinstance(data["system"], str):
-        raise ScenarioError(f"{path}: missing 'system = \"path/to/system.ssd\"' (relative to the scenario file)")
-    system = (path.parent / data["system"]).resolve()
+        raise ScenarioError(f"{path}: missing 'system = \"path/to/system.ssd\"' (relative to the scenario file) or "
+                            f"the name of a shipped system ({', '.join(shipped_systems())})")
+    system = system_path(path, data["system"])
     exp = data.get("experiment", {})
     if not isinstance(exp, dict):
         raise ScenarioError(f"{path}: 'experiment' must be a table [experiment]")
@@ -210,6 +217,22 @@ def load_scenario(path, overrides=(), stop_time=None, step=None, algorithm=None,
         sc.algorithm, said["algorithm"] = algorithm, flags["algorithm"]
     check_times(sc, said)
     return sc
+
+
+def shipped_systems() -> list:
+    """The names of the systems the project ships (``systems/<name>.ssd``)."""
+    return sorted(p.stem for p in SHIPPED_SYSTEMS.glob("*.ssd"))
+
+
+def system_path(path: Path, text: str) -> Path:
+    """A scenario's ``system``: the name of a shipped system (``"maccepa"``: ``systems/maccepa.ssd``, so a copied
+    scenario runs from any folder) or a path relative to the scenario file."""
+    if "/" in text or "\\" in text or Path(text).suffix:
+        return (path.parent / text).resolve()
+    if (SHIPPED_SYSTEMS / f"{text}.ssd").is_file():
+        return SHIPPED_SYSTEMS / f"{text}.ssd"
+    raise ScenarioError(f"{path}: system = {text!r} is neither a shipped system ({', '.join(shipped_systems())}) "
+                        "nor a path; give one of those names or a path to an .ssd, relative to the scenario file")
 
 
 def _blame(said: dict, *keys) -> str:

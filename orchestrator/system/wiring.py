@@ -180,8 +180,35 @@ def convert_parameter(component: str, fmu, name: str, pv, scenario_path) -> obje
     return value
 
 
-def check_parameters(scenario, system, fmus: dict, connected_inputs: set) -> dict:
-    """Return ``{component: {name: value}}`` ready to set; unknown components, names, types and units are errors."""
+def _swapped(scenario) -> dict:
+    """``{component: "--fmu ..."}``: the components the command line gave another FMU."""
+    return {c: o for c, o in getattr(scenario, "fmu_origins", {}).items() if o.startswith("--fmu ")}
+
+
+def _drop_undeclared(scenario, component: str, fmu, table: dict, notes) -> dict:
+    """The scenario file's parameters of a component swapped with ``--fmu`` that its FMU does not declare are
+    meant for the FMU it replaced: dropped with one note listing them (``--strict-parameters``: an error).
+    ``--set`` values are kept, so a name typed on the command line is still checked."""
+    origin = _swapped(scenario).get(component)
+    if origin is None:
+        return table
+    dropped = [n for n, pv in table.items() if n not in fmu.variables and not pv.origin.startswith("--set")]
+    if not dropped:
+        return table
+    listed = ", ".join(dropped)
+    if getattr(scenario, "strict_parameters", False):
+        raise WiringError(f"{origin}: {fmu.path.name} does not declare the scenario's parameter(s) {listed} of "
+                          f"[parameters.{component}] in {scenario.path}; remove them from the scenario (or a copy), "
+                          "or run without --strict-parameters to leave them out with a note")
+    if notes is not None:
+        notes.append(("note", f"{origin}: {fmu.path.name} does not declare {len(dropped)} of the scenario's "
+                              f"[parameters.{component}]: {listed}; left out (--strict-parameters makes this an error)"))
+    return {n: pv for n, pv in table.items() if n not in dropped}
+
+
+def check_parameters(scenario, system, fmus: dict, connected_inputs: set, notes=None) -> dict:
+    """Return ``{component: {name: value}}`` ready to set; unknown components, names, types and units are errors
+    (except the file's parameters of a ``--fmu`` swap, :func:`_drop_undeclared`, noted into ``notes``)."""
     out = {}
     for component, table in scenario.parameters.items():
         if component not in system.components:
@@ -191,6 +218,7 @@ def check_parameters(scenario, system, fmus: dict, connected_inputs: set) -> dic
                               f"component {component!r}{_suggest(component, system.components)}; components are "
                               f"{', '.join(system.components)}")
         fmu = fmus[component]
+        table = _drop_undeclared(scenario, component, fmu, table, notes)
         values = {}
         for name, pv in table.items():
             if (component, name) in connected_inputs:
