@@ -28,14 +28,17 @@ nav:
   - Getting started: getting-started.md
   - Guides:
       - Swap in your own FMU: guides/swap-an-fmu.md
+      - Run any FMU: guides/run-any-fmu.md
       - Use our FMUs in your tool: guides/use-our-fmus.md
       - Export SSP and one FMU: guides/export-ssp-and-fmu.md
       - Deploy the controller in C: guides/deploy-in-c.md
       - Campaigns on Dask: guides/dask.md
       - FMI 3.0: guides/fmi3.md
+      - Test your controller in CI: guides/test-your-controller-in-ci.md
   - Reference:
       - Command line: reference/cli.md
       - Scenario files: reference/scenario-format.md
+      - Expectations ([expect]): reference/expectations.md
       - Campaign files: reference/campaign-format.md
       - Results: reference/results.md
       - Component contract: reference/contract.md

@@ -20,6 +20,10 @@ MARKER = "# not run by the docs test:"
 PAGES = ["README.md", "docs/getting-started.md", *sorted(f"docs/guides/{p}" for p in
                                                           ("swap-an-fmu.md", "use-our-fmus.md", "export-ssp-and-fmu.md",
                                                            "deploy-in-c.md", "dask.md", "fmi3.md"))]
+#: guides whose commands their own tests run, as the page needs (files written first, a project installed)
+OWN_TESTS = {"docs/guides/run-any-fmu.md": "tests/test_foreign_fmus.py::test_the_run_any_fmu_page_commands_run",
+             "docs/guides/test-your-controller-in-ci.md":
+                 "tests/test_guide.py::test_the_guide_runs_as_written_with_the_project_installed_from_its_local_path"}
 COMMANDS = re.compile(r"GUID=|\./\w|(python3|cc|unzip|mkdir|dask|aarch64-linux-gnu-gcc|pythonfmu|sudo|your_fmi_tool)\b")
 
 #: lines skipped by name, with why (they stay word for word: no marker can be added)
@@ -105,6 +109,17 @@ def _cases():
     for page in PAGES:
         for block in blocks((root / page).read_text()):
             yield pytest.param(page, block, id=f"{page}:{block[0][0]}")
+
+
+def test_every_guide_is_run_here_or_by_its_own_test(root):
+    """Each page of docs/guides/ is in :data:`PAGES` or in :data:`OWN_TESTS`, whose tests exist."""
+    import ast
+
+    guides = {str(p.relative_to(root)) for p in (root / "docs" / "guides").glob("*.md")}
+    assert guides == (set(PAGES) | set(OWN_TESTS)) - {"README.md", "docs/getting-started.md"}
+    for node in OWN_TESTS.values():
+        path, name = node.split("::")
+        assert name in {f.name for f in ast.parse((root / path).read_text()).body if isinstance(f, ast.FunctionDef)}
 
 
 def test_every_block_is_found_and_every_skip_says_why(root):

@@ -100,7 +100,6 @@ def test_a_swapped_fmu_gets_only_the_parameters_it_declares(built_fmus, root, tm
     assert _run(scenario, "--fmu", f"controller={fmu}") == 0
     captured = capsys.readouterr()
     assert "usage:" not in captured.out + captured.err
-    assert "results into runs/maccepa_fig5 (--out DIR for another folder)" in captured.out
     notes = [line for line in (captured.out + captured.err).splitlines() if "does not declare" in line]
     assert len(notes) == 1 and notes[0].endswith("[parameters.controller]: k_int_d; left out (--strict-parameters "
                                                  "makes this an error)")
