@@ -21,7 +21,7 @@ stay. It adds ``resources/sftc_python.txt``, the Python baked in at build time::
     library=<the shared libpython of that Python>
 
 ``SFTC_PYTHON`` (a python executable) and ``SFTC_PYTHON_LIBRARY`` (a
-``libpython3.X.so``) override it at run time (README, "In a C/C++ tool").
+``libpython3.X.so``) override it at run time (docs/guides/use-our-fmus.md, "In a C/C++ tool").
 Without a C compiler, or on another platform than Linux x86-64, the FMUs keep
 the packages' binaries; :func:`status` says what that costs.
 """
@@ -87,7 +87,7 @@ def config_text() -> str:
     lines = [
         "# The Python this FMU's binary starts when its host process runs none (a C/C++ FMI tool), written by",
         "# build_fmus.py from the Python that built the FMU. Edit it, or override it at run time with",
-        "# SFTC_PYTHON=/path/to/python and SFTC_PYTHON_LIBRARY=/path/to/libpython3.X.so (README, \"In a C/C++ tool\").",
+        "# SFTC_PYTHON=/path/to/python and SFTC_PYTHON_LIBRARY=/path/to/libpython3.X.so (docs/guides/use-our-fmus.md, \"In a C/C++ tool\").",
         f"executable={build_python()}",
     ]
     library = shared_libpython()

@@ -11,7 +11,7 @@ State and sign conventions (used by the plant, observer and controller alike):
   static interaction law reads ``tau_int = k_int (phi_o,d - phi_o)``;
 * ``pretension`` P [m] of the linear spring, the fault parameter.
 
-Parameter values not given in Table 1 (documented in README):
+Parameter values not given in Table 1 (documented in docs/theory/choices.md):
 
 * Coulomb friction ``mu_c = 0.3 N m`` and tanh shape ``S = 10 s/rad`` (Eq. 21).
   ``S`` sets the width of the Coulomb transition (about 0.1 rad/s); a larger value

@@ -112,14 +112,14 @@ def test_non_finite_value_on_a_connection_stops_the_run(fault_system, tmp_path, 
 
 
 def test_diverging_loop_keeps_every_step_before_the_failure(built_fmus, root, tmp_path):
-    """The paper's J_i,d = J_i at 1 ms is unstable (README, 'The 1 ms configuration'): it diverges within 5 ms."""
+    """The paper's J_i,d = J_i at 1 ms is unstable (docs/theory/one-ms-configuration.md): it diverges within 5 ms."""
     path = tmp_path / "diverge.toml"
     path.write_text(f'system = "{root}/systems/maccepa.ssd"\n[experiment]\nstop_time = 0.05\n'
                     '[parameters.controller]\nJ_i_d = 1.9e-4\n[parameters.scenario]\nreference = "constant"\n'
                     'ref_offset = 0.3\n')
     with pytest.raises(DivergenceError, match=r"divergence at t = [0-9.e-]+ s: plant\.\w+ = [-0-9.e+]+ rad(/s)? left its "
                                               r"physical range .* declared by plant_maccepa\.fmu; the closed loop is "
-                                              r"unstable \(see README, 'The 1 ms configuration'\)") as info:
+                                              r"unstable \(see docs/theory/one-ms-configuration\.md\)") as info:
         _run(path, tmp_path / "out")
     t_fail = info.value.time
     assert 0.0 < t_fail <= 0.005

@@ -13,7 +13,7 @@ Definitions (times in s, angles in deg, relative errors as fractions):
   over each window between faults (from 2 s after a fault, or from ``settle``).
 * ``estimate_rms``: per estimated parameter, RMS of ``(estimate - truth) / truth``
   over each window between faults, starting 2 s after the window's fault
-  (the README's Fig. 5 windows [2, 33), [35, 68), [70, 100) s).
+  (the Fig. 5 windows of docs/results-vs-paper.md: [2, 33), [35, 68), [70, 100) s).
 * ``faults``: one entry per step of a true parameter: time, component, values
   before/after, ``true_severity`` (this step's relative loss ``1 - after/before``),
   ``true_loss`` (loss from the run's initial value, what the detector's severity

@@ -198,7 +198,7 @@ class Master:
         raise DivergenceError(
             f"divergence at t = {t:.6g} s: {inst.component}.{name} = {x:.6g} {unit} left its "
             f"physical range [{lo:.6g}, {hi:.6g}] {unit} declared by {inst.path.name}; the closed loop is "
-            "unstable (see README, 'The 1 ms configuration') or a parameter is wrong",
+            "unstable (see docs/theory/one-ms-configuration.md) or a parameter is wrong",
             time=t, component=inst.component, signal=name)
 
     def _report_nonfinite(self, port, batch, vals, t):

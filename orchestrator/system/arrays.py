@@ -18,7 +18,7 @@ variable of ``causality="structuralParameter"``, set in Configuration Mode).
 * Scalar parameters of FMI 3.0's other integer types (Int8 ... UInt64) take
   integers in their declared range.
 
-The project's own FMI 3.0 FMUs keep FMI 2.0's String-encoded lists (README, "FMI 3.0"): an SSP 1.0
+The project's own FMI 3.0 FMUs keep FMI 2.0's String-encoded lists (docs/guides/fmi3.md): an SSP 1.0
 parameter set, which the ``.ssp`` export writes for libcosim and Ecos, holds scalar values only.
 """
 from __future__ import annotations

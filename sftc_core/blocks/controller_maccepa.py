@@ -12,7 +12,7 @@ from .common import (desired_inertia_from, desired_inertia_port, input_friction_
 
 _P = MaccepaParams()
 _S = SeaControlSettings()
-#: Default desired inertia: 5 J_i, the 1 ms-stable configuration chosen in README ("1 ms configuration").
+#: Default desired inertia: 5 J_i, the 1 ms-stable configuration chosen in docs/theory/one-ms-configuration.md.
 DEFAULT_DESIRED_INERTIA = 5.0 * _P.input_inertia
 
 _REF = ("phi_o_d", "dphi_o_d", "ddphi_o_d", "d3phi_o_d", "d4phi_o_d")
