@@ -30,6 +30,7 @@ nav:
       - Swap in your own FMU: guides/swap-an-fmu.md
       - Run any FMU: guides/run-any-fmu.md
       - Use our FMUs in your tool: guides/use-our-fmus.md
+      - Other hosts and platforms: guides/platforms.md
       - Export SSP and one FMU: guides/export-ssp-and-fmu.md
       - Deploy the controller in C: guides/deploy-in-c.md
       - Campaigns on Dask: guides/dask.md

@@ -37,8 +37,9 @@ CAPABILITIES = {
     "valgrind": "valgrind on PATH (Debian: apt-get install valgrind)",
     "libpython": "a shared libpython of the Python running the tests (Debian: apt-get install libpython3.X)",
     "ecos": "ecospy and its engine library's libtbb.so.12 (pip install ecospy; Debian: apt-get install libtbb12)",
-    "cross": "the aarch64 cross compiler and qemu-user (Debian: apt-get install gcc-aarch64-linux-gnu "
-             "libc6-dev-arm64-cross qemu-user)",
+    "cross": "the cross compilers and their runners: aarch64 compiler and qemu-user, mingw-w64 and wine (Debian: "
+             "apt-get install gcc-aarch64-linux-gnu libc6-dev-arm64-cross qemu-user gcc-mingw-w64-x86-64 wine)",
+    "cmake": "CMake, which fmpy's source build drives (Debian: apt-get install cmake; or pip install cmake)",
 }
 
 _NAME = re.compile(r"[a-z0-9][a-z0-9_-]*\Z")

@@ -109,7 +109,7 @@ def test_a_malformed_sftc_require_is_a_usage_error(pytester, monkeypatch):
     result = run_suite(pytester, monkeypatch, "cc,Valgrind")
     assert result.ret == pytest.ExitCode.USAGE_ERROR
     result.stderr.fnmatch_lines(["ERROR: SFTC_REQUIRE=cc,Valgrind: 'Valgrind' is not a capability name; use "
-                                 "comma-separated lower-case words, e.g. cc,valgrind,libpython,ecos,cross"])
+                                 "comma-separated lower-case words, e.g. cc,valgrind,libpython,ecos,cross,cmake"])
 
 
 def docs_command():

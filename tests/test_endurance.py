@@ -16,7 +16,7 @@ cycle; leaking a block (a UKF or the +SPEA plant: tens of KiB) or a library
 
 The long run's memory (Fig. 5 system, 1 h simulated at 1 ms with the compiled plant, 3.6 million
 steps) is checked here; ``python3 benchmarks/bench_memory.py --stop-time 3600`` measures the full
-hour with the Python plant (README, "Long and repeated use").
+hour with the Python plant (docs/reference/reliability.md, "Long and repeated use").
 """
 import json
 import subprocess

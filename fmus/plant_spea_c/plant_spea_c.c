@@ -5,7 +5,7 @@
  *
  * The native counterpart of the project's Python plant `plant_spea`
  * (sftc_core/spea.py, SpeaPlant): same model name, port names, value
- * references, units, causalities, ranges and start values (docs/contract.md),
+ * references, units, causalities, ranges and start values (docs/reference/contract.md),
  * and the same operations in the same floating-point order as
  * SpeaPlant._optimised_integrate (= spea.integrate, bit for bit), so that an open loop at equal sub-steps is
  * bit-identical to the Python plant (tests/test_native_spea.py). Even the
@@ -52,6 +52,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "sftc_fp.h" /* no contraction to FMA, whatever the build's flags */
 #include "fmi2Functions.h"
 #include "spea_model.h"
 
