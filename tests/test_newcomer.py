@@ -75,16 +75,18 @@ def test_a_system_name_that_is_not_shipped_is_refused_with_the_names(root, tmp_p
         load_scenario(copy)
 
 
-def _controller_without_k_int_d(built_fmus, tmp_path):
-    """Our Python controller with its parameter ``k_int_d`` renamed ``k_int_desired`` in modelDescription.xml: a
-    replacement that meets the contract's ports but not the shipped scenario's [parameters.controller]."""
+def _controller_without_k_int_d(built_fmus, tmp_path, *changes):
+    """Our Python controller with its parameter ``k_int_d`` renamed ``k_int_desired`` in modelDescription.xml (and
+    the ``(old, new)`` byte ``changes``): a replacement that meets the contract's ports but not the shipped
+    scenario's [parameters.controller]."""
     out = tmp_path / "my_controller.fmu"
     with zipfile.ZipFile(built_fmus["controller_maccepa"]) as src, zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as dst:
         for info in src.infolist():
             data = src.read(info)
             if info.filename == "modelDescription.xml":
-                assert data.count(b'name="k_int_d"') == 1
-                data = data.replace(b'name="k_int_d"', b'name="k_int_desired"')
+                for old, new in ((b'name="k_int_d"', b'name="k_int_desired"'), *changes):
+                    assert data.count(old) == 1
+                    data = data.replace(old, new)
             dst.writestr(info, data)
     return out
 
@@ -116,3 +118,29 @@ def test_a_swapped_fmu_gets_only_the_parameters_it_declares(built_fmus, root, tm
 
     assert _run(scenario, "--out", tmp_path / "c", "--fmu", f"controller={fmu}", "--set", "controller.k_int_d=60") == 2
     assert "has no parameter 'k_int_d'; did you mean 'k_int_desired'" in capsys.readouterr().err
+
+
+def test_a_swap_keeps_the_scenarios_unconnected_inputs_setting(built_fmus, root, tmp_path, capsys):
+    """A swapped controller with one input more than ours (``nr_tol`` declared an input): the shipped Fig. 5 says
+    ``unconnected_inputs = "error"`` and the swap keeps it (exit 2 naming controller.nr_tol, before anything is
+    instantiated); a copy saying ``"start"`` accepts the same swap, the input at its start value with a note."""
+    from orchestrator.engine.master import Master
+    from orchestrator.system.scenario import load_scenario
+
+    fmu = _controller_without_k_int_d(
+        built_fmus, tmp_path, (b'name="nr_tol" valueReference="29" description="Newton-Raphson tolerance on '
+                               b'|h(alpha_d)|, Eq. (33)" causality="parameter" variability="fixed"',
+                               b'name="nr_tol" valueReference="29" description="Newton-Raphson tolerance on '
+                               b'|h(alpha_d)|, Eq. (33)" causality="input" variability="continuous"'))
+    scenario = root / "scenarios" / FIG5
+    assert 'unconnected_inputs = "error"' in scenario.read_text()
+    assert _run(scenario, "--out", tmp_path / "a", "--fmu", f"controller={fmu}") == 2
+    err = capsys.readouterr().err
+    assert "input controller.nr_tol (my_controller.fmu) is not connected" in err
+    assert 'unconnected_inputs = "error"' in err
+
+    copy = tmp_path / "start.toml"
+    copy.write_text(scenario.read_text().replace('unconnected_inputs = "error"', 'unconnected_inputs = "start"')
+                    .replace('system = "../systems/maccepa.ssd"', 'system = "maccepa"'))
+    master = Master(load_scenario(copy, fmus=[f"controller={fmu}"]))
+    assert any("nr_tol" in text for _, text in master.notes)
