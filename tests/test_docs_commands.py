@@ -1,8 +1,10 @@
 """Every shell block of README.md, docs/getting-started.md and docs/guides/*.md is run, as the page shows it, in a
 folder where the repository's files are at hand (symlinks) and the outputs land (runs/, fig5.ssp, ...).
 
-A block is the run of consecutive command lines of an indented or fenced shell block; it runs as one bash script
-(``set -e``), so its lines share the shell (``GUID=$(...)``, then ``"$GUID"``). What the test changes, and only
+A block is the run of consecutive command lines of an indented or fenced shell block, run in order: a plain
+``python3 -m orchestrator ...`` through the same ``main()`` in the test's process (no interpreter start-up per
+command), the other lines as bash scripts (``set -e``) whose consecutive lines share the shell (``GUID=$(...)``,
+then ``"$GUID"``). What the test changes, and only
 that: simulations are shortened (:data:`SHORT`: ``--stop-time 0.05`` and the like, so a run is seconds), the
 placeholder FMUs ``path/to/your_*.fmu`` and ``SWEEP.toml`` are stood in for by shipped files (:data:`STAND_INS`).
 What it does not run is skipped by name: a line whose page marks it ``# not run by the docs test: <reason>``
@@ -12,6 +14,7 @@ session's fixtures already run (building the FMUs).
 """
 import os
 import re
+import shlex
 import subprocess
 
 import pytest
@@ -103,6 +106,22 @@ def script(block) -> tuple:
     return run, skipped
 
 
+def steps(run: list) -> list:
+    """The block's lines in order as ``(kind, text)``: a plain ``python3 -m orchestrator ...`` (no shell syntax)
+    is ``"orchestrator"``, run in the test's process; consecutive other lines are one ``"bash"`` script (they
+    share variables); ``a && b`` is split into its commands."""
+    out = []
+    for line in run:
+        for part in line.split(" && "):
+            if re.fullmatch(r"python3 -m orchestrator [^|$<>`;&]*", part.strip()):
+                out.append(("orchestrator", part.strip()))
+            elif out and out[-1][0] == "bash":
+                out[-1] = ("bash", out[-1][1] + "\n" + part)
+            else:
+                out.append(("bash", part))
+    return out
+
+
 def _cases():
     from pathlib import Path
 
@@ -136,7 +155,7 @@ def test_every_block_is_found_and_every_skip_says_why(root):
 
 @pytest.mark.long
 @pytest.mark.parametrize("page, block", list(_cases()))
-def test_docs_block_runs(root, built_fmus, tmp_path, request, page, block):
+def test_docs_block_runs(root, built_fmus, tmp_path, request, monkeypatch, capsys, page, block):
     """The block's commands, shortened, exit 0 in a folder holding symlinks to the repository's files (and the
     page's C program, its ```c block, as main.c)."""
     run, skipped = script(block)
@@ -151,6 +170,14 @@ def test_docs_block_runs(root, built_fmus, tmp_path, request, page, block):
     if program:
         (tmp_path / "main.c").write_text(program.group(1) + "\n")
     env = dict(os.environ, PYTHONPATH=str(root), MPLBACKEND="Agg")
-    done = subprocess.run(["bash", "-c", "set -euo pipefail\n" + "\n".join(run)], cwd=tmp_path, env=env,
-                          capture_output=True, text=True, timeout=600)
-    assert done.returncode == 0, f"{page} line {block[0][0]}:\n" + "\n".join(run) + f"\n{done.stdout[-3000:]}\n{done.stderr[-3000:]}"
+    monkeypatch.chdir(tmp_path)
+    for kind, step in steps(run):
+        if kind == "orchestrator":  # in this process: the same main() the command line calls, without a start-up
+            from orchestrator.cli import main
+
+            code = main(shlex.split(step)[3:])
+            assert code == 0, f"{page} line {block[0][0]}: `{step}` exited {code}\n{capsys.readouterr().err[-3000:]}"
+            continue
+        done = subprocess.run(["bash", "-c", "set -euo pipefail\n" + step], cwd=tmp_path, env=env,
+                              capture_output=True, text=True, timeout=600)
+        assert done.returncode == 0, f"{page} line {block[0][0]}:\n{step}\n{done.stdout[-3000:]}\n{done.stderr[-3000:]}"
