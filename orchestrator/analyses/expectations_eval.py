@@ -6,7 +6,8 @@ push windows and the estimate windows between faults come from the run's scenari
 (:class:`~.scenario_facts.Run` over its :func:`~.scenario_facts.scenario_values`), never from constants.
 
 An expectation needs the run to reach a time (the end of its window, the last fault plus its bound); a
-run stopped before it (``--stop-time``, ``report --quick``) marks it not evaluated (``met`` None).
+run stopped before it (``--stop-time``, ``report --quick``) marks it not evaluated (``met`` None), and so does
+an estimate window the run's fault schedule does not have (faults removed with ``--set``).
 
 Metric definitions (the project's claims, written once in the shipped scenarios' ``[expect]``):
 
@@ -179,7 +180,8 @@ class _EstimateRms(_Check):
             if e.windows is not None:
                 missing = [w for w in e.windows if w >= len(wins)]
                 if missing:
-                    self.missing = f"the scenario has estimate windows 0..{len(wins) - 1}, not {missing[0]}"
+                    self.missing = (f"the run's fault schedule gives estimate windows 0..{len(wins) - 1}, not "
+                                    f"{missing[0]} (were its faults changed?)")
                 wins = [wins[w] for w in e.windows if w < len(wins)]
         self.wins = [(a, z, Rms(a, z)) for a, z, _ in wins if a < z]
         self.needs = max([n for _, _, n in wins] or [0.0])
@@ -192,7 +194,7 @@ class _EstimateRms(_Check):
 
     def result(self) -> tuple:
         if getattr(self, "missing", None):
-            return None, f"could not evaluate: {self.missing}", False
+            return None, f"not evaluated: {self.missing}", None
         b = self.e.bound
         vals = [r.value for _, _, r in self.wins]
         text = ", ".join(f"{b.show(v)} over [{a:g}, {z:g}) s" for (a, z, _), v in zip(self.wins, vals))
@@ -209,7 +211,7 @@ class _Detection(_Check):
     def result(self) -> tuple:
         b = self.e.bound
         if not self.faults:
-            return None, "the scenario has no fault", False
+            return None, "not evaluated: the run's fault schedule has no fault (were its faults changed?)", None
         recorded = self.metrics.get("faults", [])
         delays = []
         for f in self.faults:  # the metrics' fault of the same signal within two steps of the scheduled time
@@ -316,7 +318,7 @@ class _Convergence(_Check):
     def result(self) -> tuple:
         b = self.e.bound
         if not self.wins:
-            return None, f"the scenario has no fault of {self.truth}", False
+            return None, f"not evaluated: the run's fault schedule has no fault of {self.truth}", None
         vals = [0.0 if last is None else (None if nxt is None else nxt - a) for a, _, last, nxt in self.wins]
         text = ", ".join("never" if v is None else b.show(v) for v in vals)
         text = (f"{self.est} within {self.e.within.text} of {self.truth} {text} after the faults at "

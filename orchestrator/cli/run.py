@@ -1,17 +1,22 @@
 """``run``, ``demo``, ``plot``, ``metrics`` and ``export``: co-simulate a scenario or an SSP archive and look at the results.
 
-``run`` refuses a folder that holds results unless ``--overwrite`` (which
-removes them first), and writes ``summary.json`` before it loads anything, so
-that whatever stops it -- a bad input, a failing FMU, Ctrl-C at any moment --
-the summary ends ``completed``, ``failed`` or ``interrupted``.
+``run`` locks its folder (one run at a time), refuses a folder that holds
+results unless ``--overwrite`` (which removes them first), and writes
+``summary.json`` before it loads anything, so that whatever stops it -- a bad
+input, a failing FMU, Ctrl-C, SIGTERM or SIGHUP at any moment -- the summary
+ends ``completed``, ``failed`` or ``interrupted``. From the command line the
+supervisor (:mod:`orchestrator.engine.supervisor`) does the first three and
+runs :func:`run` in its child (``--supervised-by``); an FMU that crashes or
+hangs there still ends the summary.
 """
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
-from ..errors import Interrupted, ScenarioError
+from ..errors import Interrupted, OutputError, ScenarioError
 
 ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_SCENARIO = ROOT / "scenarios" / "maccepa_fig5.toml"
@@ -79,41 +84,51 @@ def _recorded(scenario, args):
     return scenario
 
 
-def default_out(args) -> None:
-    """``--out`` defaults to runs/<name of the scenario, system or FMU>, as for ``demo``."""
+def check_out(args) -> None:
+    """``args.out`` as a :class:`~pathlib.Path`: runs/<name of the scenario, system or FMU> when not given, as for
+    ``demo``; an empty ``--out`` (an unset ``$OUT``) is an :class:`OutputError`."""
     if getattr(args, "out", None) is None:
         args.out = Path("runs") / Path(args.scenario).stem
+    elif not str(args.out).strip():
+        raise OutputError("--out '': the results folder is empty (an unset shell variable?); give a folder, "
+                          "e.g. --out runs/fig5, or leave --out out for runs/<name>")
+    args.out = Path(args.out)
 
 
 def run(args) -> int:
-    from ..engine.run_folder import end_summary, refuse_earlier_results, start_summary
+    from ..early_interrupt import reason
+    from ..engine.run_folder import end_summary, lock_folder, refuse_earlier_results, start_summary
 
-    default_out(args)
-    refuse_earlier_results(args.out, getattr(args, "overwrite", False))
-    start_summary(args.out, args.scenario)
+    check_out(args)
+    supervised = getattr(args, "supervised_by", None) is not None  # the supervisor locked, checked, started
+    lock = None if supervised else lock_folder(args.out)
     try:
-        return _run(args)
-    except KeyboardInterrupt:
-        summary = end_summary(args.out, "interrupted", "interrupted by the user (Ctrl-C)", "Interrupted")
-        raise Interrupted(interrupted_message(args.out, summary)) from None
-    except BaseException as exc:
-        status = "interrupted" if isinstance(exc, Interrupted) else "failed"
-        end_summary(args.out, status, str(exc), type(exc).__name__)
-        if getattr(args, "junit", None) is not None and not isinstance(exc, KeyboardInterrupt):
-            _junit_of_failed_run(args, exc)
-        raise
+        if not supervised:
+            refuse_earlier_results(args.out, getattr(args, "overwrite", False))
+            start_summary(args.out, args.scenario)
+        if getattr(args, "no_supervisor", False):
+            print("note: --no-supervisor: the run is not supervised; if an FMU crashes or exits, the summary stays "
+                  "\"running\", and --call-timeout is not applied", file=sys.stderr)
+        try:
+            return _run(args)
+        except KeyboardInterrupt:
+            summary = end_summary(args.out, "interrupted", reason(), "Interrupted")
+            raise Interrupted(interrupted_message(args.out, summary)) from None
+        except BaseException as exc:
+            if Path(args.scenario).suffix.lower() == ".ssp":
+                from ..system.ssp_archive import name_archive
 
+                name_archive(exc)  # the .ssp and its entry, not the temporary folder it was extracted to
+            status = "interrupted" if isinstance(exc, Interrupted) else "failed"
+            end_summary(args.out, status, str(exc), type(exc).__name__)
+            if getattr(args, "junit", None) is not None:
+                from ..analyses.junit import write_failed_run
 
-def _junit_of_failed_run(args, exc) -> None:
-    """``--junit``: one error case ``scenario::run`` saying why the run did not complete (best effort)."""
-    from ..analyses.junit import Case, Suite, write_junit
-
-    stem = Path(args.scenario).stem
-    try:
-        write_junit(args.junit, [Suite(stem, [Case(f"{stem}::run", "error", f"the run failed: {exc}; run folder "
-                                                                            f"{args.out}")])])
-    except Exception:  # the run's own error is the one to report
-        pass
+                write_failed_run(args.junit, args.scenario, str(exc), args.out)
+            raise
+    finally:
+        if lock is not None:
+            os.close(lock)
 
 
 def interrupted_message(out, summary) -> str:
@@ -121,7 +136,10 @@ def interrupted_message(out, summary) -> str:
     if summary is not None and summary.get("status") == "completed":
         return (f"interrupted after the run completed; its results are in {summary.get('results')} "
                 f"(metrics.json or the figure may be missing: python -m orchestrator metrics {out})")
-    return f"interrupted before the first step; nothing was simulated (summary in {Path(out) / 'summary.json'})"
+    from ..early_interrupt import signal_name
+
+    by = "" if signal_name() == "Ctrl-C" else f" ({signal_name()})"
+    return f"interrupted{by} before the first step; nothing was simulated (summary in {Path(out) / 'summary.json'})"
 
 
 def _run(args) -> int:
@@ -142,6 +160,7 @@ def _run(args) -> int:
     for kind, text in master.notes:  # assumed and converted units, ignored connectors, overrides: once, here
         print(f"{kind}: {text}", file=sys.stderr)
     warn_if_unstable(master)
+    warn_if_too_large(master, args.out)
     from ..analyses.event_windows import warn_missed_events
 
     warn_missed_events(master, lambda line: print(f"warning: {line}", file=sys.stderr))
@@ -212,25 +231,70 @@ def check_expectations(expectations, master, out, name: str, junit=None, wall: f
     return 1 if missed else 0
 
 
+#: bytes per recorded value: a CSV cell (``repr`` of a double and its comma, about 15 measured on Fig. 5: 20 kept
+#: for margin) and an Arrow value (8 bytes, a Boolean 1: 8 kept)
+BYTES_PER_VALUE = {"csv": 20, "arrow": 8}
+
+
+def _size(n: float) -> str:
+    for unit in ("bytes", "kB", "MB", "GB", "TB", "PB"):
+        if n < 1000 or unit == "PB":
+            return f"{n:.3g} {unit}"
+        n /= 1000
+    return ""
+
+
+def warn_if_too_large(master, out) -> None:
+    """A warning line when the run's estimated results file is larger than the free space in ``out``."""
+    import shutil
+
+    sc = master.scenario
+    rows = sc.n_steps // sc.record_every + 1
+    estimate = rows * (len(master.recorded) + 1) * BYTES_PER_VALUE.get(sc.record_format, 20)
+    try:
+        free = shutil.disk_usage(out).free
+    except OSError:
+        return
+    if estimate > free:
+        print(f"warning: --out {out}: this run's results are estimated at {_size(estimate)} ({rows:,} rows of "
+              f"{len(master.recorded) + 1} columns), more than the {_size(free)} free there; shorten the run "
+              "(--stop-time), record fewer outputs (record = [...]) or every N steps (--record-every), or free space",
+              file=sys.stderr)
+
+
 def warn_if_unstable(master) -> None:
+    """The sampled-data stability check's warning; parameters it cannot be computed for (a subnormal inertia, say)
+    are said in one warning line, and the run goes on (the FMUs check their own parameters)."""
+    import numpy as np
+
     from ..analyses.stability_check import check_scenario
 
-    report = check_scenario(master)
+    try:
+        with np.errstate(all="ignore"):
+            report = check_scenario(master)
+    except (np.linalg.LinAlgError, ArithmeticError, ValueError) as exc:
+        print(f"warning: {master.scenario.path}: the stability check cannot be computed for these parameters "
+              f"({exc}); check the values given (--set, [parameters])", file=sys.stderr)
+        return
     if report is not None and not report.stable:
         print(f"warning: {report.summary_line()}", file=sys.stderr)
 
 
 def plot(args) -> int:
     from ..analyses.plotting import plot_run
+    from ..engine.results_io import readable
 
-    print(plot_run(args.dir, args.output))
+    with readable(args.dir):
+        print(plot_run(args.dir, args.output))
     return 0
 
 
 def metrics(args) -> int:
     from ..analyses.run_metrics import summary_line, write_metrics
+    from ..engine.results_io import readable
 
-    path = write_metrics(args.dir)
+    with readable(args.dir):
+        path = write_metrics(args.dir)
     print(f"metrics: {summary_line(path)}; {path}")
     return 0
 
