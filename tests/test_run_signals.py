@@ -196,7 +196,7 @@ def test_help_shows_the_exit_codes(root, capsys, argv):
         main(argv)
     assert exit_.value.code == 0
     assert EXIT_CODES in capsys.readouterr().out
-    table = (root / "docs" / "errors.md").read_text().split("## Exit codes", 1)[1].split("\n## ", 1)[0]
+    table = (root / "docs" / "reference" / "errors.md").read_text().split("## Exit codes", 1)[1].split("\n## ", 1)[0]
     documented = re.findall(r"^\| ([\d, ]+) \|", table, flags=re.M)
     assert documented == ["0", "1", "2", "130", "143, 129"]
     assert [line.split()[0].rstrip(",") for line in EXIT_CODES.splitlines()[1:]] == ["0", "1", "2", "130", "143"]
