@@ -190,8 +190,8 @@ def build_one(spec, out_dir: Path, fmi: int = 2) -> Path:
 def _install_python_host(name: str, path: Path) -> None:
     """Replace pythonfmu's linux64 (pythonfmu3's x86_64-linux) binary of ``path`` by the project's binary of the
     FMU's FMI version (kept where there is no C compiler)."""
-    from build_native import find_compiler
-    from build_python_host import PythonHostError, fmi_version, host_binary, install
+    from fmu_build.native import find_compiler
+    from fmu_build.python_host import PythonHostError, fmi_version, host_binary, install
 
     try:
         install(path, host_binary(find_compiler(), fmi=fmi_version(path)))
@@ -213,7 +213,7 @@ def build(out_dir: Path = DEFAULT_OUT, only=None, quiet: bool = False, q: int = 
         raise BuildError(f"--q {q}: the +SPEA needs q >= 2 units (one rigid, at least one elastic)")
     if fmi not in (2, 3):
         raise BuildError(f"--fmi {fmi}: the project builds FMI 2 and FMI 3 FMUs (--fmi 2 or --fmi 3)")
-    from build_native import NATIVE_FMUS, NativeBuildError, build_native
+    from fmu_build.native import NATIVE_FMUS, NativeBuildError, build_native
 
     specs = fmu_specs(int(q))
     names = [s.name for s in specs] + list(NATIVE_FMUS)
@@ -224,8 +224,8 @@ def build(out_dir: Path = DEFAULT_OUT, only=None, quiet: bool = False, q: int = 
         specs = [s for s in specs if s.name in only]
     paths = []
     if specs and not quiet and fmi == 2:
-        from build_native import find_compiler
-        from build_python_host import status
+        from fmu_build.native import find_compiler
+        from fmu_build.python_host import status
 
         note = status(find_compiler())
         if note:

@@ -51,8 +51,8 @@ def trivial_plant(out_dir: Path) -> Path:
     from pythonfmu.builder import FmuBuilder
 
     from benchmarks.trivial import _SCRIPT, _ports
-    from build_native import find_compiler
-    from build_python_host import host_binary, install
+    from fmu_build.native import find_compiler
+    from fmu_build.python_host import host_binary, install
 
     inputs, outputs, feedthrough = _ports(out_dir / "plant_maccepa.fmu")
     script = out_dir / "trivial_plant_maccepa.py"
@@ -163,8 +163,8 @@ def probe_pair(out_dir: Path) -> tuple:
     """The pythonfmu3 probe FMU twice: (pythonfmu3's binary, ours)."""
     from pythonfmu3.builder import FmuBuilder
 
-    from build_native import find_compiler
-    from build_python_host import host_binary, install
+    from fmu_build.native import find_compiler
+    from fmu_build.python_host import host_binary, install
 
     try:
         fmu = Path(FmuBuilder.build_FMU(ROOT / "tests" / "pyfmu3" / "sftc_probe3.py", dest=out_dir))

@@ -77,8 +77,8 @@ def build_trivial_system(system: str, fmu_dir: Path, out_dir: Path | None = None
     """
     from pythonfmu.builder import FmuBuilder
 
-    from build_native import find_compiler
-    from build_python_host import host_binary, install
+    from fmu_build.native import find_compiler
+    from fmu_build.python_host import host_binary, install
     from orchestrator.system.ssd_writer import write_ssd
     from orchestrator.system.systems import SYSTEMS
 

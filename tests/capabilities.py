@@ -113,7 +113,7 @@ def require_libpython():
     __tracebackhide__ = True
     import sys
 
-    from build_python_host import shared_libpython
+    from fmu_build.python_host import shared_libpython
 
     if shared_libpython() is None:
         minor = f"{sys.version_info.major}.{sys.version_info.minor}"

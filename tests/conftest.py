@@ -69,7 +69,7 @@ def results_table(path):
 def built_fmus3(built_fmus):
     """Build the FMI 3.0 FMUs into build/fmus3 once (after the FMI 2.0 ones the systems name); {name: path}."""
     import build_fmus
-    from build_native import find_compiler
+    from fmu_build.native import find_compiler
 
     if find_compiler() is None:
         capabilities.require("cc", "no C compiler: the native FMUs (the FMI 3.0 builds) are not built")
@@ -153,7 +153,7 @@ def _c_fixture(tmp_path_factory, model: str, source: str, fmi: int):
 
     import fmpy
 
-    from build_native import find_compiler, fmi2_header_dir
+    from fmu_build.native import find_compiler, fmi2_header_dir
 
     cc = find_compiler()
     if cc is None:
@@ -193,7 +193,7 @@ def host3(tmp_path_factory):
     """tests/c_host/fmi3_host.c, the plain C FMI 3.0 host, compiled once (warnings are errors)."""
     import subprocess
 
-    from build_native import find_compiler, fmi2_header_dir
+    from fmu_build.native import find_compiler, fmi2_header_dir
 
     cc = find_compiler()
     if cc is None:

@@ -63,7 +63,7 @@ def python_fmus_carry_our_binary(built_fmus) -> bool:
 
 
 def _compile(tmp_path_factory, name: str) -> Path:
-    from build_native import find_compiler, fmi2_header_dir
+    from fmu_build.native import find_compiler, fmi2_header_dir
 
     cc = find_compiler()
     if cc is None:
@@ -160,8 +160,8 @@ def test_fmu_loads_and_steps_in_the_c_host(host, built_fmus, tmp_path, name):
 
 
 def test_python_fmus_ship_our_binary_and_keep_pythonfmus_win64_one(built_fmus, python_host):
-    from build_native import find_compiler
-    from build_python_host import build_python, host_binary, shared_libpython
+    from fmu_build.native import find_compiler
+    from fmu_build.python_host import build_python, host_binary, shared_libpython
 
     ours = host_binary(find_compiler()).read_bytes()
     for name in CASES:
@@ -178,8 +178,8 @@ def test_python_fmus_ship_our_binary_and_keep_pythonfmus_win64_one(built_fmus, p
 
 def test_the_binary_compiles_without_warnings(tmp_path):
     """C99, -Wall -Wextra -pedantic as errors, against the FMI headers fmpy ships, with no Python headers."""
-    from build_native import find_compiler
-    from build_python_host import compile_binary
+    from fmu_build.native import find_compiler
+    from fmu_build.python_host import compile_binary
 
     cc = find_compiler()
     if cc is None:
@@ -353,7 +353,7 @@ def test_without_a_compiler_the_fmus_keep_pythonfmus_binary_and_the_build_says_w
     import pythonfmu
 
     import build_fmus
-    import build_native
+    from fmu_build import native as build_native
 
     monkeypatch.setattr(build_native, "find_compiler", lambda: None)
     (fmu,) = build_fmus.build(tmp_path, only=["plant_maccepa"])
@@ -367,7 +367,7 @@ def test_without_a_compiler_the_fmus_keep_pythonfmus_binary_and_the_build_says_w
 
 
 def test_a_python_without_a_shared_libpython_is_told_what_to_install(monkeypatch):
-    import build_python_host
+    from fmu_build import python_host as build_python_host
 
     monkeypatch.setattr(build_python_host, "shared_libpython", lambda: None)
     note = build_python_host.status("cc")

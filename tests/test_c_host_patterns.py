@@ -24,7 +24,7 @@ FMUS = [pytest.param(name, fmi, id=f"{name}-fmi{fmi}", marks=() if name.endswith
 @pytest.fixture(scope="module")
 def hosts(tmp_path_factory, built_fmus, built_fmus3):
     """{FMI version: the compiled pattern_host} (warnings are errors); the FMUs of each version."""
-    from build_native import find_compiler, fmi2_header_dir
+    from fmu_build.native import find_compiler, fmi2_header_dir
 
     from conftest import ROOT
 

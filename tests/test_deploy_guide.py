@@ -58,7 +58,7 @@ def test_deploy_guide_program_computes_the_python_fmus_tau_i(root, built_fmus, t
     of 1 ms: every (t, tau_i) it prints equals the Python FMU's bit for bit (the native controller is
     bit-identical to it, tests/test_native_components.py), and tau_i moves (3.37 N m at t = 0, then up, as the
     ramp in the reference and the falling P_hat, k_s_hat ask)."""
-    from build_native import find_compiler
+    from fmu_build.native import find_compiler
     from capabilities import require
 
     if find_compiler() is None or "controller_maccepa_c" not in built_fmus:

@@ -44,7 +44,7 @@ SPEA = {"plant": "plant_spea_c", "observer_1": "observer_spea_unit_c", "observer
 def builds(built_fmus, built_fmus3):
     """``{2: {name: path}, 3: {name: path}}``: every native FMU built for FMI 2.0 (build/fmus) and for FMI 3.0
     (build/fmus3), the session's builds."""
-    from build_native import NATIVE_FMUS
+    from fmu_build.native import NATIVE_FMUS
 
     out = {fmi: {n: paths[n] for n in NATIVE_FMUS if n in paths} for fmi, paths in ((2, built_fmus), (3, built_fmus3))}
     for fmi in (2, 3):
@@ -228,7 +228,7 @@ def test_a_refused_fmi3_initialisation_names_the_fmi3_function_and_the_fmus_reas
 
 
 def test_a_fmi3_fmu_rebuilt_from_its_sources_runs_the_same(builds, tmp_path):
-    from build_native import rebuild_from_sources
+    from fmu_build.native import rebuild_from_sources
 
     rebuilt = rebuild_from_sources(builds[3]["controller_maccepa_c"], tmp_path / "controller_maccepa_c.fmu")
     assert validate_fmu(str(rebuilt)) == []

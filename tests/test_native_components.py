@@ -74,7 +74,7 @@ def runs():
 
 def test_generated_interface_files_are_current():
     """fmus/<name>/modelDescription.xml and <name>_variables.h are what native_interface.py writes today."""
-    from native_interface import generate
+    from fmu_build.interface import generate
 
     assert generate(check=True) == []
 

@@ -243,7 +243,7 @@ def test_closed_loop_without_noise_is_the_same_loop(plants, root, tmp_path):
 
 def test_native_fmu_recompiles_from_its_sources(plants, tmp_path):
     """sources/ alone (C file, FMI headers, model_guid.h) rebuild a binary that computes the same response."""
-    from build_native import rebuild_from_sources
+    from fmu_build.native import rebuild_from_sources
 
     _, native = plants
     rebuilt = rebuild_from_sources(native, tmp_path / "plant_maccepa_c.fmu")

@@ -238,7 +238,7 @@ def test_prefixed_native_fmus_link_into_one_program(built_fmus, compiler, standa
                                   "observer_maccepa_c"])
 def test_sources_rebuild_the_fmu(built_fmus, compiler, name, tmp_path):
     """build_native.rebuild_from_sources (unzip, cc sources/<name>.c, zip) gives an FMU with the same outputs."""
-    from build_native import rebuild_from_sources
+    from fmu_build.native import rebuild_from_sources
 
     rebuilt = rebuild_from_sources(built_fmus[name], tmp_path / f"{name}.fmu")
     assert fmpy_run(rebuilt, *RUN[name]) == fmpy_run(built_fmus[name], *RUN[name])

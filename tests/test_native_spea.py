@@ -239,7 +239,7 @@ def test_bad_parameter_through_the_master_with_the_swap(plants, root, tmp_path):
 def test_other_unit_counts_are_refused_at_build_time(plants, tmp_path, capsys):
     """plant_spea_c (and the +SPEA controller and scenario) are q = 3: --q 4 skips them with a message, or refuses
     one asked for by name."""
-    import build_native
+    from fmu_build import native as build_native
 
     with pytest.raises(build_native.NativeBuildError, match=r"--q 4: plant_spea_c is the \+SPEA with q = 3 units .*"
                                                              r"build it with --q 3, or run q = 4 with the Python plant_spea"):
@@ -256,7 +256,7 @@ def test_other_unit_counts_are_refused_at_build_time(plants, tmp_path, capsys):
 
 def test_native_spea_recompiles_from_its_sources(plants, tmp_path):
     """sources/ alone (C file, python_random.h, FMI headers, model_guid.h) rebuild a binary with the same response."""
-    from build_native import rebuild_from_sources
+    from fmu_build.native import rebuild_from_sources
 
     _, native = plants
     rebuilt = rebuild_from_sources(native, tmp_path / "plant_spea_c.fmu")

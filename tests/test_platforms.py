@@ -61,7 +61,7 @@ def machine(data: bytes):
 
 def installed(fmi: int) -> list:
     """The folders of ``all`` whose compiler this machine has."""
-    from build_native import PLATFORMS, platform_compiler
+    from fmu_build.native import PLATFORMS, platform_compiler
 
     return [f for f in PLATFORMS[fmi] if platform_compiler(f, fmi)[0] is not None]
 
@@ -75,7 +75,7 @@ def build(out, fmi: int, platforms, only=None):
 
 @pytest.mark.parametrize("fmi", [2, 3])
 def test_each_native_fmu_holds_the_platform_folders_its_build_was_asked_for(request, tmp_path, fmi):
-    from build_native import find_compiler, platforms_for
+    from fmu_build.native import find_compiler, platforms_for
 
     if find_compiler() is None:
         require("cc", "no C compiler: no native FMU is built")
@@ -98,7 +98,7 @@ def test_an_unknown_platform_is_refused_with_the_known_ones(tmp_path, capsys, mo
     """An FMI 2.0 build asked for aarch64-linux: exit 2 with the known folders, nothing built. A known platform
     whose cross compiler is missing: skipped with the package to install, the others built."""
     import build_fmus
-    import build_native
+    from fmu_build import native as build_native
 
     assert build_fmus.main(["--platforms", "aarch64-linux", "--only", "plant_spea_c", "--out", str(tmp_path)]) == 2
     assert capsys.readouterr().err == ("build_fmus.py: error: --platforms aarch64-linux: the FMI 2.0 native FMUs are "
@@ -124,7 +124,7 @@ def _tools(*names):
 @pytest.fixture(scope="module")
 def cross_fmus(tmp_path_factory):
     """Every native FMU built for all platforms, FMI 2.0 and 3.0: {fmi: {name: path}}."""
-    from build_native import find_compiler
+    from fmu_build.native import find_compiler
 
     if find_compiler() is None:
         require("cc", "no C compiler: no native FMU is built")
@@ -133,7 +133,7 @@ def cross_fmus(tmp_path_factory):
 
 
 def _host(tmp_path_factory, compiler: str, fmi: int, name: str, *flags) -> str:
-    from build_native import fmi2_header_dir
+    from fmu_build.native import fmi2_header_dir
 
     from conftest import ROOT
 

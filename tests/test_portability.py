@@ -258,7 +258,7 @@ print(json.dumps(out))
 def test_two_versions_of_one_fmu_each_run_their_own_code_in_one_process(built_fmus, root, tmp_path):
     """plant_maccepa built from a copy of the sources with another default mu_v, loaded after ours in one process."""
     copy = tmp_path / "v2"
-    for item in ("sftc_core", "sftc_fmu", "fmus", *(p.name for p in root.glob("*.py"))):  # the build scripts
+    for item in ("sftc_core", "sftc_fmu", "fmus", "fmu_build", *(p.name for p in root.glob("*.py"))):  # the build code
         (shutil.copytree if (root / item).is_dir() else shutil.copy)(root / item, copy / item)
     maccepa = copy / "sftc_core" / "maccepa.py"
     text = maccepa.read_text()

@@ -32,7 +32,7 @@ VR = {"u": 1, "n": 2, "enable": 3, "gain": 4, "stop_at": 5, "label": 6, "y": 7, 
 
 @pytest.fixture(scope="module")
 def compiler():
-    from build_native import find_compiler
+    from fmu_build.native import find_compiler
 
     cc = find_compiler()
     if cc is None:
@@ -45,7 +45,7 @@ def probe(tmp_path_factory, compiler):
     """{"ours": FMU with our binary, "theirs": the same FMU with pythonfmu3's binary}."""
     from pythonfmu3.builder import FmuBuilder
 
-    from build_python_host import host_binary, install
+    from fmu_build.python_host import host_binary, install
 
     require_libpython()
     out = tmp_path_factory.mktemp("probe3")
@@ -65,8 +65,8 @@ def test_the_fmi3_binary_compiles_without_warnings_and_exports_every_fmi3_functi
     """C99, -Wall -Wextra -pedantic as errors; every function type of fmi3FunctionTypes.h is an exported symbol."""
     import re
 
-    from build_native import fmi2_header_dir
-    from build_python_host import compile_binary
+    from fmu_build.native import fmi2_header_dir
+    from fmu_build.python_host import compile_binary
 
     lib = compile_binary(tmp_path / "python_host3.so", compiler, extra_flags=("-Werror",), fmi=3)
     header = (fmi2_header_dir() / "fmi3FunctionTypes.h").read_text()
@@ -78,7 +78,7 @@ def test_the_fmi3_binary_compiles_without_warnings_and_exports_every_fmi3_functi
 
 
 def test_install_puts_our_binary_where_pythonfmu3_put_its_own(probe, compiler):
-    from build_python_host import PythonHostError, build_python, host_binary, install
+    from fmu_build.python_host import PythonHostError, build_python, host_binary, install
 
     with zipfile.ZipFile(probe["ours"]) as zf:
         assert zf.read("binaries/x86_64-linux/SftcProbe3.so") == host_binary(compiler, fmi=3).read_bytes()

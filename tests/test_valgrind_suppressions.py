@@ -23,7 +23,7 @@ SOURCE = HERE / "c_host" / "python_uninit.c"
 def unnamed_cpython_hint() -> str:
     """Why valgrind may report CPython's own errors here: "" when this Python's shared libpython keeps its symbol
     table (the suppressions name CPython's functions), else a line that says so and what to do."""
-    from build_python_host import shared_libpython
+    from fmu_build.python_host import shared_libpython
 
     library = shared_libpython()
     if library is None or b"\0.symtab\0" in library.read_bytes():
@@ -35,8 +35,8 @@ def unnamed_cpython_hint() -> str:
 
 
 def test_uninitialised_memory_passed_into_python_is_reported_through_the_suppressions(valgrind, tmp_path):
-    from build_native import find_compiler
-    from build_python_host import shared_libpython
+    from fmu_build.native import find_compiler
+    from fmu_build.python_host import shared_libpython
 
     cc = find_compiler()
     if cc is None:

@@ -56,7 +56,7 @@ def _units_of(component) -> int | None:
 
 def _native_q_note(fmu, component) -> str:
     """For one of the project's native +SPEA FMUs, written for one q, in a system of another q: why it cannot fit."""
-    from build_native import NATIVE_SPEA_UNITS
+    from fmu_build.native import NATIVE_SPEA_UNITS
 
     cosim = getattr(fmu.md, "coSimulation", None)
     ident = getattr(cosim, "modelIdentifier", None)

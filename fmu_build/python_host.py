@@ -38,7 +38,7 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent
+ROOT = Path(__file__).resolve().parents[1]
 SOURCE_DIR = ROOT / "fmus" / "python_host"
 #: the sources of each FMI version's binary (the first three are shared)
 SOURCES = {2: ("python_runtime.c", "slave.c", "values.c", "fmi2_python.c"),
@@ -138,7 +138,7 @@ def _digest(compiler: str, fmi: int) -> str:
 def compile_binary(out: Path, compiler: str, extra_flags=(), fmi: int = 2) -> Path:
     """Compile the FMI ``fmi`` binary (``SOURCES[fmi]``) into the shared library ``out``; raise
     :class:`PythonHostError` on failure. The FMI headers are fmpy's (``build_native.fmi2_header_dir``)."""
-    from build_native import fmi2_header_dir
+    from fmu_build.native import fmi2_header_dir
 
     cmd = [compiler, *FLAGS, *extra_flags, f"-I{SOURCE_DIR}", f"-I{fmi2_header_dir()}",
            *(str(SOURCE_DIR / s) for s in SOURCES[fmi]), "-o", str(out), *LIBS]

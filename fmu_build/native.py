@@ -47,7 +47,7 @@ import uuid
 import zipfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent
+ROOT = Path(__file__).resolve().parents[1]
 #: native components whose interface native_interface.py generates from a Python FMU: identifier ->
 #: (the Python FMU, the per-unit port groups of a +SPEA component)
 GENERATED = {
@@ -190,7 +190,7 @@ def build_one_native(name: str, out_dir: Path, compiler, fmi: int = 2) -> Path:
     source = source_file.read_text(encoding="utf-8")
     template = template_file.read_text(encoding="utf-8")
     if fmi == 3:
-        from fmi3_description import Fmi3DescriptionError, fmi3_model_description
+        from fmu_build.fmi3_description import Fmi3DescriptionError, fmi3_model_description
 
         try:
             template = fmi3_model_description(template, name, f"FMI 3.0 description of {name}, written by build_native.py "
