@@ -6,7 +6,7 @@ its folder) and a ``modelDescription.xml`` template whose ``{GUID}`` is replaced
 by a hash of these files (the same GUID is compiled into the binary, which
 checks it in ``fmi2Instantiate``). The plants' templates are written by hand;
 those of the controllers and scenarios (:data:`GENERATED`), with their
-``<name>_variables.h``, by ``native_interface.py`` from the Python FMU each
+``<name>_variables.h``, by ``fmu_build/interface.py`` from the Python FMU each
 reimplements. ``plant_spea_c``, ``controller_spea_c`` and ``scenario_spea_c``
 are the +SPEA with q = 3 units, as the Python FMUs are by default: a build for
 another q (``build_fmus.py --q 4``) skips them with a message. The system C
@@ -25,7 +25,7 @@ the native FMUs are skipped with a message.
 (into ``build/fmus3/``, the same file names): compiled with ``-DSFTC_FMI3``
 (``fmus/native_common/fmi3_plumbing.h`` forwards the fmi3* functions to the
 model's fmi2* ones, which are then internal), the model description written by
-``fmi3_description.py`` from the FMI 2.0 one, the FMI 2.0 and 3.0 headers and a
+``fmu_build/fmi3_description.py`` from the FMI 2.0 one, the FMI 2.0 and 3.0 headers and a
 ``buildDescription.xml`` in ``sources/`` (recompile with ``-DSFTC_FMI3``).
 
 ``build_fmus.py --platforms ...`` puts binaries for more platforms into each native FMU
@@ -48,7 +48,7 @@ import zipfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-#: native components whose interface native_interface.py generates from a Python FMU: identifier ->
+#: native components whose interface fmu_build/interface.py generates from a Python FMU: identifier ->
 #: (the Python FMU, the per-unit port groups of a +SPEA component)
 GENERATED = {
     "controller_maccepa_c": ("controller_maccepa", ()),
@@ -193,7 +193,7 @@ def build_one_native(name: str, out_dir: Path, compiler, fmi: int = 2) -> Path:
         from fmu_build.fmi3_description import Fmi3DescriptionError, fmi3_model_description
 
         try:
-            template = fmi3_model_description(template, name, f"FMI 3.0 description of {name}, written by build_native.py "
+            template = fmi3_model_description(template, name, f"FMI 3.0 description of {name}, written by fmu_build/native.py "
                                               f"from fmus/{name}/modelDescription.xml (FMI 2.0)")
         except Fmi3DescriptionError as exc:
             raise NativeBuildError(str(exc)) from None

@@ -100,3 +100,11 @@ def test_docs_site_builds_with_warnings_as_errors(root, tmp_path):
                           cwd=root, env=env, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stdout + done.stderr
     assert (tmp_path / "site" / "reference" / "cli" / "index.html").is_file()
+
+
+def test_the_top_level_holds_no_python_module_but_build_fmus(root):
+    """The layout shows the architecture: the build code is the package fmu_build/, and its entry point
+    build_fmus.py is the one Python module at the top of the repository."""
+    assert sorted(p.name for p in root.glob("*.py")) == ["build_fmus.py"]
+    assert {"native.py", "python_host.py", "interface.py", "fmi3_description.py"} <= \
+        {p.name for p in (root / "fmu_build").glob("*.py")}

@@ -11,7 +11,7 @@ assert equality (stricter than the 1e-9 relative agreement, absolute floor
 * interface: the same model name and, variable for variable, name, value
   reference, type, causality, variability, unit, start, range and description,
   the same UnitDefinitions and ModelStructure as the built Python FMU; the
-  committed generated files (native_interface.py) are current; fmpy's
+  committed generated files (fmu_build/interface.py) are current; fmpy's
   validator and ``check-fmu`` find nothing;
 * controllers: for the inputs the controller read in the first 20 s of the
   in-process Fig. 5 / Fig. 8 run (recorded_run; the Python block fed them
@@ -73,7 +73,7 @@ def runs():
 
 
 def test_generated_interface_files_are_current():
-    """fmus/<name>/modelDescription.xml and <name>_variables.h are what native_interface.py writes today."""
+    """fmus/<name>/modelDescription.xml and <name>_variables.h are what fmu_build/interface.py writes today."""
     from fmu_build.interface import generate
 
     assert generate(check=True) == []

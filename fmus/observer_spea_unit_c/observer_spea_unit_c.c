@@ -41,7 +41,7 @@
 #include "fmi2Functions.h"
 
 #ifndef MODEL_GUID
-#include "model_guid.h" /* the FMU's sources/ hold it; build_native.py passes -DMODEL_GUID instead */
+#include "model_guid.h" /* the FMU's sources/ hold it; fmu_build/native.py passes -DMODEL_GUID instead */
 #endif
 #include "observer_spea_unit_c_variables.h"
 

@@ -41,7 +41,7 @@
  * native_common/sftc_state_format.h), this file (FMI 2.0 interface and parameter checks).
  *
  * q is fixed when the FMU is built, as for plant_spea: this file is the q = 3
- * plant (N_ELASTIC = 2 elastic units); build_native.py refuses other q.
+ * plant (N_ELASTIC = 2 elastic units); fmu_build/native.py refuses other q.
  * Bit-identity needs IEEE double arithmetic without contraction to FMA or
  * excess precision: -std=c99 (no -ffast-math) on x86-64 or aarch64.
  */
