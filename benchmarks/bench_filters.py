@@ -9,7 +9,7 @@ Per sample, side by side in one process (the contenders alternate, medians of
   (Cholesky sigma points, ``unscented_transform``, ``np.linalg.inv``, ``fx`` per
   sigma point) against :class:`sftc_core.ukf_pretension.PretensionUKF`, whose
   :class:`~sftc_core.ukf_pretension.ScalarUKF` is the same filter in Python
-  floats -- equal to the rounding of the unscented transform (``tests/test_filters.py``);
+  floats -- equal to the rounding of the unscented transform (``tests/core/test_filters.py``);
 * stiffness EKF (Section 4.4.2): filterpy's stock ``ExtendedKalmanFilter`` with
   Eq. (48) as ``predict_x``, driven directly, against
   :class:`sftc_core.ekf_stiffness.StiffnessEKF` (the same filter with its checks

@@ -4,7 +4,7 @@
 
 ``MaccepaPlant`` and ``SpeaPlant`` (q = 3) step with one hand-optimised RK4
 each, pinned bit for bit to the readable form (``derivatives`` through
-:func:`sftc_core.integrator.rk4`) by ``tests/test_fast_paths.py``. The project
+:func:`sftc_core.integrator.rk4`) by ``tests/core/test_fast_paths.py``. The project
 keeps such a variant only where it saves at least 10 % of a co-simulation step.
 For Fig. 5 and Fig. 8, in one process with the contenders alternating
 (medians of ``--repeats``):

@@ -199,7 +199,7 @@ class MaccepaPlant:
     ``optimised`` (default True) steps with :meth:`_optimised_step`, the hot loop of the
     co-simulation, where Eq. (6) needs no unmodelled friction; False (and the unmodelled
     friction) steps with :func:`integrate`, the readable form. The two are bit-identical
-    (``tests/test_fast_paths.py``); ``benchmarks/bench_plants.py`` measures what the
+    (``tests/core/test_fast_paths.py``); ``benchmarks/bench_plants.py`` measures what the
     optimised form saves per co-simulation step.
     """
 

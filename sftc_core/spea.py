@@ -262,7 +262,7 @@ class SpeaPlant:
 
         One stage function of Eqs. (8), (22)-(32) and the drive loops, every product and sum in the
         order of :func:`derivatives`, and RK4 in the order of :func:`~sftc_core.integrator.rk4`: the
-        result is bit-identical (``tests/test_fast_paths.py``). Kept because it saves more than 10 % of
+        result is bit-identical (``tests/core/test_fast_paths.py``). Kept because it saves more than 10 % of
         a co-simulation step (``benchmarks/bench_plants.py``).
         """
         (r, b_m, k_m, eta, eta_inv, mgl, trig, j_mr, b_mr, r_eta, r_eta_inv, j_i_eta, j_i_inv,

@@ -45,7 +45,7 @@ class ScalarUKF:
     against ~7 us for this class (``benchmarks/bench_filters.py``, side by side,
     ``benchmarks/latest_filters.txt``), nearly all of it array overhead on 1x1
     matrices (Cholesky, ``np.linalg.inv``, ``np.dot``) -- more than a tenth of a
-    MACCEPA co-simulation step. ``tests/test_filters.py`` compares this class
+    MACCEPA co-simulation step. ``tests/core/test_filters.py`` compares this class
     with the stock ``UnscentedKalmanFilter`` on the same inputs.
 
     ``x`` [state unit], ``P`` [unit^2], ``Q``, ``R`` are public attributes, as in

@@ -17,6 +17,11 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
+#: the folders the test modules are grouped in, like the source; some import another group's module's helpers
+GROUPS = ('core', 'fmus', 'engine', 'system', 'interop', 'analyses', 'campaigns', 'reliability', 'paper')
+for _group in GROUPS:
+    if str(Path(__file__).resolve().parent / _group) not in sys.path:
+        sys.path.append(str(Path(__file__).resolve().parent / _group))
 
 pytest.register_assert_rewrite("capabilities")  # before its import here: it is also a plugin (pytest_plugins)
 import capabilities  # noqa: E402  (tests/ is on sys.path: pytest puts a conftest's folder there)

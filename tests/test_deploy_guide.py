@@ -56,7 +56,7 @@ def _python_tau_i(fmu_path, steps):
 def test_deploy_guide_program_computes_the_python_fmus_tau_i(root, built_fmus, tmp_path):
     """main.c from the guide, built with the guide's commands (cc, the FMU's sources/ unzipped), run for 300 steps
     of 1 ms: every (t, tau_i) it prints equals the Python FMU's bit for bit (the native controller is
-    bit-identical to it, tests/test_native_components.py), and tau_i moves (3.37 N m at t = 0, then up, as the
+    bit-identical to it, tests/fmus/test_native_components.py), and tau_i moves (3.37 N m at t = 0, then up, as the
     ramp in the reference and the falling P_hat, k_s_hat ask)."""
     from fmu_build.native import find_compiler
     from capabilities import require

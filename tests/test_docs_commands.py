@@ -24,10 +24,10 @@ PAGES = ["README.md", "docs/getting-started.md", *sorted(f"docs/guides/{p}" for 
                                                           ("swap-an-fmu.md", "use-our-fmus.md", "export-ssp-and-fmu.md",
                                                            "deploy-in-c.md", "dask.md", "fmi3.md"))]
 #: guides whose commands their own tests run, as the page needs (files written first, a project installed)
-OWN_TESTS = {"docs/guides/run-any-fmu.md": "tests/test_foreign_fmus.py::test_the_run_any_fmu_page_commands_run",
+OWN_TESTS = {"docs/guides/run-any-fmu.md": "tests/interop/test_foreign_fmus.py::test_the_run_any_fmu_page_commands_run",
              "docs/guides/test-your-controller-in-ci.md":
-                 "tests/test_guide.py::test_the_guide_runs_as_written_with_the_project_installed_from_its_local_path",
-             "docs/guides/platforms.md": "tests/test_platforms.py::test_the_commands_of_docs_platforms_md_do_what_it_says"}
+                 "tests/campaigns/test_guide.py::test_the_guide_runs_as_written_with_the_project_installed_from_its_local_path",
+             "docs/guides/platforms.md": "tests/fmus/test_platforms.py::test_the_commands_of_docs_platforms_md_do_what_it_says"}
 COMMANDS = re.compile(r"GUID=|\./\w|(python3|cc|unzip|mkdir|dask|aarch64-linux-gnu-gcc|pythonfmu|sudo|your_fmi_tool)\b")
 
 #: lines skipped by name, with why (they stay word for word: no marker can be added)

@@ -1,5 +1,5 @@
-"""Lining up another engine's results with our master's: the checks tests/test_cross_tools.py (libcosim,
-fmpy.ssp) and tests/test_ecos.py (Ecos) share.
+"""Lining up another engine's results with our master's: the checks tests/interop/test_cross_tools.py (libcosim,
+fmpy.ssp) and tests/interop/test_ecos.py (Ecos) share.
 
 Rows are matched by index (each tool's row ``k`` is its ``k``-th communication point); the checks are
 bit-identity (:func:`assert_identical`) on the tool's clock, and :func:`clock_effect` for what the clock

@@ -10,7 +10,7 @@
  * same floating-point order as MaccepaController.compute, solve_increasing
  * (sftc_core/newton.py), MaccepaGeometry, GravityLoad, InputFriction and
  * sftc_core/impedance.py, so that for identical inputs every output is
- * bit-identical to the Python block's (tests/test_native_components.py).
+ * bit-identical to the Python block's (tests/fmus/test_native_components.py).
  * Bit-identity needs IEEE double arithmetic without contraction to FMA or
  * excess precision (-ffp-contract=off, no -ffast-math) and the libm Python uses.
  *

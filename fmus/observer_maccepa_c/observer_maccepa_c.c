@@ -9,7 +9,7 @@
  * same model name, variables and model structure (observer_maccepa_c_variables.h,
  * generated from it), the same error messages, and the same operations in the
  * same floating-point order, so that for identical inputs every output is
- * bit-identical to the Python block's (tests/test_native_observer_maccepa.py).
+ * bit-identical to the Python block's (tests/fmus/test_native_observer_maccepa.py).
  * Bit-identity needs IEEE double arithmetic without contraction to FMA or
  * excess precision (-ffp-contract=off, no -ffast-math) and the libm Python uses.
  *

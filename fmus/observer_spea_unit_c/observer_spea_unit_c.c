@@ -14,7 +14,7 @@
  * 2x2 inverse and K nu are written here as plain left-to-right sums and an LU
  * solve with partial pivoting, where numpy and scipy.linalg.inv call BLAS/LAPACK
  * (OpenBLAS: FMA kernels, reciprocal pivots), so the outputs agree to rounding, not bit for bit
- * (tests/test_native_observer_spea.py measures the difference).
+ * (tests/fmus/test_native_observer_spea.py measures the difference).
  *
  * One sample, SI units (Velasco-Guillen et al., Section 4.4.2), state
  * x = [phi_o, phi_j, dphi_j, k_j], measurement z = [phi_o, phi_j], input u = I_j:

@@ -1,7 +1,7 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!-- Template: build_fmus.py replaces {GUID} (a hash of this file and the C source) and compiles
      plant_spea_c.c with the same GUID. Model name, ports, value references, units, causalities, ranges
-     and start values are those of the q = 3 plant_spea (docs/contract.md); tests/test_native_spea.py
+     and start values are those of the q = 3 plant_spea (docs/contract.md); tests/fmus/test_native_spea.py
      compares them with the built plant_spea FMU. -->
 <fmiModelDescription fmiVersion="2.0" modelName="plant_spea" guid="{GUID}"
     description="+SPEA: one rigid current-controlled unit and q-1 position-controlled elastic units on a pendulum (q = 3), native C implementation of the plant_spea contract (Eqs. 8, 22-32)"

@@ -8,7 +8,7 @@
  * references, units, causalities, ranges and start values (docs/reference/contract.md),
  * and the same operations in the same floating-point order as
  * SpeaPlant._optimised_integrate (= spea.integrate, bit for bit), so that an open loop at equal sub-steps is
- * bit-identical to the Python plant (tests/test_native_spea.py). Even the
+ * bit-identical to the Python plant (tests/fmus/test_native_spea.py). Even the
  * encoder noise is Python's: the Mersenne Twister MT19937 seeded as CPython's
  * random.Random(seed) seeds it, and random.gauss's Box-Muller pairs.
  *

@@ -16,7 +16,7 @@ or, on the public path, by fmpy itself):
   a ctypes function pointer) and no FMI call logger is set.
 * :class:`PublicCalls`, the fallback through fmpy's public API
   (``getReal``/``setReal``/``doStep`` ...), selected in every other case; the
-  same values, slower (``tests/test_value_transfer.py`` runs Fig. 5 both ways).
+  same values, slower (``tests/engine/test_value_transfer.py`` runs Fig. 5 both ways).
 
 An FMI 3.0 FMU (:class:`fmpy.fmi3.FMU3Slave`, whose base class keeps the same
 dict) gets :class:`DirectCalls3` on the same conditions (``fmi3GetFloat64`` ...

@@ -1,6 +1,6 @@
 """Run an exported ``.ssp`` in Ecos (``ecospy``, the Python interface of the Ecos co-simulation engine).
 
-What ecospy 0.7.2 does with our archive (read from its sources and checked by tests/test_ecos.py):
+What ecospy 0.7.2 does with our archive (read from its sources and checked by tests/interop/test_ecos.py):
 
 * **SSP 1.0 import**: ``EcosSimulation(step_size, ssp_path=...)`` reads the
   ``SystemStructure.ssd`` (components, connectors, connections, linear

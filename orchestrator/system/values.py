@@ -21,7 +21,7 @@ from pathlib import Path
 from ..errors import WiringError
 from .units import IncompatibleUnits, conversion
 
-LIST_TOOL = "sftc-cosim"  # = sftc_fmu.units.LIST_TOOL (tests/test_units_on_the_command_line.py checks)
+LIST_TOOL = "sftc-cosim"  # = sftc_fmu.units.LIST_TOOL (tests/system/test_units_on_the_command_line.py checks)
 LIST_NS = "urn:sftc-cosim:list-parameters"  # = sftc_fmu.units.LIST_NS
 
 

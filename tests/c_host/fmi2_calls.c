@@ -1,6 +1,6 @@
 /*
  * fmi2_calls: every FMI 2.0 co-simulation function of one FMU called from C, with the
- * outcomes the standard prescribes checked (tests/test_c_host.py runs it, also under
+ * outcomes the standard prescribes checked (tests/fmus/test_c_host.py runs it, also under
  * valgrind). Written for an FMU with a Real parameter or input P_VR and a Real output
  * Y_VR whose value depends on the state.
  *

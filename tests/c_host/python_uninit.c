@@ -1,4 +1,4 @@
-/* Passes an uninitialised double into Python on purpose, for tests/test_valgrind_suppressions.py.
+/* Passes an uninitialised double into Python on purpose, for tests/fmus/test_valgrind_suppressions.py.
  *
  * Starts the Python of the shared libpython it is linked with, then compares two floats in Python: one made
  * from an initialised double (no report), one from a double malloc left unset, on the line marked UNSET.

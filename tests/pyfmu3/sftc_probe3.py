@@ -1,4 +1,4 @@
-"""A small pythonfmu3 slave for the FMI 3.0 binary's tests (tests/test_python_host3.py), written against
+"""A small pythonfmu3 slave for the FMI 3.0 binary's tests (tests/fmus/test_python_host3.py), written against
 pythonfmu3's public API only, as any user of pythonfmu3 writes one.
 
 Ports: inputs u [Float64], n [Int32], enable [Boolean]; parameters gain [Float64], stop_at [Float64],

@@ -3,7 +3,7 @@ is still caught.
 
 tests/c_host/python_uninit.c (compiled here, linked with this Python's shared libpython) starts Python and
 compares two floats in it: one from an initialised double, one from a double that malloc left unset. Under
-valgrind with the suppressions (and PYTHONMALLOC=malloc, as tests/test_c_host.py runs them), exactly one
+valgrind with the suppressions (and PYTHONMALLOC=malloc, as tests/fmus/test_c_host.py runs them), exactly one
 error must remain, in one context: the branch on the unset value, a "Conditional jump" inside CPython (the
 comparison's result) with the program's UNSET line in its stack. The suppressions of CPython's start-up
 (maybe_small_long and the small-int pointer it taints: hundreds of reports) must leave nothing else, and the
@@ -16,7 +16,7 @@ from pathlib import Path
 
 from capabilities import require, require_libpython
 
-HERE = Path(__file__).resolve().parent
+HERE = Path(__file__).resolve().parents[1]
 SOURCE = HERE / "c_host" / "python_uninit.c"
 
 

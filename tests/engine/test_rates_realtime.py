@@ -11,7 +11,7 @@ Numbers held to, and why:
 * Fig. 8 with both EKFs at 10 ms, their process noise per step scaled by 10 (Q of a random walk
   grows with the time it walks) and their Real inputs averaged over the 10 ms: issue 3's
   fast-tuning bound, RMS of (k-hat_1 - k_1)/k_1 <= 3 % over [fault + 10 s, end], k-hat_2 within
-  3 % RMS of 7.8, tracking within 0.5 deg (tests/test_cosim_spea.py);
+  3 % RMS of 7.8, tracking within 0.5 deg (tests/paper/test_cosim_spea.py);
 * a 2 s run paced at factor 1 cannot end before 2 s of wall time: the last step's deadline is
   2 s after the loop started.
 """

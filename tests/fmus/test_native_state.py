@@ -181,7 +181,7 @@ def test_every_call_is_memory_clean(native, plants, tmp_path, name, checker):
         require("valgrind", "valgrind is not installed (Debian: apt-get install valgrind)")
     exe = tmp_path / "native_exercise"
     subprocess.run([cc, "-std=c99", "-O1", "-g", f"-I{Path(fmpy.__file__).parent / 'c-code'}",
-                    str(Path(__file__).parent / "fixtures" / "native_exercise.c"), "-o", str(exe), "-ldl", "-lm"],
+                    str(Path(__file__).parents[1] / "fixtures" / "native_exercise.c"), "-o", str(exe), "-ldl", "-lm"],
                    check=True, capture_output=True)
     with zipfile.ZipFile(native[name]) as zf:
         zf.extractall(tmp_path / "fmu")

@@ -25,7 +25,7 @@ from test_c_host import _make_venv, _valgrind, host_env
 
 pythonfmu3 = pytest.importorskip("pythonfmu3")
 
-HERE = Path(__file__).resolve().parent
+HERE = Path(__file__).resolve().parents[1]
 H = 1e-3
 VR = {"u": 1, "n": 2, "enable": 3, "gain": 4, "stop_at": 5, "label": 6, "y": 7, "x": 8, "count": 9, "high": 10}
 

@@ -25,7 +25,7 @@ import pytest
 from capabilities import require, require_python_in_c_host
 from test_valgrind_suppressions import unnamed_cpython_hint
 
-HERE = Path(__file__).resolve().parent
+HERE = Path(__file__).resolve().parents[1]
 H = 1e-3
 DEG30 = math.radians(30.0)
 #: variables of the caller's environment the host runs without (each would change which Python the FMUs get)

@@ -6,7 +6,7 @@ ParameterError for a bad input or parameter, EstimatorError for a filter that
 lost its covariance). Profiles: ``SFTC_HYPOTHESIS=default`` (25 examples per
 test, the default suite) or ``thorough`` (500 examples), e.g.
 
-    SFTC_HYPOTHESIS=thorough python -m pytest tests/test_fuzz.py
+    SFTC_HYPOTHESIS=thorough python -m pytest tests/reliability/test_fuzz.py
 """
 import math
 import os

@@ -56,7 +56,7 @@ def test_sigterm_and_sighup_mid_run_end_it_as_interrupted(built_fmus, root, tmp_
 @pytest.mark.long
 def test_sigterm_at_20_random_moments(built_fmus, root, tmp_path):
     """SIGTERM at 20 seeded moments over a 0.2 s run, from the launcher's ``started`` (printed just before the project
-    is imported, as in tests/test_ctrl_c_anywhere.py) to 70 % of the faster of two reference runs (the supervisor's
+    is imported, as in tests/reliability/test_ctrl_c_anywhere.py) to 70 % of the faster of two reference runs (the supervisor's
     and the child's imports, loading, instantiation, stepping; the last 30 % is the metrics after the completed
     summary): a run ends 143 "interrupted (SIGTERM)" with its rows readable, or, when the signal came after its
     summary was final, "completed" (exit 0 or 143); at least 15 land before that."""

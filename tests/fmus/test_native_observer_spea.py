@@ -31,9 +31,9 @@ alarm Boolean identical. What the tests hold it to:
   one from the serialized bytes) repeats the original bit for bit;
 * closed loop: 5 s of Fig. 8 through our Gauss-Seidel master with both
   observers, the controller and the scenario native agree with the all-Python run.
-(The interface, validate_fmu and check-fmu: tests/test_native_components.py, with
+(The interface, validate_fmu and check-fmu: tests/fmus/test_native_components.py, with
 the other generated native FMUs; no allocation from the first fmi2DoStep on:
-tests/test_native_portability.py.)
+tests/fmus/test_native_portability.py.)
 """
 import math
 

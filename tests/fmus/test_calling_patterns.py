@@ -14,7 +14,7 @@ What the FMI standard promises a host, and so what each case checks:
 * two instances in one process do not share anything: each gives what it gives alone.
 Under every pattern the native twin agrees with the Python FMU (1e-9 relative, 1e-12 absolute floor).
 The inputs are the golden input tables' (tests/references/), 0.2 s in the default suite; the long tier runs
-every pattern over the whole 2 s. tests/test_references.py checks the runs
+every pattern over the whole 2 s. tests/fmus/test_references.py checks the runs
 against the golden references.
 """
 import numpy as np

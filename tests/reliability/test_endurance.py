@@ -12,7 +12,7 @@ cycles, where RSS noise averages out) at most ``MAX_GROWTH_KIB`` = 12 KiB per
 cycle; leaking a block (a UKF or the +SPEA plant: tens of KiB) or a library
 (MiB) fails that.
 
-    python -m pytest -m long tests/test_endurance.py     # 1,000 cycles of each FMU, 1 h simulated
+    python -m pytest -m long tests/reliability/test_endurance.py     # 1,000 cycles of each FMU, 1 h simulated
 
 The long run's memory (Fig. 5 system, 1 h simulated at 1 ms with the compiled plant, 3.6 million
 steps) is checked here; ``python3 benchmarks/bench_memory.py --stop-time 3600`` measures the full

@@ -4,7 +4,7 @@ Each fast path (the plants' optimised integrators against their readable
 form in sftc_core/maccepa.py and spea.py) is compared with the plain
 formulation it replaces, and must agree exactly (``==``, not a tolerance): the 1e-9 FMU-vs-in-process tests and the paper
 numbers then hold by construction. The observers' filters are compared with
-filterpy's in ``tests/test_filters.py``.
+filterpy's in ``tests/core/test_filters.py``.
 """
 import math
 import random

@@ -99,7 +99,7 @@ def test_an_fmi3_step_that_sets_terminate_simulation_ends_the_run_normally_with_
 def test_run_native_fmi3_runs_every_component_as_its_fmi3_build_and_equals_the_fmi2_run(root, built_fmus,
                                                                                         built_fmus3, tmp_path):
     """``run --native --fmi 3`` takes each component's native twin from build/fmus3/ (the summary names each FMU
-    and its FMI version) and equals ``run --native`` bit for bit (the same C code: see tests/test_fmi3.py)."""
+    and its FMI version) and equals ``run --native`` bit for bit (the same C code: see tests/interop/test_fmi3.py)."""
     import json
 
     from conftest import results_table
@@ -157,8 +157,8 @@ def test_sweep_fmi3_passes_each_run_the_fmi3_builds_and_keeps_a_campaigns_own_sw
 
 @pytest.mark.long
 def test_a_sweep_through_the_fmi3_builds_gives_the_fmi2_sweeps_table(root, built_fmus, built_fmus3, tmp_path):
-    """``sweep --native --fmi 3`` against ``sweep --native``: the 4-run campaign of tests/test_sweep.py on Dask,
-    every metric of every run equal (each run is bit-identical, tests/test_fmi3.py), the failed run failing
+    """``sweep --native --fmi 3`` against ``sweep --native``: the 4-run campaign of tests/campaigns/test_sweep.py on Dask,
+    every metric of every run equal (each run is bit-identical, tests/interop/test_fmi3.py), the failed run failing
     alike; each run's summary names FMI 3.0 FMUs."""
     import json
 

@@ -313,7 +313,7 @@ def test_gauss_seidel_loop_with_the_native_observer_controller_and_scenario_is_t
     """5 s of Fig. 5 through our master (noise on), Python against native observer, controller and scenario.
 
     Tolerance: none. Each native component gives the Python FMU's bits for the same inputs (the tests above and
-    tests/test_native_components.py), and the plant is the same FMU in both runs, so by induction over the steps
+    tests/fmus/test_native_components.py), and the plant is the same FMU in both runs, so by induction over the steps
     every recorded signal is the same number in both runs."""
     from orchestrator.analyses.plotting import read_results
 

@@ -1,4 +1,4 @@
-"""The calling patterns of tests/test_calling_patterns.py in a plain C host (tests/c_host/pattern_host.c, FMI 2.0
+"""The calling patterns of tests/fmus/test_calling_patterns.py in a plain C host (tests/c_host/pattern_host.c, FMI 2.0
 and, compiled with -DPATTERN_FMI3, FMI 3.0), as a non-Python tool calls our FMUs: every FMU, Python and native,
 gives in it the same outputs bit for bit as through fmpy (the same binary fed the same bits), so the twins'
 agreement under each pattern carries over. The host gets and prints every output as the bits of a double.

@@ -1,5 +1,5 @@
 """The loop with every component native (``--native``): the report's claims (their bounds ours, as in
-tests/test_cosim_maccepa.py), a container FMU that runs in a C host with an empty environment, and campaigns.
+tests/paper/test_cosim_maccepa.py), a container FMU that runs in a C host with an empty environment, and campaigns.
 
 * Fig. 5 (100 s) and Fig. 8 (the scenario's length) with plant, observer(s),
   controller and scenario all C twins, through our Gauss-Seidel master: every

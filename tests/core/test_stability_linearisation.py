@@ -13,7 +13,7 @@ lengths given are estimates (0.14 rad for Eq. (18), ``1/S`` for Eq. (21)), so a
 factor of ten or more either way is expected: each entry is checked to 1e-10
 of its row's largest entry (measured: 5e-12 for the MACCEPA, 3e-13 for the
 +SPEA). A lossless loop's eigenvalues at 1100 rad/s then stay within 1e-7 of
-the imaginary axis (tests/test_lever.py checks 1e-6).
+the imaginary axis (tests/paper/test_lever.py checks 1e-6).
 """
 import math
 
