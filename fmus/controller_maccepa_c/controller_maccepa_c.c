@@ -10,7 +10,7 @@
  * same floating-point order as MaccepaController.compute, solve_increasing
  * (sftc_core/newton.py), MaccepaGeometry, GravityLoad, InputFriction and
  * sftc_core/impedance.py, so that for identical inputs every output is
- * bit-identical to the Python block's (tests/test_native_components.py).
+ * bit-identical to the Python block's (tests/fmus/test_native_components.py).
  * Bit-identity needs IEEE double arithmetic without contraction to FMA or
  * excess precision (-ffp-contract=off, no -ffast-math) and the libm Python uses.
  *
@@ -39,7 +39,7 @@
 #include "fmi2Functions.h"
 
 #ifndef MODEL_GUID
-#include "model_guid.h" /* the FMU's sources/ hold it; build_native.py passes -DMODEL_GUID instead */
+#include "model_guid.h" /* the FMU's sources/ hold it; fmu_build/native.py passes -DMODEL_GUID instead */
 #endif
 #include "controller_maccepa_c_variables.h"
 

@@ -14,7 +14,7 @@
  * 2x2 inverse and K nu are written here as plain left-to-right sums and an LU
  * solve with partial pivoting, where numpy and scipy.linalg.inv call BLAS/LAPACK
  * (OpenBLAS: FMA kernels, reciprocal pivots), so the outputs agree to rounding, not bit for bit
- * (tests/test_native_observer_spea.py measures the difference).
+ * (tests/fmus/test_native_observer_spea.py measures the difference).
  *
  * One sample, SI units (Velasco-Guillen et al., Section 4.4.2), state
  * x = [phi_o, phi_j, dphi_j, k_j], measurement z = [phi_o, phi_j], input u = I_j:
@@ -41,7 +41,7 @@
 #include "fmi2Functions.h"
 
 #ifndef MODEL_GUID
-#include "model_guid.h" /* the FMU's sources/ hold it; build_native.py passes -DMODEL_GUID instead */
+#include "model_guid.h" /* the FMU's sources/ hold it; fmu_build/native.py passes -DMODEL_GUID instead */
 #endif
 #include "observer_spea_unit_c_variables.h"
 

@@ -3,7 +3,7 @@
  * FMI 2.0 co-simulation FMU, written in C against the FMI 2.0 headers.
  *
  * An independent implementation of the interface contract of the project's
- * Python plant `plant_maccepa` (docs/contract.md): same port names, units,
+ * Python plant `plant_maccepa` (docs/reference/contract.md): same port names, units,
  * causalities and start values, written from the paper's equations, not from
  * the Python code. It needs no Python at run time.
  *

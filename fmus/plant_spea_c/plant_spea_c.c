@@ -5,10 +5,10 @@
  *
  * The native counterpart of the project's Python plant `plant_spea`
  * (sftc_core/spea.py, SpeaPlant): same model name, port names, value
- * references, units, causalities, ranges and start values (docs/contract.md),
+ * references, units, causalities, ranges and start values (docs/reference/contract.md),
  * and the same operations in the same floating-point order as
  * SpeaPlant._optimised_integrate (= spea.integrate, bit for bit), so that an open loop at equal sub-steps is
- * bit-identical to the Python plant (tests/test_native_spea.py). Even the
+ * bit-identical to the Python plant (tests/fmus/test_native_spea.py). Even the
  * encoder noise is Python's: the Mersenne Twister MT19937 seeded as CPython's
  * random.Random(seed) seeds it, and random.gauss's Box-Muller pairs.
  *
@@ -41,7 +41,7 @@
  * native_common/sftc_state_format.h), this file (FMI 2.0 interface and parameter checks).
  *
  * q is fixed when the FMU is built, as for plant_spea: this file is the q = 3
- * plant (N_ELASTIC = 2 elastic units); build_native.py refuses other q.
+ * plant (N_ELASTIC = 2 elastic units); fmu_build/native.py refuses other q.
  * Bit-identity needs IEEE double arithmetic without contraction to FMA or
  * excess precision: -std=c99 (no -ffast-math) on x86-64 or aarch64.
  */

@@ -2,7 +2,7 @@
 
 Commands
 --------
-run SCENARIO --out DIR     co-simulate a scenario (.toml), an SSP archive (.ssp), a system (.ssd) or one FMU
+run SCENARIO [--out DIR]   co-simulate a scenario (.toml), an SSP archive (.ssp), a system (.ssd) or one FMU
                            (.fmu) as it is (default DIR runs/<name>), write DIR/results.csv,
                            DIR/summary.json, DIR/metrics.json, check the scenario's [expect] (exit 1 when one
                            is not met; --junit FILE writes them as JUnit XML) (--fmu COMPONENT=PATH swaps a component's FMU;
@@ -21,7 +21,7 @@ stability SCENARIO         sampled-data eigenvalue check of the MACCEPA or +SPEA
 lever [--out DIR]          Figs. 11-12: both inertia-shaping variants, unmodelled friction on/off, figures + RMS table
 stiffness --actuator A     measure the static interaction stiffness tau_int / phi~_o before and after a fault
 write-ssd [--q Q --out DIR] regenerate systems/*.ssd from the built FMUs (the +SPEA with q units, into DIR)
-docs                       regenerate the FMU port tables of README and docs/contract.md from the code
+docs                       regenerate the generated docs pages (port tables, CLI reference) from the code
 check-fmu CONTRACT FMU     does FMU fit where our FMU CONTRACT sits (ports, causality, types, units)?
 """
 from __future__ import annotations
@@ -38,7 +38,7 @@ from . import analyses, interop, maintenance
 from . import run as running
 
 ROOT = Path(__file__).resolve().parents[2]
-#: the exit codes every command keeps (docs/errors.md has the same table)
+#: the exit codes every command keeps (docs/reference/errors.md has the same table)
 EXIT_CODES = """exit codes:
   0         completed
   1         completed, but a check found a problem (check-fmu)
@@ -61,6 +61,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m orchestrator", description=__doc__.split("\n\n")[0],
                                      epilog=EXIT_CODES, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True)
+    parser.commands = sub  # its .choices: every command's parser (the CLI reference, orchestrator/docs.py)
 
     def scenario_options(p, with_stop=True):
         if with_stop:
@@ -78,6 +79,9 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--fmi", type=int, choices=(2, 3), default=2,
                        help="FMI version of the project's FMUs (default 2); 3: each component's FMI 3.0 build "
                             "(build/fmus3/, built by `python3 build_fmus.py --fmi 3`); --fmu swaps keep their FMU")
+        p.add_argument("--strict-parameters", action="store_true",
+                       help="a --fmu swap that does not declare a parameter the scenario sets is an error (default: "
+                            "those parameters are left out, with one note listing them)")
 
     p = sub.add_parser("run", help="co-simulate a scenario, an SSP archive, a system structure or one FMU",
                        epilog=EXIT_CODES, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -97,6 +101,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--record-format", metavar="{csv,arrow}",
                    help="results.csv (default) or results.arrows (an Apache Arrow stream, faster, read by pandas, "
                         "polars, DuckDB); `plot`, `metrics`, `report` and `sweep` read both")
+    p.add_argument("--csv-units", action="store_true",
+                   help="results.csv with a second header row of units (pandas: read_csv(..., header=[0, 1])); "
+                        "the default is one header row, as FMPy writes")
     p.add_argument("--overwrite", action="store_true",
                    help="replace the results of an earlier run in --out (without it such a folder is refused)")
     p.add_argument("--profile", action="store_true",
@@ -109,7 +116,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--engine", choices=("auto", "python"), default=None,
                    help="the stepping loop: auto (default, or $SFTC_ENGINE; the compiled core where it can, else the "
                         "Python loop, saying why) or python (the Python loop, the core's reference); "
-                        "docs/stepping_core.md")
+                        "docs/theory/stepping-core.md")
     p.add_argument("--junit", type=Path, metavar="FILE",
                    help="write the scenario's [expect] results as a JUnit XML file (exit 1 when one is not met)")
     p.add_argument("--call-timeout", type=float, metavar="SECONDS",
@@ -117,7 +124,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "[experiment] call_timeout, else off); the summary names the component, call and time")
     p.add_argument("--no-supervisor", action="store_true",
                    help="run the master in this process, without the supervisor that ends the summary when an FMU "
-                        "crashes, exits or hangs (docs/errors.md); --call-timeout is then not applied")
+                        "crashes, exits or hangs (docs/reference/errors.md); --call-timeout is then not applied")
     p.add_argument("--supervised-by", type=int, help=argparse.SUPPRESS)  # the supervisor's child (its PID)
     p.set_defaults(func=running.run)
 
@@ -161,6 +168,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also run the model-mismatch campaign (campaigns/mismatch.toml) and its table")
     p.add_argument("--workers", type=int, default=2, help="Dask workers for the scenarios and the campaign")
     p.add_argument("--scenario", action="append", help="only this scenario file (repeatable)")
+    p.add_argument("--docs", action="store_true",
+                   help="also write the claims table, with date, commit and machine, into docs/results-vs-paper.md")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--junit", type=Path, metavar="FILE",
                    help="write every claim as a JUnit XML file (exit 1 when one is not met; with --quick, when a "
@@ -231,10 +240,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, help="folder for maccepa.ssd and spea.ssd (default the repository's systems/)")
     p.set_defaults(func=maintenance.write_ssd)
 
-    p = sub.add_parser("docs", help="regenerate README's FMU port tables")
+    p = sub.add_parser("docs", help="regenerate the port tables (docs/reference/contract.md) and the CLI reference (docs/reference/cli.md)")
     p.set_defaults(func=maintenance.docs)
 
-    p = sub.add_parser("check-fmu", help="check an FMU against the interface contract of one of ours (docs/contract.md)")
+    p = sub.add_parser("check-fmu", help="check an FMU against the interface contract of one of ours (docs/reference/contract.md)")
     p.add_argument("contract", help="the FMU it replaces, e.g. plant_maccepa")
     p.add_argument("fmu", type=Path, help="the replacement FMU")
     p.set_defaults(func=interop.check_fmu)

@@ -73,7 +73,10 @@ def load(args):
 
 
 def _recorded(scenario, args):
-    """``--record component.port`` (repeatable): record those outputs only; ``--input FILE``: input signals."""
+    """``--record component.port`` (repeatable): record those outputs only; ``--input FILE``: input signals;
+    ``--strict-parameters`` and ``--csv-units``."""
+    scenario.strict_parameters = getattr(args, "strict_parameters", False)
+    scenario.csv_units = getattr(args, "csv_units", False)
     if getattr(args, "record", None) and Path(args.scenario).suffix.lower() != ".fmu":
         scenario.record = list(args.record)
     if getattr(args, "input", None) is not None:

@@ -3,7 +3,7 @@
 ``build/core/stepping_core-<hash>.so`` beside the repository's ``build/fmus``
 (``python3 build_fmus.py`` builds it with the FMUs), named by the SHA-256 of the
 C source, so an edited source is never run from a stale library. The compiler
-is the native FMUs' (``build_native.find_compiler``: ``$CC``, else cc, gcc or
+is the native FMUs' (``fmu_build.native.find_compiler``: ``$CC``, else cc, gcc or
 clang) with their flags (``-O2 -std=c99 -ffp-contract=off``: no fused
 multiply-add, so every conversion rounds as Python's does). A run that finds
 no library compiles it once (about 0.3 s); where the build folder is not
@@ -52,7 +52,7 @@ def _folders() -> list:
 def build_core(folder: Path | None = None, compiler: str | None = None) -> Path:
     """Compile the core into ``folder`` (default the build folder) unless its library for this source is there;
     its path. :class:`CoreUnavailable` if there is no compiler or it fails."""
-    from build_native import find_compiler
+    from fmu_build.native import find_compiler
 
     folder = Path(folder) if folder is not None else BUILD
     target = folder / library_name()

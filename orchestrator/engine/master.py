@@ -69,7 +69,7 @@ class Master:
         self.notes = list(getattr(scenario, "notes", ()))
         self.links = check_connections(self.system, self.fmus, self.notes)
         connected = {(l.dst, l.dst_var.name) for l in self.links}
-        self.parameters = check_parameters(scenario, self.system, self.fmus, connected)
+        self.parameters = check_parameters(scenario, self.system, self.fmus, connected, self.notes)
         #: the input file's checked table (:mod:`orchestrator.system.input_file`), or None; ``signals`` (:meth:`run`)
         self.input_table, self.signals = None, None
         if getattr(scenario, "input_file", None) is not None:
@@ -199,7 +199,7 @@ class Master:
         raise DivergenceError(
             f"divergence at t = {t:.6g} s: {inst.component}.{name} = {x:.6g} {unit} left its "
             f"physical range [{lo:.6g}, {hi:.6g}] {unit} declared by {inst.path.name}; the closed loop is "
-            "unstable (see README, 'The 1 ms configuration') or a parameter is wrong",
+            "unstable (see docs/theory/one-ms-configuration.md) or a parameter is wrong",
             time=t, component=inst.component, signal=name)
 
     def _report_nonfinite(self, port, batch, vals, t):
