@@ -75,12 +75,15 @@ def measure(stop_time: float, every: float, out_dir: Path, fmus=()) -> tuple:
     scenario = (ROOT / "scenarios" / "maccepa_fig5.toml").read_text()
     scenario = scenario.replace('system = "../systems/maccepa.ssd"', f'system = "{ROOT / "systems" / "maccepa.ssd"}"')
     scenario = scenario.replace('record = "all"', 'record = ["plant.phi_o", "observer.P_hat"]')
+    scenario = scenario.split("\n[expect]")[0]  # the claims need signals this run does not record
     path = out_dir / "long.toml"
     path.write_text(scenario)
     csv = out_dir / "run" / "results.csv"
     peak_file = out_dir / "peak_rss_kib.txt"
     proc = subprocess.Popen([sys.executable, "-c", LAUNCHER, str(peak_file), "run", str(path), "--out", str(out_dir / "run"),
-                             "--stop-time", repr(stop_time), "--quiet", *(a for f in fmus for a in ("--fmu", str(f)))],
+                             "--stop-time", repr(stop_time), "--quiet",
+                             "--no-supervisor",  # the master's own process is the one measured
+                             *(a for f in fmus for a in ("--fmu", str(f)))],
                             cwd=ROOT, stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, text=True)
     samples = []

@@ -302,6 +302,10 @@ class Master:
         run.summary["engine"] = "python"
         if engine == "python":
             return None
+        own = [m for m in ("_step_gauss_seidel", "_step_jacobi") if getattr(type(self), m) is not getattr(Master, m)]
+        if own:  # a subclass that steps with a loop of its own (e.g. another engine's clock, interop.cross_tools)
+            run.summary["engine_hand_back"] = f"{type(self).__name__} replaces {own[0]}, which the core does not run"
+            return None
         general = pacer is not None or any(n > 1 for n in self.rates.values())
         try:
             core = prepare(self, ports, record_idx, solvers, means, general, run.timer)
