@@ -71,6 +71,10 @@ def check_interrupted(proc, out, stdout, stderr):
     return summary
 
 
+#: how the last line of a run that did everything starts: its metrics, or the count of its scenario's [expect]
+DONE = ("metrics: ", "expectations: ")
+
+
 def _interrupt_at(proc, t0, moment):
     """SIGINT at ``t0 + moment``; False if the child had already exited by then."""
     time.sleep(max(0.0, t0 + moment - time.monotonic()))
@@ -88,9 +92,7 @@ def _try(root, out, moment):
     sent = _interrupt_at(proc, t0, moment)
     stdout, stderr = proc.communicate(timeout=300)
     elapsed = time.monotonic() - t0
-    # the last line of a run that did everything: its metrics, or the count of its scenario's [expect] after them
-    if not sent or (proc.returncode == 0 and stdout.rstrip().splitlines()[-1].startswith(("metrics: ",
-                                                                                          "expectations: "))):
+    if not sent or (proc.returncode == 0 and stdout.rstrip().splitlines()[-1].startswith(DONE)):
         assert proc.returncode == 0 and not stderr, stderr[-3000:]
         return None, elapsed
     return check_interrupted(proc, out, stdout, stderr)["status"], elapsed
@@ -145,9 +147,7 @@ def test_ctrl_c_50_times_just_before_the_first_step(built_fmus, root, tmp_path):
                     break
             sent = _interrupt_at(proc, time.monotonic(), moment)
             stdout, stderr = proc.communicate(timeout=300)
-            # the last line of a run that did everything: its metrics, or the count of its scenario's [expect] after them
-    if not sent or (proc.returncode == 0 and stdout.rstrip().splitlines()[-1].startswith(("metrics: ",
-                                                                                          "expectations: "))):
+            if not sent or (proc.returncode == 0 and stdout.rstrip().splitlines()[-1].startswith(DONE)):
                 assert proc.returncode == 0 and not stderr, stderr[-3000:]
                 continue
             summary = check_interrupted(proc, out, stdout, stderr)
