@@ -26,8 +26,11 @@ import tempfile
 from pathlib import Path
 
 SOURCE = Path(__file__).with_name("stepping_core.c")
-#: the repository's build folder (``build_fmus.py`` builds here)
-BUILD = Path(__file__).resolve().parents[2] / "build" / "core"
+_TREE = Path(__file__).resolve().parents[2]
+#: the repository's build folder (``build_fmus.py`` builds here); for an installed (non-editable) package, whose
+#: parent folder is site-packages' and no source tree, the system's temporary directory
+BUILD = (_TREE / "build" / "core" if (_TREE / "pyproject.toml").is_file()
+         else Path(tempfile.gettempdir()) / "sftc-cosim-core")
 
 _loaded: dict = {}  # library path -> ctypes.PyDLL, once per process
 
@@ -37,7 +40,12 @@ class CoreUnavailable(Exception):
 
 
 def source_hash() -> str:
-    return hashlib.sha256(SOURCE.read_bytes()).hexdigest()[:16]
+    try:
+        return hashlib.sha256(SOURCE.read_bytes()).hexdigest()[:16]
+    except OSError as exc:
+        raise CoreUnavailable(f"the stepping core's source {SOURCE} cannot be read ({exc.strerror or exc}): the "
+                              "package was installed without it; reinstall it (`pip install .`) from a clean "
+                              "clone") from None
 
 
 def library_name() -> str:
@@ -46,7 +54,7 @@ def library_name() -> str:
 
 
 def _folders() -> list:
-    return [BUILD, Path(tempfile.gettempdir()) / "sftc-cosim-core"]
+    return list(dict.fromkeys([BUILD, Path(tempfile.gettempdir()) / "sftc-cosim-core"]))
 
 
 def build_core(folder: Path | None = None, compiler: str | None = None) -> Path:
@@ -87,7 +95,7 @@ def find_library() -> Path:
     try:
         return build_core(BUILD)
     except OSError:  # the build folder is not writable
-        return build_core(_folders()[1])
+        return build_core(_folders()[-1])
 
 
 def load():

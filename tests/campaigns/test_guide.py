@@ -69,3 +69,8 @@ def test_the_guide_runs_as_written_with_the_project_installed_from_its_local_pat
     where = subprocess.run(["python3", "-c", "import orchestrator; print(orchestrator.__file__)"], cwd=tmp_path, env=env,
                            capture_output=True, text=True, check=True).stdout
     assert str(venv) in where
+    # ... and stepped with its compiled core: the core's C source is installed with the package
+    import json
+
+    summary = json.loads((repo / "runs" / "swing" / "summary.json").read_text())
+    assert summary["engine"] == "core", summary.get("engine_hand_back")

@@ -176,6 +176,19 @@ def test_engine_python_runs_the_python_loop_and_a_hand_back_says_why_in_one_line
     assert lines == [f"note: the Python loop runs maccepa_fig5.toml, not the stepping core: {why}"]
 
 
+def test_an_installed_copy_without_the_cores_source_hands_back_and_completes(native, root, tmp_path, monkeypatch):
+    """A package installed without ``stepping_core.c`` (and no library built for it): the run completes on the
+    Python loop and says why, rather than failing as if its results could not be written."""
+    from orchestrator.engine import core_build
+
+    monkeypatch.setattr(core_build, "SOURCE", tmp_path / "missing" / "stepping_core.c")
+    master = _scenario(root, "maccepa_fig5", 0.01, native=True)()
+    summary = master.run(tmp_path / "run", progress=False).summary
+    assert summary["status"] == "completed" and summary["engine"] == "python"
+    assert "stepping_core.c cannot be read" in summary["engine_hand_back"]
+    assert "reinstall" in summary["engine_hand_back"]
+
+
 def test_an_fmu_error_under_the_core_raises_the_python_loops_message(error_fmu, built_fmus, tmp_path):
     """``rel_error``'s fmi2DoStep returns fmi2Error: the same FmuStepError text, time and results either way."""
     from conftest import _fault_system

@@ -155,8 +155,10 @@ def test_report_quick_runs_every_scenario(root, built_fmus, tmp_path, capsys):
 def test_quick_report_with_the_campaign(root, built_fmus, tmp_path):
     from orchestrator.analyses.report import build_report
 
-    text = build_report(tmp_path, quick=True, campaign=True, progress=False,
-                        scenarios=[root / "scenarios" / "maccepa_fig5.toml"]).read_text()
+    path, code = build_report(tmp_path, quick=True, campaign=True, progress=False,
+                              scenarios=[root / "scenarios" / "maccepa_fig5.toml"])
+    assert code == 0  # quick: exit 1 only when a run failed; every run of the scenario and the campaign completed
+    text = path.read_text()
     assert "## Campaign: fault size" in text and "Where fault tolerance ends" in text
     # 15 runs (5 losses x 3 k_int,d), each a row of the campaign table
     assert len(re.findall(r"^\| \d+ % \| (50|100|150) \| ", text, flags=re.M)) == 15
