@@ -182,6 +182,19 @@ def error_fmu(tmp_path_factory):
 
 
 @pytest.fixture(scope="session")
+def stair_fmu(tmp_path_factory):
+    """The test-only C FMU ``rel_stair`` (tests/fixtures/stair_fmu.c), compiled once."""
+    return _c_fixture(tmp_path_factory, "rel_stair", "stair_fmu", fmi=2)
+
+
+@pytest.fixture(scope="session")
+def types_fmu3(tmp_path_factory):
+    """The test-only FMI 3.0 C FMU ``rel_types`` (tests/fixtures/types_fmu3.c): Float32, Int8, UInt64, Binary and
+    String ports, a 2-D array parameter."""
+    return _c_fixture(tmp_path_factory, "rel_types", "types_fmu3", fmi=3)
+
+
+@pytest.fixture(scope="session")
 def stop_fmu3(tmp_path_factory):
     """The test-only FMI 3.0 C FMU ``rel_stop`` (tests/fixtures/stop_fmu3.c): its fmi3DoStep ends the run."""
     return _c_fixture(tmp_path_factory, "rel_stop", "stop_fmu3", fmi=3)

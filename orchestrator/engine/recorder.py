@@ -167,9 +167,10 @@ class CsvRecorder(_Recorder):
     per step as comma-separated ``repr`` values (UTF-8)."""
 
     def __init__(self, path: Path, header, flush_every: int = 1, units=None) -> None:
-        head = (",".join(header) + "\n").encode("utf-8")
+        # a name with a comma or a quote (a Modelica array element such as ``plant.x[1,2]``) quoted as RFC 4180
+        head = (",".join(repr(CsvText(name)) for name in header) + "\n").encode("utf-8")
         if units is not None:
-            head += (",".join(u or "1" for u in units) + "\n").encode("utf-8")
+            head += (",".join(repr(CsvText(u or "1")) for u in units) + "\n").encode("utf-8")
         super().__init__(path, head, flush_every)
 
     def row(self, values) -> None:

@@ -14,6 +14,7 @@ replacement (``--record-format arrow``).
 from __future__ import annotations
 
 import contextlib
+import csv
 import json
 import struct
 from pathlib import Path
@@ -91,7 +92,12 @@ def columns_of(path) -> list:
         with open(path, "rb") as f:
             return list(ipc.open_stream(f).schema.names)
     with open(path, "rb") as f:
-        return f.readline().decode("ascii").strip().split(",")
+        return _header(f.readline())
+
+
+def _header(line: bytes) -> list:
+    """The column names of a CSV header line (UTF-8; a name holding a comma or a quote is quoted, RFC 4180)."""
+    return next(csv.reader([line.decode("utf-8").rstrip("\r\n")]))
 
 
 def _is_units_row(line: bytes) -> bool:
@@ -107,7 +113,7 @@ def _is_units_row(line: bytes) -> bool:
 def _csv_blocks(path: Path):
     """The CSV's header columns, then blocks of complete lines (bytes); a second header row of units is skipped."""
     with open(path, "rb") as f:
-        yield f.readline().decode("ascii").strip().split(",")
+        yield _header(f.readline())
         rest = f.readline()
         if _is_units_row(rest):
             rest = b""

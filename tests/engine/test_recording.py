@@ -133,3 +133,27 @@ def test_summary_records_overrides_fmu_files_and_package_versions(built_fmus, ro
     assert s["fmus"]["plant"]["model"] == "plant_maccepa"
     assert s["packages"]["fmpy"] == metadata.version("fmpy") and s["packages"]["numpy"] == metadata.version("numpy")
     assert s["seed"] == 1
+
+
+def test_a_variable_name_with_a_comma_or_a_quote_is_one_csv_column(tmp_path):
+    """Dymola and OpenModelica name array elements ``x[1,2]``; a Modelica quoted identifier may hold ``"``. Each is
+    one quoted header field (RFC 4180: the field in quotes, a quote in it doubled), read back as the same names
+    by the project's reader and by pandas, and the values stay under their own name."""
+    import pandas as pd
+
+    from orchestrator.engine.recorder import CsvRecorder
+    from orchestrator.engine.results_io import columns_of, iter_chunks
+
+    names = ["time", "plant.x[1,2]", 'plant."q"', "plant.phi_o"]
+    path = tmp_path / "results.csv"
+    recorder = CsvRecorder(path, names, units=["s", "m", "1", "rad"])
+    recorder.row([0.0, 1.5, 2.5, 3.5])
+    recorder.row([0.001, 1.25, 2.25, 3.25])
+    recorder.close()
+    assert path.read_text().splitlines()[0] == 'time,"plant.x[1,2]","plant.""q""",plant.phi_o'
+    assert columns_of(path) == names
+    assert list(pd.read_csv(path, skiprows=[1]).columns) == names
+    (block,) = iter_chunks(path, columns=["plant.x[1,2]", 'plant."q"'])
+    assert block.tolist() == [[1.5, 2.5], [1.25, 2.25]]
+    _, values = read_results(path)
+    assert values[:, 3].tolist() == [3.5, 3.25]
