@@ -87,6 +87,18 @@ class NativeBuildError(Exception):
     """A native FMU could not be compiled or packed; the message names the FMU, the command and the reason."""
 
 
+def run_compiler(cmd: list, error: type, who: str, what: str) -> None:
+    """Run the C compiler command ``cmd`` (``cmd[0]`` the compiler); raise ``error`` naming ``who`` (the FMU or
+    library being built) if the compiler cannot start, or ``what`` failed with the command and the compiler's
+    message."""
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    except OSError as exc:
+        raise error(f"{who}: cannot run the C compiler {cmd[0]}: {exc}; set CC to a working compiler") from None
+    if proc.returncode != 0:
+        raise error(f"{who}: {what} failed ({' '.join(cmd)}):\n{proc.stderr.strip()}")
+
+
 def find_compiler() -> str | None:
     """The C compiler to use: ``$CC`` if set, else the first of cc, gcc, clang on PATH (None if none)."""
     cc = os.environ.get("CC")
@@ -163,12 +175,7 @@ def compile_binary(name: str, source: Path, guid: str, out: Path, compiler: str,
     cmd = [compiler, "-shared", *pic, "-O2", "-std=c99", "-Wall", "-Wextra", "-pedantic", "-ffp-contract=off", "-fvisibility=hidden",
            *(["-DSFTC_FMI3"] if fmi == 3 else []), f"-DMODEL_GUID=\"{guid}\"", f"-I{source.parent}", f"-I{COMMON}", f"-I{fmi2_header_dir()}", str(source),
            "-o", str(out), "-lm"]
-    try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
-    except OSError as exc:
-        raise NativeBuildError(f"{name}: cannot run the C compiler {compiler}: {exc}; set CC to a working compiler") from None
-    if proc.returncode != 0:
-        raise NativeBuildError(f"{name}: compiling {source} failed ({' '.join(cmd)}):\n{proc.stderr.strip()}")
+    run_compiler(cmd, NativeBuildError, name, f"compiling {source}")
 
 
 def build_one_native(name: str, out_dir: Path, compiler, fmi: int = 2) -> Path:
@@ -265,10 +272,7 @@ def rebuild_from_sources(fmu: Path, out: Path, compiler: str | None = None) -> P
         cmd = [compiler, "-shared", "-fPIC", "-O2", "-std=c99", "-ffp-contract=off", *(["-DSFTC_FMI3"] if fmi3 else []),
                f"-I{unzip / 'sources'}",
                str(unzip / "sources" / f"{name}.c"), "-o", str(library), "-lm"]
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
-        if proc.returncode != 0:
-            raise NativeBuildError(f"{name}: recompiling from {fmu}'s sources failed ({' '.join(cmd)}):\n"
-                                   f"{proc.stderr.strip()}")
+        run_compiler(cmd, NativeBuildError, name, f"recompiling from {fmu}'s sources")
         out.parent.mkdir(parents=True, exist_ok=True)
         archive = shutil.make_archive(str(Path(tmp) / name), "zip", unzip)
         shutil.move(archive, out)

@@ -31,7 +31,6 @@ import atexit
 import hashlib
 import os
 import shutil
-import subprocess
 import sys
 import sysconfig
 import tempfile
@@ -138,16 +137,11 @@ def _digest(compiler: str, fmi: int) -> str:
 def compile_binary(out: Path, compiler: str, extra_flags=(), fmi: int = 2) -> Path:
     """Compile the FMI ``fmi`` binary (``SOURCES[fmi]``) into the shared library ``out``; raise
     :class:`PythonHostError` on failure. The FMI headers are fmpy's (``build_native.fmi2_header_dir``)."""
-    from fmu_build.native import fmi2_header_dir
+    from fmu_build.native import fmi2_header_dir, run_compiler
 
     cmd = [compiler, *FLAGS, *extra_flags, f"-I{SOURCE_DIR}", f"-I{fmi2_header_dir()}",
            *(str(SOURCE_DIR / s) for s in SOURCES[fmi]), "-o", str(out), *LIBS]
-    try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
-    except OSError as exc:
-        raise PythonHostError(f"cannot run the C compiler {compiler}: {exc}; set CC to a working compiler") from None
-    if proc.returncode != 0:
-        raise PythonHostError(f"compiling the Python FMUs' FMI {fmi}.0 binary failed ({' '.join(cmd)}):\n{proc.stderr.strip()}")
+    run_compiler(cmd, PythonHostError, f"the Python FMUs' FMI {fmi}.0 binary", "compiling")
     return out
 
 

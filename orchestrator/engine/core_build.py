@@ -20,7 +20,6 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import os
-import subprocess
 import sys
 import tempfile
 from pathlib import Path
@@ -60,7 +59,7 @@ def _folders() -> list:
 def build_core(folder: Path | None = None, compiler: str | None = None) -> Path:
     """Compile the core into ``folder`` (default the build folder) unless its library for this source is there;
     its path. :class:`CoreUnavailable` if there is no compiler or it fails."""
-    from fmu_build.native import find_compiler
+    from fmu_build.native import find_compiler, run_compiler
 
     folder = Path(folder) if folder is not None else BUILD
     target = folder / library_name()
@@ -75,13 +74,10 @@ def build_core(folder: Path | None = None, compiler: str | None = None) -> Path:
     cmd = [compiler, "-shared", "-fPIC", "-O2", "-std=c99", "-Wall", "-Wextra", "-ffp-contract=off",
            str(SOURCE), "-o", str(partial), "-lm"]
     try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
-    except OSError as exc:
-        raise CoreUnavailable(f"cannot run the C compiler {compiler} to build the stepping core: {exc}; set CC to a "
-                              "working compiler") from None
-    if proc.returncode != 0:
+        run_compiler(cmd, CoreUnavailable, "the stepping core", f"compiling {SOURCE}")
+    except CoreUnavailable as exc:
         partial.unlink(missing_ok=True)
-        raise CoreUnavailable(f"compiling {SOURCE} failed ({' '.join(cmd)}): {proc.stderr.strip()[-300:]}")
+        raise CoreUnavailable(" ".join(str(exc).split())) from None  # one line: the hand-back note
     os.replace(partial, target)  # atomic: a parallel run sees the whole library or none
     return target
 
